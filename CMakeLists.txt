@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(cofsweep VERSION 0.1.0 LANGUAGES C CXX)  # C is needed by FindHDF5
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# x86-64-v3 (AVX2, FMA) runs on every x86 server of the last decade, including the CI
+# machine; set COFSWEEP_MARCH=native for a binary tuned to the build host only.
+set(COFSWEEP_MARCH "x86-64-v3" CACHE STRING "value of -march for Release builds")
+option(COFSWEEP_SANITIZE "build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(COFSWEEP_WERROR "treat warnings as errors" ON)
+option(COFSWEEP_BUILD_TESTS "build the test suite" ON)
+option(COFSWEEP_BUILD_BENCHMARKS "build the Google Benchmark micro-benchmarks" ON)
+
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND COFSWEEP_MARCH)
+  string(APPEND CMAKE_CXX_FLAGS_RELEASE " -march=${COFSWEEP_MARCH} -mtune=generic")
+endif()
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12 reports false -Wrestrict positives inside std::string operator+ (GCC bug 105329).
+  add_compile_options(-Wno-restrict)
+endif()
+if(COFSWEEP_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(COFSWEEP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(MPI REQUIRED COMPONENTS CXX)
+find_package(Boost 1.74 REQUIRED COMPONENTS mpi serialization)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(src)
+if(COFSWEEP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(COFSWEEP_BUILD_BENCHMARKS AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

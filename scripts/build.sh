@@ -1,0 +1,6 @@
+#!/bin/bash
+# Configures and builds cofsweep (Release) into build/ of the repository.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cmake -S "$root" -B "$root/build" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
+cmake --build "$root/build" -j "$(nproc)"

@@ -1,0 +1,5 @@
+add_executable(cofsweep main.cpp cmd_case.cpp cmd_params.cpp cmd_summary.cpp cmd_export_mesh.cpp report.cpp)
+target_include_directories(cofsweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(cofsweep PRIVATE cofsweep_shear cofsweep_io CLI11::CLI11)
+target_compile_definitions(cofsweep PRIVATE COFSWEEP_VERSION="${PROJECT_VERSION}")
+install(TARGETS cofsweep)

@@ -1,0 +1,88 @@
+// `cofsweep case`: one shear test, no MPI, written as a one-case archive.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <unistd.h>
+
+#include "app/commands.h"
+#include "app/report.h"
+#include "io/archive.h"
+#include "io/config.h"
+#include "io/input_error.h"
+
+namespace cofsweep::app {
+
+namespace {
+
+struct CaseOptions {
+  std::string config;
+  std::vector<std::string> overrides;
+  std::string output = "case.h5";
+  bool force = false;
+  bool quiet = false;
+};
+
+int run_case(const CaseOptions& o) {
+  const io::CaseConfig config = io::load_case_config(o.config, o.overrides);
+  if (std::filesystem::exists(o.output) && !o.force) {
+    throw io::InputError(o.output, 0, "exists already; use --force to replace it");
+  }
+  const std::string source = o.config.empty() ? "built-in default" : o.config;
+  std::string config_text = "# cofsweep case, from " + source + "\n";
+  for (const auto& s : o.overrides) config_text += "# --set " + s + "\n";
+  config_text += io::to_toml(config.parameters);
+
+  ProgressPrinter progress("case", o.quiet);
+  dem::CaseResult result;
+  try {
+    result = dem::run_shear_test(config.parameters, [&](const dem::Progress& p) { progress.update(p); });
+  } catch (const dem::CaseFailure& e) {
+    progress.finish();
+    std::cerr << "cofsweep: case failed: " << e.what() << "\n";
+    return 1;
+  }
+  progress.finish();
+
+  // Written under a temporary name and renamed: a reader never sees half a file.
+  const std::string partial = o.output + ".partial-" + std::to_string(::getpid());
+  try {
+    const io::ArchiveLayout layout = io::standard_layout();
+    io::CaseRow row;
+    row.case_id = "000000";
+    row.parameters = io::parameter_values(layout, config.parameters);
+    fill_row_scalars(row, result);
+    auto writer = io::ArchiveWriter::create(partial, config_text, layout, {row}, true);
+    writer.write_case(0, row, config.parameters, result);
+    writer.close();
+    std::filesystem::rename(partial, o.output);
+  } catch (...) {
+    std::filesystem::remove(partial);
+    throw;
+  }
+  print_case_report(std::cout, "000000", result);
+  std::cout << "written " << o.output << "\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_case_command(CLI::App& app) {
+  auto o = std::make_shared<CaseOptions>();
+  CLI::App* c = app.add_subcommand(
+      "case",
+      "Run one DEM shear test (fill and settle, consolidate with the servo lid, shear) and write it as a\n"
+      "one-case archive. Without CONFIG the built-in default (the LIGGGHTS reference cell) runs.\n"
+      "Example: cofsweep case configs/liggghts-reference.toml --set mu=0.1 --set sigma_pre_pa=1000 -o a.h5");
+  c->add_option("config", o->config, "case config (TOML); `cofsweep params` lists the keys")->check(CLI::ExistingFile);
+  c->add_option("--set", o->overrides, "override a parameter: key=value (full key or short name such as mu)")
+      ->type_name("KEY=VALUE");
+  c->add_option("-o,--output", o->output, "archive to write")->capture_default_str();
+  c->add_flag("--force", o->force, "replace an existing output file");
+  c->add_flag("-q,--quiet", o->quiet, "no progress on stderr");
+  return [o] { return run_case(*o); };
+}
+
+}  // namespace cofsweep::app

@@ -1,0 +1,21 @@
+// The subcommands of the cofsweep command line. Each registers its options on a CLI11
+// app and returns the function that runs it (exit code: 0 ok, 1 a case failed,
+// 2 bad input).
+#pragma once
+
+#include <functional>
+
+namespace CLI {
+class App;
+}
+
+namespace cofsweep::app {
+
+using Runner = std::function<int()>;
+
+Runner add_case_command(CLI::App& app);
+Runner add_params_command(CLI::App& app);
+Runner add_summary_command(CLI::App& app);
+Runner add_export_mesh_command(CLI::App& app);
+
+}  // namespace cofsweep::app

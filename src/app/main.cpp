@@ -1,0 +1,60 @@
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+#include <map>
+
+#include "app/commands.h"
+#include "dem/shear_test.h"
+#include "io/input_error.h"
+
+#ifndef COFSWEEP_VERSION
+#define COFSWEEP_VERSION "unknown"
+#endif
+
+int main(int argc, char** argv) {
+  using namespace cofsweep;
+  CLI::App app{
+      "cofsweep: the coefficient of friction of a granular material from DEM simulations of a shear tester,\n"
+      "fitted to measured shear-test data.\n\n"
+      "  cofsweep case CONFIG.toml -o case.h5        one DEM shear test (no MPI needed)\n"
+      "  cofsweep params                            every config key with unit, default, range and help\n"
+      "  cofsweep summary archive.h5                table of the cases in an archive\n"
+      "  cofsweep export-mesh [CONFIG.toml] -o DIR  the generated cell as STL files\n",
+      "cofsweep"};
+  app.set_version_flag("--version", std::string("cofsweep ") + COFSWEEP_VERSION);
+  app.require_subcommand(1);
+  std::map<CLI::App*, app::Runner> runners;
+  for (auto add : {app::add_case_command, app::add_params_command, app::add_summary_command,
+                   app::add_export_mesh_command}) {
+    app::Runner r = add(app);
+    runners[app.get_subcommands({}).back()] = std::move(r);
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  for (auto& [sub, run] : runners) {
+    if (!sub->parsed()) continue;
+    try {
+      return run();
+    } catch (const io::InputError& e) {
+      std::cerr << "cofsweep: error: " << e.what() << "\n";
+      return 2;
+    } catch (const dem::InvalidCase& e) {  // found only when the case starts (e.g. the fill does not fit)
+      std::cerr << "cofsweep: error: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "cofsweep: error: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  return 0;
+}

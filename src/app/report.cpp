@@ -1,0 +1,52 @@
+#include "app/report.h"
+
+#include <cstdio>
+#include <iostream>
+#include <unistd.h>
+
+namespace cofsweep::app {
+
+void ProgressPrinter::update(const dem::Progress& p) {
+  if (quiet_) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (printed_ && now - last_ < std::chrono::seconds(2)) return;
+  last_ = now;
+  printed_ = true;
+  char line[200];
+  std::snprintf(line, sizeof line, "%s: %-11s %5.1f %%  t = %.4f s  sigma = %7.1f Pa  tau = %7.1f Pa", label_.c_str(),
+                p.phase, 100.0 * std::min(1.0, p.phase_fraction), p.time_s, p.sigma_pa, p.tau_pa);
+  std::cerr << line << (isatty(2) ? "\r" : "\n") << std::flush;
+}
+
+void ProgressPrinter::finish() {
+  if (!quiet_ && printed_ && isatty(2)) std::cerr << "\n";
+}
+
+void fill_row_scalars(io::CaseRow& row, const dem::CaseResult& r) {
+  row.n_particles = static_cast<std::int64_t>(r.n_particles);
+  row.steps = static_cast<std::int64_t>(r.steps);
+  row.tau_peak_pa = r.tau_peak_pa;
+  row.tau_steady_pa = r.tau_steady_pa;
+  row.sigma_steady_pa = r.sigma_steady_pa;
+  row.force_ratio_steady = r.force_ratio_steady;
+  row.wall_s = r.wall_s;
+}
+
+void print_case_report(std::ostream& out, const std::string& case_id, const dem::CaseResult& r) {
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "case %s: %llu particles, %llu steps (dt %.3g s = %.2f of the Rayleigh time), %.1f s wall\n"
+                "  tau_peak %.1f Pa  tau_steady %.1f Pa  sigma_steady %.1f Pa  tau/sigma %.4f  force ratio %.4f\n"
+                "  speed: settle %.1f  consolidate %.1f  shear %.1f ns per particle-step\n",
+                case_id.c_str(), static_cast<unsigned long long>(r.n_particles),
+                static_cast<unsigned long long>(r.steps), r.time_step_s, r.time_step_s / r.rayleigh_time_s, r.wall_s,
+                r.tau_peak_pa, r.tau_steady_pa, r.sigma_steady_pa,
+                r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0, r.force_ratio_steady,
+                r.settle_timing.ns_per_particle_step(), r.consolidation_timing.ns_per_particle_step(),
+                r.shear_timing.ns_per_particle_step());
+  out << buf;
+  if (!r.settled) out << "  note: the bed did not reach the settle energy criterion within settle.max_time_s\n";
+  if (!r.consolidated) out << "  note: sigma was not within consolidate.tolerance at consolidate.max_time_s\n";
+}
+
+}  // namespace cofsweep::app

@@ -1,0 +1,30 @@
+// Console output shared by the commands: throttled progress lines and the closing
+// report of a case (results and speed per phase).
+#pragma once
+
+#include <chrono>
+#include <ostream>
+#include <string>
+
+#include "dem/shear_test.h"
+#include "io/archive.h"
+
+namespace cofsweep::app {
+
+class ProgressPrinter {
+ public:
+  ProgressPrinter(std::string label, bool quiet) : label_(std::move(label)), quiet_(quiet) {}
+  void update(const dem::Progress& p);
+  void finish();
+
+ private:
+  std::string label_;
+  bool quiet_;
+  bool printed_ = false;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+void fill_row_scalars(io::CaseRow& row, const dem::CaseResult& r);
+void print_case_report(std::ostream& out, const std::string& case_id, const dem::CaseResult& r);
+
+}  // namespace cofsweep::app

@@ -1,0 +1,278 @@
+#include "dem/neighbour_list.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace cofsweep::dem {
+
+namespace {
+
+constexpr std::uint32_t kNoIndex = std::numeric_limits<std::uint32_t>::max();
+
+struct PairRecord {
+  std::uint64_t key;          // (min tag << 32) | max tag
+  std::uint32_t first_tag;    // tag of the particle the history is oriented from
+  ContactHistory history;
+};
+
+std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
+  return a < b ? (std::uint64_t{a} << 32 | b) : (std::uint64_t{b} << 32 | a);
+}
+
+}  // namespace
+
+std::uint32_t NeighbourList::cell_of(double x, double y, double z) const {
+  auto clamp_index = [](double v, int n) { return std::clamp(static_cast<int>(v), 0, n - 1); };
+  const int cx = clamp_index((x - origin_.x) / cell_size_m_, nx_);
+  const int cy = clamp_index((y - origin_.y) / cell_size_m_, ny_);
+  const int cz = clamp_index((z - origin_.z) / cell_size_m_, nz_);
+  return static_cast<std::uint32_t>((cz * ny_ + cy) * nx_ + cx);
+}
+
+std::size_t NeighbourList::build(Particles& particles, const std::vector<TriangleMesh>& meshes, double skin_m,
+                                 const Vec3& lo, const Vec3& hi) {
+  skin_m_ = skin_m;
+  // 1. Remember the histories by particle tag, so they survive removal and reordering.
+  std::vector<PairRecord> records;
+  for (std::uint32_t i = 0; i + 1 < pair_start.size(); ++i) {
+    for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
+      if (!pair_touching[k]) continue;
+      const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner[k]];
+      records.push_back({pair_key(ti, tj), ti, pair_history[k]});
+    }
+  }
+  std::sort(records.begin(), records.end(), [](const PairRecord& a, const PairRecord& b) { return a.key < b.key; });
+  for (auto& c : wall_contacts) c.particle = particles.tag[c.particle];  // index -> tag for now
+
+  // 2. Remove particles that left the domain (or whose state is no longer finite).
+  std::vector<char> escaped(particles.size(), 0);
+  std::size_t n_escaped = 0;
+  for (std::size_t i = 0; i < particles.size(); ++i) {
+    const double x = particles.x[i], y = particles.y[i], z = particles.z[i];
+    const bool inside = x >= lo.x && x <= hi.x && y >= lo.y && y <= hi.y && z >= lo.z && z <= hi.z;
+    if (!inside) {  // also catches NaN
+      escaped[i] = 1;
+      ++n_escaped;
+    }
+  }
+  if (n_escaped) particles.remove_if_flagged(escaped);
+
+  // 3. Grid over the particles' bounding box (not the whole domain: a sparse gas in a
+  // big box must not allocate billions of cells), at least the pair reach wide, and
+  // coarse enough that there are at most ~4 cells per particle.
+  const double reach = 2.0 * particles.max_radius() + skin_m;
+  Vec3 box_lo = hi, box_hi = lo;
+  for (std::size_t i = 0; i < particles.size(); ++i) {
+    box_lo = {std::min(box_lo.x, particles.x[i]), std::min(box_lo.y, particles.y[i]), std::min(box_lo.z, particles.z[i])};
+    box_hi = {std::max(box_hi.x, particles.x[i]), std::max(box_hi.y, particles.y[i]), std::max(box_hi.z, particles.z[i])};
+  }
+  if (particles.size() == 0) box_lo = box_hi = lo;
+  origin_ = box_lo - Vec3{reach, reach, reach};
+  const Vec3 extent = box_hi - box_lo + Vec3{2 * reach, 2 * reach, 2 * reach};
+  const double volume = extent.x * extent.y * extent.z;
+  cell_size_m_ = std::max({reach, std::cbrt(volume / (4.0 * static_cast<double>(particles.size()) + 1.0)), 1e-12});
+  auto count = [&](double e) { return std::max(1, static_cast<int>(std::floor(e / cell_size_m_))); };
+  nx_ = count(extent.x);
+  ny_ = count(extent.y);
+  nz_ = count(extent.z);
+  // Stretch the cells to fill the box exactly (each stays at least the reach wide).
+  cell_size_m_ = std::max({extent.x / nx_, extent.y / ny_, extent.z / nz_, cell_size_m_});
+  sort_particles(particles);
+
+  // 4. Pairs, with history carried over by tag.
+  build_pairs(particles);
+  for (std::uint32_t i = 0; i + 1 < pair_start.size(); ++i) {
+    for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
+      const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner[k]];
+      const std::uint64_t key = pair_key(ti, tj);
+      auto it = std::lower_bound(records.begin(), records.end(), key,
+                                 [](const PairRecord& r, std::uint64_t v) { return r.key < v; });
+      if (it != records.end() && it->key == key) {
+        ContactHistory h = it->history;
+        if (it->first_tag != ti) {  // stored from the partner's side: both vectors flip sign
+          h.tangential_m = -h.tangential_m;
+          h.rolling_nm = -h.rolling_nm;
+        }
+        pair_history[k] = h;
+        pair_touching[k] = 1;
+      }
+    }
+  }
+
+  // 5. Walls: candidate triangles per particle; wall contacts re-indexed by tag.
+  build_wall_candidates(particles, meshes);
+  std::uint32_t max_tag = 0;
+  for (std::uint32_t t : particles.tag) max_tag = std::max(max_tag, t);
+  std::vector<std::uint32_t> index_of_tag(particles.size() ? max_tag + 1 : 0, kNoIndex);
+  for (std::uint32_t i = 0; i < particles.size(); ++i) index_of_tag[particles.tag[i]] = i;
+  std::vector<WallContact> kept;
+  kept.reserve(wall_contacts.size());
+  for (auto& c : wall_contacts) {
+    if (c.particle < index_of_tag.size() && index_of_tag[c.particle] != kNoIndex) {
+      c.particle = index_of_tag[c.particle];
+      kept.push_back(c);
+    }
+  }
+  std::stable_sort(kept.begin(), kept.end(),
+                   [](const WallContact& a, const WallContact& b) { return a.particle < b.particle; });
+  wall_contacts.swap(kept);
+
+  // 6. Reference state for the staleness test.
+  x0_ = particles.x;
+  y0_ = particles.y;
+  z0_ = particles.z;
+  mesh_displacement0_.clear();
+  for (const auto& m : meshes) mesh_displacement0_.push_back(m.displacement());
+  return n_escaped;
+}
+
+void NeighbourList::sort_particles(Particles& particles) {
+  const std::size_t n = particles.size();
+  const std::size_t n_cells = static_cast<std::size_t>(nx_) * ny_ * nz_;
+  particle_cell_.resize(n);
+  cell_start_.assign(n_cells + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    particle_cell_[i] = cell_of(particles.x[i], particles.y[i], particles.z[i]);
+    ++cell_start_[particle_cell_[i] + 1];
+  }
+  for (std::size_t c = 0; c < n_cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  std::vector<std::uint32_t> order(n);
+  std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::uint32_t i = 0; i < n; ++i) order[fill[particle_cell_[i]]++] = i;
+  particles.permute(order);
+  for (std::size_t k = 0; k < n; ++k) particle_cell_[k] = cell_of(particles.x[k], particles.y[k], particles.z[k]);
+}
+
+void NeighbourList::build_pairs(const Particles& p) {
+  const std::size_t n = p.size();
+  pair_start.assign(n + 1, 0);
+  pair_partner.clear();
+  const double skin = skin_m_;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    pair_start[i] = static_cast<std::uint32_t>(pair_partner.size());
+    const std::uint32_t c = particle_cell_[i];
+    const int cx = static_cast<int>(c % nx_);
+    const int cy = static_cast<int>((c / nx_) % ny_);
+    const int cz = static_cast<int>(c / (static_cast<std::uint32_t>(nx_) * ny_));
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = cz + dz;
+      if (z < 0 || z >= nz_) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= ny_) continue;
+        // Cells along x are contiguous: one range covers x-1..x+1.
+        const int x_lo = std::max(cx - 1, 0), x_hi = std::min(cx + 1, nx_ - 1);
+        const std::uint32_t row = static_cast<std::uint32_t>((z * ny_ + y) * nx_);
+        const std::uint32_t begin = std::max(cell_start_[row + x_lo], i + 1);
+        const std::uint32_t end = cell_start_[row + x_hi + 1];
+        for (std::uint32_t j = begin; j < end; ++j) {
+          const double dx = p.x[i] - p.x[j], dyv = p.y[i] - p.y[j], dzv = p.z[i] - p.z[j];
+          const double cut = p.radius[i] + p.radius[j] + skin;
+          if (dx * dx + dyv * dyv + dzv * dzv < cut * cut) pair_partner.push_back(j);
+        }
+      }
+    }
+  }
+  pair_start[n] = static_cast<std::uint32_t>(pair_partner.size());
+  pair_history.assign(pair_partner.size(), ContactHistory{});
+  pair_touching.assign(pair_partner.size(), 0);
+}
+
+void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<TriangleMesh>& meshes) {
+  triangles.clear();
+  mesh_key_offset.clear();
+  std::uint32_t key_offset = 0;
+  for (std::uint32_t m = 0; m < meshes.size(); ++m) {
+    const auto& mesh = meshes[m];
+    mesh_key_offset.push_back(key_offset);
+    key_offset += mesh.key_count();
+    for (std::uint32_t t = 0; t < mesh.triangle_count(); ++t) {
+      const auto& idx = mesh.triangle(t);
+      triangles.push_back({mesh.vertex(idx[0]), mesh.vertex(idx[1]), mesh.vertex(idx[2]), mesh.triangle_normal(t), m, t});
+    }
+  }
+  // Bin triangles into every cell their inflated bounding box touches.
+  const double wall_reach = p.max_radius() + skin_m_;
+  const std::size_t n_cells = static_cast<std::size_t>(nx_) * ny_ * nz_;
+  // Cell range of [v_lo, v_hi] along one axis; false if it misses the grid.
+  auto range = [&](double v_lo, double v_hi, double o, int n, int& a, int& b) {
+    const double fa = std::floor((v_lo - o) / cell_size_m_), fb = std::floor((v_hi - o) / cell_size_m_);
+    if (fb < 0 || fa > n - 1) return false;
+    a = static_cast<int>(std::max(fa, 0.0));
+    b = static_cast<int>(std::min(fb, static_cast<double>(n - 1)));
+    return true;
+  };
+  std::vector<std::uint32_t> bin_start(n_cells + 1, 0);
+  std::vector<std::uint32_t> bins;
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<std::uint32_t> fill;
+    if (pass == 1) {
+      for (std::size_t c = 0; c < n_cells; ++c) bin_start[c + 1] += bin_start[c];
+      bins.resize(bin_start[n_cells]);
+      fill.assign(bin_start.begin(), bin_start.end() - 1);
+    }
+    for (std::uint32_t t = 0; t < triangles.size(); ++t) {
+      const auto& tri = triangles[t];
+      const Vec3 d = meshes[tri.mesh].displacement();
+      const Vec3 a = tri.a + d, b = tri.b + d, c = tri.c + d;
+      int x0, x1, y0, y1, z0, z1;
+      if (!range(std::min({a.x, b.x, c.x}) - wall_reach, std::max({a.x, b.x, c.x}) + wall_reach, origin_.x, nx_, x0, x1) ||
+          !range(std::min({a.y, b.y, c.y}) - wall_reach, std::max({a.y, b.y, c.y}) + wall_reach, origin_.y, ny_, y0, y1) ||
+          !range(std::min({a.z, b.z, c.z}) - wall_reach, std::max({a.z, b.z, c.z}) + wall_reach, origin_.z, nz_, z0, z1)) {
+        continue;
+      }
+      for (int z = z0; z <= z1; ++z)
+        for (int y = y0; y <= y1; ++y)
+          for (int x = x0; x <= x1; ++x) {
+            const std::size_t cell = (static_cast<std::size_t>(z) * ny_ + y) * nx_ + x;
+            if (pass == 0) ++bin_start[cell + 1];
+            else bins[fill[cell]++] = t;
+          }
+    }
+  }
+  wall_start.assign(p.size() + 1, 0);
+  wall_candidate.clear();
+  for (std::uint32_t i = 0; i < p.size(); ++i) {
+    wall_start[i] = static_cast<std::uint32_t>(wall_candidate.size());
+    const std::uint32_t c = particle_cell_[i];
+    const double r_cut = p.radius[i] + skin_m_;
+    for (std::uint32_t k = bin_start[c]; k < bin_start[c + 1]; ++k) {
+      const auto& tri = triangles[bins[k]];
+      const Vec3 pos = p.position(i) - meshes[tri.mesh].displacement();
+      const double plane_distance = dot(pos - tri.a, tri.normal);
+      if (std::abs(plane_distance) >= r_cut) continue;
+      const TrianglePoint tp = closest_point_on_triangle(pos, tri.a, tri.b, tri.c);
+      if (norm2(pos - tp.point) < r_cut * r_cut) wall_candidate.push_back(bins[k]);
+    }
+  }
+  wall_start[p.size()] = static_cast<std::uint32_t>(wall_candidate.size());
+}
+
+bool NeighbourList::stale(const Particles& p, const std::vector<TriangleMesh>& meshes) const {
+  if (x0_.size() != p.size() || mesh_displacement0_.size() != meshes.size()) return true;
+  const double limit2 = 0.25 * skin_m_ * skin_m_;
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    if (norm2(meshes[m].displacement() - mesh_displacement0_[m]) > limit2) return true;
+  }
+  const std::size_t n = p.size();
+  const double* x = p.x.data();
+  const double* y = p.y.data();
+  const double* z = p.z.data();
+  double max2 = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = x[i] - x0_[i], dy = y[i] - y0_[i], dz = z[i] - z0_[i];
+    max2 = std::max(max2, dx * dx + dy * dy + dz * dz);
+  }
+  return !(max2 <= limit2);  // NaN positions count as stale
+}
+
+std::size_t NeighbourList::memory_bytes() const {
+  return pair_start.capacity() * 4 + pair_partner.capacity() * 4 + pair_history.capacity() * sizeof(ContactHistory) +
+         pair_touching.capacity() + wall_start.capacity() * 4 + wall_candidate.capacity() * 4 +
+         triangles.capacity() * sizeof(WallTriangle) + (wall_contacts.capacity() + wall_contacts_next.capacity()) * sizeof(WallContact) +
+         cell_start_.capacity() * 4 + particle_cell_.capacity() * 4 + (x0_.capacity() + y0_.capacity() + z0_.capacity()) * 8;
+}
+
+}  // namespace cofsweep::dem

@@ -1,0 +1,80 @@
+// Neighbour search: a cell grid, a half Verlet list of particle pairs with the contact
+// history stored alongside, per-particle lists of candidate wall triangles, and the
+// wall contacts with their history.
+//
+// A build reorders the particles in cell order (better cache use in the force loop)
+// and carries every contact history across the reorder by particle tag. Lists hold
+// everything within the skin, so they stay valid until a particle or a mesh has moved
+// skin/2 since the build.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "dem/contact_model.h"
+#include "dem/mesh.h"
+#include "dem/particles.h"
+
+namespace cofsweep::dem {
+
+struct WallTriangle {
+  Vec3 a, b, c;  // mesh frame
+  Vec3 normal;
+  std::uint32_t mesh = 0;
+  std::uint32_t local = 0;  // triangle index within its mesh
+};
+
+struct WallContact {
+  std::uint32_t particle = 0;
+  std::uint32_t key = 0;  // mesh key offset + TriangleMesh::feature_key
+  std::uint32_t mesh = 0;
+  Vec3 point;  // contact point in the mesh frame
+  ContactHistory history;
+};
+
+class NeighbourList {
+ public:
+  // Removes particles outside [lo, hi] (returns how many), reorders the rest in cell
+  // order and rebuilds pair and wall lists, keeping all contact histories.
+  std::size_t build(Particles& particles, const std::vector<TriangleMesh>& meshes, double skin_m,
+                    const Vec3& lo, const Vec3& hi);
+
+  // True if a particle or a mesh moved more than skin/2 since the last build.
+  [[nodiscard]] bool stale(const Particles& particles, const std::vector<TriangleMesh>& meshes) const;
+
+  // Half list in CSR form: partners of i are partner[start[i] .. start[i+1]).
+  std::vector<std::uint32_t> pair_start;
+  std::vector<std::uint32_t> pair_partner;
+  std::vector<ContactHistory> pair_history;
+  std::vector<std::uint8_t> pair_touching;
+
+  // Candidate triangles of particle i: wall_candidate[wall_start[i] .. wall_start[i+1]).
+  std::vector<std::uint32_t> wall_start;
+  std::vector<std::uint32_t> wall_candidate;
+  std::vector<WallTriangle> triangles;
+  std::vector<std::uint32_t> mesh_key_offset;
+
+  // Wall contacts of the last force evaluation, sorted by particle; the force loop
+  // writes the next set into wall_contacts_next and swaps.
+  std::vector<WallContact> wall_contacts;
+  std::vector<WallContact> wall_contacts_next;
+
+  [[nodiscard]] std::size_t memory_bytes() const;
+
+ private:
+  void sort_particles(Particles& particles);
+  void build_pairs(const Particles& particles);
+  void build_wall_candidates(const Particles& particles, const std::vector<TriangleMesh>& meshes);
+  [[nodiscard]] std::uint32_t cell_of(double x, double y, double z) const;
+
+  double skin_m_ = 0;
+  double cell_size_m_ = 0;
+  Vec3 origin_;
+  int nx_ = 0, ny_ = 0, nz_ = 0;
+  std::vector<std::uint32_t> cell_start_;  // particles of cell c: [cell_start_[c], cell_start_[c+1])
+  std::vector<std::uint32_t> particle_cell_;
+  std::vector<double> x0_, y0_, z0_;  // positions at the last build
+  std::vector<Vec3> mesh_displacement0_;
+};
+
+}  // namespace cofsweep::dem

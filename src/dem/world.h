@@ -1,0 +1,95 @@
+// The DEM world: particles, mesh walls, neighbour lists and the velocity-Verlet loop.
+//
+//   World w(settings);            // materials, contact model, time step, domain
+//   w.add_mesh(mesh);             // walls (kinematic: velocity set by the caller)
+//   w.particles().add(...);       // spheres
+//   w.step();                     // half kick, drift, forces, half kick
+//   w.mesh(k).force_n;            // load the particles put on wall k
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "dem/contact_model.h"
+#include "dem/mesh.h"
+#include "dem/neighbour_list.h"
+#include "dem/particles.h"
+
+namespace cofsweep::dem {
+
+struct WorldSettings {
+  double time_step_s = 2e-6;
+  Vec3 gravity_m_s2{0.0, 0.0, -9.81};
+  double skin_m = 1.5e-4;  // Verlet skin; lists are rebuilt when anything moved skin/2
+  RollingModel rolling = RollingModel::Epsd2;
+  CohesionModel cohesion = CohesionModel::None;
+  PairConstants particle_particle;
+  PairConstants particle_wall;
+  // Particles that leave this box are removed (and counted): a sheared cell loses
+  // the odd grain over a flange edge, a broken run loses many.
+  Vec3 domain_lo{-1, -1, -1};
+  Vec3 domain_hi{1, 1, 1};
+};
+
+struct StepStatistics {
+  std::uint64_t neighbour_builds = 0;
+  std::uint64_t pair_contacts = 0;  // in the last force evaluation
+  std::uint64_t wall_contacts = 0;
+  double max_overlap_m = 0;         // largest overlap in the last force evaluation
+  std::uint64_t escaped_particles = 0;
+};
+
+class World {
+ public:
+  explicit World(const WorldSettings& settings);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  Particles& particles() { return particles_; }
+  [[nodiscard]] const Particles& particles() const { return particles_; }
+  std::size_t add_mesh(TriangleMesh mesh);
+  TriangleMesh& mesh(std::size_t k) { return meshes_[k]; }
+  [[nodiscard]] const TriangleMesh& mesh(std::size_t k) const { return meshes_[k]; }
+  [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
+  [[nodiscard]] const WorldSettings& settings() const { return settings_; }
+  void set_time_step(double dt_s) { settings_.time_step_s = dt_s; }
+
+  // One step of velocity Verlet (translation and rotation), meshes moved with their
+  // velocities. The first call builds the neighbour lists.
+  void step();
+  void run(std::uint64_t steps) {
+    for (std::uint64_t s = 0; s < steps; ++s) step();
+  }
+
+  [[nodiscard]] double time_s() const { return time_s_; }
+  [[nodiscard]] std::uint64_t step_count() const { return steps_; }
+  [[nodiscard]] const StepStatistics& statistics() const { return stats_; }
+
+  // Forces for the current positions and velocities, without moving anything
+  // (also called by step()). Tests use it to read contact forces directly.
+  void compute_forces();
+  // Marks the neighbour lists stale (after particles were added or moved by hand).
+  void invalidate_neighbours() { neighbours_valid_ = false; }
+  // Contact history of the wall contacts of particle index i (tests, diagnostics).
+  [[nodiscard]] std::size_t wall_contact_count() const;
+
+ private:
+  template <class Model>
+  void compute_contact_forces();
+  void rebuild_neighbours();
+  void remove_escaped();
+  [[nodiscard]] bool needs_rebuild() const;
+
+  WorldSettings settings_;
+  Particles particles_;
+  std::vector<TriangleMesh> meshes_;
+  std::unique_ptr<NeighbourList> neighbours_;
+  bool neighbours_valid_ = false;
+  double time_s_ = 0;
+  std::uint64_t steps_ = 0;
+  StepStatistics stats_;
+};
+
+}  // namespace cofsweep::dem

@@ -1,0 +1,30 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(COFSWEEP_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+# One executable per module keeps failures easy to place; gtest_discover_tests makes
+# every TEST a ctest entry, so `ctest -R Hertz` runs just those.
+function(cofsweep_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE COFSWEEP_TEST_DATA_DIR="${COFSWEEP_TEST_DATA_DIR}"
+                                             COFSWEEP_BINARY="$<TARGET_FILE:cofsweep>")
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+endfunction()
+
+cofsweep_test(test_dem
+  SOURCES dem/test_contact.cpp dem/test_mesh.cpp dem/test_motion.cpp dem/test_neighbours.cpp
+  LIBS cofsweep_dem LABELS unit)
+cofsweep_test(test_servo SOURCES servo/test_pid.cpp LIBS cofsweep_servo LABELS unit)
+cofsweep_test(test_io
+  SOURCES io/test_stl.cpp io/test_measured_csv.cpp io/test_config.cpp io/test_archive.cpp
+  LIBS cofsweep_io cofsweep_shear LABELS unit)
+cofsweep_test(test_shear SOURCES dem/test_shear_test.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
+cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_io LABELS integration TIMEOUT 900)
+add_dependencies(test_cli cofsweep)

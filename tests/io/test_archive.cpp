@@ -1,0 +1,163 @@
+// The archive contract of FORMATS.md section 2: written, read back, refused when it is
+// not ours, another version or truncated.
+#include <gtest/gtest.h>
+
+#include <hdf5.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "io/archive.h"
+#include "io/input_error.h"
+
+namespace cofsweep::io {
+namespace {
+
+std::filesystem::path temp_path(const std::string& name) {
+  return std::filesystem::temp_directory_path() / ("cofsweep_archive_" + name + ".h5");
+}
+
+dem::CaseResult fake_result(int n) {
+  dem::CaseResult r;
+  for (dem::PhaseSeries* s : {&r.settle, &r.consolidation, &r.shear}) {
+    for (int k = 0; k < n; ++k) {
+      s->time_s.push_back(1e-3 * k);
+      s->displacement_m.push_back(1e-5 * k);
+      s->shear_force_n.push_back(0.1 + k);
+      s->shear_stress_pa.push_back(1000.0 + k);
+      s->contact_area_m2.push_back(7.8e-5);
+      s->normal_force_n.push_back(0.15);
+      s->normal_stress_pa.push_back(2000.0);
+      s->lid_position_m.push_back(0.005);
+      s->kinetic_energy_j.push_back(1e-7);
+      s->particle_count.push_back(3342);
+    }
+  }
+  r.n_particles = 3342;
+  r.steps = 1234;
+  return r;
+}
+
+std::string string_attribute(hid_t object, const char* name) {
+  hid_t attr = H5Aopen(object, name, H5P_DEFAULT);
+  hid_t type = H5Aget_type(attr);
+  char* value = nullptr;
+  H5Aread(attr, type, &value);
+  std::string s = value;
+  H5free_memory(value);
+  H5Tclose(type);
+  H5Aclose(attr);
+  return s;
+}
+
+TEST(Archive, WrittenCaseReadsBackWithUnitsAndAttributes) {
+  const auto path = temp_path("roundtrip");
+  std::filesystem::remove(path);
+  const ArchiveLayout layout = standard_layout({"contact.restitution"});
+  ASSERT_EQ(layout.parameter_columns.back(), "e");
+  dem::CaseParameters p;
+  p.particle_particle.sliding_friction = 0.25;
+  std::vector<CaseRow> rows(2);
+  rows[0].case_id = "000000";
+  rows[1].case_id = "000001";
+  for (auto& r : rows) r.parameters = parameter_values(layout, p);
+  {
+    auto writer = ArchiveWriter::create(path.string(), "[contact]\nsliding_friction = 0.25\n", layout, rows);
+    CaseRow done = rows[1];
+    done.n_particles = 3342;
+    done.tau_steady_pa = 1234.5;
+    writer.write_case(1, done, p, fake_result(50));
+    CaseRow failed = rows[0];
+    failed.status = CaseStatus::Failed;
+    failed.message = "diverged";
+    writer.write_row(0, failed);
+  }
+  const ArchiveReader reader(path.string());
+  EXPECT_EQ(reader.config_text(), "[contact]\nsliding_friction = 0.25\n");
+  ASSERT_EQ(reader.rows().size(), 2u);
+  EXPECT_EQ(reader.rows()[0].status, CaseStatus::Failed);
+  EXPECT_EQ(reader.rows()[0].message, "diverged");
+  EXPECT_EQ(reader.rows()[1].status, CaseStatus::Done);
+  EXPECT_EQ(reader.rows()[1].tau_steady_pa, 1234.5);
+  EXPECT_EQ(reader.rows()[1].parameters[0], 0.25);  // mu is the first column
+  EXPECT_EQ(reader.layout().parameter_columns, layout.parameter_columns);
+  const SeriesData shear = reader.read_series("000001");
+  ASSERT_NE(shear.find("shear_stress_pa"), nullptr);
+  EXPECT_EQ(shear.find("shear_stress_pa")->size(), 50u);
+  EXPECT_EQ((*shear.find("shear_stress_pa"))[3], 1003.0);
+  EXPECT_EQ(reader.read_series("000001", "consolidation").find("time_s")->size(), 50u);
+  EXPECT_THROW(reader.read_series("000000"), InputError) << "a failed case has no data";
+
+  // Plain HDF5 view: units on every dataset, parameters as attributes.
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  EXPECT_EQ(string_attribute(file, "format"), "cofsweep-archive");
+  hid_t dataset = H5Dopen2(file, "/case/000001/normal_stress_pa", H5P_DEFAULT);
+  EXPECT_EQ(string_attribute(dataset, "unit"), "Pa");
+  H5Dclose(dataset);
+  hid_t group = H5Gopen2(file, "/case/000001", H5P_DEFAULT);
+  double mu = 0;
+  hid_t attr = H5Aopen(group, "contact.sliding_friction", H5P_DEFAULT);
+  H5Aread(attr, H5T_NATIVE_DOUBLE, &mu);
+  EXPECT_EQ(mu, 0.25);
+  H5Aclose(attr);
+  H5Gclose(group);
+  H5Fclose(file);
+  std::filesystem::remove(path);
+}
+
+TEST(Archive, ExistingFileIsNotOverwrittenWithoutForce) {
+  const auto path = temp_path("exists");
+  std::ofstream(path) << "precious";
+  EXPECT_THROW(ArchiveWriter::create(path.string(), "", standard_layout(), {}), InputError);
+  std::ifstream in(path);
+  std::string content;
+  in >> content;
+  EXPECT_EQ(content, "precious");
+  std::filesystem::remove(path);
+}
+
+TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
+  const auto text = temp_path("text");
+  std::ofstream(text) << "not hdf5 at all\n";
+  EXPECT_THROW(ArchiveReader r(text.string()), InputError);
+
+  const auto foreign = temp_path("foreign");
+  hid_t f = H5Fcreate(foreign.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  H5Fclose(f);
+  try {
+    ArchiveReader r(foreign.string());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a cofsweep archive"), std::string::npos);
+  }
+
+  const auto versioned = temp_path("versioned");
+  { auto w = ArchiveWriter::create(versioned.string(), "", standard_layout(), {}, true); }
+  f = H5Fopen(versioned.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);
+  const long long two = 2;
+  H5Awrite(attr, H5T_NATIVE_LLONG, &two);
+  H5Aclose(attr);
+  H5Fclose(f);
+  try {
+    ArchiveReader r(versioned.string());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("version 2 is not supported"), std::string::npos) << e.what();
+  }
+
+  const auto truncated = temp_path("truncated");
+  {
+    CaseRow row;
+    row.case_id = "000000";
+    auto w = ArchiveWriter::create(truncated.string(), "", standard_layout(), {row}, true);
+    w.write_case(0, row, dem::CaseParameters{}, fake_result(2000));
+  }
+  std::filesystem::resize_file(truncated, std::filesystem::file_size(truncated) / 2);
+  EXPECT_THROW(ArchiveReader r(truncated.string()), InputError);
+  for (const auto& p : {text, foreign, versioned, truncated}) std::filesystem::remove(p);
+}
+
+}  // namespace
+}  // namespace cofsweep::io
