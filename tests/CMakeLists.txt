@@ -28,3 +28,8 @@ cofsweep_test(test_io
 cofsweep_test(test_shear SOURCES dem/test_shear_test.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_io LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)
+
+# Against LIGGGHTS 3.8 on the reference cell: ~20 full reference cases, a few minutes.
+cofsweep_test(test_validation SOURCES validation/test_liggghts.cpp LIBS cofsweep_io cofsweep_shear
+              LABELS validation TIMEOUT 2400)
+target_compile_definitions(test_validation PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")

@@ -51,7 +51,7 @@ int run_case(const CaseOptions& o) {
   try {
     const io::ArchiveLayout layout = io::standard_layout();
     io::CaseRow row;
-    row.case_id = "000000";
+    row.case_id = io::case_id(0);
     row.parameters = io::parameter_values(layout, config.parameters);
     fill_row_scalars(row, result);
     auto writer = io::ArchiveWriter::create(partial, config_text, layout, {row}, true);
@@ -62,7 +62,7 @@ int run_case(const CaseOptions& o) {
     std::filesystem::remove(partial);
     throw;
   }
-  print_case_report(std::cout, "000000", result);
+  print_case_report(std::cout, io::case_id(0), result);
   std::cout << "written " << o.output << "\n";
   return 0;
 }

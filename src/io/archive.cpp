@@ -263,6 +263,11 @@ void write_parameter_attributes(hid_t group, const dem::CaseParameters& p) {
 
 }  // namespace
 
+std::string case_id(std::size_t index) {
+  std::string digits = std::to_string(index);
+  return digits.size() < 6 ? std::string(6 - digits.size(), '0') + digits : digits;
+}
+
 const char* status_name(CaseStatus s) {
   switch (s) {
     case CaseStatus::Pending: return "pending";

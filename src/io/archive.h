@@ -23,6 +23,9 @@ inline constexpr const char* kArchiveFormat = "cofsweep-archive";
 inline constexpr int kArchiveFormatVersion = 1;
 
 enum class CaseStatus { Pending, Running, Done, Failed };
+
+// The id of case number `index` of a sweep: zero-padded, "000042".
+std::string case_id(std::size_t index);
 const char* status_name(CaseStatus s);
 CaseStatus parse_status(const std::string& s);
 

@@ -1,0 +1,236 @@
+// Validation against LIGGGHTS 3.8 on the reference cell (configs/liggghts-reference.toml
+// = ../shared/reference/liggghts): steady tau/sigma over the second half of the shear,
+// averaged over seeds, compared with the LIGGGHTS runs in tests/data/liggghts.
+//
+// Quantities: the force ratio F_shear / F_normal (means over the second half; this is
+// what the issue's LIGGGHTS numbers 0.591 and 0.564 are) and tau/sigma with the
+// circle-overlap area correction (both codes' data post-processed the same way).
+// Tolerances:
+//   mu = 0.2, v = 0.1 m/s: our seed mean within 5 % of the mean of LIGGGHTS' two seeds
+//     of the issue (0.591, 0.564);
+//   other mu and v: the difference of the seed means within the combined seed scatter,
+//     2 sqrt(s_ours^2/n_ours + s_liggghts^2/n_liggghts) (two standard errors; s is the
+//     single-run scatter pooled over the mu values of one speed);
+//   curve shape: seed-mean tau/sigma in 0.5 mm displacement bins after the first
+//     0.5 mm (the rise depends on the initial packing), each within 10 % of LIGGGHTS'.
+// Every run is written to validation-*.h5 in the build folder; docs/validation.md is
+// made from those archives (bench/validation_report.sh).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <future>
+#include <map>
+#include <numbers>
+#include <numeric>
+
+#include "dem/shear_cell.h"
+#include "io/archive.h"
+#include "io/config.h"
+#include "io/measured_csv.h"
+#include "io/schema.h"
+
+namespace cofsweep {
+namespace {
+
+constexpr double kRadius = 0.005;
+constexpr int kBins = 6;
+
+struct Metrics {
+  double force_ratio = 0;
+  double tau_over_sigma = 0;
+  std::array<double, kBins> bins{};  // tau/sigma per 0.5 mm of displacement
+};
+
+Metrics metrics_of(const std::vector<double>& displacement, const std::vector<double>& tau,
+                   const std::vector<double>& sigma) {
+  Metrics m;
+  const double half = 0.5 * displacement.back();
+  double f_shear = 0, f_normal = 0, t = 0, s = 0;
+  std::array<double, kBins> bt{}, bs{};
+  for (std::size_t k = 0; k < displacement.size(); ++k) {
+    const int bin = std::min(kBins - 1, static_cast<int>(displacement[k] / 5e-4));
+    bt[bin] += tau[k];
+    bs[bin] += sigma[k];
+    if (displacement[k] < half) continue;
+    f_shear += tau[k] * dem::sheared_area_m2(kRadius, displacement[k]);
+    f_normal += sigma[k] * std::numbers::pi * kRadius * kRadius;
+    t += tau[k];
+    s += sigma[k];
+  }
+  m.force_ratio = f_shear / f_normal;
+  m.tau_over_sigma = t / s;
+  for (int b = 0; b < kBins; ++b) m.bins[b] = bt[b] / bs[b];
+  return m;
+}
+
+Metrics liggghts(const std::string& file) {
+  const auto data = io::read_measured_csv(std::string(COFSWEEP_TEST_DATA_DIR) + "/liggghts/" + file);
+  std::vector<double> d, tau, sigma;
+  for (const auto& s : data.tests.at(0).samples) {
+    d.push_back(s.displacement_m);
+    tau.push_back(s.shear_stress_pa);
+    sigma.push_back(s.normal_stress_pa);
+  }
+  return metrics_of(d, tau, sigma);
+}
+
+struct OurRuns {
+  std::vector<Metrics> runs;
+};
+
+// Runs the reference config for the given seeds (two at a time: the machine has two
+// cores) and writes them to an archive.
+OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
+  std::vector<std::future<std::pair<dem::CaseParameters, dem::CaseResult>>> futures;
+  std::vector<std::pair<dem::CaseParameters, dem::CaseResult>> results;
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    futures.push_back(std::async(std::launch::async, [=] {
+      const auto config = io::load_case_config(std::string(COFSWEEP_CONFIG_DIR) + "/liggghts-reference.toml",
+                                               {"mu=" + std::to_string(mu), "v_ring_m_s=" + std::to_string(v_ring),
+                                                "seed=" + std::to_string(seeds[k])});
+      return std::pair{config.parameters, dem::run_shear_test(config.parameters)};
+    }));
+    if (futures.size() == 2 || k + 1 == seeds.size()) {
+      for (auto& f : futures) results.push_back(f.get());
+      futures.clear();
+    }
+  }
+  char name[96];
+  std::snprintf(name, sizeof name, "validation-v%.1f-mu%.1f.h5", v_ring, mu);
+  const io::ArchiveLayout layout = io::standard_layout();
+  std::vector<io::CaseRow> rows(results.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    rows[k].case_id = io::case_id(k);
+    rows[k].parameters = io::parameter_values(layout, results[k].first);
+  }
+  auto writer = io::ArchiveWriter::create(name, io::to_toml(results[0].first), layout, rows, true);
+  OurRuns out;
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    const auto& r = results[k].second;
+    io::CaseRow row = rows[k];
+    row.n_particles = static_cast<std::int64_t>(r.n_particles);
+    row.steps = static_cast<std::int64_t>(r.steps);
+    row.tau_peak_pa = r.tau_peak_pa;
+    row.tau_steady_pa = r.tau_steady_pa;
+    row.sigma_steady_pa = r.sigma_steady_pa;
+    row.force_ratio_steady = r.force_ratio_steady;
+    row.wall_s = r.wall_s;
+    writer.write_case(k, row, results[k].first, r);
+    out.runs.push_back(metrics_of(r.shear.displacement_m, r.shear.shear_stress_pa, r.shear.normal_stress_pa));
+    std::printf("ours  mu %.1f v %.1f seed %d: force ratio %.4f  tau/sigma %.4f  (%llu particles, %.1f s)\n", mu, v_ring,
+                seeds[k], out.runs.back().force_ratio, out.runs.back().tau_over_sigma,
+                static_cast<unsigned long long>(r.n_particles), r.wall_s);
+  }
+  return out;
+}
+
+double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
+
+double sample_variance(const std::vector<double>& v) {
+  const double m = mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return s / (v.size() - 1);
+}
+
+template <class F>
+std::vector<double> pick(const std::vector<Metrics>& runs, F f) {
+  std::vector<double> out;
+  for (const auto& r : runs) out.push_back(f(r));
+  return out;
+}
+
+// Pooled single-run scatter of the force ratio of LIGGGHTS at v = 0.1 m/s, over mu.
+double liggghts_scatter(const std::map<double, std::vector<Metrics>>& by_mu) {
+  double ss = 0;
+  int dof = 0;
+  for (const auto& [mu, runs] : by_mu) {
+    if (runs.size() < 2) continue;
+    const auto v = pick(runs, [](const Metrics& m) { return m.force_ratio; });
+    ss += sample_variance(v) * (v.size() - 1);
+    dof += static_cast<int>(v.size()) - 1;
+  }
+  return std::sqrt(ss / dof);
+}
+
+std::map<double, std::vector<Metrics>> liggghts_runs_v01() {
+  return {{0.1, {liggghts("ref-v0.1-sigma2000-mu0.1.csv"), liggghts("run-v0.1-sigma2000-mu0.1-seed32452867.csv")}},
+          {0.2,
+           {liggghts("run-v0.1-sigma2000-mu0.2-seed49979687.csv"), liggghts("ref-v0.1-sigma2000-mu0.2-seed2.csv"),
+            liggghts("run-v0.1-sigma2000-mu0.2-seed32452867.csv"), liggghts("run-v0.1-sigma2000-mu0.2-seed15485867.csv"),
+            liggghts("run-v0.1-sigma2000-mu0.2-seed86028121.csv")}},
+          {0.3, {liggghts("ref-v0.1-sigma2000-mu0.3.csv"), liggghts("run-v0.1-sigma2000-mu0.3-seed32452867.csv")}}};
+}
+
+TEST(LiggghtsReference, TheIssuesNumbersAreTheForceRatioOfTheseFiles) {
+  // The two LIGGGHTS seeds quoted in the issue, recomputed from the stored series.
+  EXPECT_NEAR(liggghts("run-v0.1-sigma2000-mu0.2-seed49979687.csv").force_ratio, 0.591, 0.0015);
+  EXPECT_NEAR(liggghts("ref-v0.1-sigma2000-mu0.2-seed2.csv").force_ratio, 0.564, 0.0015);
+}
+
+// Compares the seed means; prints everything the report needs.
+void compare(double mu, double v_ring, const std::vector<Metrics>& reference, const OurRuns& our, double tolerance,
+             const char* rule) {
+  const auto ours_f = pick(our.runs, [](const Metrics& m) { return m.force_ratio; });
+  const auto ref_f = pick(reference, [](const Metrics& m) { return m.force_ratio; });
+  const auto ours_t = pick(our.runs, [](const Metrics& m) { return m.tau_over_sigma; });
+  const auto ref_t = pick(reference, [](const Metrics& m) { return m.tau_over_sigma; });
+  std::printf("mu %.1f v %.1f: force ratio ours %.4f (%zu seeds) LIGGGHTS %.4f (%zu seeds), difference %+.4f, "
+              "tolerance %.4f (%s)\n",
+              mu, v_ring, mean(ours_f), ours_f.size(), mean(ref_f), ref_f.size(), mean(ours_f) - mean(ref_f), tolerance,
+              rule);
+  std::printf("mu %.1f v %.1f: tau/sigma   ours %.4f LIGGGHTS %.4f\n", mu, v_ring, mean(ours_t), mean(ref_t));
+  EXPECT_NEAR(mean(ours_f), mean(ref_f), tolerance) << "force ratio, mu " << mu << " v " << v_ring;
+  // The area-corrected ratio scales both by nearly the same factor: same tolerance, relative.
+  EXPECT_NEAR(mean(ours_t), mean(ref_t), tolerance * mean(ref_t) / mean(ref_f)) << "tau/sigma, mu " << mu;
+  for (int b = 1; b < kBins; ++b) {
+    const auto ob = pick(our.runs, [&](const Metrics& m) { return m.bins[b]; });
+    const auto rb = pick(reference, [&](const Metrics& m) { return m.bins[b]; });
+    std::printf("  bin %.1f-%.1f mm: ours %.4f LIGGGHTS %.4f\n", 0.5 * b, 0.5 * (b + 1), mean(ob), mean(rb));
+    EXPECT_NEAR(mean(ob), mean(rb), 0.1 * mean(rb)) << "curve shape, bin " << b << ", mu " << mu << " v " << v_ring;
+  }
+}
+
+class Validation : public ::testing::Test {
+ protected:
+  static double scatter_ours(const OurRuns& r) {
+    return std::sqrt(sample_variance(pick(r.runs, [](const Metrics& m) { return m.force_ratio; })));
+  }
+};
+
+TEST_F(Validation, Mu02WithinFivePercentOfLiggghts) {
+  const OurRuns our = ours(0.2, 0.1, {1, 2, 3, 4});
+  const double reference = 0.5 * (0.591 + 0.564);
+  const auto ref_runs = liggghts_runs_v01().at(0.2);
+  compare(0.2, 0.1, {ref_runs[0], ref_runs[1]}, our, 0.05 * reference, "5 % of the issue's mean");
+}
+
+TEST_F(Validation, Mu01AndMu03WithinTheCombinedSeedScatter) {
+  const auto reference = liggghts_runs_v01();
+  const double s_ref = liggghts_scatter(reference);
+  for (double mu : {0.1, 0.3}) {
+    const OurRuns our = ours(mu, 0.1, {1, 2, 3});
+    const auto& ref = reference.at(mu);
+    const double s_ours = std::max(scatter_ours(our), s_ref);
+    const double tol = 2 * std::sqrt(s_ours * s_ours / our.runs.size() + s_ref * s_ref / ref.size());
+    compare(mu, 0.1, ref, our, tol, "combined seed scatter");
+  }
+}
+
+TEST_F(Validation, FastRingWithinTheCombinedSeedScatter) {
+  const double s_ref = liggghts_scatter(liggghts_runs_v01());
+  const std::map<double, std::vector<Metrics>> reference = {
+      {0.1, {liggghts("ref-v0.7-sigma2000-mu0.1.csv")}},
+      {0.2, {liggghts("ref-v0.7-sigma2000-mu0.2.csv"), liggghts("run-v0.7-sigma2000-mu0.2-seed32452867.csv")}},
+      {0.3, {liggghts("ref-v0.7-sigma2000-mu0.3.csv")}}};
+  for (const auto& [mu, ref] : reference) {
+    const OurRuns our = ours(mu, 0.7, {1, 2, 3});
+    const double s_ours = std::max(scatter_ours(our), s_ref);
+    const double tol = 2 * std::sqrt(s_ours * s_ours / our.runs.size() + s_ref * s_ref / ref.size());
+    compare(mu, 0.7, ref, our, tol, "combined seed scatter");
+  }
+}
+
+}  // namespace
+}  // namespace cofsweep
