@@ -17,7 +17,10 @@ option(COFSWEEP_WERROR "treat warnings as errors" ON)
 option(COFSWEEP_BUILD_TESTS "build the test suite" ON)
 option(COFSWEEP_BUILD_BENCHMARKS "build the Google Benchmark micro-benchmarks" ON)
 
-set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+# -fno-math-errno, -fno-trapping-math: sqrt need not set errno and floating-point
+# operations may be computed speculatively, so the branch-free contact loops vectorise.
+# Nothing here reads errno or floating-point exception flags; results stay IEEE exact.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG -fno-math-errno -fno-trapping-math")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND COFSWEEP_MARCH)
   string(APPEND CMAKE_CXX_FLAGS_RELEASE " -march=${COFSWEEP_MARCH} -mtune=generic")
 endif()

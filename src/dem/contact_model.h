@@ -18,6 +18,11 @@
 
 namespace cofsweep::dem {
 
+inline double select(bool condition, double a, double b) { return condition ? a : b; }
+inline Vec3 select(bool condition, const Vec3& a, const Vec3& b) {
+  return {condition ? a.x : b.x, condition ? a.y : b.y, condition ? a.z : b.z};
+}
+
 // Per-contact memory: tangential spring xi (m) and rolling torque M (N m).
 struct ContactHistory {
   Vec3 tangential_m;
@@ -62,11 +67,11 @@ struct ContactData {
 struct HertzNormal {
   static void apply(const PairConstants& p, ContactData& c) {
     const double sqrt_rd = std::sqrt(c.radius_eff_m * c.overlap_m);
-    const double s_n = 2.0 * p.youngs_modulus_eff_pa * sqrt_rd;
     c.k_normal = (4.0 / 3.0) * p.youngs_modulus_eff_pa * sqrt_rd;
     c.k_tangential = 8.0 * p.shear_modulus_eff_pa * sqrt_rd;
-    const double gamma_n = p.damping_factor * std::sqrt(s_n * c.mass_eff_kg);
-    c.gamma_tangential = p.damping_factor * std::sqrt(c.k_tangential * c.mass_eff_kg);
+    const double damping_root = std::sqrt(sqrt_rd * c.mass_eff_kg);  // (S_n m*)^(1/2) / sqrt(2 Y*)
+    const double gamma_n = p.damping_normal * damping_root;
+    c.gamma_tangential = p.damping_tangential * damping_root;
     c.v_normal = dot(c.v_rel, c.normal);
     c.force_normal_n = c.k_normal * c.overlap_m - gamma_n * c.v_normal;
   }
@@ -111,13 +116,16 @@ struct TangentialHistory {
     xi -= n * dot(xi, n);
     Vec3 f_t = xi * (-c.k_tangential);
     const double f_max = p.sliding_friction * std::abs(c.force_normal_n);
+    // Sliding or sticking, written as selects rather than branches: the batch loop over
+    // contacts vectorises, and the choice is data-dependent (branches would mispredict).
     const double f_t2 = norm2(f_t);
-    if (f_t2 > f_max * f_max) {
-      f_t *= f_max / std::sqrt(f_t2);
-      xi = f_t * (-1.0 / c.k_tangential);
-    } else {
-      f_t -= v_tr * c.gamma_tangential;
-    }
+    const bool sliding = f_t2 > f_max * f_max;
+    const double slide_scale = f_max / std::sqrt(sliding ? f_t2 : 1.0);
+    const Vec3 f_slide = f_t * slide_scale;
+    const Vec3 f_stick = f_t - v_tr * c.gamma_tangential;
+    const Vec3 xi_slide = f_slide * (-1.0 / c.k_tangential);
+    f_t = select(sliding, f_slide, f_stick);
+    xi = select(sliding, xi_slide, xi);
     h.tangential_m = xi;
     c.force = n * (c.force_normal_n + c.force_cohesion_n) + f_t;
     const Vec3 n_x_ft = cross(n, f_t);
@@ -149,7 +157,9 @@ struct RollingEpsd2 {
     Vec3 m = h.rolling_nm + w_r * (k_r * c.dt_s);
     const double m_max = p.rolling_friction * std::abs(c.force_normal_n) * c.radius_eff_m;
     const double m2 = norm2(m);
-    if (m2 > m_max * m_max) m *= m_max / std::sqrt(m2);
+    const bool capped = m2 > m_max * m_max;
+    const double cap_scale = m_max / std::sqrt(capped ? m2 : 1.0);  // computed always: no branch
+    m *= capped ? cap_scale : 1.0;
     h.rolling_nm = m;
     c.torque_i -= m;
     c.torque_j += m;
@@ -162,8 +172,8 @@ struct RollingCdt {
   static void apply(const PairConstants& p, ContactData& c, ContactHistory&) {
     const Vec3 w_rel = rolling_relative_velocity(c);
     const double w = norm(w_rel);
-    if (w <= 0.0) return;
-    Vec3 m = w_rel * (p.rolling_friction * c.k_normal * c.overlap_m * c.radius_eff_m / w);
+    const double magnitude_per_w = p.rolling_friction * c.k_normal * c.overlap_m * c.radius_eff_m / (w > 0.0 ? w : 1.0);
+    Vec3 m = w_rel * (w > 0.0 ? magnitude_per_w : 0.0);
     m -= c.normal * dot(m, c.normal);
     c.torque_i -= m;
     c.torque_j += m;

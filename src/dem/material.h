@@ -24,6 +24,11 @@ struct PairConstants {
   double youngs_modulus_eff_pa = 0;  // Y*: 1/Y* = (1-nu_i^2)/Y_i + (1-nu_j^2)/Y_j
   double shear_modulus_eff_pa = 0;   // G*: 1/G* = 2(2-nu_i)(1+nu_i)/Y_i + 2(2-nu_j)(1+nu_j)/Y_j
   double damping_factor = 0;         // -2 sqrt(5/6) beta, beta = ln e / sqrt(ln^2 e + pi^2)
+  // gamma_n = damping_factor sqrt(S_n m*) = damping_normal sqrt(sqrt(R* d) m*), with
+  // damping_normal = damping_factor sqrt(2 Y*); likewise gamma_t with sqrt(8 G*):
+  // one square root per contact for both.
+  double damping_normal = 0;
+  double damping_tangential = 0;
   double sliding_friction = 0;
   double rolling_friction = 0;
   double cohesion_energy_density_j_m3 = 0;
@@ -39,6 +44,8 @@ inline PairConstants derive_pair_constants(const ElasticMaterial& a, const Elast
   const double log_e = std::log(pair.restitution);
   const double beta = log_e / std::sqrt(log_e * log_e + std::numbers::pi * std::numbers::pi);
   c.damping_factor = -2.0 * std::sqrt(5.0 / 6.0) * beta;
+  c.damping_normal = c.damping_factor * std::sqrt(2.0 * c.youngs_modulus_eff_pa);
+  c.damping_tangential = c.damping_factor * std::sqrt(8.0 * c.shear_modulus_eff_pa);
   c.sliding_friction = pair.sliding_friction;
   c.rolling_friction = pair.rolling_friction;
   c.cohesion_energy_density_j_m3 = pair.cohesion_energy_density_j_m3;

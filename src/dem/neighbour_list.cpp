@@ -38,7 +38,7 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   std::vector<PairRecord> records;
   for (std::uint32_t i = 0; i + 1 < pair_start.size(); ++i) {
     for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
-      if (!pair_touching[k]) continue;
+      if (pair_stamp[k] != evaluation) continue;  // not in contact at the last evaluation
       const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner[k]];
       records.push_back({pair_key(ti, tj), ti, pair_history[k]});
     }
@@ -96,7 +96,7 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
           h.rolling_nm = -h.rolling_nm;
         }
         pair_history[k] = h;
-        pair_touching[k] = 1;
+        pair_stamp[k] = evaluation;
       }
     }
   }
@@ -177,7 +177,7 @@ void NeighbourList::build_pairs(const Particles& p) {
   }
   pair_start[n] = static_cast<std::uint32_t>(pair_partner.size());
   pair_history.assign(pair_partner.size(), ContactHistory{});
-  pair_touching.assign(pair_partner.size(), 0);
+  pair_stamp.assign(pair_partner.size(), ~std::uint64_t{0});
 }
 
 void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<TriangleMesh>& meshes) {
@@ -270,7 +270,7 @@ bool NeighbourList::stale(const Particles& p, const std::vector<TriangleMesh>& m
 
 std::size_t NeighbourList::memory_bytes() const {
   return pair_start.capacity() * 4 + pair_partner.capacity() * 4 + pair_history.capacity() * sizeof(ContactHistory) +
-         pair_touching.capacity() + wall_start.capacity() * 4 + wall_candidate.capacity() * 4 +
+         pair_stamp.capacity() * 8 + wall_start.capacity() * 4 + wall_candidate.capacity() * 4 +
          triangles.capacity() * sizeof(WallTriangle) + (wall_contacts.capacity() + wall_contacts_next.capacity()) * sizeof(WallContact) +
          cell_start_.capacity() * 4 + particle_cell_.capacity() * 4 + (x0_.capacity() + y0_.capacity() + z0_.capacity()) * 8;
 }

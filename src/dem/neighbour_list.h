@@ -46,7 +46,11 @@ class NeighbourList {
   std::vector<std::uint32_t> pair_start;
   std::vector<std::uint32_t> pair_partner;
   std::vector<ContactHistory> pair_history;
-  std::vector<std::uint8_t> pair_touching;
+  // The force evaluation in which the pair last touched. A pair is a continuing contact
+  // if its stamp is the previous evaluation; otherwise its history is stale and counts
+  // as zero. (The search loop then never has to branch on separations.)
+  std::vector<std::uint64_t> pair_stamp;
+  std::uint64_t evaluation = 0;  // number of the force evaluation under way / last done
 
   // Candidate triangles of particle i: wall_candidate[wall_start[i] .. wall_start[i+1]).
   std::vector<std::uint32_t> wall_start;

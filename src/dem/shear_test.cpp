@@ -107,6 +107,10 @@ double mean_of(const std::vector<double>& v, std::size_t from) {
 
 }  // namespace
 
+ShearCell::ShearCell() = default;
+ShearCell::ShearCell(ShearCell&&) noexcept = default;
+ShearCell::~ShearCell() = default;
+
 std::uint64_t resolved_particle_count(const CaseParameters& p) {
   if (p.particle_count > 0) return p.particle_count;
   const double r = p.cell.radius_m();
@@ -160,13 +164,9 @@ void validate(const CaseParameters& p) {
   }
 }
 
-CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress) {
-  validate(p);
-  const auto start = Clock::now();
+ShearCell build_shear_cell(const CaseParameters& p) {
   const double dp = p.particle_diameter_m;
-  const double r_cell = p.cell.radius_m();
   const double dt = p.time_step_s;
-
   WorldSettings ws;
   ws.time_step_s = dt;
   ws.gravity_m_s2 = {0.0, 0.0, -p.gravity_m_s2};
@@ -203,10 +203,13 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   ws.domain_lo = lo - Vec3{margin, margin, margin};
   ws.domain_hi = hi + Vec3{margin + p.shear_displacement_m, margin, margin};
 
-  World world(ws);
-  const std::size_t i_bottom = world.add_mesh(std::move(bottom));
-  const std::size_t i_top = world.add_mesh(std::move(top));
-  const std::size_t i_lid = world.add_mesh(std::move(lid));
+  ShearCell cell;
+  cell.world = std::make_unique<World>(ws);
+  World& world = *cell.world;
+  cell.bottom = world.add_mesh(std::move(bottom));
+  cell.top = world.add_mesh(std::move(top));
+  cell.lid = world.add_mesh(std::move(lid));
+  cell.lid_z0 = lid_z0;
 
   const std::uint64_t n_target = resolved_particle_count(p);
   CylinderRegion region = fill_region(p);
@@ -217,6 +220,22 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     throw InvalidCase(e.what());
   }
   for (const auto& s : packing) world.particles().add(s.position, s.radius_m, p.particle_density_kg_m3);
+
+  return cell;
+}
+
+CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end) {
+  validate(p);
+  const auto start = Clock::now();
+  const double dp = p.particle_diameter_m;
+  const double r_cell = p.cell.radius_m();
+  const double dt = p.time_step_s;
+
+  ShearCell cell = build_shear_cell(p);
+  World& world = *cell.world;
+  const std::size_t i_bottom = cell.bottom, i_top = cell.top, i_lid = cell.lid;
+  const double lid_z0 = cell.lid_z0;
+  const std::uint64_t n_target = world.particles().size();
 
   CaseResult result;
   result.time_step_s = dt;
@@ -260,6 +279,8 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     return t < p.settle_max_time_s;
   });
 
+  if (phase_end) phase_end(world, "settle");
+
   // Phase 2: consolidate with the servo lid.
   const double lid_area = std::numbers::pi * r_cell * r_cell;
   servo::ServoWall servo(i_lid, {0.0, 0.0, -1.0}, p.sigma_pre_pa * lid_area, p.servo_max_speed_m_s, p.servo_kp,
@@ -286,6 +307,8 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     }
     return t < p.consolidate_max_time_s;
   });
+
+  if (phase_end) phase_end(world, "consolidation");
 
   // Phase 3: shear. The ring speed ramps up linearly over shear_ramp_time_s.
   result.n_particles = world.particles().size();
@@ -314,6 +337,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   });
   ring.velocity = {};
   watch.check(world, "shear");
+  if (phase_end) phase_end(world, "shear");
 
   // Scalars.
   const PhaseSeries& s = result.shear;

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -160,12 +161,31 @@ struct Progress {
 };
 using ProgressCallback = std::function<void(const Progress&)>;
 
+class World;
+
+// The world of a case before it runs: materials, the three meshes, and the particles of
+// the random loose fill (not yet settled).
+struct ShearCell {
+  ShearCell();
+  ShearCell(ShearCell&&) noexcept;
+  ~ShearCell();
+  std::unique_ptr<World> world;
+  std::size_t bottom = 0, top = 1, lid = 2;  // mesh indices
+  double lid_z0 = 0;  // lid height = lid_z0 + its displacement along z
+};
+ShearCell build_shear_cell(const CaseParameters& p);
+
+// Called with the world at the end of each phase ("settle", "consolidation", "shear"):
+// lets tests and benchmarks look at, or save, the state a phase leaves behind.
+using PhaseHook = std::function<void(World&, const char* phase)>;
+
 // Checks the parameters (time step against the Rayleigh time, servo and ring speed
 // against the skin, geometry) and throws InvalidCase with a message naming the problem.
 void validate(const CaseParameters& p);
 
 // Runs the three phases. Throws InvalidCase or CaseFailure.
-CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {});
+CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {},
+                          const PhaseHook& phase_end = {});
 
 // Number of particles the case will have after filling.
 std::uint64_t resolved_particle_count(const CaseParameters& p);

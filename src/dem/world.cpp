@@ -23,6 +23,10 @@ bool World::needs_rebuild() const { return !neighbours_valid_ || neighbours_->st
 void World::rebuild_neighbours() {
   stats_.escaped_particles += neighbours_->build(particles_, meshes_, settings_.skin_m, settings_.domain_lo,
                                                  settings_.domain_hi);
+  const auto& r = particles_.radius;
+  const auto& m = particles_.mass;
+  uniform_particles_ = std::all_of(r.begin(), r.end(), [&](double v) { return v == r.front(); }) &&
+                       std::all_of(m.begin(), m.end(), [&](double v) { return v == m.front(); });
   ++stats_.neighbour_builds;
   neighbours_valid_ = true;
 }
@@ -103,9 +107,7 @@ constexpr double kSamePointTolerance = 1e-9;
 template <class Model>
 void World::compute_contact_forces() {
   Particles& p = particles_;
-  NeighbourList& nl = *neighbours_;
   const std::size_t n = p.size();
-  const double dt = settings_.time_step_s;
   const Vec3 g = settings_.gravity_m_s2;
 
   for (std::size_t i = 0; i < n; ++i) {
@@ -119,59 +121,217 @@ void World::compute_contact_forces() {
     m.torque_nm = {};
   }
 
-  double max_overlap = 0.0;
-  std::uint64_t n_pair_contacts = 0;
+  stats_.max_overlap_m = 0.0;
+  compute_pair_forces<Model>();
+  compute_wall_forces<Model>();
+}
 
-  // Particle-particle contacts over the half list.
-  const PairConstants& pp = settings_.particle_particle;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
-    for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
-      const std::uint32_t j = nl.pair_partner[k];
-      const double dx = xi - p.x[j], dy = yi - p.y[j], dz = zi - p.z[j];
-      const double r2 = dx * dx + dy * dy + dz * dz;
-      const double rj = p.radius[j];
-      const double sum = ri + rj;
-      if (r2 >= sum * sum) {
-        if (nl.pair_touching[k]) {
-          nl.pair_touching[k] = 0;
-          nl.pair_history[k] = ContactHistory{};
-        }
-        continue;
+template <class Model>
+void World::compute_pair_forces() {
+  if (uniform_particles_) {
+    compute_pair_forces<Model, true>();
+  } else {
+    compute_pair_forces<Model, false>();
+  }
+}
+
+// Contacts in batches, structure of arrays: find the pairs in contact (branch-free
+// compaction, about half the listed pairs are apart), gather their data, evaluate the
+// contact model on the whole batch in one loop that the compiler vectorises (the model
+// pieces are branch-free), scatter forces, torques and histories back. The model's
+// dependency chain (three square roots, a division) is long; side by side in SIMD lanes
+// it costs a quarter.
+struct PairBatch {
+  static constexpr std::uint32_t kSize = 256;
+  std::uint32_t i[kSize], j[kSize], k[kSize];
+  double dx[kSize], dy[kSize], dz[kSize], ri[kSize], rj[kSize], r_eff[kSize], m_eff[kSize];
+  double vx[kSize], vy[kSize], vz[kSize];
+  double wix[kSize], wiy[kSize], wiz[kSize], wjx[kSize], wjy[kSize], wjz[kSize];
+  double htx[kSize], hty[kSize], htz[kSize], hrx[kSize], hry[kSize], hrz[kSize];
+  double fx[kSize], fy[kSize], fz[kSize];
+  double tix[kSize], tiy[kSize], tiz[kSize], tjx[kSize], tjy[kSize], tjz[kSize];
+  double overlap[kSize];
+};
+
+// `pp` by value on purpose: as a reference the compiler must assume the stores to the
+// batch may change it, and the loop does not vectorise.
+template <class Model>
+void evaluate_pair_batch(PairBatch& b, std::uint32_t n, const PairConstants pp, double dt) {  // NOLINT
+
+  for (std::uint32_t a = 0; a < n; ++a) {
+    const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};
+    const double r = std::sqrt(norm2(d));
+    ContactData c;
+    c.normal = d * (1.0 / r);
+    c.overlap_m = b.ri[a] + b.rj[a] - r;
+    c.distance_m = r;
+    c.radius_i_m = b.ri[a];
+    c.radius_j_m = b.rj[a];
+    c.contact_radius_i_m = b.ri[a] - 0.5 * c.overlap_m;
+    c.contact_radius_j_m = b.rj[a] - 0.5 * c.overlap_m;
+    c.radius_eff_m = b.r_eff[a];
+    c.mass_eff_kg = b.m_eff[a];
+    c.v_rel = {b.vx[a], b.vy[a], b.vz[a]};
+    c.w_i = {b.wix[a], b.wiy[a], b.wiz[a]};
+    c.w_j = {b.wjx[a], b.wjy[a], b.wjz[a]};
+    c.dt_s = dt;
+    c.wall = false;
+    ContactHistory h{{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}};
+    Model::evaluate(pp, c, h);
+    b.fx[a] = c.force.x;
+    b.fy[a] = c.force.y;
+    b.fz[a] = c.force.z;
+    b.tix[a] = c.torque_i.x;
+    b.tiy[a] = c.torque_i.y;
+    b.tiz[a] = c.torque_i.z;
+    b.tjx[a] = c.torque_j.x;
+    b.tjy[a] = c.torque_j.y;
+    b.tjz[a] = c.torque_j.z;
+    b.htx[a] = h.tangential_m.x;
+    b.hty[a] = h.tangential_m.y;
+    b.htz[a] = h.tangential_m.z;
+    b.hrx[a] = h.rolling_nm.x;
+    b.hry[a] = h.rolling_nm.y;
+    b.hrz[a] = h.rolling_nm.z;
+    b.overlap[a] = c.overlap_m;
+  }
+}
+
+template <class Model, bool Uniform>
+void World::compute_pair_forces() {
+  Particles& p = particles_;
+  NeighbourList& nl = *neighbours_;
+  const std::uint32_t n = static_cast<std::uint32_t>(p.size());
+  const double dt = settings_.time_step_s;
+  const PairConstants pp = settings_.particle_particle;
+  if (!pair_batch_) pair_batch_ = std::make_unique<PairBatch>();
+  PairBatch& b = *pair_batch_;
+  double max_overlap = stats_.max_overlap_m;
+  std::uint64_t n_pair_contacts = 0;
+  // Raw pointers, taken once: stores through them cannot be mistaken by the compiler
+  // for changes of the vectors themselves, so nothing is reloaded inside the loops.
+  const double* __restrict x = p.x.data();
+  const double* __restrict y = p.y.data();
+  const double* __restrict z = p.z.data();
+  const double* __restrict radius = p.radius.data();
+  const std::uint32_t* __restrict start = nl.pair_start.data();
+  const std::uint32_t* __restrict partner = nl.pair_partner.data();
+  ContactHistory* __restrict history = nl.pair_history.data();
+  std::uint64_t* __restrict stamp = nl.pair_stamp.data();
+  const std::uint64_t previous = nl.evaluation;  // contacts of the last evaluation carry their history
+  const std::uint64_t current = nl.evaluation + 1;
+  double* __restrict fx = p.fx.data();
+  double* __restrict fy = p.fy.data();
+  double* __restrict fz = p.fz.data();
+  double* __restrict tx = p.tx.data();
+  double* __restrict ty = p.ty.data();
+  double* __restrict tz = p.tz.data();
+  const double uniform_r_eff = Uniform && n ? 0.5 * radius[0] : 0.0;
+  const double uniform_m_eff = Uniform && n ? 0.5 * p.mass[0] : 0.0;
+
+  auto flush = [&](std::uint32_t count) {
+    for (std::uint32_t a = 0; a < count; ++a) {  // gather (dx, dy, dz came with the search)
+      const std::uint32_t i = b.i[a], j = b.j[a], k = b.k[a];
+      b.ri[a] = radius[i];
+      b.rj[a] = radius[j];
+      if constexpr (Uniform) {
+        b.r_eff[a] = uniform_r_eff;
+        b.m_eff[a] = uniform_m_eff;
+      } else {
+        b.r_eff[a] = radius[i] * radius[j] / (radius[i] + radius[j]);
+        b.m_eff[a] = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
       }
-      const double r = std::sqrt(r2);
-      ContactData c;
-      c.normal = Vec3{dx, dy, dz} / r;
-      c.overlap_m = sum - r;
-      c.distance_m = r;
-      c.radius_i_m = ri;
-      c.radius_j_m = rj;
-      c.contact_radius_i_m = ri - 0.5 * c.overlap_m;
-      c.contact_radius_j_m = rj - 0.5 * c.overlap_m;
-      c.radius_eff_m = ri * rj / sum;
-      c.mass_eff_kg = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-      c.v_rel = {p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], p.vz[i] - p.vz[j]};
-      c.w_i = {p.wx[i], p.wy[i], p.wz[i]};
-      c.w_j = {p.wx[j], p.wy[j], p.wz[j]};
-      c.dt_s = dt;
-      Model::evaluate(pp, c, nl.pair_history[k]);
-      nl.pair_touching[k] = 1;
-      p.fx[i] += c.force.x;
-      p.fy[i] += c.force.y;
-      p.fz[i] += c.force.z;
-      p.fx[j] -= c.force.x;
-      p.fy[j] -= c.force.y;
-      p.fz[j] -= c.force.z;
-      p.tx[i] += c.torque_i.x;
-      p.ty[i] += c.torque_i.y;
-      p.tz[i] += c.torque_i.z;
-      p.tx[j] += c.torque_j.x;
-      p.ty[j] += c.torque_j.y;
-      p.tz[j] += c.torque_j.z;
-      max_overlap = std::max(max_overlap, c.overlap_m);
-      ++n_pair_contacts;
+      b.vx[a] = p.vx[i] - p.vx[j];
+      b.vy[a] = p.vy[i] - p.vy[j];
+      b.vz[a] = p.vz[i] - p.vz[j];
+      b.wix[a] = p.wx[i];
+      b.wiy[a] = p.wy[i];
+      b.wiz[a] = p.wz[i];
+      b.wjx[a] = p.wx[j];
+      b.wjy[a] = p.wy[j];
+      b.wjz[a] = p.wz[j];
+      // A new contact (not touching at the last evaluation) starts from zero history.
+      const double keep = stamp[k] == previous ? 1.0 : 0.0;
+      const ContactHistory& h = history[k];
+      b.htx[a] = keep * h.tangential_m.x;
+      b.hty[a] = keep * h.tangential_m.y;
+      b.htz[a] = keep * h.tangential_m.z;
+      b.hrx[a] = keep * h.rolling_nm.x;
+      b.hry[a] = keep * h.rolling_nm.y;
+      b.hrz[a] = keep * h.rolling_nm.z;
+    }
+    evaluate_pair_batch<Model>(b, count, pp, dt);
+    // Scatter. Contacts come grouped by i (the search runs i by i): i's sums stay in
+    // registers until i changes, only j's are read-modify-written per contact.
+    Vec3 force_i, torque_i;
+    std::uint32_t owner = count ? b.i[0] : 0;
+    auto flush_i = [&] {
+      fx[owner] += force_i.x;
+      fy[owner] += force_i.y;
+      fz[owner] += force_i.z;
+      tx[owner] += torque_i.x;
+      ty[owner] += torque_i.y;
+      tz[owner] += torque_i.z;
+      force_i = torque_i = Vec3{};
+    };
+    for (std::uint32_t a = 0; a < count; ++a) {
+      const std::uint32_t i = b.i[a], j = b.j[a], k = b.k[a];
+      if (i != owner) {
+        flush_i();
+        owner = i;
+      }
+      force_i += Vec3{b.fx[a], b.fy[a], b.fz[a]};
+      torque_i += Vec3{b.tix[a], b.tiy[a], b.tiz[a]};
+      fx[j] -= b.fx[a];
+      fy[j] -= b.fy[a];
+      fz[j] -= b.fz[a];
+      tx[j] += b.tjx[a];
+      ty[j] += b.tjy[a];
+      tz[j] += b.tjz[a];
+      history[k] = {{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}};
+      stamp[k] = current;
+      max_overlap = std::max(max_overlap, b.overlap[a]);
+    }
+    if (count) flush_i();
+    n_pair_contacts += count;
+  };
+
+  std::uint32_t count = 0;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const double xi = x[i], yi = y[i], zi = z[i], ri = radius[i];
+    const std::uint32_t begin = start[i], end = start[i + 1];
+    if (count + (end - begin) > PairBatch::kSize) {
+      flush(count);
+      count = 0;
+    }
+    for (std::uint32_t k = begin; k < end; ++k) {
+      const std::uint32_t j = partner[k];
+      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
+      const double sum = ri + radius[j];
+      const bool in_contact = dx * dx + dy * dy + dz * dz < sum * sum;
+      b.i[count] = i;
+      b.j[count] = j;
+      b.k[count] = k;
+      b.dx[count] = dx;
+      b.dy[count] = dy;
+      b.dz[count] = dz;
+      count += in_contact;
     }
   }
+  flush(count);
+  nl.evaluation = current;
+
+  stats_.pair_contacts = n_pair_contacts;
+  stats_.max_overlap_m = max_overlap;
+}
+
+template <class Model>
+void World::compute_wall_forces() {
+  Particles& p = particles_;
+  NeighbourList& nl = *neighbours_;
+  const std::size_t n = p.size();
+  const double dt = settings_.time_step_s;
+  double max_overlap = stats_.max_overlap_m;
 
   // Particle-wall contacts.
   const PairConstants& pw = settings_.particle_wall;
@@ -274,8 +434,6 @@ void World::compute_contact_forces() {
     }
   }
   old_contacts.swap(new_contacts);
-
-  stats_.pair_contacts = n_pair_contacts;
   stats_.wall_contacts = old_contacts.size();
   stats_.max_overlap_m = max_overlap;
 }

@@ -18,6 +18,8 @@
 
 namespace cofsweep::dem {
 
+struct PairBatch;
+
 struct WorldSettings {
   double time_step_s = 2e-6;
   Vec3 gravity_m_s2{0.0, 0.0, -9.81};
@@ -78,6 +80,12 @@ class World {
  private:
   template <class Model>
   void compute_contact_forces();
+  template <class Model>
+  void compute_pair_forces();
+  template <class Model, bool Uniform>
+  void compute_pair_forces();
+  template <class Model>
+  void compute_wall_forces();
   void rebuild_neighbours();
   void remove_escaped();
   [[nodiscard]] bool needs_rebuild() const;
@@ -87,6 +95,8 @@ class World {
   std::vector<TriangleMesh> meshes_;
   std::unique_ptr<NeighbourList> neighbours_;
   bool neighbours_valid_ = false;
+  bool uniform_particles_ = false;        // all radii and masses equal: R*, m* constant
+  std::unique_ptr<PairBatch> pair_batch_;  // scratch of the pair loop
   double time_s_ = 0;
   std::uint64_t steps_ = 0;
   StepStatistics stats_;

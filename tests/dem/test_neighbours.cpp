@@ -78,7 +78,7 @@ TEST(NeighbourList, RebuildKeepsHistoriesAcrossTheReorder) {
     for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
       const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner[k]];
       const Vec3 h{ti * 1e-3 + tj * 1e-7, 1.0 * ti, -1.0 * tj};
-      nl.pair_touching[k] = 1;
+      nl.pair_stamp[k] = nl.evaluation;  // in contact at the last evaluation
       nl.pair_history[k].tangential_m = h;
       nl.pair_history[k].rolling_nm = h * 2.0;
       stored[{ti, tj}] = h;
@@ -98,7 +98,7 @@ TEST(NeighbourList, RebuildKeepsHistoriesAcrossTheReorder) {
   for (std::uint32_t i = 0; i < p.size(); ++i)
     for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
       const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner[k]];
-      ASSERT_TRUE(nl.pair_touching[k]);
+      ASSERT_EQ(nl.pair_stamp[k], nl.evaluation);
       const auto same = stored.find({ti, tj});
       const Vec3 expected = same != stored.end() ? same->second : -stored.at({tj, ti});
       EXPECT_EQ(nl.pair_history[k].tangential_m.x, expected.x);

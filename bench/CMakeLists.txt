@@ -1,0 +1,2 @@
+add_executable(bench_shear_kernel bench_shear_kernel.cpp)
+target_link_libraries(bench_shear_kernel PRIVATE cofsweep_io cofsweep_shear)
