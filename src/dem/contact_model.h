@@ -123,7 +123,7 @@ struct TangentialHistory {
     const double slide_scale = f_max / std::sqrt(sliding ? f_t2 : 1.0);
     const Vec3 f_slide = f_t * slide_scale;
     const Vec3 f_stick = f_t - v_tr * c.gamma_tangential;
-    const Vec3 xi_slide = f_slide * (-1.0 / c.k_tangential);
+    const Vec3 xi_slide = xi * slide_scale;  // = -f_slide / k_t, without the division
     f_t = select(sliding, f_slide, f_stick);
     xi = select(sliding, xi_slide, xi);
     h.tangential_m = xi;

@@ -135,29 +135,31 @@ void World::compute_pair_forces() {
   }
 }
 
-// Contacts in batches, structure of arrays: find the pairs in contact (branch-free
-// compaction, about half the listed pairs are apart), gather their data, evaluate the
-// contact model on the whole batch in one loop that the compiler vectorises (the model
-// pieces are branch-free), scatter forces, torques and histories back. The model's
-// dependency chain (three square roots, a division) is long; side by side in SIMD lanes
-// it costs a quarter.
-struct PairBatch {
+// Contacts are evaluated in batches, structure of arrays: the pair and wall loops find
+// the contacts and gather their data, one loop evaluates the contact model on the whole
+// batch, and the results are scattered back. The model pieces are branch-free, so the
+// compiler vectorises that loop: the model's dependency chain (three square roots, a
+// division) runs side by side in SIMD lanes instead of one contact after the other.
+// The same loop serves particle-particle and particle-wall contacts (Wall: the partner
+// is a wall, radius 0, no rotation).
+struct ContactBatch {
   static constexpr std::uint32_t kSize = 256;
-  std::uint32_t i[kSize], j[kSize], k[kSize];
-  double dx[kSize], dy[kSize], dz[kSize], ri[kSize], rj[kSize], r_eff[kSize], m_eff[kSize];
-  double vx[kSize], vy[kSize], vz[kSize];
+  std::uint32_t i[kSize], j[kSize], k[kSize];  // pairs: particles i, j, list entry k; walls: j = mesh, k = key
+  double dx[kSize], dy[kSize], dz[kSize];       // from the partner (or the wall point) to the centre of i
+  double ri[kSize], rj[kSize], r_eff[kSize], m_eff[kSize];
+  double vx[kSize], vy[kSize], vz[kSize];       // v_i - v_partner
   double wix[kSize], wiy[kSize], wiz[kSize], wjx[kSize], wjy[kSize], wjz[kSize];
   double htx[kSize], hty[kSize], htz[kSize], hrx[kSize], hry[kSize], hrz[kSize];
   double fx[kSize], fy[kSize], fz[kSize];
   double tix[kSize], tiy[kSize], tiz[kSize], tjx[kSize], tjy[kSize], tjz[kSize];
   double overlap[kSize];
+  double px[kSize], py[kSize], pz[kSize];  // walls: contact point in the mesh frame
 };
 
 // `pp` by value on purpose: as a reference the compiler must assume the stores to the
 // batch may change it, and the loop does not vectorise.
-template <class Model>
-void evaluate_pair_batch(PairBatch& b, std::uint32_t n, const PairConstants pp, double dt) {  // NOLINT
-
+template <class Model, bool Wall>
+void evaluate_batch(ContactBatch& b, std::uint32_t n, const PairConstants pp, double dt) {  // NOLINT
   for (std::uint32_t a = 0; a < n; ++a) {
     const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};
     const double r = std::sqrt(norm2(d));
@@ -168,14 +170,14 @@ void evaluate_pair_batch(PairBatch& b, std::uint32_t n, const PairConstants pp, 
     c.radius_i_m = b.ri[a];
     c.radius_j_m = b.rj[a];
     c.contact_radius_i_m = b.ri[a] - 0.5 * c.overlap_m;
-    c.contact_radius_j_m = b.rj[a] - 0.5 * c.overlap_m;
+    c.contact_radius_j_m = Wall ? 0.0 : b.rj[a] - 0.5 * c.overlap_m;
     c.radius_eff_m = b.r_eff[a];
     c.mass_eff_kg = b.m_eff[a];
     c.v_rel = {b.vx[a], b.vy[a], b.vz[a]};
     c.w_i = {b.wix[a], b.wiy[a], b.wiz[a]};
     c.w_j = {b.wjx[a], b.wjy[a], b.wjz[a]};
     c.dt_s = dt;
-    c.wall = false;
+    c.wall = Wall;
     ContactHistory h{{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}};
     Model::evaluate(pp, c, h);
     b.fx[a] = c.force.x;
@@ -204,8 +206,8 @@ void World::compute_pair_forces() {
   const std::uint32_t n = static_cast<std::uint32_t>(p.size());
   const double dt = settings_.time_step_s;
   const PairConstants pp = settings_.particle_particle;
-  if (!pair_batch_) pair_batch_ = std::make_unique<PairBatch>();
-  PairBatch& b = *pair_batch_;
+  if (!batch_) batch_ = std::make_unique<ContactBatch>();
+  ContactBatch& b = *batch_;
   double max_overlap = stats_.max_overlap_m;
   std::uint64_t n_pair_contacts = 0;
   // Raw pointers, taken once: stores through them cannot be mistaken by the compiler
@@ -260,7 +262,7 @@ void World::compute_pair_forces() {
       b.hry[a] = keep * h.rolling_nm.y;
       b.hrz[a] = keep * h.rolling_nm.z;
     }
-    evaluate_pair_batch<Model>(b, count, pp, dt);
+    evaluate_batch<Model, false>(b, count, pp, dt);
     // Scatter. Contacts come grouped by i (the search runs i by i): i's sums stay in
     // registers until i changes, only j's are read-modify-written per contact.
     Vec3 force_i, torque_i;
@@ -300,7 +302,7 @@ void World::compute_pair_forces() {
   for (std::uint32_t i = 0; i < n; ++i) {
     const double xi = x[i], yi = y[i], zi = z[i], ri = radius[i];
     const std::uint32_t begin = start[i], end = start[i + 1];
-    if (count + (end - begin) > PairBatch::kSize) {
+    if (count + (end - begin) > ContactBatch::kSize) {
       flush(count);
       count = 0;
     }
@@ -329,15 +331,39 @@ template <class Model>
 void World::compute_wall_forces() {
   Particles& p = particles_;
   NeighbourList& nl = *neighbours_;
-  const std::size_t n = p.size();
+  const std::uint32_t n = static_cast<std::uint32_t>(p.size());
   const double dt = settings_.time_step_s;
+  const PairConstants pw = settings_.particle_wall;
+  if (!batch_) batch_ = std::make_unique<ContactBatch>();
+  ContactBatch& b = *batch_;
   double max_overlap = stats_.max_overlap_m;
 
-  // Particle-wall contacts.
-  const PairConstants& pw = settings_.particle_wall;
   auto& old_contacts = nl.wall_contacts;
   auto& new_contacts = nl.wall_contacts_next;
   new_contacts.clear();
+  std::uint32_t count = 0;
+  auto flush = [&] {
+    evaluate_batch<Model, true>(b, count, pw, dt);
+    for (std::uint32_t a = 0; a < count; ++a) {
+      const std::uint32_t i = b.i[a];
+      TriangleMesh& mesh = meshes_[b.j[a]];
+      const Vec3 force{b.fx[a], b.fy[a], b.fz[a]};
+      p.fx[i] += force.x;
+      p.fy[i] += force.y;
+      p.fz[i] += force.z;
+      p.tx[i] += b.tix[a];
+      p.ty[i] += b.tiy[a];
+      p.tz[i] += b.tiz[a];
+      mesh.force_n -= force;
+      const Vec3 point{b.px[a], b.py[a], b.pz[a]};
+      mesh.torque_nm += cross(point - mesh.torque_reference, -force);
+      max_overlap = std::max(max_overlap, b.overlap[a]);
+      new_contacts.push_back(
+          {i, b.k[a], b.j[a], point, {{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}}});
+    }
+    count = 0;
+  };
+
   std::size_t cursor = 0;
   std::array<WallHit, 32> hits;
   std::array<char, 32> old_used;
@@ -371,12 +397,13 @@ void World::compute_wall_forces() {
       hits[n_hits++] = {t, tp, std::sqrt(d2)};
     }
     if (n_hits == 0) continue;
+    if (count + n_hits > ContactBatch::kSize) flush();
 
     std::fill(old_used.begin(), old_used.end(), 0);
     for (std::size_t h = 0; h < n_hits; ++h) {
       const WallHit& hit = hits[h];
       const WallTriangle& tri = nl.triangles[hit.triangle];
-      TriangleMesh& mesh = meshes_[tri.mesh];
+      const TriangleMesh& mesh = meshes_[tri.mesh];
       const std::uint32_t key = nl.mesh_key_offset[tri.mesh] + mesh.feature_key(tri.local, hit.point);
       // History: the same feature as last step, else the nearest unclaimed contact on the
       // same mesh (the contact moved onto a neighbouring feature), else a new contact.
@@ -404,35 +431,39 @@ void World::compute_wall_forces() {
         history = old_contacts[match].history;
       }
 
+      // A centre exactly on the surface has no direction to the wall: use the facet normal.
       const Vec3 local = pos - mesh.displacement();
-      ContactData c;
-      c.normal = hit.distance > 0.0 ? (local - hit.point.point) / hit.distance : tri.normal;
-      c.overlap_m = ri - hit.distance;
-      c.distance_m = hit.distance;
-      c.radius_i_m = ri;
-      c.radius_j_m = 0.0;
-      c.contact_radius_i_m = ri - 0.5 * c.overlap_m;
-      c.contact_radius_j_m = 0.0;
-      c.radius_eff_m = ri;
-      c.mass_eff_kg = p.mass[i];
-      c.v_rel = p.velocity(i) - mesh.velocity;
-      c.w_i = p.angular_velocity(i);
-      c.w_j = {};
-      c.dt_s = dt;
-      c.wall = true;
-      Model::evaluate(pw, c, history);
-      p.fx[i] += c.force.x;
-      p.fy[i] += c.force.y;
-      p.fz[i] += c.force.z;
-      p.tx[i] += c.torque_i.x;
-      p.ty[i] += c.torque_i.y;
-      p.tz[i] += c.torque_i.z;
-      mesh.force_n -= c.force;
-      mesh.torque_nm += cross(hit.point.point - mesh.torque_reference, -c.force);
-      max_overlap = std::max(max_overlap, c.overlap_m);
-      new_contacts.push_back({i, key, tri.mesh, hit.point.point, history});
+      const Vec3 d = hit.distance > 0.0 ? local - hit.point.point : tri.normal * (1e-12 * ri);
+      const std::uint32_t a = count++;
+      b.i[a] = i;
+      b.j[a] = tri.mesh;
+      b.k[a] = key;
+      b.dx[a] = d.x;
+      b.dy[a] = d.y;
+      b.dz[a] = d.z;
+      b.ri[a] = ri;
+      b.rj[a] = 0.0;
+      b.r_eff[a] = ri;
+      b.m_eff[a] = p.mass[i];
+      b.vx[a] = p.vx[i] - mesh.velocity.x;
+      b.vy[a] = p.vy[i] - mesh.velocity.y;
+      b.vz[a] = p.vz[i] - mesh.velocity.z;
+      b.wix[a] = p.wx[i];
+      b.wiy[a] = p.wy[i];
+      b.wiz[a] = p.wz[i];
+      b.wjx[a] = b.wjy[a] = b.wjz[a] = 0.0;
+      b.htx[a] = history.tangential_m.x;
+      b.hty[a] = history.tangential_m.y;
+      b.htz[a] = history.tangential_m.z;
+      b.hrx[a] = history.rolling_nm.x;
+      b.hry[a] = history.rolling_nm.y;
+      b.hrz[a] = history.rolling_nm.z;
+      b.px[a] = hit.point.point.x;
+      b.py[a] = hit.point.point.y;
+      b.pz[a] = hit.point.point.z;
     }
   }
+  flush();
   old_contacts.swap(new_contacts);
   stats_.wall_contacts = old_contacts.size();
   stats_.max_overlap_m = max_overlap;

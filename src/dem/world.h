@@ -18,7 +18,7 @@
 
 namespace cofsweep::dem {
 
-struct PairBatch;
+struct ContactBatch;
 
 struct WorldSettings {
   double time_step_s = 2e-6;
@@ -96,7 +96,7 @@ class World {
   std::unique_ptr<NeighbourList> neighbours_;
   bool neighbours_valid_ = false;
   bool uniform_particles_ = false;        // all radii and masses equal: R*, m* constant
-  std::unique_ptr<PairBatch> pair_batch_;  // scratch of the pair loop
+  std::unique_ptr<ContactBatch> batch_;  // scratch of the contact loops
   double time_s_ = 0;
   std::uint64_t steps_ = 0;
   StepStatistics stats_;
