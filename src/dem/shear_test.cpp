@@ -111,6 +111,15 @@ ShearCell::ShearCell() = default;
 ShearCell::ShearCell(ShearCell&&) noexcept = default;
 ShearCell::~ShearCell() = default;
 
+double case_rayleigh_time_s(const CaseParameters& p) {
+  const double r_min = 0.5 * p.particle_diameter_m * (1.0 - p.diameter_spread);
+  return rayleigh_time_s(r_min, p.particle_density_kg_m3, p.particle_material);
+}
+
+double resolved_time_step_s(const CaseParameters& p) {
+  return p.time_step_s > 0 ? p.time_step_s : p.rayleigh_fraction * case_rayleigh_time_s(p);
+}
+
 std::uint64_t resolved_particle_count(const CaseParameters& p) {
   if (p.particle_count > 0) return p.particle_count;
   const double r = p.cell.radius_m();
@@ -121,15 +130,16 @@ std::uint64_t resolved_particle_count(const CaseParameters& p) {
 void validate(const CaseParameters& p) {
   const double dp = p.particle_diameter_m;
   const double r_min = 0.5 * dp * (1.0 - p.diameter_spread);
-  const double t_rayleigh = rayleigh_time_s(r_min, p.particle_density_kg_m3, p.particle_material);
-  if (p.time_step_s > p.max_rayleigh_fraction * t_rayleigh) {
-    throw InvalidCase("time step " + format(p.time_step_s) + " s exceeds " + format(p.max_rayleigh_fraction) +
+  const double t_rayleigh = case_rayleigh_time_s(p);
+  const double dt = resolved_time_step_s(p);
+  if (dt > p.max_rayleigh_fraction * t_rayleigh) {
+    throw InvalidCase("time step " + format(dt) + " s exceeds " + format(p.max_rayleigh_fraction) +
                       " of the Rayleigh time " + format(t_rayleigh) + " s; set numerics.time_step_s <= " +
                       format(p.max_rayleigh_fraction * t_rayleigh));
   }
   const double skin = p.skin_in_diameters * dp;
   for (auto [name, speed] : {std::pair{"servo.max_speed_m_s", p.servo_max_speed_m_s}, std::pair{"shear.v_ring_m_s", p.v_ring_m_s}}) {
-    if (speed * p.time_step_s >= 0.5 * skin) {
+    if (speed * dt >= 0.5 * skin) {
       throw InvalidCase(std::string(name) + " = " + format(speed) + " m/s moves a wall more than skin/2 = " +
                         format(0.5 * skin) + " m per time step; lower it or raise numerics.skin_in_diameters");
     }
@@ -166,7 +176,7 @@ void validate(const CaseParameters& p) {
 
 ShearCell build_shear_cell(const CaseParameters& p) {
   const double dp = p.particle_diameter_m;
-  const double dt = p.time_step_s;
+  const double dt = resolved_time_step_s(p);
   WorldSettings ws;
   ws.time_step_s = dt;
   ws.gravity_m_s2 = {0.0, 0.0, -p.gravity_m_s2};
@@ -178,7 +188,7 @@ ShearCell build_shear_cell(const CaseParameters& p) {
   ws.particle_particle = derive_pair_constants(p.particle_material, p.particle_material, p.particle_particle);
   ws.particle_wall = derive_pair_constants(p.particle_material, p.wall_material(), p.particle_wall());
 
-  const double weld = 1e-6 * dp;
+  const double weld = weld_tolerance_m(p);
   const bool generated = !p.bottom_mesh;
   TriangleMesh bottom("bottom", generated ? bottom_ring_triangles(p.cell) : *p.bottom_mesh, weld);
   TriangleMesh top("top", generated ? top_ring_triangles(p.cell) : *p.top_mesh, weld);
@@ -229,7 +239,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   const auto start = Clock::now();
   const double dp = p.particle_diameter_m;
   const double r_cell = p.cell.radius_m();
-  const double dt = p.time_step_s;
+  const double dt = resolved_time_step_s(p);
 
   ShearCell cell = build_shear_cell(p);
   World& world = *cell.world;
@@ -239,7 +249,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
 
   CaseResult result;
   result.time_step_s = dt;
-  result.rayleigh_time_s = rayleigh_time_s(0.5 * dp * (1.0 - p.diameter_spread), p.particle_density_kg_m3, p.particle_material);
+  result.rayleigh_time_s = case_rayleigh_time_s(p);
   // The generated lid is built at z = 0 and translated, so its displacement is its height.
   const Observer observe{world, i_bottom, i_top, i_lid, r_cell, lid_z0};
   const FailureWatch watch(p, n_target, start);

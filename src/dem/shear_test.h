@@ -86,7 +86,8 @@ struct CaseParameters {
   double sample_interval_m = 2e-5;  // shear displacement between samples
 
   // Numerics.
-  double time_step_s = 2e-6;
+  double time_step_s = 2e-6;           // 0: rayleigh_fraction of the Rayleigh time
+  double rayleigh_fraction = 0.15;     // the automatic time step
   double max_rayleigh_fraction = 0.2;  // dt must not exceed this fraction of the Rayleigh time
   double skin_in_diameters = 0.3;      // Verlet skin / d_p
   double gravity_m_s2 = 9.81;
@@ -186,6 +187,13 @@ void validate(const CaseParameters& p);
 // Runs the three phases. Throws InvalidCase or CaseFailure.
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {},
                           const PhaseHook& phase_end = {});
+
+// Rayleigh time of the smallest particle (PHYSICS.md section 3) and the time step in use.
+double case_rayleigh_time_s(const CaseParameters& p);
+double resolved_time_step_s(const CaseParameters& p);
+
+// Mesh vertices closer than this are one vertex (user meshes are welded with it).
+inline double weld_tolerance_m(const CaseParameters& p) { return 1e-6 * p.particle_diameter_m; }
 
 // Number of particles the case will have after filling.
 std::uint64_t resolved_particle_count(const CaseParameters& p);

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <toml++/toml.h>
 
+#include "dem/mesh.h"
 #include "io/input_error.h"
 #include "io/stl.h"
 
@@ -125,7 +126,9 @@ void apply_override(dem::CaseParameters& p, std::string_view assignment) {
   const std::string key(assignment.substr(0, eq));
   const ParamSpec* spec = find_param(key);
   if (!spec) throw InputError("--set", 0, unknown_key_message(key));
-  const ParamValue v = parse_value_text(*spec, assignment.substr(eq + 1), "--set");
+  ParamValue v = parse_value_text(*spec, assignment.substr(eq + 1), "--set");
+  // A file named on the command line is relative to where the command runs.
+  if (spec->is_path && !std::get<std::string>(v).empty()) v = std::filesystem::absolute(std::get<std::string>(v)).string();
   set_checked(p, *spec, v, "--set", 0);
 }
 
@@ -134,9 +137,21 @@ void load_meshes(dem::CaseParameters& p, const std::string& base_directory) {
     const std::filesystem::path path(f);
     return (path.is_absolute() || base_directory.empty() ? path : std::filesystem::path(base_directory) / path).string();
   };
-  if (!p.bottom_stl.empty()) p.bottom_mesh = read_stl(resolve(p.bottom_stl));
-  if (!p.top_stl.empty()) p.top_mesh = read_stl(resolve(p.top_stl));
-  if (!p.lid_stl.empty()) p.lid_mesh = read_stl(resolve(p.lid_stl));
+  // Read, and weld as the case will, so that a mesh the DEM cannot use is reported
+  // against its file now, not when the case starts.
+  auto load = [&](const std::string& file, std::optional<dem::TriangleSoup>& soup, const char* name) {
+    if (file.empty()) return;
+    const std::string path = resolve(file);
+    soup = read_stl(path);
+    try {
+      const dem::TriangleMesh mesh(name, *soup, dem::weld_tolerance_m(p));
+    } catch (const std::invalid_argument& e) {
+      throw InputError(path, 0, e.what());
+    }
+  };
+  load(p.bottom_stl, p.bottom_mesh, "bottom");
+  load(p.top_stl, p.top_mesh, "top");
+  load(p.lid_stl, p.lid_mesh, "lid");
 }
 
 void validate_case(const dem::CaseParameters& p, const std::string& source) {

@@ -58,8 +58,9 @@ ParamSpec integer(std::string key, std::string alias, std::string unit, Range ra
 }
 
 template <class Ref>
-ParamSpec text(std::string key, std::string help, Ref ref) {
+ParamSpec path(std::string key, std::string help, Ref ref) {
   ParamSpec s;
+  s.is_path = true;
   s.key = std::move(key);
   s.unit = "";
   s.type = ParamType::Text;
@@ -181,10 +182,10 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.cell.lid_start_height_m; }));
   s.push_back(integer("cell.segments", "", "1", {8, 4096}, "facets around the circumference of the generated meshes",
                       [](P& p) -> int& { return p.cell.segments; }));
-  s.push_back(text("cell.bottom_stl", "STL file of the bottom ring (cup); with top_stl and lid_stl replaces the generated cell",
+  s.push_back(path("cell.bottom_stl", "STL file of the bottom ring (cup); with top_stl and lid_stl replaces the generated cell",
                    [](P& p) -> std::string& { return p.bottom_stl; }));
-  s.push_back(text("cell.top_stl", "STL file of the top ring", [](P& p) -> std::string& { return p.top_stl; }));
-  s.push_back(text("cell.lid_stl", "STL file of the lid (moved along z by the servo)",
+  s.push_back(path("cell.top_stl", "STL file of the top ring", [](P& p) -> std::string& { return p.top_stl; }));
+  s.push_back(path("cell.lid_stl", "STL file of the lid (moved along z by the servo)",
                    [](P& p) -> std::string& { return p.lid_stl; }));
   // [fill]
   s.push_back(integer("fill.particle_count", "n_particles", "1", {0, 1e8},
@@ -243,8 +244,12 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("shear.sample_interval_m", "", "m", positive, "ring displacement between two samples",
                    [](P& p) -> double& { return p.sample_interval_m; }));
   // [numerics]
-  s.push_back(real("numerics.time_step_s", "dt", "s", positive, "time step",
+  s.push_back(real("numerics.time_step_s", "dt", "s", non_negative,
+                   "time step (0: numerics.rayleigh_fraction of the Rayleigh time of the smallest particle)",
                    [](P& p) -> double& { return p.time_step_s; }));
+  s.push_back(real("numerics.rayleigh_fraction", "", "1", {0, 1, true, false},
+                   "the automatic time step as a fraction of the Rayleigh time (0.1 to 0.2 is usual)",
+                   [](P& p) -> double& { return p.rayleigh_fraction; }));
   s.push_back(real("numerics.max_rayleigh_fraction", "", "1", {0, 1, true, false},
                    "largest allowed time step as a fraction of the Rayleigh time",
                    [](P& p) -> double& { return p.max_rayleigh_fraction; }));

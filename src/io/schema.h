@@ -39,6 +39,7 @@ struct ParamSpec {
   std::vector<std::string> choices;  // ParamType::Choice
   std::string inherits;              // key whose value applies while this one is not set
   std::string help;
+  bool is_path = false;  // a file: relative to the config file's folder, or to the working folder for --set
   std::function<ParamValue(const dem::CaseParameters&)> get;  // effective value
   std::function<void(dem::CaseParameters&, const ParamValue&)> set;
   std::function<bool(const dem::CaseParameters&)> is_set;  // only for inheriting parameters

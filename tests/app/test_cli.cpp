@@ -110,3 +110,29 @@ TEST_F(Cli, CaseFailureExitsWithOneAndWritesNothing) {
 }
 
 }  // namespace
+
+namespace {
+
+// A user's own geometry: the generated cell written as STL and read back runs the same
+// case (the tau of one run is chaotic, so the check is that it runs and holds sigma).
+TEST_F(Cli, CaseRunsOnStlMeshesAndBrokenStlIsRefused) {
+  CommandResult r = run("export-mesh '" + kSmallCase + "' -o meshes");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string stl_set = " --set cell.bottom_stl=meshes/bottom.stl --set cell.top_stl=meshes/top.stl"
+                              " --set cell.lid_stl=meshes/lid.stl";
+  r = run("case '" + kSmallCase + "'" + stl_set + " -q -o stl.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cofsweep::io::ArchiveReader archive((dir_ / "stl.h5").string());
+  EXPECT_EQ(archive.rows()[0].status, cofsweep::io::CaseStatus::Done);
+  EXPECT_NEAR(archive.rows()[0].sigma_steady_pa, 2000.0, 100.0);
+
+  write("meshes/lid.stl", "solid lid\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n"
+                          "   vertex 2 0 0\n  endloop\n endfacet\nendsolid lid\n");
+  r = run("case '" + kSmallCase + "'" + stl_set + " -q -o broken.h5");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("lid.stl"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("degenerate"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "broken.h5"));
+}
+
+}  // namespace
