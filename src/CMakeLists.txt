@@ -14,4 +14,7 @@ add_library(cofsweep_shear dem/shear_test.cpp)
 target_link_libraries(cofsweep_shear PUBLIC cofsweep_dem cofsweep_servo)
 
 add_subdirectory(io)
+
+add_library(cofsweep_ensemble ensemble/case_execution.cpp ensemble/runner.cpp)
+target_link_libraries(cofsweep_ensemble PUBLIC cofsweep_io cofsweep_shear Boost::mpi Boost::serialization MPI::MPI_CXX)
 add_subdirectory(app)

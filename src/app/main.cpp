@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cofsweep: the coefficient of friction of a granular material from DEM simulations of a shear tester,\n"
       "fitted to measured shear-test data.\n\n"
+      "  mpirun -n 3 --oversubscribe cofsweep run [SWEEP.toml]   a sweep (built-in quick default without one)\n"
       "  cofsweep case CONFIG.toml -o case.h5        one DEM shear test (no MPI needed)\n"
       "  cofsweep params                            every config key with unit, default, range and help\n"
       "  cofsweep summary archive.h5                table of the cases in an archive\n"
@@ -24,7 +25,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("cofsweep ") + COFSWEEP_VERSION);
   app.require_subcommand(1);
   std::map<CLI::App*, app::Runner> runners;
-  for (auto add : {app::add_case_command, app::add_params_command, app::add_summary_command,
+  for (auto add : {app::add_run_command, app::add_case_command, app::add_summary_command, app::add_params_command,
                    app::add_export_mesh_command}) {
     app::Runner r = add(app);
     runners[app.get_subcommands({}).back()] = std::move(r);

@@ -303,6 +303,10 @@ ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
 std::vector<double> parameter_values(const ArchiveLayout& layout, const dem::CaseParameters& p) {
   std::vector<double> values;
   for (const auto& column : layout.parameter_columns) {
+    if (column == "cell_diameter_dp") {  // the swept cell size in particle diameters
+      values.push_back(p.cell.cell_diameter_m / p.particle_diameter_m);
+      continue;
+    }
     const ParamSpec* spec = find_param(column);
     double v = 0;
     if (spec) {
@@ -371,10 +375,12 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
 
 ArchiveWriter ArchiveWriter::open(const std::string& path) {
   silence_hdf5_errors();
-  const ArchiveReader check_format(path);  // throws InputError for anything that is not our archive
   auto s = std::make_unique<State>();
+  {
+    const ArchiveReader check_format(path);  // throws InputError for anything that is not our archive
+    s->layout = check_format.layout();
+  }  // closed again: HDF5 does not open a file for writing while it is open for reading
   s->path = path;
-  s->layout = check_format.layout();
   s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose, "open the archive for writing");
   s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
   s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");

@@ -12,7 +12,9 @@
 //     2 sqrt(s_ours^2/n_ours + s_liggghts^2/n_liggghts) (two standard errors; s is the
 //     single-run scatter pooled over the mu values of one speed);
 //   curve shape: seed-mean tau/sigma in 0.5 mm displacement bins after the first
-//     0.5 mm (the rise depends on the initial packing), each within 10 % of LIGGGHTS'.
+//     0.5 mm (the rise depends on the initial packing), each within 10 % of LIGGGHTS' or
+//     within the combined scatter of the bin means, whichever is larger (at 0.7 m/s the
+//     curves oscillate and single bins scatter by more than 10 %).
 // Every run is written to validation-*.h5 in the build folder; docs/validation.md is
 // made from those archives (bench/validation_report.sh).
 #include <gtest/gtest.h>
@@ -155,12 +157,16 @@ double liggghts_scatter(const std::map<double, std::vector<Metrics>>& by_mu) {
 }
 
 std::map<double, std::vector<Metrics>> liggghts_runs_v01() {
-  return {{0.1, {liggghts("ref-v0.1-sigma2000-mu0.1.csv"), liggghts("run-v0.1-sigma2000-mu0.1-seed32452867.csv")}},
+  return {{0.1,
+           {liggghts("ref-v0.1-sigma2000-mu0.1.csv"), liggghts("run-v0.1-sigma2000-mu0.1-seed32452867.csv"),
+            liggghts("run-v0.1-sigma2000-mu0.1-seed15485867.csv")}},
           {0.2,
            {liggghts("run-v0.1-sigma2000-mu0.2-seed49979687.csv"), liggghts("ref-v0.1-sigma2000-mu0.2-seed2.csv"),
             liggghts("run-v0.1-sigma2000-mu0.2-seed32452867.csv"), liggghts("run-v0.1-sigma2000-mu0.2-seed15485867.csv"),
             liggghts("run-v0.1-sigma2000-mu0.2-seed86028121.csv")}},
-          {0.3, {liggghts("ref-v0.1-sigma2000-mu0.3.csv"), liggghts("run-v0.1-sigma2000-mu0.3-seed32452867.csv")}}};
+          {0.3,
+           {liggghts("ref-v0.1-sigma2000-mu0.3.csv"), liggghts("run-v0.1-sigma2000-mu0.3-seed32452867.csv"),
+            liggghts("run-v0.1-sigma2000-mu0.3-seed15485867.csv")}}};
 }
 
 TEST(LiggghtsReference, TheIssuesNumbersAreTheForceRatioOfTheseFiles) {
@@ -184,11 +190,18 @@ void compare(double mu, double v_ring, const std::vector<Metrics>& reference, co
   EXPECT_NEAR(mean(ours_f), mean(ref_f), tolerance) << "force ratio, mu " << mu << " v " << v_ring;
   // The area-corrected ratio scales both by nearly the same factor: same tolerance, relative.
   EXPECT_NEAR(mean(ours_t), mean(ref_t), tolerance * mean(ref_t) / mean(ref_f)) << "tau/sigma, mu " << mu;
+  // Bin scatter of single runs, pooled over the bins (our seeds; LIGGGHTS' is alike).
+  double bin_variance = 0;
+  for (int b = 1; b < kBins; ++b) {
+    bin_variance += sample_variance(pick(our.runs, [&](const Metrics& m) { return m.bins[b]; })) / (kBins - 1);
+  }
   for (int b = 1; b < kBins; ++b) {
     const auto ob = pick(our.runs, [&](const Metrics& m) { return m.bins[b]; });
     const auto rb = pick(reference, [&](const Metrics& m) { return m.bins[b]; });
-    std::printf("  bin %.1f-%.1f mm: ours %.4f LIGGGHTS %.4f\n", 0.5 * b, 0.5 * (b + 1), mean(ob), mean(rb));
-    EXPECT_NEAR(mean(ob), mean(rb), 0.1 * mean(rb)) << "curve shape, bin " << b << ", mu " << mu << " v " << v_ring;
+    const double tol = std::max(0.1 * mean(rb), 2 * std::sqrt(bin_variance / ob.size() + bin_variance / rb.size()));
+    std::printf("  bin %.1f-%.1f mm: ours %.4f LIGGGHTS %.4f (tolerance %.4f)\n", 0.5 * b, 0.5 * (b + 1), mean(ob),
+                mean(rb), tol);
+    EXPECT_NEAR(mean(ob), mean(rb), tol) << "curve shape, bin " << b << ", mu " << mu << " v " << v_ring;
   }
 }
 
@@ -221,9 +234,9 @@ TEST_F(Validation, Mu01AndMu03WithinTheCombinedSeedScatter) {
 TEST_F(Validation, FastRingWithinTheCombinedSeedScatter) {
   const double s_ref = liggghts_scatter(liggghts_runs_v01());
   const std::map<double, std::vector<Metrics>> reference = {
-      {0.1, {liggghts("ref-v0.7-sigma2000-mu0.1.csv")}},
+      {0.1, {liggghts("ref-v0.7-sigma2000-mu0.1.csv"), liggghts("run-v0.7-sigma2000-mu0.1-seed32452867.csv")}},
       {0.2, {liggghts("ref-v0.7-sigma2000-mu0.2.csv"), liggghts("run-v0.7-sigma2000-mu0.2-seed32452867.csv")}},
-      {0.3, {liggghts("ref-v0.7-sigma2000-mu0.3.csv")}}};
+      {0.3, {liggghts("ref-v0.7-sigma2000-mu0.3.csv"), liggghts("run-v0.7-sigma2000-mu0.3-seed32452867.csv")}}};
   for (const auto& [mu, ref] : reference) {
     const OurRuns our = ours(mu, 0.7, {1, 2, 3});
     const double s_ours = std::max(scatter_ours(our), s_ref);

@@ -1,0 +1,132 @@
+#include "app/summary_table.h"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <numeric>
+#include <sstream>
+
+#include "io/archive.h"
+#include "io/sweep_archive.h"
+
+namespace cofsweep::app {
+
+namespace {
+
+double ratio(const io::CaseRow& r) { return r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0; }
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+}  // namespace
+
+void print_summary_csv(std::ostream& out, const std::string& path) {
+  const io::ArchiveReader reader(path);
+  const auto& columns = reader.layout().parameter_columns;
+  out << "case_id,status";
+  for (const auto& c : columns) out << "," << c;
+  out << ",n_particles,steps,tau_peak_pa,tau_steady_pa,sigma_steady_pa,tau_over_sigma,force_ratio_steady,wall_s,message\n";
+  for (const auto& r : reader.rows()) {
+    out << r.case_id << "," << io::status_name(r.status);
+    for (double v : r.parameters) out << "," << v;
+    std::string message = r.message;
+    for (auto& ch : message) if (ch == '"') ch = '\'';
+    out << "," << r.n_particles << "," << r.steps << "," << r.tau_peak_pa << "," << r.tau_steady_pa << ","
+        << r.sigma_steady_pa << "," << ratio(r) << "," << r.force_ratio_steady << "," << r.wall_s << ",\"" << message
+        << "\"\n";
+  }
+}
+
+void print_summary_table(std::ostream& out, const std::string& path) {
+  const io::ArchiveReader reader(path);
+  const auto& columns = reader.layout().parameter_columns;
+  const auto& rows = reader.rows();
+  // The swept axes are the columns that vary; the seed is listed but not grouped on.
+  std::vector<std::size_t> varying;
+  std::size_t seed_column = columns.size();
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    if (columns[c] == "seed") {
+      seed_column = c;
+      continue;
+    }
+    for (const auto& r : rows) {
+      if (r.parameters[c] != rows.front().parameters[c]) {
+        varying.push_back(c);
+        break;
+      }
+    }
+  }
+  std::size_t done = 0, failed = 0, running = 0;
+  for (const auto& r : rows) {
+    done += r.status == io::CaseStatus::Done;
+    failed += r.status == io::CaseStatus::Failed;
+    running += r.status == io::CaseStatus::Running;
+  }
+  out << path << ": " << rows.size() << " cases (" << done << " done, " << failed << " failed, " << running
+      << " running, " << rows.size() - done - failed - running << " pending); " << reader.creator() << ", created "
+      << reader.created_utc() << "\n";
+  if (!varying.empty()) {
+    out << "swept:";
+    for (std::size_t c : varying) out << " " << columns[c];
+    out << "\n";
+  }
+  // Groups: same values of the swept axes.
+  std::map<std::vector<double>, std::vector<const io::CaseRow*>> groups;
+  for (const auto& r : rows) {
+    std::vector<double> key;
+    for (std::size_t c : varying) key.push_back(r.parameters[c]);
+    groups[key].push_back(&r);
+  }
+  char line[512];
+  std::snprintf(line, sizeof line, "%-8s %-8s", "case", "status");
+  out << line;
+  for (std::size_t c : varying) {
+    std::snprintf(line, sizeof line, " %12s", columns[c].c_str());
+    out << line;
+  }
+  std::snprintf(line, sizeof line, " %10s %9s %10s %10s %8s %8s %8s\n", "seed", "particles", "tau_peak", "tau_steady",
+                "sigma", "tau/sig", "wall_s");
+  out << line;
+  for (const auto& [key, members] : groups) {
+    std::vector<double> ratios;
+    for (const io::CaseRow* r : members) {
+      std::snprintf(line, sizeof line, "%-8s %-8s", r->case_id.c_str(), io::status_name(r->status));
+      out << line;
+      for (std::size_t c : varying) {
+        std::snprintf(line, sizeof line, " %12.6g", r->parameters[c]);
+        out << line;
+      }
+      const double seed = seed_column < columns.size() ? r->parameters[seed_column] : 0.0;
+      if (r->status == io::CaseStatus::Done) {
+        std::snprintf(line, sizeof line, " %10.0f %9lld %10.1f %10.1f %8.1f %8.4f %8.1f\n", seed,
+                      static_cast<long long>(r->n_particles), r->tau_peak_pa, r->tau_steady_pa, r->sigma_steady_pa,
+                      ratio(*r), r->wall_s);
+        ratios.push_back(ratio(*r));
+      } else {
+        std::snprintf(line, sizeof line, " %10.0f\n", seed);
+      }
+      out << line;
+    }
+    if (ratios.size() > 1) {
+      const double mean = std::accumulate(ratios.begin(), ratios.end(), 0.0) / ratios.size();
+      double var = 0;
+      for (double v : ratios) var += (v - mean) * (v - mean);
+      const double sd = std::sqrt(var / (ratios.size() - 1));
+      out << "         mean tau/sigma over " << ratios.size() << " seeds: " << fmt("%.4f", mean) << " +- "
+          << fmt("%.4f", sd) << "\n";
+    }
+  }
+  for (const auto& r : rows) {
+    if (r.status == io::CaseStatus::Failed) out << "failed " << r.case_id << ": " << r.message << "\n";
+  }
+  const std::size_t journaled = io::count_journal_records(path);
+  if (journaled > 0) {
+    out << "note: " << journaled << " more results are in " << path
+        << ".journal (left by a run that was killed); cofsweep run --resume applies them\n";
+  }
+}
+
+}  // namespace cofsweep::app

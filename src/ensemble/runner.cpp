@@ -1,0 +1,300 @@
+#include "ensemble/runner.h"
+
+#include <boost/mpi/collectives.hpp>
+#include <boost/serialization/string.hpp>
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include "ensemble/case_execution.h"
+#include "io/input_error.h"
+#include "io/serialization.h"
+#include "io/sweep_archive.h"
+
+namespace cofsweep::ensemble {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr int kFromWorker = 1;
+constexpr int kToWorker = 2;
+
+struct WorkerReport {
+  bool has_outcome = false;
+  CaseOutcome outcome;
+  template <class Archive>
+  void serialize(Archive& ar, unsigned /*version*/) {
+    ar & has_outcome;
+    if (has_outcome) ar & outcome;
+  }
+};
+
+struct Assignment {
+  bool stop = true;
+  std::uint64_t index = 0;
+  std::string case_id;
+  dem::CaseParameters parameters;
+  template <class Archive>
+  void serialize(Archive& ar, unsigned /*version*/) {
+    ar & stop;
+    if (!stop) ar & index & case_id & parameters;
+  }
+};
+
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+std::string clock_text(double seconds) {
+  const long s = static_cast<long>(seconds + 0.5);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  return buf;
+}
+
+// The master's bookkeeping: what is to do, what runs where, and the archive.
+class Master {
+ public:
+  Master(const io::SweepSpec& spec, const RunOptions& options, int workers)
+      : spec_(spec), options_(options), workers_(workers) {
+    for (auto& c : io::expand_cases(spec)) {
+      if (static_cast<int>(c.index % options.shard_count) == options.shard_index) cases_.push_back(std::move(c));
+    }
+    const io::ArchiveLayout layout = io::standard_layout(io::swept_columns(spec));
+    if (options.resume) {
+      archive_.emplace(io::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s));
+      if (archive_->rows().size() != cases_.size()) {
+        throw io::InputError(options.output, 0, "the archive holds " + std::to_string(archive_->rows().size()) +
+                                                    " cases, this sweep (and shard) has " + std::to_string(cases_.size()));
+      }
+    } else {
+      std::vector<io::CaseRow> rows;
+      for (const auto& c : cases_) {
+        io::CaseRow row;
+        row.case_id = c.case_id;
+        row.parameters = io::parameter_values(layout, c.parameters);
+        rows.push_back(std::move(row));
+      }
+      archive_.emplace(io::SweepArchive::create(options.output, spec.config_text, layout, rows, options.force,
+                                                spec.commit_interval_s));
+    }
+    // The longest cases first, so that the last ones to finish are short.
+    std::vector<std::size_t> order;
+    for (std::size_t k = 0; k < cases_.size(); ++k) {
+      if (archive_->rows()[k].status != io::CaseStatus::Done) order.push_back(k);
+      else ++done_;
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return cases_[a].expected_cost > cases_[b].expected_cost; });
+    todo_.assign(order.begin(), order.end());
+    attempts_.assign(cases_.size(), 0);
+    skipped_ = done_;
+    if (!options_.quiet) {
+      std::cerr << "sweep " << spec.name << ": " << cases_.size() << " cases" << (options.resume ? ", resuming: " : "")
+                << (options.resume ? std::to_string(skipped_) + " done already" : "") << ", " << workers_
+                << (workers_ == 1 ? " worker" : " workers") << ", archive " << options.output << "\n";
+    }
+  }
+
+  [[nodiscard]] bool has_work() const { return !todo_.empty() && !interrupt_flag().load(); }
+
+  // The next case to run (slot is the local position in cases_).
+  std::size_t take() {
+    const std::size_t k = todo_.front();
+    todo_.pop_front();
+    ++attempts_[k];
+    ++running_;
+    archive_->mark_running(k);
+    return k;
+  }
+  const io::SweepCase& case_at(std::size_t k) const { return cases_[k]; }
+
+  void finish(std::size_t k, const CaseOutcome& outcome) {
+    --running_;
+    io::CaseRow row = archive_->rows()[k];
+    if (outcome.ok) {
+      row.message.clear();
+      const auto& r = outcome.result;
+      row.n_particles = static_cast<std::int64_t>(r.n_particles);
+      row.steps = static_cast<std::int64_t>(r.steps);
+      row.tau_peak_pa = r.tau_peak_pa;
+      row.tau_steady_pa = r.tau_steady_pa;
+      row.sigma_steady_pa = r.sigma_steady_pa;
+      row.force_ratio_steady = r.force_ratio_steady;
+      row.wall_s = r.wall_s;
+      archive_->record_done(k, row, cases_[k].parameters, r);
+      ++done_;
+      case_seconds_ += r.wall_s;
+      ++timed_cases_;
+    } else if (outcome.interrupted) {
+      archive_->mark_pending(k);
+    } else if (attempts_[k] <= spec_.retries) {
+      todo_.push_front(k);  // retry at once
+      archive_->mark_pending(k);
+      if (!options_.quiet) std::cerr << "case " << cases_[k].case_id << " failed (" << outcome.message << "), retrying\n";
+    } else {
+      row.message = outcome.message;
+      archive_->record_failed(k, row);
+      ++failed_;
+      if (!options_.quiet) std::cerr << "case " << cases_[k].case_id << " failed: " << outcome.message << "\n";
+    }
+  }
+
+  void tick() {
+    if (archive_->commit_due()) archive_->commit();
+    if (options_.quiet) return;
+    const auto now = Clock::now();
+    if (printed_ && now - last_print_ < std::chrono::seconds(5)) return;
+    last_print_ = now;
+    printed_ = true;
+    print_progress();
+  }
+
+  void print_progress() const {
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    const std::size_t new_done = done_ - skipped_;
+    std::string eta = "?";
+    if (timed_cases_ > 0) {
+      const double per_case = case_seconds_ / static_cast<double>(timed_cases_);
+      const double left = static_cast<double>(todo_.size() + running_) * per_case / std::max(1, workers_);
+      eta = clock_text(left);
+    }
+    std::fprintf(stderr, "sweep %s: %zu/%zu done, %zu failed, %zu running | %s elapsed, ETA %s\n", spec_.name.c_str(),
+                 done_, cases_.size(), failed_, running_, clock_text(elapsed).c_str(), eta.c_str());
+    (void)new_done;
+  }
+
+  RunSummary close() {
+    archive_->commit();
+    RunSummary s;
+    for (const auto& row : archive_->rows()) {
+      if (row.status == io::CaseStatus::Done) ++s.done;
+      else if (row.status == io::CaseStatus::Failed) ++s.failed;
+      else ++s.pending;
+    }
+    s.interrupted = interrupt_flag().load();
+    s.wall_s = std::chrono::duration<double>(Clock::now() - start_).count();
+    s.master_cpu_s = cpu_seconds() - cpu_start_ - own_case_cpu_s_;
+    if (!options_.quiet) print_progress();
+    archive_.reset();
+    return s;
+  }
+
+  void add_own_case_cpu(double s) { own_case_cpu_s_ += s; }
+
+ private:
+  const io::SweepSpec& spec_;
+  RunOptions options_;
+  int workers_;
+  std::vector<io::SweepCase> cases_;
+  std::optional<io::SweepArchive> archive_;
+  std::deque<std::size_t> todo_;
+  std::vector<int> attempts_;
+  std::size_t done_ = 0, failed_ = 0, running_ = 0, skipped_ = 0;
+  double case_seconds_ = 0;
+  std::size_t timed_cases_ = 0;
+  Clock::time_point start_ = Clock::now();
+  double cpu_start_ = cpu_seconds();
+  double own_case_cpu_s_ = 0;
+  Clock::time_point last_print_{};
+  bool printed_ = false;
+};
+
+RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
+  if (world.size() == 1) {
+    while (master.has_work()) {
+      const std::size_t k = master.take();
+      const auto& c = master.case_at(k);
+      const double cpu0 = cpu_seconds();
+      const CaseOutcome outcome = execute_case(c.index, c.case_id, c.parameters);
+      master.add_own_case_cpu(cpu_seconds() - cpu0);
+      master.finish(k, outcome);
+      master.tick();
+    }
+    return master.close();
+  }
+
+  std::map<int, std::size_t> running;  // worker rank -> local case
+  int active = world.size() - 1;
+  auto idle_sleep = std::chrono::microseconds(100);
+  while (active > 0) {
+    if (auto status = world.iprobe(boost::mpi::any_source, kFromWorker)) {
+      WorkerReport report;
+      world.recv(status->source(), kFromWorker, report);
+      if (report.has_outcome) {
+        master.finish(running.at(status->source()), report.outcome);
+        running.erase(status->source());
+      }
+      Assignment next;
+      if (master.has_work()) {
+        const std::size_t k = master.take();
+        const auto& c = master.case_at(k);
+        next.stop = false;
+        next.index = c.index;
+        next.case_id = c.case_id;
+        next.parameters = c.parameters;
+        running[status->source()] = k;
+      } else {
+        --active;
+      }
+      world.send(status->source(), kToWorker, next);
+      idle_sleep = std::chrono::microseconds(100);
+    } else {
+      // Nothing arrived: sleep instead of spinning (up to 20 ms; results are rare).
+      std::this_thread::sleep_for(idle_sleep);
+      idle_sleep = std::min(idle_sleep * 2, std::chrono::microseconds(20000));
+    }
+    master.tick();
+  }
+  return master.close();
+}
+
+void run_worker(const boost::mpi::communicator& world) {
+  WorkerReport report;  // the first report only says "ready"
+  while (true) {
+    world.send(0, kFromWorker, report);
+    Assignment task;
+    world.recv(0, kToWorker, task);
+    if (task.stop) return;
+    report.has_outcome = true;
+    report.outcome = execute_case(task.index, task.case_id, task.parameters);
+  }
+}
+
+}  // namespace
+
+RunSummary run_sweep(const boost::mpi::communicator& world, const io::SweepSpec& spec, const RunOptions& options) {
+  install_interrupt_handlers();
+  // The master opens the archive first; if that fails (it exists, the config differs)
+  // the workers are told to go home instead of waiting for work forever.
+  std::unique_ptr<Master> master;
+  std::exception_ptr failure;
+  if (world.rank() == 0) {
+    try {
+      master = std::make_unique<Master>(spec, options, std::max(1, world.size() - 1));
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  }
+  bool ready = !failure;
+  boost::mpi::broadcast(world, ready, 0);
+  if (failure) std::rethrow_exception(failure);
+  if (!ready) return {};
+  if (world.rank() == 0) return run_master(world, *master);
+  run_worker(world);
+  return {};
+}
+
+}  // namespace cofsweep::ensemble
