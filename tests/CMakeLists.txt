@@ -33,3 +33,9 @@ add_dependencies(test_cli cofsweep)
 cofsweep_test(test_validation SOURCES validation/test_liggghts.cpp LIBS cofsweep_io cofsweep_shear
               LABELS validation TIMEOUT 2400)
 target_compile_definitions(test_validation PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
+
+cofsweep_test(test_sweep_config SOURCES ensemble/test_sweep_config.cpp LIBS cofsweep_io LABELS unit)
+# mpirun with up to 4 ranks on 2 cores (--oversubscribe); the tests run one at a time
+# because each takes the whole machine.
+cofsweep_test(test_mpi_sweep SOURCES ensemble/test_mpi_sweep.cpp LIBS cofsweep_io LABELS integration TIMEOUT 900)
+add_dependencies(test_mpi_sweep cofsweep)

@@ -18,5 +18,6 @@ Runner add_params_command(CLI::App& app);
 Runner add_summary_command(CLI::App& app);
 Runner add_export_mesh_command(CLI::App& app);
 Runner add_run_command(CLI::App& app);
+Runner add_merge_command(CLI::App& app);
 
 }  // namespace cofsweep::app

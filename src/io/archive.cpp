@@ -7,6 +7,7 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <map>
 #include <stdexcept>
 
 #include "io/input_error.h"
@@ -449,6 +450,56 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const d
   }
   check(H5Fflush(s.file, H5F_SCOPE_GLOBAL), "flush");
   write_row(index, row);
+}
+
+void ArchiveWriter::copy_case_from(const std::string& source_path, const std::string& id) {
+  State& s = *state_;
+  Handle source(H5Fopen(source_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open a shard archive");
+  if (H5Lexists(s.case_group, id.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(s.case_group, id.c_str(), H5P_DEFAULT), "replace case");
+  check(H5Ocopy(source, ("/case/" + id).c_str(), s.case_group, id.c_str(), H5P_DEFAULT, H5P_DEFAULT), "copy a case");
+}
+
+void merge_archives(const std::string& output, const std::vector<std::string>& inputs, bool overwrite) {
+  if (inputs.empty()) throw InputError("merge", 0, "no input archives");
+  if (std::filesystem::exists(output) && !overwrite) {
+    throw InputError(output, 0, "exists already; use --force to replace it");
+  }
+  std::string config;
+  ArchiveLayout layout;
+  std::map<std::string, std::pair<CaseRow, std::string>> rows;  // case id -> row, file holding its data
+  for (const auto& path : inputs) {
+    const ArchiveReader reader(path);
+    if (&path == &inputs.front()) {
+      config = reader.config_text();
+      layout = reader.layout();
+    } else if (reader.config_text() != config || reader.layout().parameter_columns != layout.parameter_columns) {
+      throw InputError(path, 0, "is not a shard of the same sweep as " + inputs.front() + " (its config differs)");
+    }
+    for (const auto& row : reader.rows()) {
+      auto [it, inserted] = rows.try_emplace(row.case_id, row, path);
+      if (inserted) continue;
+      if (row.status == CaseStatus::Done && it->second.first.status == CaseStatus::Done) {
+        throw InputError(path, 0, "case " + row.case_id + " is done in " + it->second.second + " too: shards overlap");
+      }
+      if (row.status == CaseStatus::Done || (row.status == CaseStatus::Failed && it->second.first.status != CaseStatus::Done)) {
+        it->second = {row, path};
+      }
+    }
+  }
+  std::vector<CaseRow> merged;
+  for (const auto& [id, entry] : rows) merged.push_back(entry.first);  // std::map: in case-id order
+  const std::string partial = output + ".partial";
+  try {
+    auto writer = ArchiveWriter::create(partial, config, layout, merged, true);
+    for (std::size_t k = 0; k < merged.size(); ++k) {
+      if (merged[k].status == CaseStatus::Done) writer.copy_case_from(rows.at(merged[k].case_id).second, merged[k].case_id);
+    }
+    writer.close();
+    std::filesystem::rename(partial, output);
+  } catch (...) {
+    std::filesystem::remove(partial);
+    throw;
+  }
 }
 
 void ArchiveWriter::close() {

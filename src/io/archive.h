@@ -71,6 +71,8 @@ class ArchiveWriter {
   void write_case(std::size_t index, const CaseRow& row, const dem::CaseParameters& p, const dem::CaseResult& result);
   // Updates only the row (pending, running or failed with a message), then flushes.
   void write_row(std::size_t index, const CaseRow& row);
+  // Copies /case/<id> of another archive file into this one (merge).
+  void copy_case_from(const std::string& source_path, const std::string& case_id);
   void close();
 
   [[nodiscard]] const std::string& path() const;
@@ -112,5 +114,10 @@ class ArchiveReader {
   ArchiveLayout layout_;
   std::vector<CaseRow> rows_;
 };
+
+// Combines the archives of the shards of one sweep (same config) into `output`: every
+// row, every case's data. Refuses archives of different sweeps and cases that are done
+// in two shards. Written under a temporary name and renamed. Throws InputError.
+void merge_archives(const std::string& output, const std::vector<std::string>& inputs, bool overwrite);
 
 }  // namespace cofsweep::io

@@ -1,0 +1,191 @@
+// The sweep runner under mpirun, as users run it: results bit-identical whatever the
+// number of workers, faults recorded without stopping the sweep, SIGKILL of the whole
+// job at a random moment followed by --resume, config mismatch refused, SIGTERM.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "io/archive.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using cofsweep::io::ArchiveReader;
+using cofsweep::io::CaseStatus;
+
+const std::string kTinySweep = std::string(COFSWEEP_TEST_DATA_DIR) + "/tiny-sweep.toml";
+
+std::string slurp(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class MpiSweep : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("cofsweep_mpi_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // "mpirun -n N cofsweep run ARGS", run to the end; returns the exit code.
+  std::string command(int ranks, const std::string& args, const std::string& env = "") const {
+    return "cd '" + dir_.string() + "' && exec env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 " + env +
+           " mpirun -n " + std::to_string(ranks) + " --oversubscribe '" COFSWEEP_BINARY "' run " + args +
+           " >stdout 2>stderr";
+  }
+  int run(int ranks, const std::string& args, const std::string& env = "") const {
+    const int status = std::system(command(ranks, args, env).c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  // Starts the same in its own process group (the shell execs mpirun, so the pid is
+  // mpirun's and the group's); returns it.
+  pid_t start(int ranks, const std::string& args) const {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      setsid();
+      execl("/bin/sh", "sh", "-c", command(ranks, args).c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    return pid;
+  }
+  static int wait_for(pid_t pid) {
+    int status = 0;
+    waitpid(pid, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string err() const { return slurp(dir_ / "stderr"); }
+  std::string out() const { return slurp(dir_ / "stdout"); }
+  fs::path dir_;
+};
+
+// Every done case of `a` has exactly the series of the same case in `b`.
+void expect_same_results(const std::string& a, const std::string& b) {
+  const ArchiveReader ra(a), rb(b);
+  ASSERT_EQ(ra.rows().size(), rb.rows().size());
+  for (std::size_t k = 0; k < ra.rows().size(); ++k) {
+    ASSERT_EQ(ra.rows()[k].status, CaseStatus::Done) << a << " " << ra.rows()[k].case_id;
+    ASSERT_EQ(rb.rows()[k].status, CaseStatus::Done) << b << " " << rb.rows()[k].case_id;
+    EXPECT_EQ(ra.rows()[k].tau_steady_pa, rb.rows()[k].tau_steady_pa);
+    for (const char* phase : {"shear", "consolidation", "settle"}) {
+      const auto sa = ra.read_series(ra.rows()[k].case_id, phase), sb = rb.read_series(rb.rows()[k].case_id, phase);
+      ASSERT_EQ(sa.names, sb.names);
+      for (std::size_t c = 0; c < sa.columns.size(); ++c) {
+        EXPECT_EQ(sa.columns[c], sb.columns[c]) << sa.names[c] << " of case " << ra.rows()[k].case_id << ", " << phase;
+      }
+    }
+  }
+}
+
+TEST_F(MpiSweep, ResultsAreBitIdenticalForOneTwoAndThreeWorkers) {
+  ASSERT_EQ(run(2, "'" + kTinySweep + "' -q -o w1.h5"), 0) << err();
+  ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o w2.h5"), 0) << err();
+  ASSERT_EQ(run(4, "'" + kTinySweep + "' -q -o w3.h5"), 0) << err();
+  ASSERT_EQ(run(1, "'" + kTinySweep + "' -q -o serial.h5"), 0) << err();
+  expect_same_results(path("w1.h5"), path("w2.h5"));
+  expect_same_results(path("w1.h5"), path("w3.h5"));
+  expect_same_results(path("w1.h5"), path("serial.h5"));
+}
+
+TEST_F(MpiSweep, FailingCasesAreRecordedAndTheSweepGoesOn) {
+  // A case that throws, one that turns NaN, one that overruns its wall-time limit.
+  const std::string env = "COFSWEEP_INJECT_FAULT=000001:throw,000002:nan,000004:hang";
+  EXPECT_EQ(run(3, "'" + kTinySweep + "' --set sweep.retries=1 -o faults.h5", env), 1) << err();
+  const ArchiveReader r(path("faults.h5"));
+  ASSERT_EQ(r.rows().size(), 6u);
+  EXPECT_EQ(r.rows()[1].status, CaseStatus::Failed);
+  EXPECT_NE(r.rows()[1].message.find("injected fault"), std::string::npos) << r.rows()[1].message;
+  EXPECT_EQ(r.rows()[2].status, CaseStatus::Failed);
+  EXPECT_NE(r.rows()[2].message.find("non-finite"), std::string::npos) << r.rows()[2].message;
+  EXPECT_EQ(r.rows()[4].status, CaseStatus::Failed);
+  EXPECT_NE(r.rows()[4].message.find("wall-time limit"), std::string::npos) << r.rows()[4].message;
+  for (std::size_t k : {0u, 3u, 5u}) EXPECT_EQ(r.rows()[k].status, CaseStatus::Done);
+  EXPECT_NE(err().find("retrying"), std::string::npos) << "retries = 1 runs a failed case once more";
+  EXPECT_NE(out().find("failed 000002:"), std::string::npos) << out();
+}
+
+TEST_F(MpiSweep, KilledAtRandomMomentsTheArchiveOpensAndResumeCompletes) {
+  ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o reference.h5"), 0) << err();
+  std::mt19937 rng(12345);
+  std::uniform_int_distribution<int> delay_ms(300, 7000);
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const std::string archive = "killed" + std::to_string(attempt) + ".h5";
+    const pid_t group = start(3, "'" + kTinySweep + "' -q -o " + archive);
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    kill(-group, SIGKILL);  // the whole job at once, as a scheduler does
+    wait_for(group);
+    if (fs::exists(path(archive))) {
+      // Whatever moment it was: the file opens and its done cases are whole.
+      const ArchiveReader r(path(archive));
+      for (const auto& row : r.rows()) {
+        if (row.status != CaseStatus::Done) continue;
+        const auto shear = r.read_series(row.case_id);
+        ASSERT_NE(shear.find("shear_stress_pa"), nullptr);
+        EXPECT_GT(shear.find("shear_stress_pa")->size(), 10u);
+      }
+    }
+    // Resume (a kill before the archive was created is a fresh start).
+    const std::string mode = fs::exists(path(archive)) ? " --resume" : "";
+    ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o " + archive + mode), 0) << err();
+    expect_same_results(path("reference.h5"), path(archive));
+    EXPECT_FALSE(fs::exists(path(archive + ".journal"))) << "a complete sweep leaves no journal";
+  }
+}
+
+TEST_F(MpiSweep, ResumeRefusesAnotherConfigAndRunRefusesToOverwrite) {
+  ASSERT_EQ(run(1, "'" + kTinySweep + "' -q -o a.h5"), 0) << err();
+  EXPECT_EQ(run(1, "'" + kTinySweep + "' -q -o a.h5"), 2);
+  EXPECT_NE(err().find("--resume"), std::string::npos) << err();
+  EXPECT_EQ(run(3, "'" + kTinySweep + "' -q --resume --set servo.sigma_pre_pa=1500 -o a.h5"), 2);
+  EXPECT_NE(err().find("different sweep config"), std::string::npos) << err();
+  EXPECT_NE(err().find("sigma_pre_pa = 1500.0"), std::string::npos) << err();
+  EXPECT_EQ(run(1, "'" + kTinySweep + "' -q --resume -o a.h5"), 0) << "nothing left to do";
+}
+
+TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
+  const pid_t group = start(3, "'" + kTinySweep + "' -o term.h5");
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  kill(-group, SIGTERM);
+  const int code = wait_for(group);
+  const ArchiveReader r(path("term.h5"));
+  std::size_t done = 0, left = 0;
+  for (const auto& row : r.rows()) {
+    if (row.status == CaseStatus::Done) ++done;
+    else if (row.status == CaseStatus::Pending) ++left;
+    else ADD_FAILURE() << row.case_id << " is " << cofsweep::io::status_name(row.status);
+  }
+  EXPECT_EQ(done + left, 6u);
+  if (left > 0) {
+    // Rank 0 exits with 3; mpirun, itself signalled, reports failure as 1.
+    EXPECT_NE(code, 0);
+    EXPECT_NE(err().find("interrupted: " + std::to_string(left) + " cases left pending"), std::string::npos) << err();
+  }
+  ASSERT_EQ(run(3, "'" + kTinySweep + "' -q --resume -o term.h5"), 0) << err();
+}
+
+TEST_F(MpiSweep, MasterUsesLittleCpu) {
+  ASSERT_EQ(run(3, "'" + kTinySweep + "' -o cpu.h5"), 0) << err();
+  const std::string o = out();
+  const auto at = o.find("master: ");
+  ASSERT_NE(at, std::string::npos) << o;
+  const auto open = o.find('(', at), percent = o.find(" %)", at);
+  const double share = std::stod(o.substr(open + 1, percent - open - 1));
+  EXPECT_LT(share, 5.0) << o.substr(at);
+}
+
+}  // namespace
