@@ -19,5 +19,6 @@ Runner add_summary_command(CLI::App& app);
 Runner add_export_mesh_command(CLI::App& app);
 Runner add_run_command(CLI::App& app);
 Runner add_merge_command(CLI::App& app);
+Runner add_plot_command(CLI::App& app);
 
 }  // namespace cofsweep::app

@@ -11,7 +11,8 @@ add_library(cofsweep_io
   stl.cpp
   measured_csv.cpp
   archive.cpp
-  sweep_archive.cpp)
+  sweep_archive.cpp
+  svg_plot.cpp)
 target_include_directories(cofsweep_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/.. PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(cofsweep_io PUBLIC cofsweep_shear tomlplusplus::tomlplusplus Boost::serialization ${HDF5_C_LIBRARIES})
 target_include_directories(cofsweep_io SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})

@@ -1,0 +1,196 @@
+// `cofsweep plot`: pictures of archives (and of measured data beside them), as SVG.
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <numeric>
+
+#include "app/commands.h"
+#include "io/archive.h"
+#include "io/input_error.h"
+#include "io/measured_csv.h"
+#include "io/svg_plot.h"
+
+namespace cofsweep::app {
+
+namespace {
+
+struct PlotOptions {
+  std::vector<std::string> archives;
+  std::vector<std::string> measured;
+  std::vector<std::string> cases;
+  std::string output = "plot.svg";
+  std::string measured_label = "measured";
+  bool mean = false;
+  std::size_t max_cases = 12;
+};
+
+struct Curve {
+  std::string label;
+  std::string parameters;  // " mu=0.2 ..." of the swept columns
+  std::vector<double> displacement_mm, ratio, sigma_pa, lid_rise_mm;
+};
+
+std::vector<double> ratio_of(const std::vector<double>& tau, const std::vector<double>& sigma) {
+  std::vector<double> r(tau.size());
+  for (std::size_t k = 0; k < tau.size(); ++k) r[k] = sigma[k] != 0 ? tau[k] / sigma[k] : NAN;
+  return r;
+}
+
+// Sample-by-sample mean of curves of equal length (cases of one config sample at the
+// same displacements).
+Curve mean_curve(const std::vector<Curve>& curves, const std::string& label) {
+  Curve m = curves.front();
+  m.label = label;
+  std::size_t n = m.displacement_mm.size();
+  for (const auto& c : curves) n = std::min(n, c.displacement_mm.size());
+  for (auto* v : {&m.displacement_mm, &m.ratio, &m.sigma_pa, &m.lid_rise_mm}) v->resize(std::min(v->size(), n));
+  for (std::size_t k = 0; k < n; ++k) {
+    double r = 0, s = 0, l = 0;
+    for (const auto& c : curves) {
+      r += c.ratio[k];
+      s += c.sigma_pa[k];
+      l += k < c.lid_rise_mm.size() ? c.lid_rise_mm[k] : 0.0;
+    }
+    const double count = static_cast<double>(curves.size());
+    m.ratio[k] = r / count;
+    m.sigma_pa[k] = s / count;
+    if (k < m.lid_rise_mm.size()) m.lid_rise_mm[k] = l / count;
+  }
+  return m;
+}
+
+int run_plot(const PlotOptions& o) {
+  std::vector<io::PlotSeries> ratio, sigma, lid;
+  auto add = [&](const Curve& c, bool dashed, const std::string& color) {
+    ratio.push_back({c.label, c.displacement_mm, c.ratio, {}, color, dashed});
+    sigma.push_back({"", c.displacement_mm, c.sigma_pa, {}, color, dashed});
+    if (!c.lid_rise_mm.empty()) lid.push_back({"", c.displacement_mm, c.lid_rise_mm, {}, color, dashed});
+  };
+  // Steady tau/sigma against the parameter that varies most, over all archives.
+  std::map<std::string, std::map<double, std::vector<double>>> steady;  // column -> value -> ratios
+  std::size_t shown = 0;
+  for (const auto& path : o.archives) {
+    const io::ArchiveReader reader(path);
+    const auto& columns = reader.layout().parameter_columns;
+    std::vector<std::size_t> varying;
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      if (columns[c] == "seed") continue;
+      for (const auto& r : reader.rows()) {
+        if (r.parameters[c] != reader.rows().front().parameters[c]) {
+          varying.push_back(c);
+          break;
+        }
+      }
+    }
+    std::map<std::vector<double>, std::vector<Curve>> groups;
+    for (const auto& row : reader.rows()) {
+      if (row.status != io::CaseStatus::Done) continue;
+      for (std::size_t c = 0; c < columns.size(); ++c) {
+        if (columns[c] != "seed" && row.sigma_steady_pa != 0) {
+          steady[columns[c]][row.parameters[c]].push_back(row.tau_steady_pa / row.sigma_steady_pa);
+        }
+      }
+      if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
+      const io::SeriesData s = reader.read_series(row.case_id);
+      Curve c;
+      std::vector<double> key;
+      for (std::size_t v : varying) {
+        key.push_back(row.parameters[v]);
+        char buf[64];
+        std::snprintf(buf, sizeof buf, " %s=%g", columns[v].c_str(), row.parameters[v]);
+        c.parameters += buf;
+      }
+      const std::string prefix = o.archives.size() > 1 ? path + ": " : "";
+      c.label = prefix + row.case_id + c.parameters;
+      for (double d : *s.find("displacement_m")) c.displacement_mm.push_back(1e3 * d);
+      c.ratio = ratio_of(*s.find("shear_stress_pa"), *s.find("normal_stress_pa"));
+      c.sigma_pa = *s.find("normal_stress_pa");
+      const auto& lid_position = *s.find("lid_position_m");
+      for (double z : lid_position) c.lid_rise_mm.push_back(1e3 * (z - lid_position.front()));
+      groups[key].push_back(std::move(c));
+    }
+    for (auto& [key, curves] : groups) {
+      if (o.mean) {
+        const std::string label = (o.archives.size() > 1 ? path + ": " : "") + "mean of " +
+                                  std::to_string(curves.size()) + " seeds" + curves.front().parameters;
+        if (shown++ < o.max_cases) add(mean_curve(curves, label), false, "");
+      } else {
+        for (const auto& c : curves) {
+          if (shown++ < o.max_cases) add(c, false, "");
+        }
+      }
+    }
+  }
+  std::vector<Curve> measured;
+  for (const auto& path : o.measured) {
+    const io::MeasuredData data = io::read_measured_csv(path);
+    for (const auto& test : data.tests) {
+      if (test.phase == "preshear") continue;
+      Curve c;
+      c.label = (data.metadata.count("name") ? data.metadata.at("name") : path) + (data.tests.size() > 1 ? " test " + test.id : "");
+      for (const auto& s : test.samples) {
+        const double x = std::isfinite(s.displacement_m) ? 1e3 * s.displacement_m : static_cast<double>(s.point);
+        c.displacement_mm.push_back(x);
+        c.ratio.push_back(s.normal_stress_pa != 0 ? s.shear_stress_pa / s.normal_stress_pa : NAN);
+        c.sigma_pa.push_back(s.normal_stress_pa);
+      }
+      measured.push_back(std::move(c));
+    }
+  }
+  if (o.mean && measured.size() > 1) {
+    add(mean_curve(measured, o.measured_label + ": mean of " + std::to_string(measured.size()) + " files"), true,
+        "#000000");
+  } else {
+    for (const auto& c : measured) add(c, true, "");
+  }
+  if (ratio.empty()) throw io::InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
+
+  std::vector<io::PlotPanel> panels;
+  panels.push_back({"shear / normal stress", "displacement (mm)", "tau / sigma", ratio});
+  panels.push_back({"normal stress (servo lid)", "displacement (mm)", "sigma (Pa)", sigma});
+  if (!lid.empty()) panels.push_back({"lid rise (dilation)", "displacement (mm)", "lid rise (mm)", lid});
+  // The swept parameter with the most values, if any.
+  std::string axis;
+  std::size_t most = 1;
+  for (const auto& [column, values] : steady) {
+    if (values.size() > most) most = values.size(), axis = column;
+  }
+  if (!axis.empty()) {
+    io::PlotSeries s{"mean +- sd over seeds", {}, {}, {}, "", false, true, true};
+    for (const auto& [value, ratios] : steady[axis]) {
+      const double m = std::accumulate(ratios.begin(), ratios.end(), 0.0) / ratios.size();
+      double var = 0;
+      for (double r : ratios) var += (r - m) * (r - m);
+      s.x.push_back(value);
+      s.y.push_back(m);
+      s.y_error.push_back(ratios.size() > 1 ? std::sqrt(var / (ratios.size() - 1)) : 0.0);
+    }
+    panels.push_back({"steady tau/sigma (second half of the shear)", axis, "tau / sigma", {s}});
+  }
+  std::ofstream(o.output) << io::render_svg(panels, 2);
+  std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_plot_command(CLI::App& app) {
+  auto o = std::make_shared<PlotOptions>();
+  CLI::App* c = app.add_subcommand(
+      "plot",
+      "Draw archives as SVG: tau/sigma, sigma and the lid rise against the displacement for each case (or the seed\n"
+      "mean with --mean), measured curves (dashed) from cofsweep-measured CSV files beside them, and the steady\n"
+      "tau/sigma against the swept parameter.  Example: cofsweep plot sweep.h5 --measured lab.csv -o sweep.svg");
+  c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);
+  c->add_option("--measured", o->measured, "measured data to show beside the simulation (CSV)")->check(CLI::ExistingFile);
+  c->add_option("--case", o->cases, "only these case ids (default: all, at most 12 curves)");
+  c->add_option("--measured-label", o->measured_label, "legend name of the measured data")->capture_default_str();
+  c->add_flag("--mean", o->mean, "one curve per parameter set: the mean over seeds (and over the measured files)");
+  c->add_option("-o,--output", o->output, "SVG file to write")->capture_default_str();
+  return [o] { return run_plot(*o); };
+}
+
+}  // namespace cofsweep::app
