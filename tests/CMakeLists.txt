@@ -35,6 +35,7 @@ cofsweep_test(test_validation SOURCES validation/test_liggghts.cpp LIBS cofsweep
 target_compile_definitions(test_validation PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 
 cofsweep_test(test_sweep_config SOURCES ensemble/test_sweep_config.cpp LIBS cofsweep_io LABELS unit)
+target_compile_definitions(test_sweep_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 # mpirun with up to 4 ranks on 2 cores (--oversubscribe); the tests run one at a time
 # because each takes the whole machine.
 cofsweep_test(test_mpi_sweep SOURCES ensemble/test_mpi_sweep.cpp LIBS cofsweep_io LABELS integration TIMEOUT 900)

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "io/config.h"
 #include "io/input_error.h"
 #include "io/sweep_config.h"
 
@@ -93,6 +94,30 @@ TEST_F(SweepConfigTest, BuiltInQuickDefaultLoads) {
   EXPECT_EQ(spec.name, "quick-default");
   EXPECT_EQ(expand_cases(spec).size(), 8u);
   EXPECT_NE(spec.config_text.find("[sweep.axes]"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cofsweep::io
+
+namespace cofsweep::io {
+namespace {
+
+// Every config shipped in configs/ loads and validates (docs and code agree).
+TEST(ShippedConfigs, AllLoad) {
+  std::size_t n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(COFSWEEP_CONFIG_DIR)) {
+    if (entry.path().extension() != ".toml") continue;
+    std::ifstream in(entry.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.find("[sweep]") != std::string::npos) {
+      const auto spec = load_sweep_config(entry.path().string(), {});
+      EXPECT_GT(expand_cases(spec).size(), 1u) << entry.path();
+    } else {
+      load_case_config(entry.path().string(), {});
+    }
+    ++n;
+  }
+  EXPECT_GE(n, 5u);
 }
 
 }  // namespace
