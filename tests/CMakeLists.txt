@@ -40,3 +40,7 @@ target_compile_definitions(test_sweep_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAK
 # because each takes the whole machine.
 cofsweep_test(test_mpi_sweep SOURCES ensemble/test_mpi_sweep.cpp LIBS cofsweep_io LABELS integration TIMEOUT 900)
 add_dependencies(test_mpi_sweep cofsweep)
+
+# The bad-input corpus (tests/corpus/MANIFEST).
+cofsweep_test(test_corpus SOURCES corpus/test_corpus.cpp LIBS cofsweep_io LABELS integration TIMEOUT 600)
+add_dependencies(test_corpus cofsweep)

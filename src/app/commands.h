@@ -20,5 +20,7 @@ Runner add_export_mesh_command(CLI::App& app);
 Runner add_run_command(CLI::App& app);
 Runner add_merge_command(CLI::App& app);
 Runner add_plot_command(CLI::App& app);
+Runner add_measured_command(CLI::App& app);
+Runner add_mesh_command(CLI::App& app);
 
 }  // namespace cofsweep::app

@@ -198,6 +198,14 @@ std::size_t TriangleMesh::boundary_edge_count() const {
       std::count_if(edge_sides_.begin(), edge_sides_.end(), [](const auto& s) { return s.size() == 1; }));
 }
 
+std::vector<std::array<Vec3, 2>> TriangleMesh::boundary_edges() const {
+  std::vector<std::array<Vec3, 2>> out;
+  for (std::size_t e = 0; e < edges_.size(); ++e) {
+    if (edge_sides_[e].size() == 1) out.push_back({vertices_[edges_[e][0]], vertices_[edges_[e][1]]});
+  }
+  return out;
+}
+
 void TriangleMesh::bounds(Vec3& lo, Vec3& hi) const {
   lo = {1e300, 1e300, 1e300};
   hi = {-1e300, -1e300, -1e300};

@@ -53,6 +53,8 @@ class TriangleMesh {
   [[nodiscard]] std::uint32_t triangle_edge(std::uint32_t t, int k) const { return triangle_edges_[t][k]; }
   [[nodiscard]] std::uint32_t plane_of(std::uint32_t t) const { return plane_of_[t]; }
   [[nodiscard]] std::size_t boundary_edge_count() const;
+  // Edges used by one triangle only (the rim of an open surface), as vertex pairs.
+  [[nodiscard]] std::vector<std::array<Vec3, 2>> boundary_edges() const;
   void bounds(Vec3& lo, Vec3& hi) const;  // world frame
 
   // Rigid translation (the only motion the shear tester needs).

@@ -127,6 +127,31 @@ std::uint64_t resolved_particle_count(const CaseParameters& p) {
                                                  particle_volume_m3(p.particle_diameter_m)));
 }
 
+void check_cup_mesh(const TriangleSoup& soup, const CaseParameters& p) {
+  // The cup may be open only at its rim (the shear plane, where the flange ends):
+  // anywhere else particles would fall out.
+  const TriangleMesh cup("bottom", soup, weld_tolerance_m(p));
+  Vec3 lo, hi;
+  cup.bounds(lo, hi);
+  for (const auto& edge : cup.boundary_edges()) {
+    const double z = std::min(edge[0].z, edge[1].z);
+    if (z < hi.z - 1e-3 * p.particle_diameter_m) {
+      throw InvalidCase("the cup is open at z = " + format(z) + " m, below its rim at z = " + format(hi.z) +
+                        " m: particles would fall out; close the surface");
+    }
+  }
+}
+
+void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p) {
+  double lid_radius = 0;
+  for (const auto& t : soup)
+    for (const auto& v : t) lid_radius = std::max(lid_radius, std::hypot(v.x, v.y));
+  if (lid_radius >= p.cell.radius_m()) {
+    throw InvalidCase("the lid (radius " + format(lid_radius) + " m) is not smaller than the ring (cell.diameter_m / 2 = " +
+                      format(p.cell.radius_m()) + " m): it cannot move into the cell");
+  }
+}
+
 void validate(const CaseParameters& p) {
   const double dp = p.particle_diameter_m;
   const double r_min = 0.5 * dp * (1.0 - p.diameter_spread);
@@ -164,10 +189,23 @@ void validate(const CaseParameters& p) {
     }
   } else if (!(p.bottom_mesh && p.top_mesh && p.lid_mesh)) {
     throw InvalidCase("user meshes need all three of cell.bottom_stl, cell.top_stl and cell.lid_stl");
+  } else {
+    check_cup_mesh(*p.bottom_mesh, p);
+    check_lid_mesh(*p.lid_mesh, p);
   }
   const CylinderRegion region = fill_region(p);
   if (region.radius_m > p.cell.radius_m() || region.z_top_m <= region.z_bottom_m + dp) {
     throw InvalidCase("the fill region (fill.region_*) must lie inside the cell and be taller than one particle");
+  }
+  // Random sequential insertion jams near a volume fraction of 0.38: ask for less.
+  const double r_mean = 0.5 * dp;
+  const double usable = std::numbers::pi * std::pow(region.radius_m - r_mean, 2) *
+                        (region.z_top_m - region.z_bottom_m - 2 * r_mean);
+  const double fraction = static_cast<double>(resolved_particle_count(p)) * particle_volume_m3(dp) / usable;
+  if (fraction > 0.35) {
+    throw InvalidCase(std::to_string(resolved_particle_count(p)) + " particles fill " + format(100 * fraction) +
+                      " % of the fill region, more than random insertion can place (about 35 %); raise "
+                      "cell.lid_start_height_m (the region reaches up to it) or lower fill.particle_count");
   }
   if (generated && region.z_top_m > p.cell.lid_start_height_m) {
     throw InvalidCase("fill.region_top_m is above the lid (cell.lid_start_height_m)");

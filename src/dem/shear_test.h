@@ -184,6 +184,11 @@ using PhaseHook = std::function<void(World&, const char* phase)>;
 // against the skin, geometry) and throws InvalidCase with a message naming the problem.
 void validate(const CaseParameters& p);
 
+// Checks of user meshes (also part of validate): the cup is closed below its rim; the
+// lid fits into the ring. Throw InvalidCase.
+void check_cup_mesh(const TriangleSoup& soup, const CaseParameters& p);
+void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p);
+
 // Runs the three phases. Throws InvalidCase or CaseFailure.
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {},
                           const PhaseHook& phase_end = {});

@@ -73,7 +73,13 @@ void apply_toml(const toml::table& document, const std::string& path, dem::CaseP
     if (std::find(ignored_tables.begin(), ignored_tables.end(), table_name) != ignored_tables.end()) continue;
     const toml::table* table = table_node.as_table();
     if (!table) {
-      // A top-level key outside any table: maybe a key written without its section.
+      // A top-level key outside any table: often a short name or a key without its table.
+      if (const ParamSpec* spec = find_param(table_name)) {
+        const auto dot = spec->key.find('.');
+        throw InputError(path, line_of(table_node),
+                         "'" + table_name + "' belongs in its table: write it as [" + spec->key.substr(0, dot) + "] " +
+                             spec->key.substr(dot + 1) + " = ... (short names are for --set and sweep axes)");
+      }
       throw InputError(path, line_of(table_node), unknown_key_message(table_name) + "; keys belong in tables such as [contact]");
     }
     for (const auto& [key, node] : *table) {
@@ -132,7 +138,7 @@ void apply_override(dem::CaseParameters& p, std::string_view assignment) {
   set_checked(p, *spec, v, "--set", 0);
 }
 
-void load_meshes(dem::CaseParameters& p, const std::string& base_directory) {
+void load_meshes(dem::CaseParameters& p, const std::string& base_directory, const std::string& source) {
   auto resolve = [&](const std::string& f) {
     const std::filesystem::path path(f);
     return (path.is_absolute() || base_directory.empty() ? path : std::filesystem::path(base_directory) / path).string();
@@ -142,10 +148,17 @@ void load_meshes(dem::CaseParameters& p, const std::string& base_directory) {
   auto load = [&](const std::string& file, std::optional<dem::TriangleSoup>& soup, const char* name) {
     if (file.empty()) return;
     const std::string path = resolve(file);
-    soup = read_stl(path);
+    try {
+      soup = read_stl(path);
+    } catch (const InputError& e) {  // say who asked for the file
+      throw InputError(e.file(), e.line(), e.reason() + " (the " + name + " mesh, cell." + name + "_stl" +
+                                               (source.empty() ? "" : " of " + source) + ")");
+    }
     try {
       const dem::TriangleMesh mesh(name, *soup, dem::weld_tolerance_m(p));
-    } catch (const std::invalid_argument& e) {
+      if (&soup == &p.bottom_mesh) dem::check_cup_mesh(*soup, p);
+      if (&soup == &p.lid_mesh) dem::check_lid_mesh(*soup, p);
+    } catch (const std::invalid_argument& e) {  // also dem::InvalidCase
       throw InputError(path, 0, e.what());
     }
   };
@@ -177,7 +190,7 @@ CaseConfig load_case_config(const std::string& path, const std::vector<std::stri
     config.base_directory = std::filesystem::path(path).parent_path().string();
   }
   for (const auto& o : overrides) apply_override(config.parameters, o);
-  load_meshes(config.parameters, config.base_directory);
+  load_meshes(config.parameters, config.base_directory, path.empty() ? "--set" : path);
   validate_case(config.parameters, path.empty() ? "built-in default" : path);
   return config;
 }

@@ -40,8 +40,9 @@ ParamValue parse_value_text(const ParamSpec& spec, std::string_view text, const 
 // Applies "key=value" (key or alias). Throws InputError("--set", 0, ...).
 void apply_override(dem::CaseParameters& p, std::string_view assignment);
 
-// Reads the STL files named in the parameters (relative to base_directory).
-void load_meshes(dem::CaseParameters& p, const std::string& base_directory);
+// Reads the STL files named in the parameters (relative to base_directory); `source`
+// (the config) is named in the errors.
+void load_meshes(dem::CaseParameters& p, const std::string& base_directory, const std::string& source = "");
 
 // dem::validate, with the problem reported as an InputError against `source`.
 void validate_case(const dem::CaseParameters& p, const std::string& source);

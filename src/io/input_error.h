@@ -11,10 +11,11 @@ namespace cofsweep::io {
 class InputError : public std::runtime_error {
  public:
   InputError(const std::string& file, long line, const std::string& what)
-      : std::runtime_error(compose(file, line, what)), file_(file), line_(line) {}
+      : std::runtime_error(compose(file, line, what)), file_(file), line_(line), reason_(what) {}
 
   [[nodiscard]] const std::string& file() const { return file_; }
   [[nodiscard]] long line() const { return line_; }  // 0: no line (whole file or a command-line value)
+  [[nodiscard]] const std::string& reason() const { return reason_; }  // the message without file and line
 
  private:
   static std::string compose(const std::string& file, long line, const std::string& what) {
@@ -27,6 +28,7 @@ class InputError : public std::runtime_error {
   }
   std::string file_;
   long line_;
+  std::string reason_;
 };
 
 }  // namespace cofsweep::io

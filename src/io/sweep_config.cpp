@@ -248,7 +248,7 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
     }
     apply_override(spec.base, o);
   }
-  load_meshes(spec.base, base_directory);
+  load_meshes(spec.base, base_directory, source);
   spec.config_text = "# cofsweep sweep '" + spec.name + "', from " + source + "\n" + to_toml(spec.base) + sweep_table_text(spec);
 
   // Every case must be valid before anything runs.

@@ -178,6 +178,23 @@ TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
   ASSERT_EQ(run(3, "'" + kTinySweep + "' -q --resume -o term.h5"), 0) << err();
 }
 
+TEST_F(MpiSweep, ShardsMergeIntoTheWholeSweep) {
+  ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o whole.h5"), 0) << err();
+  ASSERT_EQ(run(2, "'" + kTinySweep + "' -q --shard 0/2 -o s0.h5"), 0) << err();
+  ASSERT_EQ(run(2, "'" + kTinySweep + "' -q --shard 1/2 -o s1.h5"), 0) << err();
+  EXPECT_EQ(ArchiveReader(path("s0.h5")).rows().size(), 3u);
+  const std::string merge = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' merge -o merged.h5 s0.h5 s1.h5 >stdout 2>stderr";
+  ASSERT_EQ(std::system(merge.c_str()), 0) << err();
+  expect_same_results(path("whole.h5"), path("merged.h5"));
+  // Shards of different sweeps do not merge.
+  ASSERT_EQ(run(1, "'" + kTinySweep + "' -q --shard 1/2 --set servo.sigma_pre_pa=1500 -o other.h5"), 0) << err();
+  const std::string bad = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' merge -o bad.h5 s0.h5 other.h5 >stdout 2>stderr";
+  const int status = std::system(bad.c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  EXPECT_NE(err().find("not a shard of the same sweep"), std::string::npos) << err();
+  EXPECT_FALSE(fs::exists(path("bad.h5")));
+}
+
 TEST_F(MpiSweep, MasterUsesLittleCpu) {
   ASSERT_EQ(run(3, "'" + kTinySweep + "' -o cpu.h5"), 0) << err();
   const std::string o = out();

@@ -57,7 +57,8 @@ TEST_F(ConfigTest, UnknownKeyNamesFileLineAndSuggestion) {
   EXPECT_NE(e.find("unknown key 'contact.slidng_friction'"), std::string::npos) << e;
   EXPECT_NE(e.find("did you mean 'contact.sliding_friction'"), std::string::npos) << e;
   EXPECT_NE(error_of("[nonsense]\nx = 1\n").find("case.toml:2:"), std::string::npos);
-  EXPECT_NE(error_of("mu = 0.2\n").find("keys belong in tables"), std::string::npos);
+  EXPECT_NE(error_of("mu = 0.2\n").find("belongs in its table: write it as [contact] sliding_friction"), std::string::npos);
+  EXPECT_NE(error_of("frob = 0.2\n").find("keys belong in tables"), std::string::npos);
 }
 
 TEST_F(ConfigTest, WrongTypeAndOutOfRangeNameTheAllowedValues) {
