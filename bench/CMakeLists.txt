@@ -1,2 +1,6 @@
 add_executable(bench_shear_kernel bench_shear_kernel.cpp)
 target_link_libraries(bench_shear_kernel PRIVATE cofsweep_io cofsweep_shear)
+
+find_package(benchmark REQUIRED)
+add_executable(bench_micro bench_micro.cpp)
+target_link_libraries(bench_micro PRIVATE cofsweep_dem benchmark::benchmark)
