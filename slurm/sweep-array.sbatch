@@ -103,6 +103,7 @@ log "$COFSWEEP ${args[*]}"
 cmd=("$COFSWEEP")
 if [[ "${DEBUG:-0}" == 1 ]]; then
     mpirun_args+=(--display-map)
+    # shellcheck disable=SC2016  # expanded by each rank's sh, not here
     cmd=(sh -c 'echo "sweep-array.sbatch: rank ${OMPI_COMM_WORLD_RANK:-?}/${OMPI_COMM_WORLD_SIZE:-?} on node ${SLURMD_NODENAME:-?} (host $(hostname), pid $$)" >&2; exec "$0" "$@"' "$COFSWEEP")
 fi
 

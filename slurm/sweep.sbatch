@@ -95,6 +95,7 @@ if [[ "${DEBUG:-0}" == 1 ]]; then
     mpirun_args+=(--display-map)
     # Each rank names its node: SLURMD_NODENAME comes from the slurmstepd that started
     # the rank's Open MPI daemon, so it is the node the rank really runs on.
+    # shellcheck disable=SC2016  # expanded by each rank's sh, not here
     cmd=(sh -c 'echo "sweep.sbatch: rank ${OMPI_COMM_WORLD_RANK:-?}/${OMPI_COMM_WORLD_SIZE:-?} on node ${SLURMD_NODENAME:-?} (host $(hostname), pid $$)" >&2; exec "$0" "$@"' "$COFSWEEP")
 fi
 

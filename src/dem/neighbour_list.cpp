@@ -119,7 +119,8 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
                    [](const WallContact& a, const WallContact& b) { return a.particle < b.particle; });
   wall_contacts.swap(kept);
 
-  // 6. Reference state for the staleness test.
+  // 6. Reference state for the staleness test; the near list.
+  refresh_near(particles);
   x0_ = particles.x;
   y0_ = particles.y;
   z0_ = particles.z;
@@ -190,7 +191,8 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
     key_offset += mesh.key_count();
     for (std::uint32_t t = 0; t < mesh.triangle_count(); ++t) {
       const auto& idx = mesh.triangle(t);
-      triangles.push_back({mesh.vertex(idx[0]), mesh.vertex(idx[1]), mesh.vertex(idx[2]), mesh.triangle_normal(t), m, t});
+      triangles.push_back({mesh.vertex(idx[0]), mesh.vertex(idx[1]), mesh.vertex(idx[2]), mesh.triangle_normal(t), m, t,
+                           mesh_key_offset[m] + mesh.plane_of(t)});
     }
   }
   // Bin triangles into every cell their inflated bounding box touches.
@@ -234,45 +236,88 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
   }
   wall_start.assign(p.size() + 1, 0);
   wall_candidate.clear();
+  struct Candidate {
+    std::uint32_t plane;
+    double distance2;
+    std::uint32_t triangle;
+  };
+  std::vector<Candidate> near;
   for (std::uint32_t i = 0; i < p.size(); ++i) {
     wall_start[i] = static_cast<std::uint32_t>(wall_candidate.size());
     const std::uint32_t c = particle_cell_[i];
     const double r_cut = p.radius[i] + skin_m_;
+    near.clear();
     for (std::uint32_t k = bin_start[c]; k < bin_start[c + 1]; ++k) {
       const auto& tri = triangles[bins[k]];
       const Vec3 pos = p.position(i) - meshes[tri.mesh].displacement();
       const double plane_distance = dot(pos - tri.a, tri.normal);
       if (std::abs(plane_distance) >= r_cut) continue;
       const TrianglePoint tp = closest_point_on_triangle(pos, tri.a, tri.b, tri.c);
-      if (norm2(pos - tp.point) < r_cut * r_cut) wall_candidate.push_back(bins[k]);
+      const double d2 = norm2(pos - tp.point);
+      if (d2 < r_cut * r_cut) near.push_back({tri.plane, d2, bins[k]});
     }
+    std::sort(near.begin(), near.end(), [](const Candidate& a, const Candidate& b) {
+      return a.plane != b.plane ? a.plane < b.plane : a.distance2 < b.distance2;
+    });
+    for (const auto& n : near) wall_candidate.push_back(n.triangle);
   }
   wall_start[p.size()] = static_cast<std::uint32_t>(wall_candidate.size());
 }
 
-bool NeighbourList::stale(const Particles& p, const std::vector<TriangleMesh>& meshes) const {
-  if (x0_.size() != p.size() || mesh_displacement0_.size() != meshes.size()) return true;
+namespace {
+// The near list holds pairs within this fraction of the skin; it stays valid while no
+// particle moved half of that.
+constexpr double kNearSkinFraction = 0.25;
+}  // namespace
+
+NeighbourList::Staleness NeighbourList::check(const Particles& p, const std::vector<TriangleMesh>& meshes) const {
+  if (x0_.size() != p.size() || mesh_displacement0_.size() != meshes.size()) return Staleness::Full;
   const double limit2 = 0.25 * skin_m_ * skin_m_;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
-    if (norm2(meshes[m].displacement() - mesh_displacement0_[m]) > limit2) return true;
+    if (norm2(meshes[m].displacement() - mesh_displacement0_[m]) > limit2) return Staleness::Full;
   }
   const std::size_t n = p.size();
   const double* x = p.x.data();
   const double* y = p.y.data();
   const double* z = p.z.data();
-  double max2 = 0.0;
+  double max2 = 0.0, near_max2 = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[i] - x0_[i], dy = y[i] - y0_[i], dz = z[i] - z0_[i];
     max2 = std::max(max2, dx * dx + dy * dy + dz * dz);
+    const double ex = x[i] - nx0_[i], ey = y[i] - ny0_[i], ez = z[i] - nz0_[i];
+    near_max2 = std::max(near_max2, ex * ex + ey * ey + ez * ez);
   }
-  return !(max2 <= limit2);  // NaN positions count as stale
+  if (!(max2 <= limit2)) return Staleness::Full;  // NaN positions count as stale
+  const double near_half = 0.5 * kNearSkinFraction * skin_m_;
+  return near_max2 > near_half * near_half ? Staleness::Near : Staleness::Fresh;
+}
+
+void NeighbourList::refresh_near(const Particles& p) {
+  const std::size_t n = p.size();
+  near_start.assign(n + 1, 0);
+  near_entry.clear();
+  const double margin = kNearSkinFraction * skin_m_;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    near_start[i] = static_cast<std::uint32_t>(near_entry.size());
+    for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
+      const std::uint32_t j = pair_partner[k];
+      const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
+      const double cut = p.radius[i] + p.radius[j] + margin;
+      if (dx * dx + dy * dy + dz * dz < cut * cut) near_entry.push_back(k);
+    }
+  }
+  near_start[n] = static_cast<std::uint32_t>(near_entry.size());
+  nx0_ = p.x;
+  ny0_ = p.y;
+  nz0_ = p.z;
 }
 
 std::size_t NeighbourList::memory_bytes() const {
   return pair_start.capacity() * 4 + pair_partner.capacity() * 4 + pair_history.capacity() * sizeof(ContactHistory) +
          pair_stamp.capacity() * 8 + wall_start.capacity() * 4 + wall_candidate.capacity() * 4 +
          triangles.capacity() * sizeof(WallTriangle) + (wall_contacts.capacity() + wall_contacts_next.capacity()) * sizeof(WallContact) +
-         cell_start_.capacity() * 4 + particle_cell_.capacity() * 4 + (x0_.capacity() + y0_.capacity() + z0_.capacity()) * 8;
+         cell_start_.capacity() * 4 + particle_cell_.capacity() * 4 + (x0_.capacity() + y0_.capacity() + z0_.capacity()) * 8 +
+         (near_start.capacity() + near_entry.capacity()) * 4 + (nx0_.capacity() + ny0_.capacity() + nz0_.capacity()) * 8;
 }
 
 }  // namespace cofsweep::dem

@@ -22,6 +22,7 @@ struct WallTriangle {
   Vec3 normal;
   std::uint32_t mesh = 0;
   std::uint32_t local = 0;  // triangle index within its mesh
+  std::uint32_t plane = 0;  // flat face it belongs to, unique over all meshes
 };
 
 struct WallContact {
@@ -39,8 +40,15 @@ class NeighbourList {
   std::size_t build(Particles& particles, const std::vector<TriangleMesh>& meshes, double skin_m,
                     const Vec3& lo, const Vec3& hi);
 
-  // True if a particle or a mesh moved more than skin/2 since the last build.
-  [[nodiscard]] bool stale(const Particles& particles, const std::vector<TriangleMesh>& meshes) const;
+  // What is out of date: nothing; only the near list (a particle moved a quarter skin
+  // since its refresh); the lists (a particle or a mesh moved skin/2 since the build).
+  enum class Staleness { Fresh, Near, Full };
+  [[nodiscard]] Staleness check(const Particles& particles, const std::vector<TriangleMesh>& meshes) const;
+  [[nodiscard]] bool stale(const Particles& particles, const std::vector<TriangleMesh>& meshes) const {
+    return check(particles, meshes) == Staleness::Full;
+  }
+  // Rebuilds the near list from the half list (build() does it too).
+  void refresh_near(const Particles& particles);
 
   // Half list in CSR form: partners of i are partner[start[i] .. start[i+1]).
   std::vector<std::uint32_t> pair_start;
@@ -52,7 +60,15 @@ class NeighbourList {
   std::vector<std::uint64_t> pair_stamp;
   std::uint64_t evaluation = 0;  // number of the force evaluation under way / last done
 
-  // Candidate triangles of particle i: wall_candidate[wall_start[i] .. wall_start[i+1]).
+  // The pairs within a quarter of the skin, as entries of the half list:
+  // near_entry[near_start[i] .. near_start[i+1]) are the k of i's candidate contacts.
+  // The force loop scans these; their history stays in pair_history[k].
+  std::vector<std::uint32_t> near_start;
+  std::vector<std::uint32_t> near_entry;
+
+  // Candidate triangles of particle i: wall_candidate[wall_start[i] .. wall_start[i+1]),
+  // grouped by flat face and, within a face, nearest first (at the build): once the
+  // triangle under the sphere is found, the rest of that face need not be looked at.
   std::vector<std::uint32_t> wall_start;
   std::vector<std::uint32_t> wall_candidate;
   std::vector<WallTriangle> triangles;
@@ -78,6 +94,7 @@ class NeighbourList {
   std::vector<std::uint32_t> cell_start_;  // particles of cell c: [cell_start_[c], cell_start_[c+1])
   std::vector<std::uint32_t> particle_cell_;
   std::vector<double> x0_, y0_, z0_;  // positions at the last build
+  std::vector<double> nx0_, ny0_, nz0_;  // positions at the last near refresh
   std::vector<Vec3> mesh_displacement0_;
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 namespace cofsweep::dem {
 
@@ -18,7 +19,17 @@ std::size_t World::add_mesh(TriangleMesh mesh) {
 
 std::size_t World::wall_contact_count() const { return neighbours_->wall_contacts.size(); }
 
-bool World::needs_rebuild() const { return !neighbours_valid_ || neighbours_->stale(particles_, meshes_); }
+void World::update_neighbours() {
+  if (!neighbours_valid_) {
+    rebuild_neighbours();
+    return;
+  }
+  switch (neighbours_->check(particles_, meshes_)) {
+    case NeighbourList::Staleness::Full: rebuild_neighbours(); break;
+    case NeighbourList::Staleness::Near: neighbours_->refresh_near(particles_); break;
+    case NeighbourList::Staleness::Fresh: break;
+  }
+}
 
 void World::rebuild_neighbours() {
   stats_.escaped_particles += neighbours_->build(particles_, meshes_, settings_.skin_m, settings_.domain_lo,
@@ -72,7 +83,7 @@ void World::step() {
 }
 
 void World::compute_forces() {
-  if (needs_rebuild()) rebuild_neighbours();
+  update_neighbours();
   using R = RollingModel;
   using C = CohesionModel;
   const R rolling = settings_.rolling;
@@ -216,7 +227,8 @@ void World::compute_pair_forces() {
   const double* __restrict y = p.y.data();
   const double* __restrict z = p.z.data();
   const double* __restrict radius = p.radius.data();
-  const std::uint32_t* __restrict start = nl.pair_start.data();
+  const std::uint32_t* __restrict near_start = nl.near_start.data();
+  const std::uint32_t* __restrict near_entry = nl.near_entry.data();
   const std::uint32_t* __restrict partner = nl.pair_partner.data();
   ContactHistory* __restrict history = nl.pair_history.data();
   std::uint64_t* __restrict stamp = nl.pair_stamp.data();
@@ -301,12 +313,13 @@ void World::compute_pair_forces() {
   std::uint32_t count = 0;
   for (std::uint32_t i = 0; i < n; ++i) {
     const double xi = x[i], yi = y[i], zi = z[i], ri = radius[i];
-    const std::uint32_t begin = start[i], end = start[i + 1];
+    const std::uint32_t begin = near_start[i], end = near_start[i + 1];
     if (count + (end - begin) > ContactBatch::kSize) {
       flush(count);
       count = 0;
     }
-    for (std::uint32_t k = begin; k < end; ++k) {
+    for (std::uint32_t e = begin; e < end; ++e) {
+      const std::uint32_t k = near_entry[e];
       const std::uint32_t j = partner[k];
       const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
       const double sum = ri + radius[j];
@@ -378,9 +391,13 @@ void World::compute_wall_forces() {
     const Vec3 pos = p.position(i);
     const double ri = p.radius[i];
     std::size_t n_hits = 0;
+    // A face contact is the only contact a sphere can have with that flat face: the
+    // face's remaining candidates (coplanar triangles, listed after it) are skipped.
+    std::uint32_t face_plane = std::numeric_limits<std::uint32_t>::max();
     for (std::uint32_t k = cand_begin; k < cand_end; ++k) {
       const std::uint32_t t = nl.wall_candidate[k];
       const WallTriangle& tri = nl.triangles[t];
+      if (tri.plane == face_plane) continue;
       const TriangleMesh& mesh = meshes_[tri.mesh];
       const Vec3 local = pos - mesh.displacement();
       if (std::abs(dot(local - tri.a, tri.normal)) >= ri) continue;
@@ -395,6 +412,7 @@ void World::compute_wall_forces() {
       }
       if (duplicate || n_hits == hits.size()) continue;
       hits[n_hits++] = {t, tp, std::sqrt(d2)};
+      if (tp.feature == SurfaceFeature::Face) face_plane = tri.plane;
     }
     if (n_hits == 0) continue;
     if (count + n_hits > ContactBatch::kSize) flush();

@@ -87,8 +87,8 @@ class World {
   template <class Model>
   void compute_wall_forces();
   void rebuild_neighbours();
+  void update_neighbours();  // rebuild, refresh the near list, or nothing
   void remove_escaped();
-  [[nodiscard]] bool needs_rebuild() const;
 
   WorldSettings settings_;
   Particles particles_;
