@@ -168,9 +168,16 @@ struct ContactBatch {
 };
 
 // `pp` by value on purpose: as a reference the compiler must assume the stores to the
-// batch may change it, and the loop does not vectorise.
+// batch may change it, and the loop does not vectorise. Built twice on x86-64: for
+// AVX-512 (8 lanes) and the baseline (AVX2 with the default -march), chosen at load time
+// by the CPU it runs on.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#define COFSWEEP_WIDE_SIMD __attribute__((target_clones("arch=x86-64-v4", "default")))
+#else
+#define COFSWEEP_WIDE_SIMD
+#endif
 template <class Model, bool Wall>
-void evaluate_batch(ContactBatch& b, std::uint32_t n, const PairConstants pp, double dt) {  // NOLINT
+COFSWEEP_WIDE_SIMD void evaluate_batch(ContactBatch& b, std::uint32_t n, const PairConstants pp, double dt) {  // NOLINT
   for (std::uint32_t a = 0; a < n; ++a) {
     const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};
     const double r = std::sqrt(norm2(d));
