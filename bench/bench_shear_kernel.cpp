@@ -4,6 +4,8 @@
 // per particle-step, with the contact counts that explain it.
 //
 //   bench_shear_kernel CONFIG.toml [--set k=v ...] [--steps N] [--checkpoint FILE]
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -111,5 +113,9 @@ int main(int argc, char** argv) {
               n, blocks, block_steps, ns.front(), ns[ns.size() / 2], contacts / (n * total_steps),
               wall_contacts / (n * total_steps),
               static_cast<unsigned long long>(w.statistics().neighbour_builds - builds0));
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const double peak_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB
+  std::printf("memory: peak RSS %.1f MB, %.0f bytes per particle\n", peak_mb, peak_mb * 1048576.0 / n);
   return 0;
 }

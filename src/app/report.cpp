@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <iostream>
+#include <sys/resource.h>
 #include <unistd.h>
 
 namespace cofsweep::app {
@@ -44,6 +45,12 @@ void print_case_report(std::ostream& out, const std::string& case_id, const dem:
                 r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0, r.force_ratio_steady,
                 r.settle_timing.ns_per_particle_step(), r.consolidation_timing.ns_per_particle_step(),
                 r.shear_timing.ns_per_particle_step());
+  out << buf;
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const double peak_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux
+  std::snprintf(buf, sizeof buf, "  memory: peak RSS %.1f MB (%.0f bytes per particle)\n", peak_mb,
+                r.n_particles ? peak_mb * 1048576.0 / static_cast<double>(r.n_particles) : 0.0);
   out << buf;
   if (!r.settled) out << "  note: the bed did not reach the settle energy criterion within settle.max_time_s\n";
   if (!r.consolidated) out << "  note: sigma was not within consolidate.tolerance at consolidate.max_time_s\n";

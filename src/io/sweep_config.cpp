@@ -97,7 +97,10 @@ std::vector<ParamValue> axis_values(const ParamSpec& spec, const toml::node& nod
       delta = n > 1 ? (*to - *from) / static_cast<double>(n - 1) : 0.0;
     } else {
       if (!(*step > 0)) throw InputError(path, line_of(node), "range step must be positive");
-      n = static_cast<std::size_t>(std::floor((*to - *from) / *step + 1e-9)) + 1;
+      if (!(*to >= *from)) throw InputError(path, line_of(node), "range 'to' is below 'from' (with a step, ranges go up)");
+      const double steps = std::floor((*to - *from) / *step + 1e-9);
+      if (!(steps < 100000)) throw InputError(path, line_of(node), "a range of more than 100000 values");
+      n = static_cast<std::size_t>(steps) + 1;
       delta = *step;
     }
     if (n > 100000) throw InputError(path, line_of(node), "a range of more than 100000 values");

@@ -1,0 +1,50 @@
+#!/bin/bash
+# Side by side on this machine: the reference shear cell in LIGGGHTS 3.8 (the shared
+# reference/liggghts/run.sh) and configs/liggghts-reference.toml in cofsweep, same
+# particles and physics, one after the other on one core each (taskset). Prints ns per
+# particle-step per phase (settle, consolidate, shear), the ratios, and the steady force
+# ratio of both runs.
+#   bench/vs_liggghts.sh [BUILD_DIR] [MU] [V_RING]      needs ../shared and `liggghts`
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${1:-$root/build}
+mu=${2:-0.2}
+vring=${3:-0.1}
+shared=${SHARED:-$root/../shared}
+if ! command -v liggghts >/dev/null; then
+  echo "vs_liggghts: installing liggghts (Debian package)"
+  apt-get install -y -qq liggghts python3 >/dev/null
+fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+core=${CORE:-0}
+nout=$([ "$vring" = "0.7" ] && echo 20 || echo 100)
+
+echo "LIGGGHTS 3.8 ..."
+taskset -c "$core" bash "$shared/reference/liggghts/run.sh" "$work/liggghts" ref -var mu "$mu" -var vring "$vring" -var nout "$nout" >/dev/null
+# "Loop time of T on 1 procs for N steps with M atoms": runs 2, 3, 4 are settle, consolidate, shear.
+mapfile -t lig < <(grep "^Loop time" "$work/liggghts/log.ref" | awk '{printf "%.1f\n", $4 / ($9 * $12) * 1e9}' | tail -n 3)
+lig_ratio=$(python3 - "$work/liggghts/shear_ref.dat" "$vring" <<'PY'
+import sys
+rows = [list(map(float, l.split())) for l in open(sys.argv[1]) if l.strip() and not l.startswith("#")]
+t0, v = rows[0][0], float(sys.argv[2])
+d = [((r[0] - t0) * v, abs(r[1]), abs(r[2])) for r in rows]
+sel = [x for x in d if x[0] >= d[-1][0] / 2]
+print("%.4f" % (sum(x[1] for x in sel) / sum(x[2] for x in sel)))
+PY
+)
+
+echo "cofsweep ..."
+out=$(taskset -c "$core" "$build/src/app/cofsweep" case "$root/configs/liggghts-reference.toml" --set mu="$mu" \
+      --set v_ring_m_s="$vring" -q --force -o "$work/cofsweep.h5")
+read -r cs_settle cs_cons cs_shear < <(echo "$out" | sed -n 's/.*speed: settle \([0-9.]*\)  consolidate \([0-9.]*\)  shear \([0-9.]*\) ns.*/\1 \2 \3/p')
+cs_ratio=$(echo "$out" | sed -n 's/.*force ratio \([0-9.]*\).*/\1/p')
+
+printf "\n%-12s %12s %12s %8s\n" "phase" "LIGGGHTS" "cofsweep" "ratio"
+printf "%-12s %12s %12s %8s\n" "" "ns/p-step" "ns/p-step" ""
+for k in 0 1 2; do
+  name=$(echo "settle consolidate shear" | cut -d' ' -f$((k + 1)))
+  c=$(echo "$cs_settle $cs_cons $cs_shear" | cut -d' ' -f$((k + 1)))
+  printf "%-12s %12s %12s %7.1fx\n" "$name" "${lig[$k]}" "$c" "$(python3 -c "print(${lig[$k]} / $c)")"
+done
+printf "\nsteady force ratio F_s/F_n (one seed each): LIGGGHTS %s, cofsweep %s\n" "$lig_ratio" "$cs_ratio"
