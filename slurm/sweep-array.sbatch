@@ -10,8 +10,8 @@
 # that the task ids are exactly the shards 0..N-1. Each array task is an ordinary MPI
 # job of its own: mpirun starts SLURM_NTASKS ranks (rank 0 master, the rest workers;
 # ask for cores + 1 with --overcommit to keep every core busy). A shard whose archive
-# exists already is continued with --resume, so requeued or resubmitted tasks
-# (sbatch --array=3 ... for one task) pick up where they stopped.
+# exists already is continued with --resume, so requeued tasks, or the whole array
+# submitted again, pick up where they stopped (finished shards exit at once).
 #
 # Environment (sbatch exports the submitting shell's environment by default):
 #   COFSWEEP    the binary; default: cofsweep from PATH, else build/src/app/cofsweep of

@@ -3,7 +3,7 @@
 #
 #   sbatch slurm/sweep.sbatch                                  # built-in default sweep
 #   SWEEP=configs/cof-sweep.toml sbatch -n 9 --overcommit slurm/sweep.sbatch
-#   SWEEP=my.toml OUTPUT=/scratch/my.h5 sbatch -N 4 --ntasks-per-node=33 slurm/sweep.sbatch
+#   SWEEP=my.toml OUTPUT=/scratch/my.h5 sbatch -N 4 -n 129 --overcommit slurm/sweep.sbatch  # 4 x 32 cores
 #
 # mpirun starts one MPI rank per Slurm task (ranks = SLURM_NTASKS): rank 0 hands out
 # the cases and writes the archive, ranks 1.. run them. The master needs almost no CPU,
@@ -87,7 +87,8 @@ fi
 args+=("${extra[@]}")
 
 ntasks="${SLURM_NTASKS:-${SLURM_NPROCS:-1}}"
-log "job ${SLURM_JOB_ID:-none} (restart ${SLURM_RESTART_COUNT:-0}) on ${SLURM_JOB_NODELIST:-$(hostname)}: $ntasks ranks (1 master + $((ntasks - 1)) workers)"
+if ((ntasks > 1)); then roles="rank 0 master, $((ntasks - 1)) worker rank(s)"; else roles="one rank: runs the cases itself"; fi
+log "job ${SLURM_JOB_ID:-none} (restart ${SLURM_RESTART_COUNT:-0}) on ${SLURM_JOB_NODELIST:-$(hostname)}: $ntasks MPI ranks, $roles"
 log "$COFSWEEP ${args[*]}"
 
 cmd=("$COFSWEEP")

@@ -44,3 +44,9 @@ add_dependencies(test_mpi_sweep cofsweep)
 # The bad-input corpus (tests/corpus/MANIFEST).
 cofsweep_test(test_corpus SOURCES corpus/test_corpus.cpp LIBS cofsweep_io LABELS integration TIMEOUT 600)
 add_dependencies(test_corpus cofsweep)
+
+# A real Slurm (slurmctld + slurmd on loopback, munge): the batch scripts of slurm/,
+# single node, two nodes, a job array and its merge. Installs slurm-wlm and munge.
+add_test(NAME slurm_batch_scripts
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/run_slurm_tests.sh $<TARGET_FILE:cofsweep> ${CMAKE_SOURCE_DIR})
+set_tests_properties(slurm_batch_scripts PROPERTIES TIMEOUT 900 LABELS slurm RUN_SERIAL TRUE)

@@ -53,7 +53,7 @@ int run_case(const CaseOptions& o) {
     io::CaseRow row;
     row.case_id = io::case_id(0);
     row.parameters = io::parameter_values(layout, config.parameters);
-    fill_row_scalars(row, result);
+    io::set_result_scalars(row, result);
     auto writer = io::ArchiveWriter::create(partial, config_text, layout, {row}, true);
     writer.write_case(0, row, config.parameters, result);
     writer.close();

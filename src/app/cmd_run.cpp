@@ -103,7 +103,10 @@ Runner add_run_command(CLI::App& app) {
       if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
       return 2;
     } catch (const std::exception& e) {
+      // Past the start the other ranks wait for this one: end the whole job (the archive
+      // on disk is complete at every moment; --resume continues it).
       std::cerr << "cofsweep: error (rank " << world.rank() << "): " << e.what() << "\n";
+      if (world.size() > 1) world.abort(1);
       return 1;
     }
   };

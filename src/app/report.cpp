@@ -23,16 +23,6 @@ void ProgressPrinter::finish() {
   if (!quiet_ && printed_ && isatty(2)) std::cerr << "\n";
 }
 
-void fill_row_scalars(io::CaseRow& row, const dem::CaseResult& r) {
-  row.n_particles = static_cast<std::int64_t>(r.n_particles);
-  row.steps = static_cast<std::int64_t>(r.steps);
-  row.tau_peak_pa = r.tau_peak_pa;
-  row.tau_steady_pa = r.tau_steady_pa;
-  row.sigma_steady_pa = r.sigma_steady_pa;
-  row.force_ratio_steady = r.force_ratio_steady;
-  row.wall_s = r.wall_s;
-}
-
 void print_case_report(std::ostream& out, const std::string& case_id, const dem::CaseResult& r) {
   char buf[400];
   std::snprintf(buf, sizeof buf,

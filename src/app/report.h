@@ -24,7 +24,6 @@ class ProgressPrinter {
   std::chrono::steady_clock::time_point last_{};
 };
 
-void fill_row_scalars(io::CaseRow& row, const dem::CaseResult& r);
 void print_case_report(std::ostream& out, const std::string& case_id, const dem::CaseResult& r);
 
 }  // namespace cofsweep::app

@@ -122,7 +122,7 @@ void print_summary_table(std::ostream& out, const std::string& path) {
   for (const auto& r : rows) {
     if (r.status == io::CaseStatus::Failed) out << "failed " << r.case_id << ": " << r.message << "\n";
   }
-  const std::size_t journaled = io::count_journal_records(path);
+  const std::size_t journaled = io::count_journal_records(path, rows);
   if (journaled > 0) {
     out << "note: " << journaled << " more results are in " << path
         << ".journal (left by a run that was killed); cofsweep run --resume applies them\n";

@@ -50,15 +50,8 @@ void World::step() {
   if (!neighbours_valid_) compute_forces();  // first step: forces of the initial state
 
   // Half kick and drift (velocity Verlet; w integrated with I = 0.4 m R^2).
+  half_kick(half_dt);
   for (std::size_t i = 0; i < n; ++i) {
-    const double a = half_dt * p.inv_mass[i];
-    p.vx[i] += a * p.fx[i];
-    p.vy[i] += a * p.fy[i];
-    p.vz[i] += a * p.fz[i];
-    const double b = half_dt * p.inv_inertia[i];
-    p.wx[i] += b * p.tx[i];
-    p.wy[i] += b * p.ty[i];
-    p.wz[i] += b * p.tz[i];
     p.x[i] += dt * p.vx[i];
     p.y[i] += dt * p.vy[i];
     p.z[i] += dt * p.vz[i];
@@ -66,9 +59,14 @@ void World::step() {
   for (auto& m : meshes_) m.translate(m.velocity * dt);
 
   compute_forces();
+  half_kick(half_dt);  // of the particles still there: a rebuild may have removed escaped ones
+  time_s_ += dt;
+  ++steps_;
+}
 
-  const std::size_t n_after = p.size();  // a rebuild may have removed escaped particles
-  for (std::size_t i = 0; i < n_after; ++i) {
+void World::half_kick(double half_dt) {
+  Particles& p = particles_;
+  for (std::size_t i = 0; i < p.size(); ++i) {
     const double a = half_dt * p.inv_mass[i];
     p.vx[i] += a * p.fx[i];
     p.vy[i] += a * p.fy[i];
@@ -78,8 +76,6 @@ void World::step() {
     p.wy[i] += b * p.ty[i];
     p.wz[i] += b * p.tz[i];
   }
-  time_s_ += dt;
-  ++steps_;
 }
 
 void World::compute_forces() {

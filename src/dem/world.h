@@ -88,6 +88,7 @@ class World {
   void compute_wall_forces();
   void rebuild_neighbours();
   void update_neighbours();  // rebuild, refresh the near list, or nothing
+  void half_kick(double half_dt);
   void remove_escaped();
 
   WorldSettings settings_;

@@ -53,9 +53,40 @@ void install_interrupt_handlers() {
   std::signal(SIGINT, on_interrupt);
 }
 
+// For the master benchmark: a result of realistic size made up at once (no DEM).
+dem::CaseResult synthetic_result(const dem::CaseParameters& p) {
+  dem::CaseResult r;
+  const std::size_t samples = static_cast<std::size_t>(p.shear_displacement_m / p.sample_interval_m) + 1;
+  for (auto [series, n] : {std::pair{&r.settle, samples}, std::pair{&r.consolidation, samples}, std::pair{&r.shear, samples}}) {
+    for (std::size_t k = 0; k < n; ++k) {
+      const double x = static_cast<double>(k);
+      series->time_s.push_back(1e-4 * x);
+      series->displacement_m.push_back(p.sample_interval_m * x);
+      series->shear_force_n.push_back(0.1 + 1e-3 * x);
+      series->shear_stress_pa.push_back(1000 + x);
+      series->contact_area_m2.push_back(7.8e-5);
+      series->normal_force_n.push_back(0.157);
+      series->normal_stress_pa.push_back(p.sigma_pre_pa);
+      series->lid_position_m.push_back(0.005);
+      series->kinetic_energy_j.push_back(1e-7);
+      series->particle_count.push_back(1000);
+    }
+  }
+  r.n_particles = 1000;
+  r.steps = 1;
+  r.tau_steady_pa = 1000;
+  r.sigma_steady_pa = p.sigma_pre_pa;
+  return r;
+}
+
 CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const dem::CaseParameters& params) {
   CaseOutcome out;
   out.index = index;
+  if (std::getenv("COFSWEEP_SYNTHETIC_RESULTS")) {
+    out.result = synthetic_result(params);
+    out.ok = true;
+    return out;
+  }
   dem::CaseParameters p = params;
   const std::string fault = injected_fault(case_id);
   if (fault == "hang") p.wall_time_limit_s = 1e-3;  // overruns at once, through the real limit check

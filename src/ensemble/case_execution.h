@@ -31,7 +31,8 @@ void install_interrupt_handlers();
 
 // Runs the case. For tests, COFSWEEP_INJECT_FAULT="<case_id>:<throw|nan|hang>" makes
 // that case fail in the given way (a case that throws, one whose series turn NaN, one
-// that overruns its wall-time limit).
+// that overruns its wall-time limit); for the master benchmark,
+// COFSWEEP_SYNTHETIC_RESULTS=1 returns made-up results of the case's size at once.
 CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const dem::CaseParameters& p);
 
 }  // namespace cofsweep::ensemble

@@ -127,13 +127,7 @@ class Master {
     if (outcome.ok) {
       row.message.clear();
       const auto& r = outcome.result;
-      row.n_particles = static_cast<std::int64_t>(r.n_particles);
-      row.steps = static_cast<std::int64_t>(r.steps);
-      row.tau_peak_pa = r.tau_peak_pa;
-      row.tau_steady_pa = r.tau_steady_pa;
-      row.sigma_steady_pa = r.sigma_steady_pa;
-      row.force_ratio_steady = r.force_ratio_steady;
-      row.wall_s = r.wall_s;
+      io::set_result_scalars(row, r);
       archive_->record_done(k, row, cases_[k].parameters, r);
       ++done_;
       case_seconds_ += r.wall_s;
@@ -194,6 +188,15 @@ class Master {
 
   void add_own_case_cpu(double s) { own_case_cpu_s_ += s; }
 
+  // SIGTERM/SIGINT: the cases still running go back to pending and the archive is
+  // committed at once, so it is complete even if the job is killed while the workers
+  // finish or abandon their cases.
+  void on_interrupt(const std::map<int, std::size_t>& running) {
+    for (const auto& [rank, k] : running) archive_->mark_pending(k);
+    archive_->commit();
+    if (!options_.quiet) std::cerr << "sweep " << spec_.name << ": interrupted, archive committed; stopping the workers\n";
+  }
+
  private:
   const io::SweepSpec& spec_;
   RunOptions options_;
@@ -228,8 +231,22 @@ RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
 
   std::map<int, std::size_t> running;  // worker rank -> local case
   int active = world.size() - 1;
-  auto idle_sleep = std::chrono::microseconds(100);
+  auto idle_sleep = std::chrono::microseconds(50);
+  auto last_message = Clock::now();
+  bool interrupt_handled = false;
+  Clock::time_point give_up;
   while (active > 0) {
+    if (interrupt_flag().load() && !interrupt_handled) {
+      master.on_interrupt(running);
+      interrupt_handled = true;
+      give_up = Clock::now() + std::chrono::seconds(5);
+    }
+    if (interrupt_handled && Clock::now() > give_up) {
+      // A worker that did not see the signal is still in its case: end the job.
+      const RunSummary summary = master.close();
+      std::cerr << "cofsweep: interrupted: " << summary.pending << " cases left pending; continue with --resume\n";
+      world.abort(3);
+    }
     if (auto status = world.iprobe(boost::mpi::any_source, kFromWorker)) {
       WorkerReport report;
       world.recv(status->source(), kFromWorker, report);
@@ -250,9 +267,12 @@ RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
         --active;
       }
       world.send(status->source(), kToWorker, next);
-      idle_sleep = std::chrono::microseconds(100);
-    } else {
-      // Nothing arrived: sleep instead of spinning (up to 20 ms; results are rare).
+      idle_sleep = std::chrono::microseconds(50);
+      last_message = Clock::now();
+    } else if (Clock::now() - last_message > std::chrono::microseconds(300)) {
+      // Nothing arrived for a while: sleep instead of spinning (up to 20 ms; in a real
+      // sweep results are seconds apart). Within 0.3 ms of the last message keep probing:
+      // the next one is likely on its way.
       std::this_thread::sleep_for(idle_sleep);
       idle_sleep = std::min(idle_sleep * 2, std::chrono::microseconds(20000));
     }
@@ -261,11 +281,26 @@ RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
   return master.close();
 }
 
+// Waits for a message without spinning: a blocking receive in Open MPI busy-polls, and
+// idle ranks spinning on an oversubscribed node take the cores the others need.
+// The reply of the master usually comes within microseconds: probe without sleeping for
+// a short while, then sleep between probes (sleeps on a VM last a millisecond or more).
+void wait_for_message(const boost::mpi::communicator& world, int source, int tag) {
+  const auto spin_until = Clock::now() + std::chrono::microseconds(2000);
+  auto pause = std::chrono::microseconds(50);
+  while (!world.iprobe(source, tag)) {
+    if (Clock::now() < spin_until) continue;
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, std::chrono::microseconds(5000));
+  }
+}
+
 void run_worker(const boost::mpi::communicator& world) {
   WorkerReport report;  // the first report only says "ready"
   while (true) {
     world.send(0, kFromWorker, report);
     Assignment task;
+    wait_for_message(world, 0, kToWorker);
     world.recv(0, kToWorker, task);
     if (task.stop) return;
     report.has_outcome = true;

@@ -218,38 +218,53 @@ struct SeriesColumn {
   const char* name;
   const char* unit;
   const std::vector<double> dem::PhaseSeries::*data;
+  bool before_shear;  // also meaningful in the settle and consolidation phases
 };
 
 constexpr SeriesColumn kSeriesColumns[] = {
-    {"time_s", "s", &dem::PhaseSeries::time_s},
-    {"displacement_m", "m", &dem::PhaseSeries::displacement_m},
-    {"shear_stress_pa", "Pa", &dem::PhaseSeries::shear_stress_pa},
-    {"normal_stress_pa", "Pa", &dem::PhaseSeries::normal_stress_pa},
-    {"shear_force_n", "N", &dem::PhaseSeries::shear_force_n},
-    {"normal_force_n", "N", &dem::PhaseSeries::normal_force_n},
-    {"contact_area_m2", "m^2", &dem::PhaseSeries::contact_area_m2},
-    {"lid_position_m", "m", &dem::PhaseSeries::lid_position_m},
-    {"kinetic_energy_j", "J", &dem::PhaseSeries::kinetic_energy_j},
-    {"particle_count", "1", &dem::PhaseSeries::particle_count},
+    {"time_s", "s", &dem::PhaseSeries::time_s, true},
+    {"displacement_m", "m", &dem::PhaseSeries::displacement_m, false},
+    {"shear_stress_pa", "Pa", &dem::PhaseSeries::shear_stress_pa, false},
+    {"normal_stress_pa", "Pa", &dem::PhaseSeries::normal_stress_pa, true},
+    {"shear_force_n", "N", &dem::PhaseSeries::shear_force_n, false},
+    {"normal_force_n", "N", &dem::PhaseSeries::normal_force_n, true},
+    {"contact_area_m2", "m^2", &dem::PhaseSeries::contact_area_m2, false},
+    {"lid_position_m", "m", &dem::PhaseSeries::lid_position_m, true},
+    {"kinetic_energy_j", "J", &dem::PhaseSeries::kinetic_energy_j, true},
+    {"particle_count", "1", &dem::PhaseSeries::particle_count, true},
 };
+
+// Series up to this many samples are stored compact (in the dataset's header: nothing
+// worth compressing, and many times faster to write and read); longer ones chunked with
+// shuffle + gzip.
+constexpr hsize_t kCompactSamples = 1024;
 
 void write_dataset(hid_t group, const char* name, const char* unit, const std::vector<double>& values) {
   const hsize_t n = values.size();
-  const hsize_t max_dims = H5S_UNLIMITED;
+  const bool compact = n <= kCompactSamples;
+  const hsize_t max_dims = compact ? n : H5S_UNLIMITED;
   Handle space(H5Screate_simple(1, &n, &max_dims), H5Sclose, "create dataspace");
   Handle props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
-  const hsize_t chunk = std::clamp<hsize_t>(n, 1, 4096);
-  check(H5Pset_chunk(props, 1, &chunk), "set chunk");
-  check(H5Pset_shuffle(props), "set shuffle");
-  check(H5Pset_deflate(props, 4), "set deflate");
+  if (compact) {
+    check(H5Pset_layout(props, H5D_COMPACT), "set compact layout");
+  } else {
+    const hsize_t chunk = std::clamp<hsize_t>(n, 1, 4096);
+    check(H5Pset_chunk(props, 1, &chunk), "set chunk");
+    check(H5Pset_shuffle(props), "set shuffle");
+    check(H5Pset_deflate(props, 4), "set deflate");
+  }
   Handle dataset(H5Dcreate2(group, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
                  "create dataset");
   if (n > 0) check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "write dataset");
   write_string_attribute(dataset, "unit", unit);
 }
 
-void write_phase(hid_t group, const dem::PhaseSeries& series) {
-  for (const auto& c : kSeriesColumns) write_dataset(group, c.name, c.unit, series.*(c.data));
+// The shear phase gets every column; settling and consolidation only those that mean
+// something before the ring moves (no displacement, shear force or sheared area).
+void write_phase(hid_t group, const dem::PhaseSeries& series, bool shear) {
+  for (const auto& c : kSeriesColumns) {
+    if (shear || c.before_shear) write_dataset(group, c.name, c.unit, series.*(c.data));
+  }
 }
 
 void write_parameter_attributes(hid_t group, const dem::CaseParameters& p) {
@@ -284,6 +299,16 @@ CaseStatus parse_status(const std::string& s) {
   if (s == "done") return CaseStatus::Done;
   if (s == "failed") return CaseStatus::Failed;
   return CaseStatus::Pending;
+}
+
+void set_result_scalars(CaseRow& row, const dem::CaseResult& r) {
+  row.n_particles = static_cast<std::int64_t>(r.n_particles);
+  row.steps = static_cast<std::int64_t>(r.steps);
+  row.tau_peak_pa = r.tau_peak_pa;
+  row.tau_steady_pa = r.tau_steady_pa;
+  row.sigma_steady_pa = r.sigma_steady_pa;
+  row.force_ratio_steady = r.force_ratio_steady;
+  row.wall_s = r.wall_s;
 }
 
 ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
@@ -328,6 +353,10 @@ struct ArchiveWriter::State {
   Handle case_group;
   std::unique_ptr<RowLayout> row_layout;
   Handle row_type;
+  bool flush_each_write = true;
+  void flush() const {
+    if (flush_each_write) check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush");
+  }
 };
 
 ArchiveWriter::ArchiveWriter(std::unique_ptr<State> s) : state_(std::move(s)) {}
@@ -338,6 +367,7 @@ ArchiveWriter::~ArchiveWriter() {
 }
 
 const std::string& ArchiveWriter::path() const { return state_->path; }
+void ArchiveWriter::set_flush_each_write(bool flush) { state_->flush_each_write = flush; }
 const ArchiveLayout& ArchiveWriter::layout() const { return state_->layout; }
 
 ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& config_text,
@@ -349,6 +379,9 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   auto s = std::make_unique<State>();
   s->path = path;
   s->layout = layout;
+  // The default (earliest) file format, on purpose: it keeps attributes in the object
+  // headers, which H5Ocopy (merge) handles; HDF5 1.10's copy of the 1.8 format's dense
+  // attribute storage crashes on string attributes. Measured no slower here.
   s->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, "create the archive file");
   write_string_attribute(s->file, "format", kArchiveFormat);
   write_number_attribute<std::int64_t>(s->file, "format_version", kArchiveFormatVersion);
@@ -382,12 +415,23 @@ ArchiveWriter ArchiveWriter::open(const std::string& path) {
     s->layout = check_format.layout();
   }  // closed again: HDF5 does not open a file for writing while it is open for reading
   s->path = path;
-  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose, "open the archive for writing");
+  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose,
+                   "open the archive for writing (is another cofsweep process still using it?)");
   s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
   s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");
   s->row_layout = std::make_unique<RowLayout>(s->layout.parameter_columns.size());
   s->row_type = s->row_layout->type(s->layout);
   return ArchiveWriter(std::move(s));
+}
+
+void ArchiveWriter::write_rows(const std::vector<CaseRow>& rows) {
+  State& s = *state_;
+  const hsize_t n = rows.size();
+  check(H5Dset_extent(s.cases, &n), "size /cases");
+  std::vector<unsigned char> buffer(s.row_layout->size * rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) s.row_layout->pack(rows[k], buffer.data() + k * s.row_layout->size);
+  if (n > 0) check(H5Dwrite(s.cases, s.row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
+  s.flush();
 }
 
 void ArchiveWriter::write_row(std::size_t index, const CaseRow& row) {
@@ -406,7 +450,7 @@ void ArchiveWriter::write_row(std::size_t index, const CaseRow& row) {
   std::vector<unsigned char> buffer(s.row_layout->size);
   s.row_layout->pack(row, buffer.data());
   check(H5Dwrite(s.cases, s.row_type, memory_space, file_space, H5P_DEFAULT, buffer.data()), "write row");
-  check(H5Fflush(s.file, H5F_SCOPE_GLOBAL), "flush");
+  s.flush();
 }
 
 void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const dem::CaseParameters& p,
@@ -441,14 +485,14 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const d
       write_number_attribute(group, (std::string(name) + "_ns_per_particle_step").c_str(),
                              timing->ns_per_particle_step());
     }
-    write_phase(group, result.shear);
+    write_phase(group, result.shear, true);
     for (const auto& [name, series] :
          {std::pair{"settle", &result.settle}, std::pair{"consolidation", &result.consolidation}}) {
       Handle sub(H5Gcreate2(group, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create phase group");
-      write_phase(sub, *series);
+      write_phase(sub, *series, false);
     }
   }
-  check(H5Fflush(s.file, H5F_SCOPE_GLOBAL), "flush");
+  s.flush();
   write_row(index, row);
 }
 

@@ -44,6 +44,9 @@ struct CaseRow {
   std::string message;
 };
 
+// The result scalars of a case into its row (particles, steps, tau, sigma, wall time).
+void set_result_scalars(CaseRow& row, const dem::CaseResult& r);
+
 struct ArchiveLayout {
   std::vector<std::string> parameter_columns;  // schema aliases or keys ("mu", "cell_diameter_m", ...)
 };
@@ -71,6 +74,11 @@ class ArchiveWriter {
   void write_case(std::size_t index, const CaseRow& row, const dem::CaseParameters& p, const dem::CaseResult& result);
   // Updates only the row (pending, running or failed with a message), then flushes.
   void write_row(std::size_t index, const CaseRow& row);
+  // Writes the whole /cases table at once.
+  void write_rows(const std::vector<CaseRow>& rows);
+  // Flush after every write_case / write_row (the default). Off for a writer whose file
+  // only counts once it is closed and renamed into place (a commit): much faster.
+  void set_flush_each_write(bool flush);
   // Copies /case/<id> of another archive file into this one (merge).
   void copy_case_from(const std::string& source_path, const std::string& case_id);
   void close();

@@ -88,18 +88,27 @@ std::size_t read_journal(const std::string& path, F&& apply) {
 
 }  // namespace
 
+std::string spare_path(const std::string& archive) { return archive + ".spare"; }
+
+// The archive has a spare: the same file one commit behind. The journal holds exactly
+// what the spare lacks (the results of the last commit and those since), so
+//   spare + journal = everything,  archive = the last commit.
+// A commit applies the journal to the spare, which then becomes the archive (an atomic
+// rename; the old archive becomes the spare), and drops from the journal what the new
+// spare has. No commit copies the whole file; only --resume does, once.
 struct SweepArchive::State {
   std::string path;
   ArchiveLayout layout;
   std::vector<CaseRow> rows;
-  std::vector<char> dirty;  // rows changed since the last commit
+  bool rows_changed = false;
   double commit_interval_s = 10;
   Clock::time_point last_commit = Clock::now();
-  std::size_t journaled = 0;
+  std::size_t journaled = 0;         // records since the last commit
+  std::uint64_t committed_bytes = 0;  // journal bytes that the archive (not the spare) has
   int journal_fd = -1;
 
   void open_journal() {
-    journal_fd = ::open(journal_path(path).c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    journal_fd = ::open(journal_path(path).c_str(), O_RDWR | O_CREAT | O_APPEND, 0644);
     if (journal_fd < 0) throw std::runtime_error("cannot open the journal " + journal_path(path));
   }
 
@@ -127,30 +136,74 @@ struct SweepArchive::State {
     ++journaled;
   }
 
-  // Journal + status changes into a copy of the archive, then rename it over the archive.
   void commit() {
-    const bool any_dirty = std::find(dirty.begin(), dirty.end(), 1) != dirty.end();
-    if (journaled == 0 && !any_dirty) return;
-    const std::string tmp = path + ".commit";
-    fs::copy_file(path, tmp, fs::copy_options::overwrite_existing);
+    if (journaled == 0 && !rows_changed) return;
+    const std::string spare = spare_path(path);
+    const auto journal_end = static_cast<std::uint64_t>(::lseek(journal_fd, 0, SEEK_END));
     {
-      ArchiveWriter writer = ArchiveWriter::open(tmp);
+      ArchiveWriter writer = open_spare();
+      writer.set_flush_each_write(false);  // the rename below is what makes it count
       read_journal(journal_path(path), [&](const JournalRecord& r) {
         if (r.has_result) writer.write_case(r.index, r.row, r.parameters, r.result);
-        else writer.write_row(r.index, r.row);
       });
-      for (std::size_t k = 0; k < rows.size(); ++k) {
-        if (dirty[k]) writer.write_row(k, rows[k]);
-      }
+      writer.write_rows(rows);
       writer.close();
     }
-    fsync_path(tmp);
-    fs::rename(tmp, path);
+    fsync_path(spare);
+    // Swap: the spare becomes the archive, the archive the spare. The archive name
+    // always names a complete file: the old one until the rename, the new one after.
+    const std::string old = path + ".old";
+    fs::remove(old);
+    fs::create_hard_link(path, old);
+    fs::rename(spare, path);
+    fs::rename(old, spare);
     fsync_path(fs::absolute(path).parent_path().string(), true);
-    if (::ftruncate(journal_fd, 0) != 0) throw std::runtime_error("cannot truncate the journal");
-    std::fill(dirty.begin(), dirty.end(), 0);
+    // The new spare lacks what the archive had beyond it: the journal from committed_bytes on.
+    drop_journal_head(committed_bytes);
+    committed_bytes = journal_end - committed_bytes;
+    rows_changed = false;
     journaled = 0;
     last_commit = Clock::now();
+  }
+
+  // The spare for writing. If someone still reads it (h5py holding the archive of one
+  // commit ago: HDF5 locks the file), it is left to them: unlinked, and a new spare is
+  // copied from the archive, to which the whole journal then applies.
+  ArchiveWriter open_spare() {
+    const std::string spare = spare_path(path);
+    try {
+      return ArchiveWriter::open(spare);
+    } catch (const std::runtime_error&) {
+      fs::remove(spare);
+      fs::copy_file(path, spare);
+      return ArchiveWriter::open(spare);
+    }
+  }
+
+  // Removes the first `bytes` bytes of the journal (what both archive and spare have).
+  void drop_journal_head(std::uint64_t bytes) {
+    if (bytes == 0) return;
+    const std::string journal = journal_path(path), tmp = journal + ".tmp";
+    {
+      std::ifstream in(journal, std::ios::binary);
+      in.seekg(static_cast<std::streamoff>(bytes));
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      out << in.rdbuf();
+    }
+    fsync_path(tmp);
+    fs::rename(tmp, journal);
+    ::close(journal_fd);
+    open_journal();
+  }
+
+  // A clean end: the archive has everything, spare and journal go.
+  void finish() {
+    commit();
+    if (journal_fd >= 0) ::close(journal_fd);
+    journal_fd = -1;
+    std::error_code ec;
+    fs::remove(spare_path(path), ec);
+    fs::remove(journal_path(path), ec);
   }
 };
 
@@ -161,13 +214,8 @@ SweepArchive& SweepArchive::operator=(SweepArchive&&) noexcept = default;
 SweepArchive::~SweepArchive() {
   if (!state_) return;
   try {
-    state_->commit();
-  } catch (...) {  // the journal keeps the results; --resume applies them
-  }
-  if (state_->journal_fd >= 0) ::close(state_->journal_fd);
-  std::error_code ec;
-  if (fs::exists(journal_path(state_->path), ec) && fs::file_size(journal_path(state_->path), ec) == 0) {
-    fs::remove(journal_path(state_->path), ec);
+    state_->finish();
+  } catch (...) {  // the journal and the spare keep the results; --resume applies them
   }
 }
 
@@ -176,26 +224,29 @@ SweepArchive SweepArchive::create(const std::string& path, const std::string& co
   if (fs::exists(path) && !overwrite) {
     throw InputError(path, 0, "the archive exists already; use --resume to continue it or --force to replace it");
   }
+  std::error_code ec;
+  fs::remove(journal_path(path), ec);
   const std::string tmp = path + ".commit";
   {
     ArchiveWriter writer = ArchiveWriter::create(tmp, config_text, layout, rows, true);
     writer.close();
   }
+  fs::copy_file(tmp, spare_path(path), fs::copy_options::overwrite_existing);
   fsync_path(tmp);
   fs::rename(tmp, path);
-  std::error_code ec;
-  fs::remove(journal_path(path), ec);
   auto s = std::make_unique<State>();
   s->path = path;
   s->layout = layout;
   s->rows = rows;
-  s->dirty.assign(rows.size(), 0);
   s->commit_interval_s = commit_interval_s;
   s->open_journal();
   return SweepArchive(std::move(s));
 }
 
 SweepArchive SweepArchive::resume(const std::string& path, const std::string& config_text, double commit_interval_s) {
+  // A kill between the renames of a commit can leave the spare under its .old name.
+  std::error_code ec;
+  if (!fs::exists(path) && fs::exists(path + ".old")) fs::rename(path + ".old", path, ec);
   if (!fs::exists(path)) throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
   auto s = std::make_unique<State>();
   {
@@ -219,14 +270,18 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
     s->layout = reader.layout();
     s->rows = reader.rows();
   }
+  // The spare may be behind by more than the journal after a kill in a commit: start it
+  // again from the archive (which the whole journal may be applied to: writes repeat
+  // harmlessly).
+  fs::copy_file(path, spare_path(path), fs::copy_options::overwrite_existing);
+  fs::remove(path + ".old", ec);
   s->path = path;
-  s->dirty.assign(s->rows.size(), 0);
   s->commit_interval_s = commit_interval_s;
   s->open_journal();
-  // A killed run's journal: count it as pending work of this commit.
   s->journaled = read_journal(journal_path(path), [&](const JournalRecord& r) {
     if (r.index < s->rows.size()) s->rows[r.index] = r.row;
   });
+  s->rows_changed = true;
   s->commit();
   return SweepArchive(std::move(s));
 }
@@ -238,12 +293,12 @@ std::size_t SweepArchive::journaled_since_commit() const { return state_->journa
 
 void SweepArchive::mark_running(std::size_t index) {
   state_->rows[index].status = CaseStatus::Running;
-  state_->dirty[index] = 1;
+  state_->rows_changed = true;
 }
 
 void SweepArchive::mark_pending(std::size_t index) {
   state_->rows[index].status = CaseStatus::Pending;
-  state_->dirty[index] = 1;
+  state_->rows_changed = true;
 }
 
 void SweepArchive::record_done(std::size_t index, const CaseRow& row, const dem::CaseParameters& p,
@@ -257,7 +312,7 @@ void SweepArchive::record_done(std::size_t index, const CaseRow& row, const dem:
   record.result = r;
   state_->append(record);
   state_->rows[index] = record.row;
-  state_->dirty[index] = 0;  // the journal record carries the row
+  state_->rows_changed = true;
 }
 
 void SweepArchive::record_failed(std::size_t index, const CaseRow& row) {
@@ -267,7 +322,7 @@ void SweepArchive::record_failed(std::size_t index, const CaseRow& row) {
   record.row.status = CaseStatus::Failed;
   state_->append(record);
   state_->rows[index] = record.row;
-  state_->dirty[index] = 0;
+  state_->rows_changed = true;
 }
 
 bool SweepArchive::commit_due() const {
@@ -277,9 +332,13 @@ bool SweepArchive::commit_due() const {
 
 void SweepArchive::commit() { state_->commit(); }
 
-std::size_t count_journal_records(const std::string& archive_path) {
+std::size_t count_journal_records(const std::string& archive_path, const std::vector<CaseRow>& rows) {
   if (!fs::exists(journal_path(archive_path))) return 0;
-  return read_journal(journal_path(archive_path), [](const JournalRecord&) {});
+  std::size_t n = 0;
+  read_journal(journal_path(archive_path), [&](const JournalRecord& r) {
+    if (r.index >= rows.size() || rows[r.index].status != r.row.status) ++n;
+  });
+  return n;
 }
 
 }  // namespace cofsweep::io

@@ -4,10 +4,11 @@
 // it unreadable. Here the archive file is never written in place: a result goes first
 // to an append-only journal beside it (ARCHIVE.journal; a record is length + CRC +
 // payload, so a torn last record is recognised and ignored), and a commit writes the
-// journal's results into a copy of the archive, flushes it and renames it over the old
-// one. The archive on disk is therefore always a complete HDF5 file whose `done` cases
-// are whole; what the journal holds beyond it is applied by the next commit, by
-// `--resume`, and shown by `summary`.
+// journal's results into a spare copy of the archive (ARCHIVE.spare, one commit
+// behind), flushes it and renames it over the archive, whose old file becomes the spare.
+// The archive on disk is therefore always a complete HDF5 file whose `done` cases are
+// whole; what the journal holds beyond it is applied by the next commit, by `--resume`,
+// and shown by `summary`. A run that ends normally leaves neither journal nor spare.
 #pragma once
 
 #include <chrono>
@@ -56,7 +57,8 @@ class SweepArchive {
   std::unique_ptr<State> state_;
 };
 
-// Results waiting in the journal of an archive (a killed run's; 0 if none).
-std::size_t count_journal_records(const std::string& archive_path);
+// Results in the journal of a killed run that the archive (whose rows are given) does
+// not have yet.
+std::size_t count_journal_records(const std::string& archive_path, const std::vector<CaseRow>& rows);
 
 }  // namespace cofsweep::io

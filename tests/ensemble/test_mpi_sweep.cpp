@@ -63,9 +63,12 @@ class MpiSweep : public ::testing::Test {
     }
     return pid;
   }
-  static int wait_for(pid_t pid) {
+  // Waits for mpirun, then for every process of its group: a rank can outlive mpirun by
+  // a moment (the master finishing its last commit after SIGTERM).
+  static int wait_for(pid_t group) {
     int status = 0;
-    waitpid(pid, &status, 0);
+    waitpid(group, &status, 0);
+    for (int k = 0; k < 200 && kill(-group, 0) == 0; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
@@ -144,6 +147,7 @@ TEST_F(MpiSweep, KilledAtRandomMomentsTheArchiveOpensAndResumeCompletes) {
     ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o " + archive + mode), 0) << err();
     expect_same_results(path("reference.h5"), path(archive));
     EXPECT_FALSE(fs::exists(path(archive + ".journal"))) << "a complete sweep leaves no journal";
+    EXPECT_FALSE(fs::exists(path(archive + ".spare"))) << "nor a spare";
   }
 }
 

@@ -28,8 +28,12 @@ fi
 BIN=$(realpath "$1")
 REPO=$(realpath "$2")
 SWEEP_CFG=$REPO/tests/data/tiny-sweep.toml
-# Upper bound for one job; the whole test takes about two minutes on 2 cores.
-JOB_TIMEOUT=240
+# Upper bound for one job (they take 10-30 s); the whole test takes about two minutes
+# on 2 cores. All waits together stay within BUDGET seconds, so that the cleanup runs
+# before ctest's 900 s timeout kills the script (SIGKILL: no trap, daemons left over).
+JOB_TIMEOUT=150
+BUDGET=720
+t_start=$SECONDS
 NCPU=$(nproc)
 
 failures=0
@@ -66,9 +70,10 @@ command -v mpirun >/dev/null || die "no mpirun on PATH (Open MPI is a build depe
 ROOT=$(mktemp -d /tmp/cofsweep-slurm-test.XXXXXX)
 chmod 755 "$ROOT"
 STARTED=()          # "pid:command" of every daemon started here, for the cleanup
+ALL_STARTED=()      # the same, never pruned: checked for leftovers at the end
 SLURM_DIR=""        # the running cluster's folder, for scancel in the cleanup
 started_munged=0
-t_start=$SECONDS
+WAIT_PID=""         # a background sbatch --wait, killed by the cleanup
 
 # Stop one daemon by its recorded pid; the command name guards against a reused pid.
 stop_pid() {
@@ -114,6 +119,7 @@ stop_cluster() {
 cleanup() {
     local rc=$? entry left=0
     set +e
+    [[ -n "$WAIT_PID" ]] && kill -TERM "$WAIT_PID" 2>/dev/null
     stop_cluster
     if ((started_munged)); then
         for entry in "${STARTED[@]}"; do
@@ -137,10 +143,15 @@ cleanup() {
     echo "total time: $((SECONDS - t_start)) s"
     exit "$rc"
 }
-ALL_STARTED=()
 trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
+
+# The jobs run a copy: a rebuild of the tree while the test runs must not mix two
+# versions of the binary, whose results would differ (the checks compare runs).
+mkdir "$ROOT/bin"
+cp "$BIN" "$ROOT/bin/cofsweep"
+BIN=$ROOT/bin/cofsweep
 
 # Wait for a daemon's pid file and record the pid at once, so that the cleanup can
 # stop it even if the next step fails.
@@ -251,11 +262,19 @@ start_cluster() {
         echo "AccountingStorageType=accounting_storage/none"
         echo "MailProg=/bin/true"
         # Reject impossible requests at submission instead of leaving them pending
-        # forever; cancel jobs whose dependency can never be met (a failed array).
+        # forever; cancel a job whose dependency can never be met (the merge after a
+        # failed array) instead of leaving it pending. (kill_invalid_depend has moved
+        # from SchedulerParameters, where Slurm 22.05 silently ignores it.)
         echo "EnforcePartLimits=ALL"
-        # The requeued job becomes eligible by time, not by an event, so only the
-        # periodic backfill pass starts it: run it every 2 s instead of 30.
-        echo "SchedulerParameters=kill_invalid_depend,bf_interval=2"
+        echo "DependencyParameters=kill_invalid_depend"
+        # A requeued job becomes eligible by time, not by an event, so only the periodic
+        # scheduler passes start it: run them every 2 s instead of every 60 and 30 s.
+        echo "SchedulerParameters=sched_interval=2,bf_interval=2"
+        # sbatch --wait polls after 2, 8 and then every 32 s unless MinJobAge (how long
+        # a finished job stays visible, default 300 s) is below 17 s: with 16 it polls
+        # every 8 s, and a finished job stays visible to scontrol for at least 16 s,
+        # long enough to read its state and exit code right after sbatch returns.
+        echo "MinJobAge=16"
         echo "KillWait=10"
         echo "StateSaveLocation=$dir/state"
         echo "SlurmdSpoolDir=$dir/spool-%n"
@@ -297,8 +316,16 @@ start_cluster() {
 }
 
 # ---------------------------------------------------------------- job helpers
-# scontrol keeps finished jobs for MinJobAge (300 s) without accounting.
-job_field() { scontrol show job -o "$1" 2>/dev/null | head -n 1 | grep -o "\b$2=[^ ]*" | cut -d= -f2-; }
+# LIMIT = seconds for the next wait: JOB_TIMEOUT, less if the budget is nearly used up.
+job_limit() {
+    LIMIT=$((t_start + BUDGET - SECONDS))
+    ((LIMIT > JOB_TIMEOUT)) && LIMIT=$JOB_TIMEOUT
+    ((LIMIT >= 10)) || die "the time budget of $BUDGET s is used up"
+}
+
+# A field of scontrol show job, empty if the job is unknown (without accounting a
+# finished job is visible for MinJobAge only).
+job_field() { scontrol show job -o "$1" 2>/dev/null | head -n 1 | grep -o "\b$2=[^ ]*" | cut -d= -f2- || true; }
 
 # run_wait LABEL SBATCH_ARGS...: sbatch --wait; sets JOB_ID and JOB_OK (1 if sbatch
 # returned 0 and the job COMPLETED with exit code 0:0: sbatch --wait also returns 0 for
@@ -306,12 +333,19 @@ job_field() { scontrol show job -o "$1" 2>/dev/null | head -n 1 | grep -o "\b$2=
 run_wait() {
     local label=$1 rc=0 out
     shift
-    out=$(timeout "$JOB_TIMEOUT" sbatch --wait --parsable "$@") || rc=$?
+    job_limit
+    # In the background with wait: bash runs a trap only after the foreground command
+    # has finished, so an INT or TERM would otherwise wait for the job.
+    timeout "$LIMIT" sbatch --wait --parsable "$@" >"$ROOT/sbatch.out" &
+    WAIT_PID=$!
+    wait "$WAIT_PID" || rc=$?
+    WAIT_PID=""
+    out=$(<"$ROOT/sbatch.out")
     JOB_ID=${out%%;*}
     JOB_ID=${JOB_ID%%$'\n'*}
     JOB_OK=0
     if ((rc == 124)); then
-        fail "$label: job $JOB_ID did not finish within $JOB_TIMEOUT s"
+        fail "$label: job $JOB_ID did not finish within $LIMIT s"
     elif [[ -z "$JOB_ID" ]]; then
         fail "$label: sbatch failed (exit $rc)"
     else
@@ -339,7 +373,15 @@ wait_finished() {
     return 1
 }
 
-show_log() { echo "    --- $1:"; sed 's/^/    | /' "$1" 2>/dev/null | tail -n "${2:-40}"; }
+# Never fails: it is called after a failed check, as the last command of a || list.
+show_log() {
+    if [[ -f "$1" ]]; then
+        echo "    --- $1:"
+        sed 's/^/    | /' "$1" | tail -n "${2:-40}" || true
+    else
+        echo "    --- $1: missing"
+    fi
+}
 
 # "case_id status tau_steady_pa" per case of an archive, columns found by name.
 cases_of() {
@@ -374,9 +416,13 @@ check_done() {
 
 # check_same_tau LABEL ARCHIVE REFERENCE: equal case_id and tau_steady_pa columns.
 check_same_tau() {
-    local label=$1 a=$2 ref=$3 d
-    if d=$(diff <(cases_of "$ref" | awk '{print $1, $3}') <(cases_of "$a" | awk '{print $1, $3}')); then
-        pass "$label: case_id and tau_steady_pa equal to run (a)"
+    local label=$1 a=$2 ref=$3 d ra rr
+    if ! rr=$(cases_of "$ref") || [[ -z "$rr" ]] || ! ra=$(cases_of "$a") || [[ -z "$ra" ]]; then
+        fail "$label: cannot compare tau_steady_pa of $a with run (a): an archive is missing or unreadable"
+        return 0
+    fi
+    if d=$(diff <(awk '{print $1, $3}' <<<"$rr") <(awk '{print $1, $3}' <<<"$ra")); then
+        pass "$label: case_id and tau_steady_pa equal to run (a) ($(grep -c . <<<"$ra") cases)"
     else
         fail "$label: tau_steady_pa differs from run (a):"
         sed 's/^/    | /' <<<"$d"
@@ -416,15 +462,17 @@ rid=$(sbatch --parsable -n 2 --chdir "$W" -o "$W/r.out" --export="$JOBENV,OUTPUT
 rid=${rid%%;*}
 for ((i = 0; i < 120; i++)); do
     grep -Eq '[1-5]/6 done' "$W/r.out" 2>/dev/null && break
+    [[ "$(job_field "$rid" JobState)" =~ ^(PENDING|CONFIGURING|RUNNING)$ ]] || break
     sleep 0.5
 done
 if ! grep -Eq '[1-5]/6 done' "$W/r.out" 2>/dev/null; then
-    fail "(r) no case finished within 60 s"
+    fail "(r) job $rid ($(job_field "$rid" JobState)) finished no case within 60 s"
     show_log "$W/r.out"
 else
     scontrol requeue "$rid" || fail "(r) scontrol requeue $rid failed"
-    if ! wait_finished "$rid" "$JOB_TIMEOUT"; then
-        fail "(r) requeued job $rid did not finish within $JOB_TIMEOUT s"
+    job_limit
+    if ! wait_finished "$rid" "$LIMIT"; then
+        fail "(r) requeued job $rid did not finish within $LIMIT s"
     fi
     restarts=$(job_field "$rid" Restarts)
     state=$(job_field "$rid" JobState)
@@ -450,12 +498,13 @@ aid=${aid%%;*}
 run_wait "(c) merge.sbatch" --dependency="afterok:$aid" --chdir "$W" -o "$W/merge.out" \
     --export="$JOBENV,OUTPUT_DIR=$W/shards,OUTPUT=$W/merged.h5" "$REPO/slurm/merge.sbatch"
 ((JOB_OK)) && pass "(c) merge.sbatch: job $JOB_ID ran after array $aid and completed with exit code 0 in $((SECONDS - t)) s"
+# The merge ran under afterok, so Slurm saw every task exit 0; each task's log must
+# also show its own shard and exit code (the records may be purged by now, MinJobAge).
 for k in 0 1 2; do
-    st=$(scontrol show job -o "${aid}_$k" 2>/dev/null | grep -o '\bJobState=[^ ]*\|\bExitCode=[^ ]*' | tr '\n' ' ')
-    if [[ "$st" == "JobState=COMPLETED ExitCode=0:0 " ]] && grep -q -- "--shard $k/3" "$W/array-$k.out"; then
+    if grep -q -- "cofsweep run --shard $k/3 exited with 0" "$W/array-$k.out" 2>/dev/null; then
         check_done "(c) array task $k (shard $k/3)" "$W/shards/shard-$k.h5" 2
     else
-        fail "(c) array task ${aid}_$k: $st"
+        fail "(c) array task ${aid}_$k did not run shard $k/3 to exit code 0"
         show_log "$W/array-$k.out"
     fi
 done
@@ -483,9 +532,10 @@ run_wait "(b) sweep.sbatch -N 2" -N 2 -n 2 --chdir "$W2" -o "$W2/b.out" \
 ((JOB_OK)) && pass "(b) sweep.sbatch -N 2: job $JOB_ID on $(job_field "$JOB_ID" NodeList) completed with exit code 0 in $((SECONDS - t)) s"
 check_done "(b) sweep.sbatch -N 2" "$W2/b.h5" 6 || show_log "$W2/b.out"
 check_same_tau "(b) sweep.sbatch -N 2" "$W2/b.h5" "$W/a.h5"
-node0=$(sed -n 's|^sweep.sbatch: rank 0/2 on node \([^ ]*\) .*|\1|p' "$W2/b.out")
-node1=$(sed -n 's|^sweep.sbatch: rank 1/2 on node \([^ ]*\) .*|\1|p' "$W2/b.out")
-map_nodes=$(grep -Eo 'Data for node: n[12][[:space:]]+Num slots: 1[[:space:]]+Max slots: 0[[:space:]]+Num procs: 1' "$W2/b.out" | awk '{print $4}' | sort | tr '\n' ' ')
+node0=$(sed -n 's|^sweep.sbatch: rank 0/2 on node \([^ ]*\) .*|\1|p' "$W2/b.out" 2>/dev/null || true)
+node1=$(sed -n 's|^sweep.sbatch: rank 1/2 on node \([^ ]*\) .*|\1|p' "$W2/b.out" 2>/dev/null || true)
+map_nodes=$(grep -Eo 'Data for node: n[12][[:space:]]+Num slots: 1[[:space:]]+Max slots: 0[[:space:]]+Num procs: 1' "$W2/b.out" 2>/dev/null |
+    awk '{print $4}' | sort | tr '\n' ' ' || true)
 if [[ -n "$node0" && -n "$node1" && "$node0" != "$node1" && "$node0 $node1" =~ ^(n1\ n2|n2\ n1)$ &&
       "$map_nodes" == "n1 n2 " ]] && grep -q '6 cases, 1 worker' "$W2/b.out"; then
     pass "(b) placement: rank 0 (master) on $node0, rank 1 (worker) on $node1; mpirun's map: one process on each of n1, n2"
@@ -493,6 +543,16 @@ else
     fail "(b) placement: rank 0 on '${node0}', rank 1 on '${node1}', map nodes '${map_nodes}'"
     show_log "$W2/b.out"
 fi
+# Independent of what the job prints: mpirun starts its daemons with srun (step 0 of
+# the job), so each node's own slurmd must have launched a task of that step.
+for n in n1 n2; do
+    if grep -q "launch task StepId=$JOB_ID.0 " "$C2/slurmd-$n.log" 2>/dev/null; then
+        pass "(b) placement: slurmd of $n launched step $JOB_ID.0 (mpirun's daemon on $n)"
+    else
+        fail "(b) placement: slurmd of $n did not launch step $JOB_ID.0"
+        show_log "$C2/slurmd-$n.log" 20
+    fi
+done
 
 stop_cluster
 info "two-node cluster stopped"

@@ -112,13 +112,7 @@ OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
   for (std::size_t k = 0; k < results.size(); ++k) {
     const auto& r = results[k].second;
     io::CaseRow row = rows[k];
-    row.n_particles = static_cast<std::int64_t>(r.n_particles);
-    row.steps = static_cast<std::int64_t>(r.steps);
-    row.tau_peak_pa = r.tau_peak_pa;
-    row.tau_steady_pa = r.tau_steady_pa;
-    row.sigma_steady_pa = r.sigma_steady_pa;
-    row.force_ratio_steady = r.force_ratio_steady;
-    row.wall_s = r.wall_s;
+    io::set_result_scalars(row, r);
     writer.write_case(k, row, results[k].first, r);
     out.runs.push_back(metrics_of(r.shear.displacement_m, r.shear.shear_stress_pa, r.shear.normal_stress_pa));
     std::printf("ours  mu %.1f v %.1f seed %d: force ratio %.4f  tau/sigma %.4f  (%llu particles, %.1f s)\n", mu, v_ring,
