@@ -50,3 +50,7 @@ add_dependencies(test_corpus cofsweep)
 add_test(NAME slurm_batch_scripts
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/run_slurm_tests.sh $<TARGET_FILE:cofsweep> ${CMAKE_SOURCE_DIR})
 set_tests_properties(slurm_batch_scripts PROPERTIES TIMEOUT 900 LABELS slurm RUN_SERIAL TRUE)
+
+# Kills at random moments and resume (docs/reliability.md): about 4 minutes.
+cofsweep_test(test_kill SOURCES ensemble/test_kill.cpp LIBS cofsweep_io LABELS reliability TIMEOUT 1500)
+add_dependencies(test_kill cofsweep)

@@ -240,9 +240,19 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
   for (const auto& o : overrides) {
     const auto eq = o.find('=');
     const std::string key = o.substr(0, eq);
-    if (key == "sweep.seeds" || key == "sweep.retries") {
-      const ParamValue v = std::int64_t{std::atoll(o.substr(eq + 1).c_str())};
-      (key == "sweep.seeds" ? spec.seeds : spec.retries) = std::max<std::int64_t>(key == "sweep.seeds", std::get<std::int64_t>(v));
+    if (key == "sweep.seeds" || key == "sweep.retries" || key == "sweep.commit_interval_s") {
+      const std::string text = eq == std::string::npos ? "" : o.substr(eq + 1);
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      const bool integer = key != "sweep.commit_interval_s";
+      if (text.empty() || *end != '\0' || !(v >= (key == "sweep.seeds" ? 1 : 0)) || v > 100000 ||
+          (integer && v != std::floor(v)) || (!integer && !(v > 0))) {
+        throw InputError("--set", 0, "'" + o + "': " + key + " must be " + (integer ? "an integer" : "a number") +
+                                          (key == "sweep.seeds" ? " >= 1" : key == "sweep.retries" ? " >= 0" : " > 0"));
+      }
+      if (key == "sweep.seeds") spec.seeds = static_cast<std::int64_t>(v);
+      else if (key == "sweep.retries") spec.retries = static_cast<std::int64_t>(v);
+      else spec.commit_interval_s = v;
       continue;
     }
     const ParamSpec* s = find_param(key);

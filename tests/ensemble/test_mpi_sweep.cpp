@@ -3,97 +3,18 @@
 // job at a random moment followed by --resume, config mismatch refused, SIGTERM.
 #include <gtest/gtest.h>
 
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <chrono>
-#include <cmath>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
-#include <thread>
 
-#include "io/archive.h"
+#include "ensemble/mpi_fixture.h"
 
 namespace {
 
-namespace fs = std::filesystem;
+using cofsweep::test::MpiSweep;
+using cofsweep::test::expect_same_results;
+using cofsweep::test::kTinySweep;
 using cofsweep::io::ArchiveReader;
 using cofsweep::io::CaseStatus;
-
-const std::string kTinySweep = std::string(COFSWEEP_TEST_DATA_DIR) + "/tiny-sweep.toml";
-
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-class MpiSweep : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("cofsweep_mpi_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  // "mpirun -n N cofsweep run ARGS", run to the end; returns the exit code.
-  std::string command(int ranks, const std::string& args, const std::string& env = "") const {
-    return "cd '" + dir_.string() + "' && exec env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 " + env +
-           " mpirun -n " + std::to_string(ranks) + " --oversubscribe '" COFSWEEP_BINARY "' run " + args +
-           " >stdout 2>stderr";
-  }
-  int run(int ranks, const std::string& args, const std::string& env = "") const {
-    const int status = std::system(command(ranks, args, env).c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  // Starts the same in its own process group (the shell execs mpirun, so the pid is
-  // mpirun's and the group's); returns it.
-  pid_t start(int ranks, const std::string& args) const {
-    const pid_t pid = fork();
-    if (pid == 0) {
-      setsid();
-      execl("/bin/sh", "sh", "-c", command(ranks, args).c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    return pid;
-  }
-  // Waits for mpirun, then for every process of its group: a rank can outlive mpirun by
-  // a moment (the master finishing its last commit after SIGTERM).
-  static int wait_for(pid_t group) {
-    int status = 0;
-    waitpid(group, &status, 0);
-    for (int k = 0; k < 200 && kill(-group, 0) == 0; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string err() const { return slurp(dir_ / "stderr"); }
-  std::string out() const { return slurp(dir_ / "stdout"); }
-  fs::path dir_;
-};
-
-// Every done case of `a` has exactly the series of the same case in `b`.
-void expect_same_results(const std::string& a, const std::string& b) {
-  const ArchiveReader ra(a), rb(b);
-  ASSERT_EQ(ra.rows().size(), rb.rows().size());
-  for (std::size_t k = 0; k < ra.rows().size(); ++k) {
-    ASSERT_EQ(ra.rows()[k].status, CaseStatus::Done) << a << " " << ra.rows()[k].case_id;
-    ASSERT_EQ(rb.rows()[k].status, CaseStatus::Done) << b << " " << rb.rows()[k].case_id;
-    EXPECT_EQ(ra.rows()[k].tau_steady_pa, rb.rows()[k].tau_steady_pa);
-    for (const char* phase : {"shear", "consolidation", "settle"}) {
-      const auto sa = ra.read_series(ra.rows()[k].case_id, phase), sb = rb.read_series(rb.rows()[k].case_id, phase);
-      ASSERT_EQ(sa.names, sb.names);
-      for (std::size_t c = 0; c < sa.columns.size(); ++c) {
-        EXPECT_EQ(sa.columns[c], sb.columns[c]) << sa.names[c] << " of case " << ra.rows()[k].case_id << ", " << phase;
-      }
-    }
-  }
-}
+namespace fs = std::filesystem;
 
 TEST_F(MpiSweep, ResultsAreBitIdenticalForOneTwoAndThreeWorkers) {
   ASSERT_EQ(run(2, "'" + kTinySweep + "' -q -o w1.h5"), 0) << err();

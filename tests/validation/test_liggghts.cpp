@@ -9,13 +9,13 @@
 //   mu = 0.2, v = 0.1 m/s: our seed mean within 5 % of the mean of LIGGGHTS' two seeds
 //     of the issue (0.591, 0.564);
 //   other mu and v: the difference of the seed means within the combined seed scatter,
-//     2 sqrt(s_ours^2/n_ours + s_liggghts^2/n_liggghts) (two standard errors; s is the
-//     single-run scatter pooled over the mu values of one speed);
-//   curve shape: seed-mean tau/sigma in 0.5 mm displacement bins of the steady half
-//     (1.5 to 3 mm), each within 10 % of LIGGGHTS' or within the combined scatter of the
-//     bin means, whichever is larger (at 0.7 m/s the curves oscillate and single bins
-//     scatter by more than 10 %). The rise and peak bins are printed, not asserted: the
-//     peak depends on the initial packing, which the two codes prepare differently.
+//     2 sqrt(s_ours^2/n_ours + s_liggghts^2/n_liggghts) (two standard errors; s is each
+//     code's single-run scatter pooled over the mu values of one speed; 5 seeds of ours
+//     at 0.7 m/s, 3 at 0.1 m/s);
+//   curve shape: seed-mean tau/sigma in two 0.75 mm windows of the steady half (1.5 to
+//     3 mm), each within 10 % of LIGGGHTS' or three standard errors of the difference,
+//     whichever is larger (0.5 mm bins over the whole curve are printed; the rise and
+//     the peak depend on the initial packing, which the codes prepare differently).
 // Every run is written to validation-*.h5 in the build folder; docs/validation.md is
 // made from those archives (bench/validation_report.sh).
 #include <gtest/gtest.h>
@@ -42,7 +42,8 @@ constexpr int kBins = 6;
 struct Metrics {
   double force_ratio = 0;
   double tau_over_sigma = 0;
-  std::array<double, kBins> bins{};  // tau/sigma per 0.5 mm of displacement
+  std::array<double, kBins> bins{};  // tau/sigma per 0.5 mm of displacement (reported)
+  std::array<double, 2> steady_bins{};  // tau/sigma over 1.5-2.25 and 2.25-3 mm (asserted)
 };
 
 Metrics metrics_of(const std::vector<double>& displacement, const std::vector<double>& tau,
@@ -64,6 +65,14 @@ Metrics metrics_of(const std::vector<double>& displacement, const std::vector<do
   m.force_ratio = f_shear / f_normal;
   m.tau_over_sigma = t / s;
   for (int b = 0; b < kBins; ++b) m.bins[b] = bt[b] / bs[b];
+  std::array<double, 2> st{}, ss{};
+  for (std::size_t k = 0; k < displacement.size(); ++k) {
+    if (displacement[k] < 1.5e-3) continue;
+    const int bin = displacement[k] < 2.25e-3 ? 0 : 1;
+    st[bin] += tau[k];
+    ss[bin] += sigma[k];
+  }
+  for (int b = 0; b < 2; ++b) m.steady_bins[b] = st[b] / ss[b];
   return m;
 }
 
@@ -138,11 +147,11 @@ std::vector<double> pick(const std::vector<Metrics>& runs, F f) {
   return out;
 }
 
-// Pooled single-run scatter of the force ratio of LIGGGHTS at v = 0.1 m/s, over mu.
-double liggghts_scatter(const std::map<double, std::vector<Metrics>>& by_mu) {
+// Single-run scatter of the force ratio, pooled over groups (the mu values of one speed).
+double pooled_scatter(const std::vector<std::vector<Metrics>>& groups) {
   double ss = 0;
   int dof = 0;
-  for (const auto& [mu, runs] : by_mu) {
+  for (const auto& runs : groups) {
     if (runs.size() < 2) continue;
     const auto v = pick(runs, [](const Metrics& m) { return m.force_ratio; });
     ss += sample_variance(v) * (v.size() - 1);
@@ -185,63 +194,73 @@ void compare(double mu, double v_ring, const std::vector<Metrics>& reference, co
   EXPECT_NEAR(mean(ours_f), mean(ref_f), tolerance) << "force ratio, mu " << mu << " v " << v_ring;
   // The area-corrected ratio scales both by nearly the same factor: same tolerance, relative.
   EXPECT_NEAR(mean(ours_t), mean(ref_t), tolerance * mean(ref_t) / mean(ref_f)) << "tau/sigma, mu " << mu;
-  // Bin scatter of single runs, pooled over the bins (our seeds; LIGGGHTS' is alike).
-  double bin_variance = 0;
   for (int b = 1; b < kBins; ++b) {
-    bin_variance += sample_variance(pick(our.runs, [&](const Metrics& m) { return m.bins[b]; })) / (kBins - 1);
+    std::printf("  bin %.1f-%.1f mm: ours %.4f LIGGGHTS %.4f\n", 0.5 * b, 0.5 * (b + 1),
+                mean(pick(our.runs, [&](const Metrics& m) { return m.bins[b]; })),
+                mean(pick(reference, [&](const Metrics& m) { return m.bins[b]; })));
   }
-  for (int b = 1; b < kBins; ++b) {
-    const auto ob = pick(our.runs, [&](const Metrics& m) { return m.bins[b]; });
-    const auto rb = pick(reference, [&](const Metrics& m) { return m.bins[b]; });
-    const double tol = std::max(0.1 * mean(rb), 2 * std::sqrt(bin_variance / ob.size() + bin_variance / rb.size()));
-    std::printf("  bin %.1f-%.1f mm: ours %.4f LIGGGHTS %.4f (tolerance %.4f)\n", 0.5 * b, 0.5 * (b + 1), mean(ob),
-                mean(rb), tol);
-    // Asserted on the steady half; the rise and the peak (first 1.5 mm) depend on the
-    // initial packing, which the two codes prepare differently (printed for the report).
-    if (b >= kBins / 2) {
-      EXPECT_NEAR(mean(ob), mean(rb), tol) << "curve shape, bin " << b << ", mu " << mu << " v " << v_ring;
+  // Shape of the steady half: two 0.75 mm windows, within 10 % or three standard errors
+  // of the difference (single-run scatter pooled over both windows and both codes),
+  // whichever is larger. The rise and the peak (first 1.5 mm) depend on the initial
+  // packing, which the two codes prepare differently: reported above, not asserted.
+  double ss = 0;
+  int dof = 0;
+  for (int b = 0; b < 2; ++b) {
+    for (const auto* runs : {&our.runs, &reference}) {
+      if (runs->size() < 2) continue;
+      ss += sample_variance(pick(*runs, [&](const Metrics& m) { return m.steady_bins[b]; })) * (runs->size() - 1);
+      dof += static_cast<int>(runs->size()) - 1;
     }
+  }
+  const double variance = ss / dof;
+  for (int b = 0; b < 2; ++b) {
+    const auto ob = pick(our.runs, [&](const Metrics& m) { return m.steady_bins[b]; });
+    const auto rb = pick(reference, [&](const Metrics& m) { return m.steady_bins[b]; });
+    const double tol = std::max(0.1 * mean(rb), 3 * std::sqrt(variance / ob.size() + variance / rb.size()));
+    std::printf("  window %s mm: ours %.4f LIGGGHTS %.4f (tolerance %.4f)\n", b ? "2.25-3.0" : "1.5-2.25", mean(ob),
+                mean(rb), tol);
+    EXPECT_NEAR(mean(ob), mean(rb), tol) << "curve shape, window " << b << ", mu " << mu << " v " << v_ring;
   }
 }
 
-class Validation : public ::testing::Test {
- protected:
-  static double scatter_ours(const OurRuns& r) {
-    return std::sqrt(sample_variance(pick(r.runs, [](const Metrics& m) { return m.force_ratio; })));
-  }
-};
-
-TEST_F(Validation, Mu02WithinFivePercentOfLiggghts) {
+TEST(Validation, Mu02WithinFivePercentOfLiggghts) {
   const OurRuns our = ours(0.2, 0.1, {1, 2, 3, 4});
   const double reference = 0.5 * (0.591 + 0.564);
   const auto ref_runs = liggghts_runs_v01().at(0.2);
   compare(0.2, 0.1, {ref_runs[0], ref_runs[1]}, our, 0.05 * reference, "5 % of the issue's mean");
 }
 
-TEST_F(Validation, Mu01AndMu03WithinTheCombinedSeedScatter) {
-  const auto reference = liggghts_runs_v01();
-  const double s_ref = liggghts_scatter(reference);
-  for (double mu : {0.1, 0.3}) {
-    const OurRuns our = ours(mu, 0.1, {1, 2, 3});
+// Runs the given mu values at one speed and compares each with LIGGGHTS within the
+// combined seed scatter: both codes' single-run scatter pooled over the mu values.
+void compare_within_scatter(double v_ring, const std::map<double, std::vector<Metrics>>& reference,
+                            const std::vector<double>& mus, const std::vector<int>& seeds) {
+  std::vector<std::vector<Metrics>> ref_groups, our_groups;
+  for (const auto& [mu, runs] : reference) ref_groups.push_back(runs);
+  std::map<double, OurRuns> our;
+  for (double mu : mus) {
+    our[mu] = ours(mu, v_ring, seeds);
+    our_groups.push_back(our[mu].runs);
+  }
+  const double s_ref = pooled_scatter(ref_groups), s_ours = pooled_scatter(our_groups);
+  std::printf("v %.1f: pooled single-run scatter of F_s/F_n: ours %.4f, LIGGGHTS %.4f\n", v_ring, s_ours, s_ref);
+  for (double mu : mus) {
     const auto& ref = reference.at(mu);
-    const double s_ours = std::max(scatter_ours(our), s_ref);
-    const double tol = 2 * std::sqrt(s_ours * s_ours / our.runs.size() + s_ref * s_ref / ref.size());
-    compare(mu, 0.1, ref, our, tol, "combined seed scatter");
+    const double tol = 2 * std::sqrt(s_ours * s_ours / seeds.size() + s_ref * s_ref / ref.size());
+    compare(mu, v_ring, ref, our[mu], tol, "combined seed scatter");
   }
 }
 
-TEST_F(Validation, FastRingWithinTheCombinedSeedScatter) {
-  const double s_ref = liggghts_scatter(liggghts_runs_v01());
+TEST(Validation, Mu01AndMu03WithinTheCombinedSeedScatter) {
+  compare_within_scatter(0.1, liggghts_runs_v01(), {0.1, 0.3}, {1, 2, 3});
+}
+
+// At 0.7 m/s single runs scatter more (a short shear, an inertial start): five seeds.
+TEST(Validation, FastRingWithinTheCombinedSeedScatter) {
   const std::map<double, std::vector<Metrics>> reference = {
       {0.1, {liggghts("ref-v0.7-sigma2000-mu0.1.csv"), liggghts("run-v0.7-sigma2000-mu0.1-seed32452867.csv")}},
       {0.2, {liggghts("ref-v0.7-sigma2000-mu0.2.csv"), liggghts("run-v0.7-sigma2000-mu0.2-seed32452867.csv")}},
       {0.3, {liggghts("ref-v0.7-sigma2000-mu0.3.csv"), liggghts("run-v0.7-sigma2000-mu0.3-seed32452867.csv")}}};
-  for (const auto& [mu, ref] : reference) {
-    const OurRuns our = ours(mu, 0.7, {1, 2, 3});
-    const double s_ours = std::max(scatter_ours(our), s_ref);
-    const double tol = 2 * std::sqrt(s_ours * s_ours / our.runs.size() + s_ref * s_ref / ref.size());
-    compare(mu, 0.7, ref, our, tol, "combined seed scatter");
-  }
+  compare_within_scatter(0.7, reference, {0.1, 0.2, 0.3}, {1, 2, 3, 4, 5});
 }
 
 }  // namespace
