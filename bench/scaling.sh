@@ -3,7 +3,7 @@
 # cell's physics in cells of growing diameter (bed height 4 mm), 2,000 to 200,000
 # particles, plus the peak memory per particle. The first run of each size settles and
 # consolidates once (minutes for the largest) and keeps a checkpoint in $CHECKPOINTS.
-#   bench/scaling.sh [BUILD_DIR]      (default: build)
+#   bench/scaling.sh [BUILD_DIR]      (default: build; SIZES="2000 20000" for a subset)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
@@ -11,7 +11,7 @@ bench=$build/bench/bench_shear_kernel
 checkpoints=${CHECKPOINTS:-$build/bench-checkpoints}
 mkdir -p "$checkpoints"
 # diameter (m) giving about N particles at a bed height of 4 mm and packing fraction 0.6
-for n in 2000 5000 20000 50000 200000; do
+for n in ${SIZES:-2000 5000 20000 50000 200000}; do
   d=$(python3 -c "import math; print('%.5f' % (2 * math.sqrt($n * math.pi / 6 * 0.0005**3 / (0.6 * math.pi * 0.004))))")
   segments=$(python3 -c "print(max(64, int(round(3.14159 * $d / 0.0005 / 2))))")
   echo "== about $n particles: cell diameter $d m, $segments segments"

@@ -4,13 +4,18 @@
 #include <boost/archive/binary_oarchive.hpp>
 
 #include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include "io/input_error.h"
 #include "io/serialization.h"
@@ -86,6 +91,81 @@ std::size_t read_journal(const std::string& path, F&& apply) {
   return n;
 }
 
+// For the kill tests: COFSWEEP_INJECT_KILL_IN_COMMIT=N makes the process SIGKILL itself
+// in the middle of its N-th commit that writes a case, after the writes into the spare
+// and before HDF5 has flushed and closed it (the spare is then torn on disk).
+int kill_in_commit() {
+  static const int n = [] {
+    const char* v = std::getenv("COFSWEEP_INJECT_KILL_IN_COMMIT");
+    return v ? std::atoi(v) : 0;
+  }();
+  return n;
+}
+
+// One writer per archive: ARCHIVE.lock, flock()ed for the whole run. Two masters on one
+// archive (a --resume started while the ranks of a killed mpirun still live for the
+// seconds until they notice) would swap files under each other. The kernel drops the
+// lock when its holder dies, even by SIGKILL, so a stale file never blocks a resume.
+class WriterLock {
+ public:
+  WriterLock() = default;
+  explicit WriterLock(const std::string& archive) : path_(archive + ".lock") {
+    for (int attempt = 0; attempt < 10; ++attempt) {
+      fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+      if (fd_ < 0) throw InputError(archive, 0, "cannot create the lock file " + path_);
+      if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+        std::string holder(32, '\0');
+        const ssize_t n = ::pread(fd_, holder.data(), holder.size(), 0);
+        holder.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+        ::close(fd_);
+        fd_ = -1;
+        throw InputError(archive, 0,
+                         "another cofsweep run is writing this archive (pid " +
+                             (holder.empty() ? std::string("?") : holder) + ", " + path_ +
+                             "); wait until it has ended (after a kill of mpirun its ranks live on for a few "
+                             "seconds) and try again");
+      }
+      // The holder before us may have unlinked the file after we opened it: the lock
+      // counts only on the file that the name still names.
+      struct stat held {}, named {};
+      if (::fstat(fd_, &held) == 0 && ::stat(path_.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
+          held.st_dev == named.st_dev) {
+        const std::string pid = std::to_string(::getpid());
+        if (::ftruncate(fd_, 0) == 0 && ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
+          // the pid is only a hint for the message above
+        }
+        return;
+      }
+      ::close(fd_);
+      fd_ = -1;
+    }
+    throw InputError(archive, 0, "cannot lock " + path_ + " (it keeps being replaced)");
+  }
+  WriterLock(WriterLock&& o) noexcept : path_(std::move(o.path_)), fd_(std::exchange(o.fd_, -1)) {}
+  WriterLock& operator=(WriterLock&& o) noexcept {
+    if (this != &o) {
+      release();
+      path_ = std::move(o.path_);
+      fd_ = std::exchange(o.fd_, -1);
+    }
+    return *this;
+  }
+  WriterLock(const WriterLock&) = delete;
+  WriterLock& operator=(const WriterLock&) = delete;
+  ~WriterLock() { release(); }
+  // Unlinked while still held, so that nobody takes the lock on a file about to vanish.
+  void release() {
+    if (fd_ < 0) return;
+    ::unlink(path_.c_str());
+    ::close(fd_);
+    fd_ = -1;
+  }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 }  // namespace
 
 std::string spare_path(const std::string& archive) { return archive + ".spare"; }
@@ -106,6 +186,8 @@ struct SweepArchive::State {
   std::size_t journaled = 0;         // records since the last commit
   std::uint64_t committed_bytes = 0;  // journal bytes that the archive (not the spare) has
   int journal_fd = -1;
+  int case_commits = 0;  // commits that wrote a case (for COFSWEEP_INJECT_KILL_IN_COMMIT)
+  WriterLock lock;
 
   void open_journal() {
     journal_fd = ::open(journal_path(path).c_str(), O_RDWR | O_CREAT | O_APPEND, 0644);
@@ -143,10 +225,13 @@ struct SweepArchive::State {
     {
       ArchiveWriter writer = open_spare();
       writer.set_flush_each_write(false);  // the rename below is what makes it count
+      bool wrote_case = false;
       read_journal(journal_path(path), [&](const JournalRecord& r) {
         if (r.has_result) writer.write_case(r.index, r.row, r.parameters, r.result);
+        wrote_case = wrote_case || r.has_result;
       });
       writer.write_rows(rows);
+      if (wrote_case && kill_in_commit() > 0 && ++case_commits == kill_in_commit()) ::raise(SIGKILL);
       writer.close();
     }
     fsync_path(spare);
@@ -204,6 +289,7 @@ struct SweepArchive::State {
     std::error_code ec;
     fs::remove(spare_path(path), ec);
     fs::remove(journal_path(path), ec);
+    lock.release();
   }
 };
 
@@ -221,9 +307,14 @@ SweepArchive::~SweepArchive() {
 
 SweepArchive SweepArchive::create(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
                                   const std::vector<CaseRow>& rows, bool overwrite, double commit_interval_s) {
-  if (fs::exists(path) && !overwrite) {
-    throw InputError(path, 0, "the archive exists already; use --resume to continue it or --force to replace it");
-  }
+  const auto refuse_existing = [&] {
+    if (fs::exists(path) && !overwrite) {
+      throw InputError(path, 0, "the archive exists already; use --resume to continue it or --force to replace it");
+    }
+  };
+  refuse_existing();
+  WriterLock lock(path);
+  refuse_existing();  // again under the lock: another run may have written it meanwhile
   std::error_code ec;
   fs::remove(journal_path(path), ec);
   const std::string tmp = path + ".commit";
@@ -239,16 +330,21 @@ SweepArchive SweepArchive::create(const std::string& path, const std::string& co
   s->layout = layout;
   s->rows = rows;
   s->commit_interval_s = commit_interval_s;
+  s->lock = std::move(lock);
   s->open_journal();
   return SweepArchive(std::move(s));
 }
 
 SweepArchive SweepArchive::resume(const std::string& path, const std::string& config_text, double commit_interval_s) {
+  if (!fs::exists(path) && !fs::exists(path + ".old")) {
+    throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
+  }
+  auto s = std::make_unique<State>();
+  s->lock = WriterLock(path);
   // A kill between the renames of a commit can leave the spare under its .old name.
   std::error_code ec;
   if (!fs::exists(path) && fs::exists(path + ".old")) fs::rename(path + ".old", path, ec);
   if (!fs::exists(path)) throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
-  auto s = std::make_unique<State>();
   {
     const ArchiveReader reader(path);
     if (reader.config_text() != config_text) {

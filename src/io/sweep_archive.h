@@ -9,6 +9,7 @@
 // The archive on disk is therefore always a complete HDF5 file whose `done` cases are
 // whole; what the journal holds beyond it is applied by the next commit, by `--resume`,
 // and shown by `summary`. A run that ends normally leaves neither journal nor spare.
+// One run writes an archive at a time: ARCHIVE.lock is flock()ed while it does.
 #pragma once
 
 #include <chrono>

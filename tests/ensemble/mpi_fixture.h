@@ -1,5 +1,5 @@
 // The fixture of the MPI tests: runs `mpirun -n N cofsweep run ...` in a folder of its
-// own, in the foreground or in a process group of its own (to signal it as a scheduler
+// own, in the foreground or in a session of its own (to signal it as a scheduler
 // would), and compares archives case by case.
 #pragma once
 
@@ -15,6 +15,7 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "io/archive.h"
 
@@ -52,8 +53,8 @@ class MpiSweep : public ::testing::Test {
     const int status = std::system(command(ranks, args, env).c_str());
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
-  // Starts the same in its own process group (the shell execs mpirun, so the pid is
-  // mpirun's and the group's); returns it.
+  // Starts the same in a session of its own (the shell execs mpirun, so the pid is
+  // mpirun's and the session's); returns it.
   pid_t start(int ranks, const std::string& args) const {
     const pid_t pid = fork();
     if (pid == 0) {
@@ -63,12 +64,45 @@ class MpiSweep : public ::testing::Test {
     }
     return pid;
   }
-  // Waits for mpirun, then for every process of its group: a rank can outlive mpirun by
-  // a moment (the master finishing its last commit after SIGTERM).
-  static int wait_for(pid_t group) {
+  // The live processes of a session. mpirun puts every rank in a process group of its
+  // own, so kill(-pgid) reaches mpirun alone, and ranks outlive a SIGKILLed mpirun by
+  // seconds (until they notice it is gone); the session holds them all.
+  static std::vector<pid_t> session_members(pid_t session) {
+    std::vector<pid_t> out;
+    for (const auto& entry : fs::directory_iterator("/proc")) {
+      const std::string name = entry.path().filename().string();
+      if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+      std::ifstream stat(entry.path() / "stat");
+      std::string line;
+      if (!std::getline(stat, line)) continue;
+      // pid (comm) state ppid pgrp session ...; comm may contain spaces, so parse after ')'.
+      const auto close = line.rfind(')');
+      if (close == std::string::npos) continue;
+      std::istringstream rest(line.substr(close + 1));
+      char state = 0;
+      long ppid = 0, pgrp = 0, sid = 0;
+      rest >> state >> ppid >> pgrp >> sid;
+      if (sid == session && state != 'Z' && state != 'X') out.push_back(static_cast<pid_t>(std::stol(name)));
+    }
+    return out;
+  }
+  // Signals the whole job, every rank and mpirun at once, as a scheduler (scancel, a
+  // node failure) does.
+  static void signal_job(pid_t session, int signal) {
+    for (const pid_t pid : session_members(session)) kill(pid, signal);
+  }
+  // Signals mpirun alone, as a user's kill or Ctrl-C does; mpirun forwards SIGTERM and
+  // SIGINT to the ranks.
+  static void signal_mpirun(pid_t session, int signal) { kill(session, signal); }
+  // Waits for mpirun, then for every process of its session: a rank can outlive mpirun
+  // by a moment (the master finishing its last commit after SIGTERM).
+  static int wait_for(pid_t session) {
     int status = 0;
-    waitpid(group, &status, 0);
-    for (int k = 0; k < 200 && kill(-group, 0) == 0; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    waitpid(session, &status, 0);
+    for (int k = 0; k < 400 && !session_members(session).empty(); ++k) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    EXPECT_TRUE(session_members(session).empty()) << "processes of the job still alive 20 s after mpirun ended";
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }

@@ -51,7 +51,7 @@ TEST_F(MpiSweep, KilledAtRandomMomentsTheArchiveOpensAndResumeCompletes) {
     const std::string archive = "killed" + std::to_string(attempt) + ".h5";
     const pid_t group = start(3, "'" + kTinySweep + "' -q -o " + archive);
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
-    kill(-group, SIGKILL);  // the whole job at once, as a scheduler does
+    signal_job(group, SIGKILL);  // the whole job at once, as a scheduler does
     wait_for(group);
     if (fs::exists(path(archive))) {
       // Whatever moment it was: the file opens and its done cases are whole.
@@ -85,7 +85,7 @@ TEST_F(MpiSweep, ResumeRefusesAnotherConfigAndRunRefusesToOverwrite) {
 TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
   const pid_t group = start(3, "'" + kTinySweep + "' -o term.h5");
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
-  kill(-group, SIGTERM);
+  signal_mpirun(group, SIGTERM);
   const int code = wait_for(group);
   const ArchiveReader r(path("term.h5"));
   std::size_t done = 0, left = 0;
@@ -101,6 +101,23 @@ TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
     EXPECT_NE(err().find("interrupted: " + std::to_string(left) + " cases left pending"), std::string::npos) << err();
   }
   ASSERT_EQ(run(3, "'" + kTinySweep + "' -q --resume -o term.h5"), 0) << err();
+}
+
+// Two masters on one archive would swap files under each other: while a run writes it,
+// another (a --resume typed while the ranks of a killed mpirun still live, a --force)
+// is refused, and the first finishes undisturbed.
+TEST_F(MpiSweep, ASecondRunIsRefusedWhileTheArchiveIsBeingWritten) {
+  const pid_t job = start(3, "'" + kTinySweep + "' -q -o busy.h5");
+  for (int k = 0; k < 400 && !fs::exists(path("busy.h5")); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  ASSERT_TRUE(fs::exists(path("busy.h5")));
+  EXPECT_EQ(run(1, "'" + kTinySweep + "' -q --resume -o busy.h5"), 2);
+  EXPECT_NE(err().find("another cofsweep run is writing this archive"), std::string::npos) << err();
+  EXPECT_EQ(run(1, "'" + kTinySweep + "' -q --force -o busy.h5"), 2);
+  EXPECT_NE(err().find("another cofsweep run is writing this archive"), std::string::npos) << err();
+  EXPECT_EQ(wait_for(job), 0);
+  const ArchiveReader r(path("busy.h5"));
+  for (const auto& row : r.rows()) EXPECT_EQ(row.status, CaseStatus::Done) << row.case_id;
+  EXPECT_FALSE(fs::exists(path("busy.h5.lock"))) << "a run that ended leaves no lock file";
 }
 
 TEST_F(MpiSweep, ShardsMergeIntoTheWholeSweep) {
