@@ -79,6 +79,19 @@ class FailureWatch {
                         format(100.0 * p_.max_overlap_fraction) +
                         " %; raise the Young's modulus, lower sigma_pre_pa or lower numerics.time_step_s");
     }
+    // An energy blow-up (a time step too large for a stiff contact pumps energy in):
+    // the kinetic energy, as the speed at which all particles would carry it, above
+    // any speed that a shear test drives.
+    const auto& particles = w.particles();
+    double mass = 0;
+    for (const double m : particles.mass) mass += m;
+    const double rms_speed = mass > 0 ? std::sqrt(2.0 * particles.kinetic_energy_j() / mass) : 0.0;
+    if (!(rms_speed <= p_.max_rms_speed_m_s)) {
+      throw CaseFailure(std::string("energy blow-up in the ") + phase + " phase at t = " + format(w.time_s()) +
+                        " s: the kinetic energy is that of all particles moving at " + format(rms_speed) +
+                        " m/s (limits.max_rms_speed_m_s = " + format(p_.max_rms_speed_m_s) +
+                        " m/s); lower numerics.time_step_s or numerics.rayleigh_fraction");
+    }
     if (static_cast<double>(s.escaped_particles) > p_.max_escaped_fraction * static_cast<double>(n0_)) {
       throw CaseFailure(std::to_string(s.escaped_particles) + " of " + std::to_string(n0_) + " particles left the cell in the " +
                         phase + " phase (limit " + format(100.0 * p_.max_escaped_fraction) +

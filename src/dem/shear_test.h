@@ -95,6 +95,7 @@ struct CaseParameters {
   // Failure limits.
   double max_overlap_fraction = 0.2;    // largest overlap / d_p before the case counts as diverged
   double max_escaped_fraction = 0.01;   // particles lost over the flanges / N
+  double max_rms_speed_m_s = 5.0;       // sqrt(2 E_kin / M) above which the energy has blown up
   double wall_time_limit_s = 0.0;       // 0: none
 };
 

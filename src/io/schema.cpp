@@ -264,6 +264,9 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("limits.max_escaped_fraction", "", "1", {0, 1, false, false},
                    "fraction of particles that may leave the cell before a case fails",
                    [](P& p) -> double& { return p.max_escaped_fraction; }));
+  s.push_back(real("limits.max_rms_speed_m_s", "", "m/s", positive,
+                   "energy blow-up limit: sqrt(2 E_kin / total mass) above it fails a case",
+                   [](P& p) -> double& { return p.max_rms_speed_m_s; }));
   s.push_back(real("limits.wall_time_s", "wall_time_limit_s", "s", non_negative,
                    "wall-clock limit of one case (0: none)", [](P& p) -> double& { return p.wall_time_limit_s; }));
   return s;

@@ -121,6 +121,17 @@ TEST(ShearTest, DivergenceAndTimeLimitAreReportedAsFailures) {
   } catch (const CaseFailure& e) {
     EXPECT_NE(std::string(e.what()).find("overlap"), std::string::npos) << e.what();
   }
+  // An energy blow-up: the limit below the speed of settling grains (about 0.2 m/s
+  // after a 2 mm fall) makes the settle phase count as blown up.
+  p = small_case();
+  p.max_rms_speed_m_s = 0.01;
+  try {
+    run_shear_test(p);
+    FAIL() << "expected CaseFailure";
+  } catch (const CaseFailure& e) {
+    EXPECT_NE(std::string(e.what()).find("energy blow-up in the settle phase"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("lower numerics.time_step_s"), std::string::npos) << e.what();
+  }
   p = small_case();
   p.wall_time_limit_s = 0.05;
   try {
@@ -128,6 +139,20 @@ TEST(ShearTest, DivergenceAndTimeLimitAreReportedAsFailures) {
     FAIL() << "expected CaseFailure";
   } catch (const CaseFailure& e) {
     EXPECT_NE(std::string(e.what()).find("wall-time limit"), std::string::npos) << e.what();
+  }
+}
+
+// Particles escaping, for real: 4 mm of shear in a 5 mm cell with 1 mm flanges opens a
+// gap between the rings that grains fall through.
+TEST(ShearTest, ParticlesEscapingThroughTheOpenedGapFailTheCase) {
+  CaseParameters p = small_case();
+  p.shear_displacement_m = 4e-3;
+  try {
+    run_shear_test(p);
+    FAIL() << "expected CaseFailure";
+  } catch (const CaseFailure& e) {
+    EXPECT_NE(std::string(e.what()).find("particles left the cell in the shear phase"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("check the geometry (flange width"), std::string::npos) << e.what();
   }
 }
 
