@@ -120,6 +120,31 @@ TEST_F(MpiSweep, ASecondRunIsRefusedWhileTheArchiveIsBeingWritten) {
   EXPECT_FALSE(fs::exists(path("busy.h5.lock"))) << "a run that ended leaves no lock file";
 }
 
+// Users open the archive with h5py while the sweep runs. Reading it in a loop during a
+// sweep that commits every 10 ms: every snapshot opens and every done case in it is
+// whole (a reader that holds a file also makes the master's next commit copy a new
+// spare, so that path runs here too).
+TEST_F(MpiSweep, ReadersDuringTheSweepAlwaysSeeAConsistentArchive) {
+  const pid_t job = start(3, "'" + kTinySweep + "' -q -o live.h5 --set sweep.commit_interval_s=0.01");
+  int reads = 0, done_seen = 0;
+  while (waitpid(job, nullptr, WNOHANG) == 0) {
+    if (!fs::exists(path("live.h5"))) continue;
+    const ArchiveReader r(path("live.h5"));
+    ++reads;
+    for (const auto& row : r.rows()) {
+      if (row.status != CaseStatus::Done) continue;
+      ++done_seen;
+      EXPECT_FALSE(r.read_series(row.case_id, "shear").columns.empty()) << row.case_id;
+    }
+  }
+  wait_for(job);
+  EXPECT_GT(reads, 20);
+  EXPECT_GT(done_seen, 0);
+  std::printf("%d snapshots read during the sweep, %d done cases in them, all whole\n", reads, done_seen);
+  const ArchiveReader r(path("live.h5"));
+  for (const auto& row : r.rows()) EXPECT_EQ(row.status, CaseStatus::Done) << row.case_id;
+}
+
 TEST_F(MpiSweep, ShardsMergeIntoTheWholeSweep) {
   ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o whole.h5"), 0) << err();
   ASSERT_EQ(run(2, "'" + kTinySweep + "' -q --shard 0/2 -o s0.h5"), 0) << err();
