@@ -160,6 +160,15 @@ TEST_F(Corpus, EveryBadInputIsRefusedWithFileLineAndReasonAndNoOutput) {
     EXPECT_NE(err.find(e.words), std::string::npos) << e.file << ": expected '" << e.words << "', got: " << err;
     EXPECT_FALSE(fs::exists(dir_ / "out.h5")) << e.file << " left an output file";
     fs::remove(dir_ / "out.h5");
+    // The commands that write an archive must not touch an existing one either, even
+    // when told to replace it (--force): bad input is found before anything is written.
+    if (args.find("-o out.h5") != std::string::npos) {
+      const std::string sentinel = "an archive from an earlier run\n";
+      std::ofstream(dir_ / "out.h5") << sentinel;
+      EXPECT_EQ(run(args + " --force"), 2) << e.file << ": " << slurp(dir_ / "stderr");
+      EXPECT_EQ(slurp(dir_ / "out.h5"), sentinel) << e.file << " modified an existing output file";
+      fs::remove(dir_ / "out.h5");
+    }
   }
 }
 
