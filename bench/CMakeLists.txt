@@ -4,3 +4,6 @@ target_link_libraries(bench_shear_kernel PRIVATE cofsweep_io cofsweep_shear)
 find_package(benchmark REQUIRED)
 add_executable(bench_micro bench_micro.cpp)
 target_link_libraries(bench_micro PRIVATE cofsweep_dem benchmark::benchmark)
+
+add_executable(bench_master bench_master.cpp)
+target_link_libraries(bench_master PRIVATE cofsweep_ensemble cofsweep_io)

@@ -3,7 +3,7 @@
 # ones; apt-get update first). Run as root, or with sudo available.
 set -euo pipefail
 packages=(build-essential cmake pkg-config libopenmpi-dev openmpi-bin libboost-mpi-dev libboost-serialization-dev
-          libhdf5-dev hdf5-tools libeigen3-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev)
+          libhdf5-dev hdf5-tools zlib1g-dev libeigen3-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev)
 packages+=("$@")
 missing=()
 for p in "${packages[@]}"; do

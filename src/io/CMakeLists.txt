@@ -14,6 +14,6 @@ add_library(cofsweep_io
   sweep_archive.cpp
   svg_plot.cpp)
 target_include_directories(cofsweep_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/.. PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(cofsweep_io PUBLIC cofsweep_shear tomlplusplus::tomlplusplus Boost::serialization ${HDF5_C_LIBRARIES})
+target_link_libraries(cofsweep_io PUBLIC cofsweep_shear tomlplusplus::tomlplusplus Boost::serialization ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
 target_include_directories(cofsweep_io SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(cofsweep_io PUBLIC ${HDF5_C_DEFINITIONS} PRIVATE COFSWEEP_VERSION="${PROJECT_VERSION}")

@@ -8,8 +8,9 @@
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <zlib.h>
 
-#include <array>
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -29,19 +30,19 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::uint32_t kRecordMagic = 0x314a5343;  // "CSJ1"
 
+// CRC-32 (IEEE, as in zip and PNG) of a record's payload: zlib's, several times faster
+// than a byte-wise table on the 36 KB of a typical result.
 std::uint32_t crc32(const std::string& data) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xffffffffu;
-  for (unsigned char byte : data) c = table[(c ^ byte) & 0xff] ^ (c >> 8);
-  return c ^ 0xffffffffu;
+  uLong c = ::crc32(0L, Z_NULL, 0);
+  const auto* bytes = reinterpret_cast<const Bytef*>(data.data());
+  std::size_t left = data.size();
+  while (left > 0) {
+    const auto n = static_cast<uInt>(std::min<std::size_t>(left, 1u << 30));
+    c = ::crc32(c, bytes, n);
+    bytes += n;
+    left -= n;
+  }
+  return static_cast<std::uint32_t>(c);
 }
 
 // One journal record: a finished case (done with its series, or failed).
