@@ -5,6 +5,9 @@
 # particle-step per phase (settle, consolidate, shear), the ratios, and the steady force
 # ratio of both runs.
 #   bench/vs_liggghts.sh [BUILD_DIR] [MU] [V_RING]      needs ../shared and `liggghts`
+# CELL_DP=40: the same physics in a 40 d_p cell (20 mm; the reference input with R, the
+# box and the insertion cylinder scaled, ~12,000 particles; cofsweep gets as many
+# particles as LIGGGHTS inserted).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
@@ -20,8 +23,29 @@ trap 'rm -rf "$work"' EXIT
 core=${CORE:-0}
 nout=$([ "$vring" = "0.7" ] && echo 20 || echo 100)
 
-echo "LIGGGHTS 3.8 ..."
-taskset -c "$core" bash "$shared/reference/liggghts/run.sh" "$work/liggghts" ref -var mu "$mu" -var vring "$vring" -var nout "$nout" >/dev/null
+cell_dp=${CELL_DP:-20}
+cofsweep_sets=()
+echo "LIGGGHTS 3.8 ($cell_dp d_p cell) ..."
+if [ "$cell_dp" = 20 ]; then
+  taskset -c "$core" bash "$shared/reference/liggghts/run.sh" "$work/liggghts" ref -var mu "$mu" -var vring "$vring" -var nout "$nout" >/dev/null
+elif [ "$cell_dp" = 40 ]; then
+  mkdir -p "$work/liggghts"
+  sed -e 's/^variable R     equal 0.005/variable R     equal 0.010/' \
+      -e 's/^region reg block .*/region reg block -0.0165 0.0165 -0.0135 0.0135 -0.001 0.017 units box/' \
+      -e 's/^region ins cylinder .*/region ins cylinder z 0 0 0.0097 0.0003 0.0092 units box/' \
+      "$shared/reference/liggghts/in.shear" > "$work/liggghts/in.shear40"
+  (cd "$work/liggghts" && python3 "$shared/reference/liggghts/make_cell_stl.py" 0.0005 40 5 0.016 0.0115 128 &&
+   OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 taskset -c "$core" liggghts -in in.shear40 -var tag ref \
+     -var mu "$mu" -var vring "$vring" -var nout "$nout" > log.ref 2>&1)
+  inserted=$(sed -n 's/.*inserted \([0-9]*\) particle templates.*/\1/p' "$work/liggghts/log.ref" | head -n 1)
+  cofsweep_sets=(--set cell_diameter_m=0.02 --set fill.particle_count="$inserted" --set fill.region_radius_m=0
+                 --set fill.region_top_m=0.02 --set cell.lid_start_height_m=0.021 --set cell.top_ring_top_m=0.025
+                 --set cell.segments=128)
+  echo "LIGGGHTS inserted $inserted particles"
+else
+  echo "vs_liggghts: CELL_DP must be 20 or 40" >&2
+  exit 2
+fi
 # "Loop time of T on 1 procs for N steps with M atoms": runs 2, 3, 4 are settle, consolidate, shear.
 mapfile -t lig < <(grep "^Loop time" "$work/liggghts/log.ref" | awk '{printf "%.1f\n", $4 / ($9 * $12) * 1e9}' | tail -n 3)
 lig_ratio=$(python3 - "$work/liggghts/shear_ref.dat" "$vring" <<'PY'
@@ -36,7 +60,7 @@ PY
 
 echo "cofsweep ..."
 out=$(taskset -c "$core" "$build/src/app/cofsweep" case "$root/configs/liggghts-reference.toml" --set mu="$mu" \
-      --set v_ring_m_s="$vring" -q --force -o "$work/cofsweep.h5")
+      --set v_ring_m_s="$vring" "${cofsweep_sets[@]}" -q --force -o "$work/cofsweep.h5")
 read -r cs_settle cs_cons cs_shear < <(echo "$out" | sed -n 's/.*speed: settle \([0-9.]*\)  consolidate \([0-9.]*\)  shear \([0-9.]*\) ns.*/\1 \2 \3/p')
 cs_ratio=$(echo "$out" | sed -n 's/.*force ratio \([0-9.]*\).*/\1/p')
 
