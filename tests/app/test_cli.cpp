@@ -10,10 +10,12 @@
 #include <sstream>
 
 #include "io/archive.h"
+#include "test_files.h"
 
 namespace {
 
 namespace fs = std::filesystem;
+using cofsweep::test::slurp;
 
 struct CommandResult {
   int exit_code;
@@ -34,12 +36,6 @@ class Cli : public ::testing::Test {
     const std::string command = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' " + args + " >'" + out + "' 2>'" + err + "'";
     const int status = std::system(command.c_str());
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-  }
-  static std::string slurp(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
   }
   std::string write(const std::string& name, const std::string& text) {
     std::ofstream(dir_ / name) << text;

@@ -13,6 +13,7 @@
 
 #include "io/archive.h"
 #include "io/stl.h"
+#include "test_files.h"
 
 namespace {
 
@@ -54,12 +55,7 @@ std::vector<Entry> manifest() {
   return entries;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using cofsweep::test::slurp;
 
 class Corpus : public ::testing::Test {
  protected:

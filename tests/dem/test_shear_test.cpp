@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
+#include <type_traits>
 
 #include "dem/packing.h"
 #include "dem/shear_test.h"
@@ -101,45 +103,42 @@ TEST(ShearTest, SettledBedIsCarriedByTheWalls) {
   EXPECT_NEAR(-carried, weight, 0.01 * weight);
 }
 
+// The message of the error E that running the case must end with ("" and a test
+// failure if it ends otherwise).
+template <class E>
+std::string error_of(const CaseParameters& p) {
+  try {
+    run_shear_test(p);
+  } catch (const E& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected " << (std::is_same_v<E, InvalidCase> ? "InvalidCase" : "CaseFailure");
+  return "";
+}
+
 TEST(ShearTest, TimeStepAboveTheRayleighLimitIsRejected) {
   CaseParameters p = small_case();
   p.time_step_s = 2e-5;
-  try {
-    run_shear_test(p);
-    FAIL() << "expected InvalidCase";
-  } catch (const InvalidCase& e) {
-    EXPECT_NE(std::string(e.what()).find("Rayleigh time"), std::string::npos) << e.what();
-  }
+  const std::string e = error_of<InvalidCase>(p);
+  EXPECT_NE(e.find("Rayleigh time"), std::string::npos) << e;
 }
 
 TEST(ShearTest, DivergenceAndTimeLimitAreReportedAsFailures) {
   CaseParameters p = small_case();
   p.max_overlap_fraction = 1e-4;
-  try {
-    run_shear_test(p);
-    FAIL() << "expected CaseFailure";
-  } catch (const CaseFailure& e) {
-    EXPECT_NE(std::string(e.what()).find("overlap"), std::string::npos) << e.what();
-  }
+  std::string e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("overlap"), std::string::npos) << e;
   // An energy blow-up: the limit below the speed of settling grains (about 0.2 m/s
   // after a 2 mm fall) makes the settle phase count as blown up.
   p = small_case();
   p.max_rms_speed_m_s = 0.01;
-  try {
-    run_shear_test(p);
-    FAIL() << "expected CaseFailure";
-  } catch (const CaseFailure& e) {
-    EXPECT_NE(std::string(e.what()).find("energy blow-up in the settle phase"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("lower numerics.time_step_s"), std::string::npos) << e.what();
-  }
+  e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("energy blow-up in the settle phase"), std::string::npos) << e;
+  EXPECT_NE(e.find("lower numerics.time_step_s"), std::string::npos) << e;
   p = small_case();
   p.wall_time_limit_s = 0.05;
-  try {
-    run_shear_test(p);
-    FAIL() << "expected CaseFailure";
-  } catch (const CaseFailure& e) {
-    EXPECT_NE(std::string(e.what()).find("wall-time limit"), std::string::npos) << e.what();
-  }
+  e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("wall-time limit"), std::string::npos) << e;
 }
 
 // Particles escaping, for real: 4 mm of shear in a 5 mm cell with 1 mm flanges opens a
@@ -147,13 +146,9 @@ TEST(ShearTest, DivergenceAndTimeLimitAreReportedAsFailures) {
 TEST(ShearTest, ParticlesEscapingThroughTheOpenedGapFailTheCase) {
   CaseParameters p = small_case();
   p.shear_displacement_m = 4e-3;
-  try {
-    run_shear_test(p);
-    FAIL() << "expected CaseFailure";
-  } catch (const CaseFailure& e) {
-    EXPECT_NE(std::string(e.what()).find("particles left the cell in the shear phase"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("check the geometry (flange width"), std::string::npos) << e.what();
-  }
+  const std::string e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("particles left the cell in the shear phase"), std::string::npos) << e;
+  EXPECT_NE(e.find("check the geometry (flange width"), std::string::npos) << e;
 }
 
 }  // namespace

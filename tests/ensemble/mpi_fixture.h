@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "io/archive.h"
+#include "test_files.h"
 
 namespace cofsweep::test {
 
@@ -27,12 +28,6 @@ using io::CaseStatus;
 
 inline const std::string kTinySweep = std::string(COFSWEEP_TEST_DATA_DIR) + "/tiny-sweep.toml";
 
-inline std::string slurp(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 class MpiSweep : public ::testing::Test {
  protected:
