@@ -12,9 +12,9 @@ namespace {
 constexpr std::uint32_t kNoIndex = std::numeric_limits<std::uint32_t>::max();
 
 struct PairRecord {
-  std::uint64_t key;          // (min tag << 32) | max tag
-  std::uint32_t first_tag;    // tag of the particle the history is oriented from
-  ContactHistory history;
+  std::uint64_t key;        // (min tag << 32) | max tag
+  std::uint32_t first_tag;  // tag of the particle the history is oriented from
+  std::uint32_t slot;       // its place in the old contacts
 };
 
 std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
@@ -38,9 +38,9 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   std::vector<PairRecord> records;
   for (std::uint32_t i = 0; i + 1 < pair_start.size(); ++i) {
     for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
-      if (pair_stamp[k] != evaluation) continue;  // not in contact at the last evaluation
+      if (!touching(k)) continue;
       const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner[k]];
-      records.push_back({pair_key(ti, tj), ti, pair_history[k]});
+      records.push_back({pair_key(ti, tj), ti, pair_slot[k]});
     }
   }
   std::sort(records.begin(), records.end(), [](const PairRecord& a, const PairRecord& b) { return a.key < b.key; });
@@ -65,8 +65,10 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   const double reach = 2.0 * particles.max_radius() + skin_m;
   Vec3 box_lo = hi, box_hi = lo;
   for (std::size_t i = 0; i < particles.size(); ++i) {
-    box_lo = {std::min(box_lo.x, particles.x[i]), std::min(box_lo.y, particles.y[i]), std::min(box_lo.z, particles.z[i])};
-    box_hi = {std::max(box_hi.x, particles.x[i]), std::max(box_hi.y, particles.y[i]), std::max(box_hi.z, particles.z[i])};
+    box_lo = {std::min(box_lo.x, particles.x[i]), std::min(box_lo.y, particles.y[i]),
+              std::min(box_lo.z, particles.z[i])};
+    box_hi = {std::max(box_hi.x, particles.x[i]), std::max(box_hi.y, particles.y[i]),
+              std::max(box_hi.z, particles.z[i])};
   }
   if (particles.size() == 0) box_lo = box_hi = lo;
   origin_ = box_lo - Vec3{reach, reach, reach};
@@ -81,8 +83,12 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   cell_size_m_ = std::max({extent.x / nx_, extent.y / ny_, extent.z / nz_, cell_size_m_});
   sort_particles(particles);
 
-  // 4. Pairs, with history carried over by tag.
+  // 4. Pairs, with history carried over by tag into new slots in list order (room for
+  // the contacts that will form before the next build).
   build_pairs(particles);
+  std::vector<PairContact> kept_contacts;
+  kept_contacts.reserve(records.size() + records.size() / 8 + 64);
+  kept_contacts.emplace_back();  // slot 0: never touching
   for (std::uint32_t i = 0; i + 1 < pair_start.size(); ++i) {
     for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
       const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner[k]];
@@ -90,16 +96,18 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
       auto it = std::lower_bound(records.begin(), records.end(), key,
                                  [](const PairRecord& r, std::uint64_t v) { return r.key < v; });
       if (it != records.end() && it->key == key) {
-        ContactHistory h = it->history;
+        ContactHistory h = contacts[it->slot].history;
         if (it->first_tag != ti) {  // stored from the partner's side: both vectors flip sign
           h.tangential_m = -h.tangential_m;
           h.rolling_nm = -h.rolling_nm;
         }
-        pair_history[k] = h;
-        pair_stamp[k] = evaluation;
+        pair_slot[k] = static_cast<std::uint32_t>(kept_contacts.size());
+        kept_contacts.push_back({h, evaluation});
       }
     }
   }
+  contacts.swap(kept_contacts);
+  std::vector<PairContact>().swap(kept_contacts);  // the old ones, freed now
 
   // 5. Walls: candidate triangles per particle; wall contacts re-indexed by tag.
   build_wall_candidates(particles, meshes);
@@ -177,8 +185,7 @@ void NeighbourList::build_pairs(const Particles& p) {
     }
   }
   pair_start[n] = static_cast<std::uint32_t>(pair_partner.size());
-  pair_history.assign(pair_partner.size(), ContactHistory{});
-  pair_stamp.assign(pair_partner.size(), ~std::uint64_t{0});
+  pair_slot.assign(pair_partner.size(), 0);
 }
 
 void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<TriangleMesh>& meshes) {
@@ -220,17 +227,22 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
       const Vec3 d = meshes[tri.mesh].displacement();
       const Vec3 a = tri.a + d, b = tri.b + d, c = tri.c + d;
       int x0, x1, y0, y1, z0, z1;
-      if (!range(std::min({a.x, b.x, c.x}) - wall_reach, std::max({a.x, b.x, c.x}) + wall_reach, origin_.x, nx_, x0, x1) ||
-          !range(std::min({a.y, b.y, c.y}) - wall_reach, std::max({a.y, b.y, c.y}) + wall_reach, origin_.y, ny_, y0, y1) ||
-          !range(std::min({a.z, b.z, c.z}) - wall_reach, std::max({a.z, b.z, c.z}) + wall_reach, origin_.z, nz_, z0, z1)) {
+      if (!range(std::min({a.x, b.x, c.x}) - wall_reach, std::max({a.x, b.x, c.x}) + wall_reach, origin_.x, nx_, x0,
+                 x1) ||
+          !range(std::min({a.y, b.y, c.y}) - wall_reach, std::max({a.y, b.y, c.y}) + wall_reach, origin_.y, ny_, y0,
+                 y1) ||
+          !range(std::min({a.z, b.z, c.z}) - wall_reach, std::max({a.z, b.z, c.z}) + wall_reach, origin_.z, nz_, z0,
+                 z1)) {
         continue;
       }
       for (int z = z0; z <= z1; ++z)
         for (int y = y0; y <= y1; ++y)
           for (int x = x0; x <= x1; ++x) {
             const std::size_t cell = (static_cast<std::size_t>(z) * ny_ + y) * nx_ + x;
-            if (pass == 0) ++bin_start[cell + 1];
-            else bins[fill[cell]++] = t;
+            if (pass == 0)
+              ++bin_start[cell + 1];
+            else
+              bins[fill[cell]++] = t;
           }
     }
   }
@@ -296,6 +308,8 @@ void NeighbourList::refresh_near(const Particles& p) {
   const std::size_t n = p.size();
   near_start.assign(n + 1, 0);
   near_entry.clear();
+  near_partner.clear();
+  near_slot.clear();
   const double margin = kNearSkinFraction * skin_m_;
   for (std::uint32_t i = 0; i < n; ++i) {
     near_start[i] = static_cast<std::uint32_t>(near_entry.size());
@@ -303,7 +317,11 @@ void NeighbourList::refresh_near(const Particles& p) {
       const std::uint32_t j = pair_partner[k];
       const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
       const double cut = p.radius[i] + p.radius[j] + margin;
-      if (dx * dx + dy * dy + dz * dz < cut * cut) near_entry.push_back(k);
+      if (dx * dx + dy * dy + dz * dz < cut * cut) {
+        near_entry.push_back(k);
+        near_partner.push_back(j);
+        near_slot.push_back(pair_slot[k]);
+      }
     }
   }
   near_start[n] = static_cast<std::uint32_t>(near_entry.size());
@@ -313,11 +331,13 @@ void NeighbourList::refresh_near(const Particles& p) {
 }
 
 std::size_t NeighbourList::memory_bytes() const {
-  return pair_start.capacity() * 4 + pair_partner.capacity() * 4 + pair_history.capacity() * sizeof(ContactHistory) +
-         pair_stamp.capacity() * 8 + wall_start.capacity() * 4 + wall_candidate.capacity() * 4 +
-         triangles.capacity() * sizeof(WallTriangle) + (wall_contacts.capacity() + wall_contacts_next.capacity()) * sizeof(WallContact) +
-         cell_start_.capacity() * 4 + particle_cell_.capacity() * 4 + (x0_.capacity() + y0_.capacity() + z0_.capacity()) * 8 +
-         (near_start.capacity() + near_entry.capacity()) * 4 + (nx0_.capacity() + ny0_.capacity() + nz0_.capacity()) * 8;
+  return pair_start.capacity() * 4 + pair_partner.capacity() * 4 + pair_slot.capacity() * 4 +
+         contacts.capacity() * sizeof(PairContact) + wall_start.capacity() * 4 + wall_candidate.capacity() * 4 +
+         triangles.capacity() * sizeof(WallTriangle) +
+         (wall_contacts.capacity() + wall_contacts_next.capacity()) * sizeof(WallContact) + cell_start_.capacity() * 4 +
+         particle_cell_.capacity() * 4 + (x0_.capacity() + y0_.capacity() + z0_.capacity()) * 8 +
+         (near_start.capacity() + near_entry.capacity() + near_partner.capacity() + near_slot.capacity()) * 4 +
+         (nx0_.capacity() + ny0_.capacity() + nz0_.capacity()) * 8;
 }
 
 }  // namespace cofsweep::dem

@@ -1,5 +1,5 @@
 // Neighbour search: a cell grid, a half Verlet list of particle pairs with the contact
-// history stored alongside, per-particle lists of candidate wall triangles, and the
+// histories of the touching ones, per-particle lists of candidate wall triangles, and the
 // wall contacts with their history.
 //
 // A build reorders the particles in cell order (better cache use in the force loop)
@@ -37,8 +37,8 @@ class NeighbourList {
  public:
   // Removes particles outside [lo, hi] (returns how many), reorders the rest in cell
   // order and rebuilds pair and wall lists, keeping all contact histories.
-  std::size_t build(Particles& particles, const std::vector<TriangleMesh>& meshes, double skin_m,
-                    const Vec3& lo, const Vec3& hi);
+  std::size_t build(Particles& particles, const std::vector<TriangleMesh>& meshes, double skin_m, const Vec3& lo,
+                    const Vec3& hi);
 
   // What is out of date: nothing; only the near list (a particle moved a quarter skin
   // since its refresh); the lists (a particle or a mesh moved skin/2 since the build).
@@ -53,18 +53,45 @@ class NeighbourList {
   // Half list in CSR form: partners of i are partner[start[i] .. start[i+1]).
   std::vector<std::uint32_t> pair_start;
   std::vector<std::uint32_t> pair_partner;
-  std::vector<ContactHistory> pair_history;
-  // The force evaluation in which the pair last touched. A pair is a continuing contact
-  // if its stamp is the previous evaluation; otherwise its history is stale and counts
-  // as zero. (The search loop then never has to branch on separations.)
-  std::vector<std::uint64_t> pair_stamp;
-  std::uint64_t evaluation = 0;  // number of the force evaluation under way / last done
+  // The contact history lives only for pairs that touch, not for every entry of the
+  // list (a dense bed has ~7 entries but ~2.5 contacts per particle): pair_slot[k] is the
+  // entry's place in `contacts`, 0 for an entry that has none. A build gives slots to
+  // the pairs touching at the last evaluation, in list order; a pair that starts to
+  // touch between builds gets the next free slot (open_slot) and keeps it until the
+  // next build, even if it parts in between.
+  std::vector<std::uint32_t> pair_slot;
+  struct PairContact {
+    ContactHistory history;
+    // The force evaluation in which the pair last touched. A pair is a continuing
+    // contact if its stamp is the previous evaluation; otherwise its history is stale
+    // and counts as zero (the search loop then never has to branch on separations).
+    std::uint64_t stamp = ~std::uint64_t{0};
+  };
+  std::vector<PairContact> contacts;  // contacts[0]: the never-touching slot of entries without one
+  std::uint64_t evaluation = 0;       // number of the force evaluation under way / last done
+  // The slot of entry k, given one if it has none (may reallocate `contacts`).
+  std::uint32_t open_slot(std::uint32_t k) {
+    if (pair_slot[k] == 0) {
+      pair_slot[k] = static_cast<std::uint32_t>(contacts.size());
+      contacts.emplace_back();
+    }
+    return pair_slot[k];
+  }
+  // The contact of entry k if it touched at the last evaluation, else nullptr.
+  [[nodiscard]] const PairContact* touching(std::uint32_t k) const {
+    const PairContact& c = contacts[pair_slot[k]];
+    return c.stamp == evaluation ? &c : nullptr;
+  }
 
   // The pairs within a quarter of the skin, as entries of the half list:
-  // near_entry[near_start[i] .. near_start[i+1]) are the k of i's candidate contacts.
-  // The force loop scans these; their history stays in pair_history[k].
+  // near_entry[near_start[i] .. near_start[i+1]) are the k of i's candidate contacts,
+  // with copies of their partner and slot beside them (near_partner[e] =
+  // pair_partner[k], near_slot[e] = pair_slot[k]), so that the force loop, which scans
+  // these, reaches both without going through k. Opening a slot updates both copies.
   std::vector<std::uint32_t> near_start;
   std::vector<std::uint32_t> near_entry;
+  std::vector<std::uint32_t> near_partner;
+  std::vector<std::uint32_t> near_slot;
 
   // Candidate triangles of particle i: wall_candidate[wall_start[i] .. wall_start[i+1]),
   // grouped by flat face and, within a face, nearest first (at the build): once the
@@ -93,7 +120,7 @@ class NeighbourList {
   int nx_ = 0, ny_ = 0, nz_ = 0;
   std::vector<std::uint32_t> cell_start_;  // particles of cell c: [cell_start_[c], cell_start_[c+1])
   std::vector<std::uint32_t> particle_cell_;
-  std::vector<double> x0_, y0_, z0_;  // positions at the last build
+  std::vector<double> x0_, y0_, z0_;     // positions at the last build
   std::vector<double> nx0_, ny0_, nz0_;  // positions at the last near refresh
   std::vector<Vec3> mesh_displacement0_;
 };

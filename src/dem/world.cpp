@@ -25,15 +25,20 @@ void World::update_neighbours() {
     return;
   }
   switch (neighbours_->check(particles_, meshes_)) {
-    case NeighbourList::Staleness::Full: rebuild_neighbours(); break;
-    case NeighbourList::Staleness::Near: neighbours_->refresh_near(particles_); break;
-    case NeighbourList::Staleness::Fresh: break;
+    case NeighbourList::Staleness::Full:
+      rebuild_neighbours();
+      break;
+    case NeighbourList::Staleness::Near:
+      neighbours_->refresh_near(particles_);
+      break;
+    case NeighbourList::Staleness::Fresh:
+      break;
   }
 }
 
 void World::rebuild_neighbours() {
-  stats_.escaped_particles += neighbours_->build(particles_, meshes_, settings_.skin_m, settings_.domain_lo,
-                                                 settings_.domain_hi);
+  stats_.escaped_particles +=
+      neighbours_->build(particles_, meshes_, settings_.skin_m, settings_.domain_lo, settings_.domain_hi);
   const auto& r = particles_.radius;
   const auto& m = particles_.mass;
   uniform_particles_ = std::all_of(r.begin(), r.end(), [&](double v) { return v == r.front(); }) &&
@@ -86,13 +91,19 @@ void World::compute_forces() {
   const C cohesion = settings_.cohesion;
   // The runtime choice picks one of the compile-time compositions.
   if (cohesion == C::None) {
-    if (rolling == R::None) compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, NoRolling>>();
-    if (rolling == R::Epsd2) compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, RollingEpsd2>>();
-    if (rolling == R::Cdt) compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, RollingCdt>>();
+    if (rolling == R::None)
+      compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, NoRolling>>();
+    if (rolling == R::Epsd2)
+      compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, RollingEpsd2>>();
+    if (rolling == R::Cdt)
+      compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, RollingCdt>>();
   } else {
-    if (rolling == R::None) compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, NoRolling>>();
-    if (rolling == R::Epsd2) compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, RollingEpsd2>>();
-    if (rolling == R::Cdt) compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, RollingCdt>>();
+    if (rolling == R::None)
+      compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, NoRolling>>();
+    if (rolling == R::Epsd2)
+      compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, RollingEpsd2>>();
+    if (rolling == R::Cdt)
+      compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, RollingCdt>>();
   }
 }
 
@@ -151,10 +162,12 @@ void World::compute_pair_forces() {
 // is a wall, radius 0, no rotation).
 struct ContactBatch {
   static constexpr std::uint32_t kSize = 256;
-  std::uint32_t i[kSize], j[kSize], k[kSize];  // pairs: particles i, j, list entry k; walls: j = mesh, k = key
-  double dx[kSize], dy[kSize], dz[kSize];       // from the partner (or the wall point) to the centre of i
+  std::uint32_t i[kSize], j[kSize], k[kSize];  // pairs: particles i, j, near-list entry k; walls: j = mesh, k = key
+  std::uint32_t slot[kSize];                   // pairs: the contact's history slot (0: none yet)
+  std::uint32_t fresh[kSize];                  // pairs: the batch entries that need a slot
+  double dx[kSize], dy[kSize], dz[kSize];      // from the partner (or the wall point) to the centre of i
   double ri[kSize], rj[kSize], r_eff[kSize], m_eff[kSize];
-  double vx[kSize], vy[kSize], vz[kSize];       // v_i - v_partner
+  double vx[kSize], vy[kSize], vz[kSize];  // v_i - v_partner
   double wix[kSize], wiy[kSize], wiz[kSize], wjx[kSize], wjy[kSize], wjz[kSize];
   double htx[kSize], hty[kSize], htz[kSize], hrx[kSize], hry[kSize], hrz[kSize];
   double fx[kSize], fy[kSize], fz[kSize];
@@ -231,11 +244,11 @@ void World::compute_pair_forces() {
   const double* __restrict z = p.z.data();
   const double* __restrict radius = p.radius.data();
   const std::uint32_t* __restrict near_start = nl.near_start.data();
-  const std::uint32_t* __restrict near_entry = nl.near_entry.data();
-  const std::uint32_t* __restrict partner = nl.pair_partner.data();
-  ContactHistory* __restrict history = nl.pair_history.data();
-  std::uint64_t* __restrict stamp = nl.pair_stamp.data();
-  const std::uint64_t previous = nl.evaluation;  // contacts of the last evaluation carry their history
+  const std::uint32_t* __restrict near_partner = nl.near_partner.data();
+  std::uint32_t* __restrict near_slot = nl.near_slot.data();
+  if (nl.contacts.empty()) nl.contacts.emplace_back();        // slot 0 (lists built by hand in tests)
+  NeighbourList::PairContact* contacts = nl.contacts.data();  // moves when a slot is opened
+  const std::uint64_t previous = nl.evaluation;               // contacts of the last evaluation carry their history
   const std::uint64_t current = nl.evaluation + 1;
   double* __restrict fx = p.fx.data();
   double* __restrict fy = p.fy.data();
@@ -248,7 +261,7 @@ void World::compute_pair_forces() {
 
   auto flush = [&](std::uint32_t count) {
     for (std::uint32_t a = 0; a < count; ++a) {  // gather (dx, dy, dz came with the search)
-      const std::uint32_t i = b.i[a], j = b.j[a], k = b.k[a];
+      const std::uint32_t i = b.i[a], j = b.j[a];
       b.ri[a] = radius[i];
       b.rj[a] = radius[j];
       if constexpr (Uniform) {
@@ -268,8 +281,9 @@ void World::compute_pair_forces() {
       b.wjy[a] = p.wy[j];
       b.wjz[a] = p.wz[j];
       // A new contact (not touching at the last evaluation) starts from zero history.
-      const double keep = stamp[k] == previous ? 1.0 : 0.0;
-      const ContactHistory& h = history[k];
+      const NeighbourList::PairContact& c = contacts[b.slot[a]];
+      const double keep = c.stamp == previous ? 1.0 : 0.0;
+      const ContactHistory& h = c.history;
       b.htx[a] = keep * h.tangential_m.x;
       b.hty[a] = keep * h.tangential_m.y;
       b.htz[a] = keep * h.tangential_m.z;
@@ -291,8 +305,9 @@ void World::compute_pair_forces() {
       tz[owner] += torque_i.z;
       force_i = torque_i = Vec3{};
     };
+    std::uint32_t n_fresh = 0;
     for (std::uint32_t a = 0; a < count; ++a) {
-      const std::uint32_t i = b.i[a], j = b.j[a], k = b.k[a];
+      const std::uint32_t i = b.i[a], j = b.j[a], s = b.slot[a];
       if (i != owner) {
         flush_i();
         owner = i;
@@ -305,11 +320,22 @@ void World::compute_pair_forces() {
       tx[j] += b.tjx[a];
       ty[j] += b.tjy[a];
       tz[j] += b.tjz[a];
-      history[k] = {{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}};
-      stamp[k] = current;
+      // Without a slot (s = 0) this writes the sentinel, restored below, and the pair is
+      // queued for a slot: no branch, no call in this loop.
+      contacts[s] = {{{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}}, current};
+      b.fresh[n_fresh] = a;
+      n_fresh += s == 0;
       max_overlap = std::max(max_overlap, b.overlap[a]);
     }
     if (count) flush_i();
+    contacts[0] = NeighbourList::PairContact{};
+    for (std::uint32_t f = 0; f < n_fresh; ++f) {  // pairs that started to touch since the build
+      const std::uint32_t a = b.fresh[f], e = b.k[a];
+      const std::uint32_t s = nl.open_slot(nl.near_entry[e]);
+      contacts = nl.contacts.data();
+      near_slot[e] = s;
+      contacts[s] = {{{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}}, current};
+    }
     n_pair_contacts += count;
   };
 
@@ -322,14 +348,14 @@ void World::compute_pair_forces() {
       count = 0;
     }
     for (std::uint32_t e = begin; e < end; ++e) {
-      const std::uint32_t k = near_entry[e];
-      const std::uint32_t j = partner[k];
+      const std::uint32_t j = near_partner[e];
       const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
       const double sum = ri + radius[j];
       const bool in_contact = dx * dx + dy * dy + dz * dz < sum * sum;
       b.i[count] = i;
       b.j[count] = j;
-      b.k[count] = k;
+      b.k[count] = e;
+      b.slot[count] = near_slot[e];
       b.dx[count] = dx;
       b.dy[count] = dy;
       b.dz[count] = dz;

@@ -1,5 +1,6 @@
 // Neighbour lists: complete (every pair within the cut-off), rebuilt in time, and
-// contact histories carried across the spatial reorder of a rebuild.
+// contact histories carried across the spatial reorder of a rebuild; a history slot
+// opened between rebuilds for a pair that starts to touch.
 #include <gtest/gtest.h>
 
 #include <map>
@@ -18,7 +19,8 @@ Particles random_cloud(std::size_t n, std::uint64_t seed, double box) {
   Particles p;
   Random rng(seed);
   for (std::size_t i = 0; i < n; ++i) {
-    p.add({rng.uniform(0, box), rng.uniform(0, box), rng.uniform(0, box)}, kRadius * (0.7 + 0.6 * rng.uniform()), kDensity);
+    p.add({rng.uniform(0, box), rng.uniform(0, box), rng.uniform(0, box)}, kRadius * (0.7 + 0.6 * rng.uniform()),
+          kDensity);
   }
   return p;
 }
@@ -78,9 +80,10 @@ TEST(NeighbourList, RebuildKeepsHistoriesAcrossTheReorder) {
     for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
       const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner[k]];
       const Vec3 h{ti * 1e-3 + tj * 1e-7, 1.0 * ti, -1.0 * tj};
-      nl.pair_stamp[k] = nl.evaluation;  // in contact at the last evaluation
-      nl.pair_history[k].tangential_m = h;
-      nl.pair_history[k].rolling_nm = h * 2.0;
+      auto& c = nl.contacts[nl.open_slot(k)];
+      c.stamp = nl.evaluation;  // in contact at the last evaluation
+      c.history.tangential_m = h;
+      c.history.rolling_nm = h * 2.0;
       stored[{ti, tj}] = h;
     }
   ASSERT_GT(stored.size(), 500u);
@@ -98,15 +101,59 @@ TEST(NeighbourList, RebuildKeepsHistoriesAcrossTheReorder) {
   for (std::uint32_t i = 0; i < p.size(); ++i)
     for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
       const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner[k]];
-      ASSERT_EQ(nl.pair_stamp[k], nl.evaluation);
+      const auto* c = nl.touching(k);
+      ASSERT_NE(c, nullptr);
       const auto same = stored.find({ti, tj});
       const Vec3 expected = same != stored.end() ? same->second : -stored.at({tj, ti});
-      EXPECT_EQ(nl.pair_history[k].tangential_m.x, expected.x);
-      EXPECT_EQ(nl.pair_history[k].tangential_m.y, expected.y);
-      EXPECT_EQ(nl.pair_history[k].rolling_nm.z, 2.0 * expected.z);
+      EXPECT_EQ(c->history.tangential_m.x, expected.x);
+      EXPECT_EQ(c->history.tangential_m.y, expected.y);
+      EXPECT_EQ(c->history.rolling_nm.z, 2.0 * expected.z);
       ++checked;
     }
   EXPECT_EQ(checked, stored.size());
+}
+
+// Histories live only for touching pairs: a pair that starts to touch between two
+// builds must get a slot and keep accumulating its tangential spring; one that parts
+// and touches again must start from zero; a rebuild in contact must carry it over.
+// With the positions held and a constant sliding velocity v (no rotation), the model
+// gives F_t(N) = -k_t N v dt - gamma_t v after N evaluations in contact: the force
+// grows by the same step every evaluation, and equals F_t(1) again after a restart.
+TEST(PairHistory, OpensBetweenBuildsRestartsAfterPartingSurvivesARebuild) {
+  World w(test::settings(0.9, 10.0));       // mu = 10: no sliding, the spring only grows
+  const double gap = 2e-6, overlap = 1e-6;  // both well inside the near-list margin
+  w.particles().add({0, 0, 0}, kRadius, kDensity);
+  w.particles().add({0, 0, 2 * kRadius + gap}, kRadius, kDensity);
+  w.compute_forces();  // builds the lists: in range, not touching
+  ASSERT_EQ(w.statistics().neighbour_builds, 1u);
+  ASSERT_EQ(w.statistics().pair_contacts, 0u);
+  auto upper = [&] { return w.particles().tag[0] == 1 ? std::size_t{0} : std::size_t{1}; };
+  const double v = 1e-3;  // m/s along x, the upper sphere
+  auto touch = [&](bool in_contact) {
+    const std::size_t u = upper();
+    w.particles().z[u] = in_contact ? 2 * kRadius - overlap : 2 * kRadius + gap;
+    w.particles().vx[u] = v;
+    w.compute_forces();
+    return w.particles().fx[u];
+  };
+  std::vector<double> f;
+  for (int k = 0; k < 4; ++k) f.push_back(touch(true));
+  ASSERT_EQ(w.statistics().neighbour_builds, 1u) << "the contact must have formed between builds";
+  ASSERT_EQ(w.statistics().pair_contacts, 1u);
+  const double step = f[1] - f[0];
+  ASSERT_LT(step, 0.0) << "the tangential spring opposes the sliding";
+  EXPECT_NEAR(f[2] - f[1], step, 1e-9 * std::abs(step));
+  EXPECT_NEAR(f[3] - f[2], step, 1e-9 * std::abs(step));
+
+  EXPECT_EQ(touch(false), 0.0);  // parted for one evaluation
+  const double again = touch(true);
+  EXPECT_EQ(w.statistics().neighbour_builds, 1u);
+  EXPECT_NEAR(again, f[0], 1e-12 * std::abs(f[0])) << "a new contact starts from zero history";
+
+  w.invalidate_neighbours();  // a rebuild while touching: the history must survive it
+  const double after_rebuild = touch(true);
+  EXPECT_EQ(w.statistics().neighbour_builds, 2u);
+  EXPECT_NEAR(after_rebuild - again, step, 1e-9 * std::abs(step));
 }
 
 }  // namespace
