@@ -95,6 +95,36 @@ void write_number_attribute(hid_t object, const char* name, T value) {
   check(H5Awrite(attr, type, &value), "write attribute");
 }
 
+// What the new objects of a case share, made once per case (a case is ~25 objects and
+// ~100 attributes): one string type, one scalar dataspace, the compact dataset
+// properties. Attributes go on objects just created, where none can exist yet: no
+// lookup before each create (with the compact attribute storage of the earliest file
+// format, a lookup compares the name with every attribute already there).
+class NewObjects {
+ public:
+  NewObjects()
+      : string_type_(utf8_string_type()),
+        scalar_(H5Screate(H5S_SCALAR), H5Sclose, "create scalar space"),
+        compact_(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties") {
+    check(H5Pset_layout(compact_, H5D_COMPACT), "set compact layout");
+  }
+  [[nodiscard]] hid_t compact_dataset() const { return compact_; }
+  void string(hid_t object, const char* name, const std::string& value) const {
+    Handle attr(H5Acreate2(object, name, string_type_, scalar_, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "create attribute");
+    const char* data = value.c_str();
+    check(H5Awrite(attr, string_type_, &data), "write attribute");
+  }
+  template <class T>
+  void number(hid_t object, const char* name, T value) const {
+    const hid_t type = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : H5T_NATIVE_INT64;
+    Handle attr(H5Acreate2(object, name, type, scalar_, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "create attribute");
+    check(H5Awrite(attr, type, &value), "write attribute");
+  }
+
+ private:
+  Handle string_type_, scalar_, compact_;
+};
+
 std::string read_string_attribute(hid_t object, const char* name) {
   if (H5Aexists(object, name) <= 0) return {};
   Handle attr(H5Aopen(object, name, H5P_DEFAULT), H5Aclose, "open attribute");
@@ -239,41 +269,42 @@ constexpr SeriesColumn kSeriesColumns[] = {
 // shuffle + gzip.
 constexpr hsize_t kCompactSamples = 1024;
 
-void write_dataset(hid_t group, const char* name, const char* unit, const std::vector<double>& values) {
+void write_dataset(hid_t group, const char* name, const char* unit, const std::vector<double>& values,
+                   const NewObjects& objects) {
   const hsize_t n = values.size();
   const bool compact = n <= kCompactSamples;
   const hsize_t max_dims = compact ? n : H5S_UNLIMITED;
   Handle space(H5Screate_simple(1, &n, &max_dims), H5Sclose, "create dataspace");
-  Handle props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
-  if (compact) {
-    check(H5Pset_layout(props, H5D_COMPACT), "set compact layout");
-  } else {
+  Handle chunked;
+  if (!compact) {
+    chunked = Handle(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
     const hsize_t chunk = std::clamp<hsize_t>(n, 1, 4096);
-    check(H5Pset_chunk(props, 1, &chunk), "set chunk");
-    check(H5Pset_shuffle(props), "set shuffle");
-    check(H5Pset_deflate(props, 4), "set deflate");
+    check(H5Pset_chunk(chunked, 1, &chunk), "set chunk");
+    check(H5Pset_shuffle(chunked), "set shuffle");
+    check(H5Pset_deflate(chunked, 4), "set deflate");
   }
+  const hid_t props = compact ? objects.compact_dataset() : chunked.get();
   Handle dataset(H5Dcreate2(group, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
                  "create dataset");
   if (n > 0) check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "write dataset");
-  write_string_attribute(dataset, "unit", unit);
+  objects.string(dataset, "unit", unit);
 }
 
 // The shear phase gets every column; settling and consolidation only those that mean
 // something before the ring moves (no displacement, shear force or sheared area).
-void write_phase(hid_t group, const dem::PhaseSeries& series, bool shear) {
+void write_phase(hid_t group, const dem::PhaseSeries& series, bool shear, const NewObjects& objects) {
   for (const auto& c : kSeriesColumns) {
-    if (shear || c.before_shear) write_dataset(group, c.name, c.unit, series.*(c.data));
+    if (shear || c.before_shear) write_dataset(group, c.name, c.unit, series.*(c.data), objects);
   }
 }
 
-void write_parameter_attributes(hid_t group, const dem::CaseParameters& p) {
+void write_parameter_attributes(hid_t group, const dem::CaseParameters& p, const NewObjects& a) {
   for (const auto& spec : case_schema()) {
     const ParamValue v = spec.get(p);
-    if (const auto* d = std::get_if<double>(&v)) write_number_attribute(group, spec.key.c_str(), *d);
-    else if (const auto* i = std::get_if<std::int64_t>(&v)) write_number_attribute(group, spec.key.c_str(), *i);
-    else if (const auto* b = std::get_if<bool>(&v)) write_number_attribute<std::int64_t>(group, spec.key.c_str(), *b);
-    else write_string_attribute(group, spec.key.c_str(), std::get<std::string>(v));
+    if (const auto* d = std::get_if<double>(&v)) a.number(group, spec.key.c_str(), *d);
+    else if (const auto* i = std::get_if<std::int64_t>(&v)) a.number(group, spec.key.c_str(), *i);
+    else if (const auto* b = std::get_if<bool>(&v)) a.number<std::int64_t>(group, spec.key.c_str(), *b);
+    else a.string(group, spec.key.c_str(), std::get<std::string>(v));
   }
 }
 
@@ -464,7 +495,7 @@ void ArchiveWriter::write_row(std::size_t index, const CaseRow& row) {
 }
 
 void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const dem::CaseParameters& p,
-                               const dem::CaseResult& result) {
+                               const dem::CaseResult& result, RowWrite row_write) {
   State& s = *state_;
   CaseRow row = row_in;
   row.status = CaseStatus::Done;
@@ -472,36 +503,37 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const d
     check(H5Ldelete(s.case_group, row.case_id.c_str(), H5P_DEFAULT), "replace case group");
   }
   {
+    const NewObjects a;
     Handle group(H5Gcreate2(s.case_group, row.case_id.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
                  "create case group");
-    write_parameter_attributes(group, p);
-    write_string_attribute(group, "status", status_name(row.status));
-    write_string_attribute(group, "message", row.message);
-    write_number_attribute<std::int64_t>(group, "n_particles", row.n_particles);
-    write_number_attribute<std::int64_t>(group, "steps", row.steps);
-    write_number_attribute(group, "wall_s", row.wall_s);
-    write_number_attribute(group, "tau_peak_pa", row.tau_peak_pa);
-    write_number_attribute(group, "tau_steady_pa", row.tau_steady_pa);
-    write_number_attribute(group, "sigma_steady_pa", row.sigma_steady_pa);
-    write_number_attribute(group, "force_ratio_steady", row.force_ratio_steady);
-    write_number_attribute(group, "time_step_s", result.time_step_s);
-    write_number_attribute(group, "rayleigh_time_s", result.rayleigh_time_s);
-    write_number_attribute<std::int64_t>(group, "settled", result.settled);
-    write_number_attribute<std::int64_t>(group, "consolidated", result.consolidated);
-    write_number_attribute(group, "lid_rise_m", result.lid_rise_m);
+    write_parameter_attributes(group, p, a);
+    a.string(group, "status", status_name(row.status));
+    a.string(group, "message", row.message);
+    a.number<std::int64_t>(group, "n_particles", row.n_particles);
+    a.number<std::int64_t>(group, "steps", row.steps);
+    a.number(group, "wall_s", row.wall_s);
+    a.number(group, "tau_peak_pa", row.tau_peak_pa);
+    a.number(group, "tau_steady_pa", row.tau_steady_pa);
+    a.number(group, "sigma_steady_pa", row.sigma_steady_pa);
+    a.number(group, "force_ratio_steady", row.force_ratio_steady);
+    a.number(group, "time_step_s", result.time_step_s);
+    a.number(group, "rayleigh_time_s", result.rayleigh_time_s);
+    a.number<std::int64_t>(group, "settled", result.settled);
+    a.number<std::int64_t>(group, "consolidated", result.consolidated);
+    a.number(group, "lid_rise_m", result.lid_rise_m);
     for (const auto& [name, timing] : {std::pair{"settle", &result.settle_timing},
                                        std::pair{"consolidation", &result.consolidation_timing},
                                        std::pair{"shear", &result.shear_timing}}) {
-      write_number_attribute(group, (std::string(name) + "_ns_per_particle_step").c_str(),
-                             timing->ns_per_particle_step());
+      a.number(group, (std::string(name) + "_ns_per_particle_step").c_str(), timing->ns_per_particle_step());
     }
-    write_phase(group, result.shear, true);
+    write_phase(group, result.shear, true, a);
     for (const auto& [name, series] :
          {std::pair{"settle", &result.settle}, std::pair{"consolidation", &result.consolidation}}) {
       Handle sub(H5Gcreate2(group, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create phase group");
-      write_phase(sub, *series, false);
+      write_phase(sub, *series, false, a);
     }
   }
+  if (row_write == RowWrite::Later) return;
   s.flush();
   write_row(index, row);
 }

@@ -70,8 +70,11 @@ class ArchiveWriter {
   ~ArchiveWriter();
 
   // Writes /case/<id> for row `index` (parameters, series, scalars), flushes, then
-  // stores the row with status done and flushes again.
-  void write_case(std::size_t index, const CaseRow& row, const dem::CaseParameters& p, const dem::CaseResult& result);
+  // stores the row with status done and flushes again. RowWrite::Later writes the case
+  // only, for a caller that writes the whole table afterwards (write_rows).
+  enum class RowWrite { Now, Later };
+  void write_case(std::size_t index, const CaseRow& row, const dem::CaseParameters& p, const dem::CaseResult& result,
+                  RowWrite row_write = RowWrite::Now);
   // Updates only the row (pending, running or failed with a message), then flushes.
   void write_row(std::size_t index, const CaseRow& row);
   // Writes the whole /cases table at once.

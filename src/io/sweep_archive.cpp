@@ -228,7 +228,7 @@ struct SweepArchive::State {
       writer.set_flush_each_write(false);  // the rename below is what makes it count
       bool wrote_case = false;
       read_journal(journal_path(path), [&](const JournalRecord& r) {
-        if (r.has_result) writer.write_case(r.index, r.row, r.parameters, r.result);
+        if (r.has_result) writer.write_case(r.index, r.row, r.parameters, r.result, ArchiveWriter::RowWrite::Later);
         wrote_case = wrote_case || r.has_result;
       });
       writer.write_rows(rows);
