@@ -3,12 +3,15 @@
 // with each result (deserialize the message, journal it, and write it into the HDF5
 // archive at the commits), and the time of each part is printed per result.
 //
-//   bench_master [RESULTS] [SAMPLES_PER_PHASE] [COMMIT_INTERVAL_S]
-#include <boost/archive/binary_iarchive.hpp>
-#include <boost/archive/binary_oarchive.hpp>
-
+//   bench_master [RESULTS] [SAMPLES_PER_PHASE] [COMMIT_INTERVAL_S] [COMMIT_EVERY]
+//
+// COMMIT_EVERY > 0 commits after every that many results instead of by the clock: a
+// sweep's commits each hold the results of one commit interval, and with the synthetic
+// stream (far faster than real workers) the clock alone would give a single commit.
 #include <sys/resource.h>
 
+#include <boost/archive/binary_iarchive.hpp>
+#include <boost/archive/binary_oarchive.hpp>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -33,6 +36,7 @@ int main(int argc, char** argv) {
   const std::size_t n = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : 4000;
   const double samples = argc > 2 ? std::strtod(argv[2], nullptr) : 151;
   const double commit_interval_s = argc > 3 ? std::strtod(argv[3], nullptr) : 2.0;
+  const std::size_t commit_every = argc > 4 ? std::strtoul(argv[4], nullptr, 10) : 0;
   setenv("COFSWEEP_SYNTHETIC_RESULTS", "1", 1);
 
   dem::CaseParameters p;
@@ -48,11 +52,12 @@ int main(int argc, char** argv) {
   const std::string path = (dir / "master.h5").string();
 
   double t_receive = 0, t_journal = 0, t_commit = 0;
+  std::size_t commits = 0;
   std::size_t bytes = 0;
   const auto t0 = Clock::now();
   {
-    io::SweepArchive archive = io::SweepArchive::create(path, "[sweep]\nname = \"bench\"\n", layout, rows, true,
-                                                        commit_interval_s);
+    io::SweepArchive archive =
+        io::SweepArchive::create(path, "[sweep]\nname = \"bench\"\n", layout, rows, true, commit_interval_s);
     // One message, made once: what a worker sends.
     std::string message;
     {
@@ -78,9 +83,11 @@ int main(int argc, char** argv) {
       io::set_result_scalars(row, outcome.result);
       archive.record_done(k, row, p, outcome.result);
       t_journal += seconds_since(t);
-      if (archive.commit_due() || k + 1 == n) {
+      const bool due = commit_every ? (k + 1) % commit_every == 0 : archive.commit_due();
+      if (due || k + 1 == n) {
         t = Clock::now();
         archive.commit();
+        ++commits;
         t_commit += seconds_since(t);
       }
     }
@@ -90,12 +97,15 @@ int main(int argc, char** argv) {
   std::filesystem::remove_all(dir);
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
-  std::printf("master: %zu results of %.0f samples per phase (%.0f KB each) in %.2f s = %.0f results per second\n", n,
-              samples, static_cast<double>(bytes) / static_cast<double>(n) / 1024.0, total,
-              static_cast<double>(n) / total);
-  std::printf("  per result: receive (deserialize) %.1f us, journal %.1f us, HDF5 commits %.1f us; archive %.0f MB, "
-              "peak RSS %.1f MB\n",
-              1e6 * t_receive / static_cast<double>(n), 1e6 * t_journal / static_cast<double>(n),
-              1e6 * t_commit / static_cast<double>(n), size_mb, static_cast<double>(usage.ru_maxrss) / 1024.0);
+  std::printf(
+      "master: %zu results of %.0f samples per phase (%.0f KB each), %zu commits, in %.2f s = %.0f results per "
+      "second\n",
+      n, samples, static_cast<double>(bytes) / static_cast<double>(n) / 1024.0, commits, total,
+      static_cast<double>(n) / total);
+  std::printf(
+      "  per result: receive (deserialize) %.1f us, journal %.1f us, HDF5 commits %.1f us; archive %.0f MB, "
+      "peak RSS %.1f MB\n",
+      1e6 * t_receive / static_cast<double>(n), 1e6 * t_journal / static_cast<double>(n),
+      1e6 * t_commit / static_cast<double>(n), size_mb, static_cast<double>(usage.ru_maxrss) / 1024.0);
   return 0;
 }

@@ -11,6 +11,7 @@ add_library(cofsweep_io
   stl.cpp
   measured_csv.cpp
   archive.cpp
+  tracked_file.cpp
   sweep_archive.cpp
   svg_plot.cpp)
 target_include_directories(cofsweep_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/.. PRIVATE ${CMAKE_CURRENT_BINARY_DIR})

@@ -12,6 +12,7 @@
 
 #include "io/input_error.h"
 #include "io/schema.h"
+#include "io/tracked_file.h"
 
 #ifndef COFSWEEP_VERSION
 #define COFSWEEP_VERSION "unknown"
@@ -379,9 +380,10 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const dem::Cas
 // File access for writing: a metadata cache large enough for a commit's worth of cases
 // (the default 2 MB evicts, that is writes, object headers while a commit still adds to
 // them) and metadata allocated in 1 MB blocks.
-Handle writer_access() {
+Handle writer_access(WriteLog* log = nullptr) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create file access properties");
   check(H5Pset_meta_block_size(fapl, 1u << 20), "set the metadata block size");
+  if (log) tracked_file_access(fapl, log);
   return fapl;
 }
 
@@ -448,7 +450,7 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   return ArchiveWriter(std::move(s));
 }
 
-ArchiveWriter ArchiveWriter::open(const std::string& path) {
+ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
   silence_hdf5_errors();
   auto s = std::make_unique<State>();
   {
@@ -456,7 +458,7 @@ ArchiveWriter ArchiveWriter::open(const std::string& path) {
     s->layout = check_format.layout();
   }  // closed again: HDF5 does not open a file for writing while it is open for reading
   s->path = path;
-  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, writer_access()), H5Fclose,
+  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, writer_access(log)), H5Fclose,
                    "open the archive for writing (is another cofsweep process still using it?)");
   s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
   s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");

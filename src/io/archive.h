@@ -19,6 +19,8 @@
 
 namespace cofsweep::io {
 
+struct WriteLog;
+
 inline constexpr const char* kArchiveFormat = "cofsweep-archive";
 inline constexpr int kArchiveFormatVersion = 1;
 
@@ -62,8 +64,9 @@ class ArchiveWriter {
   // with one pending row per entry of `rows`.
   static ArchiveWriter create(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
                               const std::vector<CaseRow>& rows, bool overwrite = false);
-  // Opens an existing archive to continue it (resume).
-  static ArchiveWriter open(const std::string& path);
+  // Opens an existing archive to continue it (resume, a commit). With a log, every byte
+  // range written to the file until close() is recorded there (tracked_file.h).
+  static ArchiveWriter open(const std::string& path, WriteLog* log = nullptr);
 
   ArchiveWriter(ArchiveWriter&&) noexcept;
   ArchiveWriter& operator=(ArchiveWriter&&) noexcept;

@@ -20,6 +20,7 @@
 
 #include "io/input_error.h"
 #include "io/serialization.h"
+#include "io/tracked_file.h"
 
 namespace cofsweep::io {
 
@@ -171,12 +172,15 @@ class WriterLock {
 
 std::string spare_path(const std::string& archive) { return archive + ".spare"; }
 
-// The archive has a spare: the same file one commit behind. The journal holds exactly
-// what the spare lacks (the results of the last commit and those since), so
-//   spare + journal = everything,  archive = the last commit.
+// The archive has a spare: after every commit a byte-for-byte copy of it. The journal
+// holds the results since the last commit, so
+//   archive + journal = everything.
 // A commit applies the journal to the spare, which then becomes the archive (an atomic
-// rename; the old archive becomes the spare), and drops from the journal what the new
-// spare has. No commit copies the whole file; only --resume does, once.
+// rename; the old archive becomes the spare). The new spare then lacks exactly the
+// bytes this commit wrote, which the tracking file driver recorded: copying those
+// ranges over makes it the archive's copy again, and the journal is emptied. Every
+// case goes through HDF5 once; no commit copies the whole file (only --resume does,
+// once, and a commit whose spare a reader still holds).
 struct SweepArchive::State {
   std::string path;
   ArchiveLayout layout;
@@ -184,8 +188,7 @@ struct SweepArchive::State {
   bool rows_changed = false;
   double commit_interval_s = 10;
   Clock::time_point last_commit = Clock::now();
-  std::size_t journaled = 0;         // records since the last commit
-  std::uint64_t committed_bytes = 0;  // journal bytes that the archive (not the spare) has
+  std::size_t journaled = 0;  // records since the last commit
   int journal_fd = -1;
   int case_commits = 0;  // commits that wrote a case (for COFSWEEP_INJECT_KILL_IN_COMMIT)
   WriterLock lock;
@@ -222,9 +225,9 @@ struct SweepArchive::State {
   void commit() {
     if (journaled == 0 && !rows_changed) return;
     const std::string spare = spare_path(path);
-    const auto journal_end = static_cast<std::uint64_t>(::lseek(journal_fd, 0, SEEK_END));
+    WriteLog written;
     {
-      ArchiveWriter writer = open_spare();
+      ArchiveWriter writer = open_spare(&written);
       writer.set_flush_each_write(false);  // the rename below is what makes it count
       bool wrote_case = false;
       read_journal(journal_path(path), [&](const JournalRecord& r) {
@@ -244,42 +247,31 @@ struct SweepArchive::State {
     fs::rename(spare, path);
     fs::rename(old, spare);
     fsync_path(fs::absolute(path).parent_path().string(), true);
-    // The new spare lacks what the archive had beyond it: the journal from committed_bytes on.
-    drop_journal_head(committed_bytes);
-    committed_bytes = journal_end - committed_bytes;
+    // The archive has the journal now. The new spare (the archive as it was) gets what
+    // this commit wrote; if a reader still holds it, it is left to them (unlinked) and
+    // the next commit copies the archive instead. A kill in between leaves a spare that
+    // --resume replaces anyway.
+    if (!written.closed || !copy_written_ranges(path, spare, written)) fs::remove(spare);
+    if (::ftruncate(journal_fd, 0) != 0) throw std::runtime_error("cannot empty the journal " + journal_path(path));
     rows_changed = false;
     journaled = 0;
     last_commit = Clock::now();
   }
 
-  // The spare for writing. If someone still reads it (h5py holding the archive of one
-  // commit ago: HDF5 locks the file), it is left to them: unlinked, and a new spare is
-  // copied from the archive, to which the whole journal then applies.
-  ArchiveWriter open_spare() {
+  // The spare for writing: the archive's copy. If someone still reads it (h5py holding
+  // the archive of one commit ago: HDF5 locks the file), or a commit could not bring it
+  // up to date, it is left to them: unlinked, and a new one copied from the archive.
+  ArchiveWriter open_spare(WriteLog* log) {
     const std::string spare = spare_path(path);
-    try {
-      return ArchiveWriter::open(spare);
-    } catch (const std::runtime_error&) {
-      fs::remove(spare);
-      fs::copy_file(path, spare);
-      return ArchiveWriter::open(spare);
+    if (fs::exists(spare)) {
+      try {
+        return ArchiveWriter::open(spare, log);
+      } catch (const std::runtime_error&) {
+        fs::remove(spare);
+      }
     }
-  }
-
-  // Removes the first `bytes` bytes of the journal (what both archive and spare have).
-  void drop_journal_head(std::uint64_t bytes) {
-    if (bytes == 0) return;
-    const std::string journal = journal_path(path), tmp = journal + ".tmp";
-    {
-      std::ifstream in(journal, std::ios::binary);
-      in.seekg(static_cast<std::streamoff>(bytes));
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      out << in.rdbuf();
-    }
-    fsync_path(tmp);
-    fs::rename(tmp, journal);
-    ::close(journal_fd);
-    open_journal();
+    fs::copy_file(path, spare);
+    return ArchiveWriter::open(spare, log);
   }
 
   // A clean end: the archive has everything, spare and journal go.

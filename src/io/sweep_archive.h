@@ -4,8 +4,9 @@
 // it unreadable. Here the archive file is never written in place: a result goes first
 // to an append-only journal beside it (ARCHIVE.journal; a record is length + CRC +
 // payload, so a torn last record is recognised and ignored), and a commit writes the
-// journal's results into a spare copy of the archive (ARCHIVE.spare, one commit
-// behind), flushes it and renames it over the archive, whose old file becomes the spare.
+// journal's results into a spare copy of the archive (ARCHIVE.spare), flushes it and
+// renames it over the archive; the old file becomes the spare and gets the byte ranges
+// the commit wrote (tracked_file.h), so that it is the archive's copy again.
 // The archive on disk is therefore always a complete HDF5 file whose `done` cases are
 // whole; what the journal holds beyond it is applied by the next commit, by `--resume`,
 // and shown by `summary`. A run that ends normally leaves neither journal nor spare.

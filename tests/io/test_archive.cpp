@@ -1,14 +1,16 @@
 // The archive contract of FORMATS.md section 2: written, read back, refused when it is
-// not ours, another version or truncated.
+// not ours, another version or truncated; the sweep archive's spare kept a byte-for-byte
+// copy of the archive by the ranges each commit wrote.
 #include <gtest/gtest.h>
-
 #include <hdf5.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "io/archive.h"
 #include "io/input_error.h"
+#include "io/sweep_archive.h"
 
 namespace cofsweep::io {
 namespace {
@@ -157,6 +159,80 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
   std::filesystem::resize_file(truncated, std::filesystem::file_size(truncated) / 2);
   EXPECT_THROW(ArchiveReader r(truncated.string()), InputError);
   for (const auto& p : {text, foreign, versioned, truncated}) std::filesystem::remove(p);
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// A commit writes the journal into the spare through HDF5 once, swaps, and brings the
+// new spare (the archive as it was) up to date by copying the byte ranges it wrote.
+// That is only right if the two files are the same bytes after every commit; a reader
+// holding the old archive keeps it untouched (the spare is then made anew by a copy).
+TEST(SweepArchive, AfterEveryCommitTheSpareIsTheArchiveByteForByte) {
+  const auto path = temp_path("spare").string();
+  const std::string spare = path + ".spare", journal = path + ".journal";
+  const ArchiveLayout layout = standard_layout({"contact.sliding_friction"});
+  dem::CaseParameters p;
+  std::vector<CaseRow> rows(15);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    rows[k].case_id = case_id(k);
+    rows[k].parameters = parameter_values(layout, p);
+  }
+  auto finish = [&](SweepArchive& a, std::size_t k) {
+    a.mark_running(k);
+    CaseRow row = a.rows()[k];
+    row.tau_steady_pa = 1000.0 + static_cast<double>(k);
+    a.record_done(k, row, p, fake_result(40 + static_cast<int>(k)));
+  };
+  {
+    SweepArchive a = SweepArchive::create(path, "[sweep]\n", layout, rows, true, 1e9);
+    ASSERT_EQ(file_bytes(path), file_bytes(spare));
+    std::size_t next = 0;
+    for (int commit = 0; commit < 3; ++commit) {
+      for (int k = 0; k < 3; ++k) finish(a, next++);
+      a.commit();
+      ASSERT_TRUE(std::filesystem::exists(spare));
+      EXPECT_EQ(std::filesystem::file_size(journal), 0u) << "the archive and the spare have every result";
+      const std::string archive_bytes = file_bytes(path);
+      EXPECT_GT(archive_bytes.size(), 10000u);
+      EXPECT_TRUE(archive_bytes == file_bytes(spare)) << "commit " << commit;
+    }
+    // A reader holding the archive across a commit: the old file becomes the spare,
+    // which must not change under the reader; it is unlinked instead (a second name
+    // for the file shows that its bytes stayed), and the archive has the new commit.
+    const hid_t reader = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(reader, 0);
+    const std::string held = path + ".held", before = file_bytes(path);
+    std::filesystem::remove(held);
+    std::filesystem::create_hard_link(path, held);
+    for (int k = 0; k < 3; ++k) finish(a, next++);
+    a.commit();
+    EXPECT_FALSE(std::filesystem::exists(spare)) << "the spare was held by the reader";
+    EXPECT_TRUE(file_bytes(held) == before) << "the reader's file changed under it";
+    {
+      const ArchiveReader now(path);
+      EXPECT_EQ(std::count_if(now.rows().begin(), now.rows().end(),
+                              [](const CaseRow& r) { return r.status == CaseStatus::Done; }),
+                12);
+    }
+    H5Fclose(reader);
+    std::filesystem::remove(held);
+    for (int k = 0; k < 3; ++k) finish(a, next++);
+    a.commit();  // copies a new spare from the archive, then keeps it up to date again
+    EXPECT_TRUE(file_bytes(path) == file_bytes(spare));
+    EXPECT_NE(before, file_bytes(path));
+  }
+  EXPECT_FALSE(std::filesystem::exists(spare));
+  EXPECT_FALSE(std::filesystem::exists(journal));
+  const ArchiveReader done(path);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    ASSERT_EQ(done.rows()[k].status, CaseStatus::Done) << k;
+    EXPECT_EQ(done.rows()[k].tau_steady_pa, 1000.0 + static_cast<double>(k));
+    EXPECT_EQ(done.read_series(case_id(k)).find("time_s")->size(), 40u + k);
+  }
+  std::filesystem::remove(path);
 }
 
 }  // namespace
