@@ -256,18 +256,20 @@ void World::compute_pair_forces() {
   double* __restrict tx = p.tx.data();
   double* __restrict ty = p.ty.data();
   double* __restrict tz = p.tz.data();
+  const double uniform_radius = Uniform && n ? radius[0] : 0.0;
   const double uniform_r_eff = Uniform && n ? 0.5 * radius[0] : 0.0;
   const double uniform_m_eff = Uniform && n ? 0.5 * p.mass[0] : 0.0;
 
   auto flush = [&](std::uint32_t count) {
     for (std::uint32_t a = 0; a < count; ++a) {  // gather (dx, dy, dz came with the search)
       const std::uint32_t i = b.i[a], j = b.j[a];
-      b.ri[a] = radius[i];
-      b.rj[a] = radius[j];
       if constexpr (Uniform) {
+        b.ri[a] = b.rj[a] = uniform_radius;
         b.r_eff[a] = uniform_r_eff;
         b.m_eff[a] = uniform_m_eff;
       } else {
+        b.ri[a] = radius[i];
+        b.rj[a] = radius[j];
         b.r_eff[a] = radius[i] * radius[j] / (radius[i] + radius[j]);
         b.m_eff[a] = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
       }
@@ -350,7 +352,7 @@ void World::compute_pair_forces() {
     for (std::uint32_t e = begin; e < end; ++e) {
       const std::uint32_t j = near_partner[e];
       const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
-      const double sum = ri + radius[j];
+      const double sum = Uniform ? 2.0 * uniform_radius : ri + radius[j];
       const bool in_contact = dx * dx + dy * dy + dz * dz < sum * sum;
       b.i[count] = i;
       b.j[count] = j;
