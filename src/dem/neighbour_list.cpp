@@ -1,6 +1,7 @@
 #include "dem/neighbour_list.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -23,11 +24,17 @@ std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
 
 }  // namespace
 
+Vec3 NeighbourList::grid_order(const Vec3& v) const {
+  const double c[3] = {v.x, v.y, v.z};
+  return {c[axis_[0]], c[axis_[1]], c[axis_[2]]};
+}
+
 std::uint32_t NeighbourList::cell_of(double x, double y, double z) const {
   auto clamp_index = [](double v, int n) { return std::clamp(static_cast<int>(v), 0, n - 1); };
-  const int cx = clamp_index((x - origin_.x) / cell_size_m_, nx_);
-  const int cy = clamp_index((y - origin_.y) / cell_size_m_, ny_);
-  const int cz = clamp_index((z - origin_.z) / cell_size_m_, nz_);
+  const Vec3 g = grid_order({x, y, z});
+  const int cx = clamp_index((g.x - origin_.x) / cell_size_m_, nx_);
+  const int cy = clamp_index((g.y - origin_.y) / cell_size_m_, ny_);
+  const int cz = clamp_index((g.z - origin_.z) / cell_size_m_, nz_);
   return static_cast<std::uint32_t>((cz * ny_ + cy) * nx_ + cx);
 }
 
@@ -71,11 +78,24 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
               std::max(box_hi.z, particles.z[i])};
   }
   if (particles.size() == 0) box_lo = box_hi = lo;
-  origin_ = box_lo - Vec3{reach, reach, reach};
-  const Vec3 extent = box_hi - box_lo + Vec3{2 * reach, 2 * reach, 2 * reach};
-  const double volume = extent.x * extent.y * extent.z;
+  const Vec3 box_extent = box_hi - box_lo + Vec3{2 * reach, 2 * reach, 2 * reach};
+  const double volume = box_extent.x * box_extent.y * box_extent.z;
   cell_size_m_ = std::max({reach, std::cbrt(volume / (4.0 * static_cast<double>(particles.size()) + 1.0)), 1e-12});
   auto count = [&](double e) { return std::max(1, static_cast<int>(std::floor(e / cell_size_m_))); };
+  // Cell order runs along grid axis 0 fastest, 2 slowest, so a particle's partners one
+  // cell up the slowest axis lie (cells of axes 0 and 1) entries further on. Past a
+  // few thousand cells per layer (a wide, flat bed: ~50,000 particles in the shear
+  // cell) their data leave the L2 cache between the visits as partner and as particle:
+  // then the axis with the fewest cells goes fastest and the one with the most slowest
+  // (the bed's height first). Smaller grids keep x, y, z, whose sums are those of
+  // earlier versions bit for bit.
+  axis_ = {0, 1, 2};
+  const std::array<int, 3> cells{count(box_extent.x), count(box_extent.y), count(box_extent.z)};
+  if (static_cast<std::size_t>(cells[0]) * static_cast<std::size_t>(cells[1]) > kMaxLayerCells) {
+    std::stable_sort(axis_.begin(), axis_.end(), [&](int a, int b) { return cells[a] < cells[b]; });
+  }
+  origin_ = grid_order(box_lo - Vec3{reach, reach, reach});
+  const Vec3 extent = grid_order(box_extent);
   nx_ = count(extent.x);
   ny_ = count(extent.y);
   nz_ = count(extent.z);
@@ -225,7 +245,7 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
     for (std::uint32_t t = 0; t < triangles.size(); ++t) {
       const auto& tri = triangles[t];
       const Vec3 d = meshes[tri.mesh].displacement();
-      const Vec3 a = tri.a + d, b = tri.b + d, c = tri.c + d;
+      const Vec3 a = grid_order(tri.a + d), b = grid_order(tri.b + d), c = grid_order(tri.c + d);
       int x0, x1, y0, y1, z0, z1;
       if (!range(std::min({a.x, b.x, c.x}) - wall_reach, std::max({a.x, b.x, c.x}) + wall_reach, origin_.x, nx_, x0,
                  x1) ||

@@ -8,6 +8,7 @@
 // skin/2 since the build.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -107,16 +108,22 @@ class NeighbourList {
   std::vector<WallContact> wall_contacts_next;
 
   [[nodiscard]] std::size_t memory_bytes() const;
+  // The grid axis that varies fastest in the cell order, then the next (0 x, 1 y, 2 z).
+  [[nodiscard]] const std::array<int, 3>& grid_axes() const { return axis_; }
 
  private:
   void sort_particles(Particles& particles);
   void build_pairs(const Particles& particles);
   void build_wall_candidates(const Particles& particles, const std::vector<TriangleMesh>& meshes);
   [[nodiscard]] std::uint32_t cell_of(double x, double y, double z) const;
+  [[nodiscard]] Vec3 grid_order(const Vec3& v) const;  // coordinates along grid axes 0, 1, 2
+
+  static constexpr std::size_t kMaxLayerCells = 4096;  // cells of axes 0 and 1 before the axes are reordered
 
   double skin_m_ = 0;
   double cell_size_m_ = 0;
-  Vec3 origin_;
+  std::array<int, 3> axis_{0, 1, 2};  // grid axis -> coordinate (0 x, 1 y, 2 z)
+  Vec3 origin_;                       // grid order, as nx_, ny_, nz_ (cells along grid axes 0, 1, 2)
   int nx_ = 0, ny_ = 0, nz_ = 0;
   std::vector<std::uint32_t> cell_start_;  // particles of cell c: [cell_start_[c], cell_start_[c+1])
   std::vector<std::uint32_t> particle_cell_;

@@ -3,6 +3,7 @@
 // opened between rebuilds for a pair that starts to touch.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <map>
 #include <set>
 
@@ -25,11 +26,8 @@ Particles random_cloud(std::size_t n, std::uint64_t seed, double box) {
   return p;
 }
 
-TEST(NeighbourList, HalfListHoldsExactlyThePairsWithinTheCutoff) {
-  Particles p = random_cloud(600, 3, 0.004);
-  NeighbourList nl;
-  const double skin = 5e-5;
-  nl.build(p, {}, skin, {-0.001, -0.001, -0.001}, {0.005, 0.005, 0.005});
+// Every pair within the cut-off is listed once, from its lower index; nothing else is.
+void expect_exact_half_list(const Particles& p, const NeighbourList& nl, double skin) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> listed;
   for (std::uint32_t i = 0; i < p.size(); ++i)
     for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
@@ -44,10 +42,53 @@ TEST(NeighbourList, HalfListHoldsExactlyThePairsWithinTheCutoff) {
       if (norm2(p.position(i) - p.position(j)) < cut * cut) {
         ++expected;
         const auto key = std::minmax(p.tag[i], p.tag[j]);
-        EXPECT_TRUE(listed.count({key.first, key.second}) || listed.count({key.second, key.first}));
+        ASSERT_TRUE(listed.count({key.first, key.second}) || listed.count({key.second, key.first}));
       }
     }
   EXPECT_EQ(listed.size(), expected);
+}
+
+TEST(NeighbourList, HalfListHoldsExactlyThePairsWithinTheCutoff) {
+  Particles p = random_cloud(600, 3, 0.004);
+  NeighbourList nl;
+  const double skin = 5e-5;
+  nl.build(p, {}, skin, {-0.001, -0.001, -0.001}, {0.005, 0.005, 0.005});
+  EXPECT_EQ(nl.grid_axes(), (std::array<int, 3>{0, 1, 2})) << "a small grid keeps the x, y, z cell order";
+  expect_exact_half_list(p, nl, skin);
+}
+
+// A wide, flat bed (87 x 87 cells per layer, 5 layers) is put in cell order with the
+// height fastest; the pair list and the wall candidates must be as complete as ever.
+TEST(NeighbourList, WideFlatBedInHeightFirstCellOrderIsComplete) {
+  Particles p;
+  Random rng(11);
+  const double side = 0.06, height = 0.002;
+  for (int k = 0; k < 12000; ++k) {
+    p.add({rng.uniform(0, side), rng.uniform(0, side), rng.uniform(0.9 * kRadius, height)},
+          kRadius * (0.7 + 0.6 * rng.uniform()), kDensity);
+  }
+  std::vector<TriangleMesh> meshes;
+  meshes.push_back(test::square_mesh({side / 2, side / 2, 0}, {1, 0, 0}, {0, 1, 0}, side / 2));
+  NeighbourList nl;
+  const double skin = 5e-5;
+  nl.build(p, meshes, skin, {-0.01, -0.01, -0.01}, {0.07, 0.07, 0.01});
+  ASSERT_EQ(nl.grid_axes()[0], 2) << "the bed's height must vary fastest";
+  expect_exact_half_list(p, nl, skin);
+  std::size_t near_floor = 0;
+  for (std::uint32_t i = 0; i < p.size(); ++i) {
+    const std::set<std::uint32_t> listed(nl.wall_candidate.begin() + nl.wall_start[i],
+                                         nl.wall_candidate.begin() + nl.wall_start[i + 1]);
+    for (std::uint32_t t = 0; t < nl.triangles.size(); ++t) {
+      const WallTriangle& tri = nl.triangles[t];
+      const TrianglePoint tp = closest_point_on_triangle(p.position(i), tri.a, tri.b, tri.c);
+      const double r_cut = p.radius[i] + skin;
+      if (norm2(p.position(i) - tp.point) < r_cut * r_cut) {
+        ++near_floor;
+        ASSERT_TRUE(listed.count(t)) << "particle " << i << " misses triangle " << t;
+      }
+    }
+  }
+  EXPECT_GT(near_floor, 300u);
 }
 
 TEST(NeighbourList, StaleAfterHalfASkinOfMotion) {
