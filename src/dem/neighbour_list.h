@@ -55,7 +55,7 @@ class NeighbourList {
   std::vector<std::uint32_t> pair_start;
   std::vector<std::uint32_t> pair_partner;
   // The contact history lives only for pairs that touch, not for every entry of the
-  // list (a dense bed has ~7 entries but ~2.5 contacts per particle): pair_slot[k] is the
+  // list (a dense bed has ~5 entries but ~2.4 contacts per particle): pair_slot[k] is the
   // entry's place in `contacts`, 0 for an entry that has none. A build gives slots to
   // the pairs touching at the last evaluation, in list order; a pair that starts to
   // touch between builds gets the next free slot (open_slot) and keeps it until the

@@ -246,7 +246,6 @@ void World::compute_pair_forces() {
   const std::uint32_t* __restrict near_start = nl.near_start.data();
   const std::uint32_t* __restrict near_partner = nl.near_partner.data();
   std::uint32_t* __restrict near_slot = nl.near_slot.data();
-  if (nl.contacts.empty()) nl.contacts.emplace_back();        // slot 0 (lists built by hand in tests)
   NeighbourList::PairContact* contacts = nl.contacts.data();  // moves when a slot is opened
   const std::uint64_t previous = nl.evaluation;               // contacts of the last evaluation carry their history
   const std::uint64_t current = nl.evaluation + 1;

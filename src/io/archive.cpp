@@ -78,29 +78,11 @@ Handle utf8_string_type() {
   return t;
 }
 
-void write_string_attribute(hid_t object, const char* name, const std::string& value) {
-  Handle type = utf8_string_type();
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "create scalar space");
-  if (H5Aexists(object, name) > 0) check(H5Adelete(object, name), "replace attribute");
-  Handle attr(H5Acreate2(object, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "create attribute");
-  const char* data = value.c_str();
-  check(H5Awrite(attr, type, &data), "write attribute");
-}
-
-template <class T>
-void write_number_attribute(hid_t object, const char* name, T value) {
-  const hid_t type = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : H5T_NATIVE_INT64;
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "create scalar space");
-  if (H5Aexists(object, name) > 0) check(H5Adelete(object, name), "replace attribute");
-  Handle attr(H5Acreate2(object, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "create attribute");
-  check(H5Awrite(attr, type, &value), "write attribute");
-}
-
-// What the new objects of a case share, made once per case (a case is ~25 objects and
-// ~100 attributes): one string type, one scalar dataspace, the compact dataset
-// properties. Attributes go on objects just created, where none can exist yet: no
-// lookup before each create (with the compact attribute storage of the earliest file
-// format, a lookup compares the name with every attribute already there).
+// What new objects share, made once per file or case (a case is ~25 objects and ~100
+// attributes): one string type, one scalar dataspace, the compact dataset properties.
+// Attributes go on objects just created, where none can exist yet: no lookup before
+// each create (with the compact attribute storage of the earliest file format, a lookup
+// compares the name with every attribute already there).
 class NewObjects {
  public:
   NewObjects()
@@ -377,9 +359,9 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const dem::Cas
   return values;
 }
 
-// File access for writing: a metadata cache large enough for a commit's worth of cases
-// (the default 2 MB evicts, that is writes, object headers while a commit still adds to
-// them) and metadata allocated in 1 MB blocks.
+// File access for writing: metadata allocated in 1 MB blocks (larger or smaller metadata
+// caches than the default measured no faster, docs/performance.md), and with a log the
+// tracking driver that records the byte ranges written.
 Handle writer_access(WriteLog* log = nullptr) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create file access properties");
   check(H5Pset_meta_block_size(fapl, 1u << 20), "set the metadata block size");
@@ -426,11 +408,12 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   // attribute storage crashes on string attributes. Measured no slower here.
   s->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, writer_access()), H5Fclose,
                    "create the archive file");
-  write_string_attribute(s->file, "format", kArchiveFormat);
-  write_number_attribute<std::int64_t>(s->file, "format_version", kArchiveFormatVersion);
-  write_string_attribute(s->file, "creator", std::string("cofsweep ") + COFSWEEP_VERSION);
-  write_string_attribute(s->file, "created_utc", utc_now());
-  write_string_attribute(s->file, "config", config_text);
+  const NewObjects a;  // the file was just created (truncated): no attributes yet
+  a.string(s->file, "format", kArchiveFormat);
+  a.number<std::int64_t>(s->file, "format_version", kArchiveFormatVersion);
+  a.string(s->file, "creator", std::string("cofsweep ") + COFSWEEP_VERSION);
+  a.string(s->file, "created_utc", utc_now());
+  a.string(s->file, "config", config_text);
 
   s->row_layout = std::make_unique<RowLayout>(layout.parameter_columns.size());
   s->row_type = s->row_layout->type(layout);
