@@ -162,18 +162,22 @@ void World::compute_pair_forces() {
 // is a wall, radius 0, no rotation).
 struct ContactBatch {
   static constexpr std::uint32_t kSize = 256;
-  std::uint32_t i[kSize], j[kSize], k[kSize];  // pairs: particles i, j, near-list entry k; walls: j = mesh, k = key
-  std::uint32_t slot[kSize];                   // pairs: the contact's history slot (0: none yet)
-  std::uint32_t fresh[kSize];                  // pairs: the batch entries that need a slot
-  double dx[kSize], dy[kSize], dz[kSize];      // from the partner (or the wall point) to the centre of i
-  double ri[kSize], rj[kSize], r_eff[kSize], m_eff[kSize];
-  double vx[kSize], vy[kSize], vz[kSize];  // v_i - v_partner
-  double wix[kSize], wiy[kSize], wiz[kSize], wjx[kSize], wjy[kSize], wjz[kSize];
-  double htx[kSize], hty[kSize], htz[kSize], hrx[kSize], hry[kSize], hrz[kSize];
-  double fx[kSize], fy[kSize], fz[kSize];
-  double tix[kSize], tiy[kSize], tiz[kSize], tjx[kSize], tjy[kSize], tjz[kSize];
-  double overlap[kSize];
-  double px[kSize], py[kSize], pz[kSize];  // walls: contact point in the mesh frame
+  // Each array is one cache line longer than kSize entries: arrays 2 KB apart would all
+  // fall into the same two sets of the 8-way L1 cache and evict each other.
+  static constexpr std::uint32_t kDoubles = kSize + 8, kIndices = kSize + 16;
+  // pairs: particles i, j, near-list entry k; walls: j = mesh, k = key
+  std::uint32_t i[kIndices], j[kIndices], k[kIndices];
+  std::uint32_t slot[kIndices];                     // pairs: the contact's history slot (0: none yet)
+  std::uint32_t fresh[kIndices];                    // pairs: the batch entries that need a slot
+  double dx[kDoubles], dy[kDoubles], dz[kDoubles];  // from the partner (or the wall point) to the centre of i
+  double ri[kDoubles], rj[kDoubles], r_eff[kDoubles], m_eff[kDoubles];
+  double vx[kDoubles], vy[kDoubles], vz[kDoubles];  // v_i - v_partner
+  double wix[kDoubles], wiy[kDoubles], wiz[kDoubles], wjx[kDoubles], wjy[kDoubles], wjz[kDoubles];
+  double htx[kDoubles], hty[kDoubles], htz[kDoubles], hrx[kDoubles], hry[kDoubles], hrz[kDoubles];
+  double fx[kDoubles], fy[kDoubles], fz[kDoubles];
+  double tix[kDoubles], tiy[kDoubles], tiz[kDoubles], tjx[kDoubles], tjy[kDoubles], tjz[kDoubles];
+  double overlap[kDoubles];
+  double px[kDoubles], py[kDoubles], pz[kDoubles];  // walls: contact point in the mesh frame
 };
 
 // `pp` by value on purpose: as a reference the compiler must assume the stores to the
