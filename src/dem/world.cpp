@@ -361,6 +361,10 @@ void World::compute_pair_forces() {
       b.j[count] = j;
       b.k[count] = e;
       b.slot[count] = near_slot[e];
+      // The history is read only when the batch is flushed, up to kSize contacts later:
+      // fetching it now hides the miss on it (in a cell larger than the cache, the
+      // stamp's load was the step's slowest instruction).
+      __builtin_prefetch(&contacts[near_slot[e]]);
       b.dx[count] = dx;
       b.dy[count] = dy;
       b.dz[count] = dz;
