@@ -12,7 +12,6 @@
 #include <fstream>
 #include <stdexcept>
 #include <string_view>
-#include <unordered_map>
 #include <vector>
 
 #include "io/input_error.h"
@@ -249,20 +248,6 @@ std::string format_double(double v) {
   return ec == std::errc() ? std::string(buf, end) : std::string("0");
 }
 
-struct CellKey {
-  long long x, y, z;
-  bool operator==(const CellKey&) const = default;
-};
-
-struct CellKeyHash {
-  std::size_t operator()(const CellKey& k) const {
-    std::uint64_t h = static_cast<std::uint64_t>(k.x) * 0x9E3779B97F4A7C15ULL;
-    h ^= static_cast<std::uint64_t>(k.y) * 0xC2B2AE3D27D4EB4FULL + (h << 6) + (h >> 2);
-    h ^= static_cast<std::uint64_t>(k.z) * 0x165667B19E3779F9ULL + (h << 6) + (h >> 2);
-    return static_cast<std::size_t>(h);
-  }
-};
-
 std::string triangles_text(std::uint64_t n) { return std::to_string(n) + (n == 1 ? " triangle" : " triangles"); }
 
 }  // namespace
@@ -336,60 +321,6 @@ void write_stl_ascii(const std::string& path, const std::string& solid_name, con
   file.write(out.data(), static_cast<std::streamsize>(out.size()));
   file.close();
   if (!file) throw InputError(path, 0, "write error (disk full?)");
-}
-
-std::size_t count_open_edges(const TriangleSoup& triangles, double weld_tolerance_m) {
-  if (!(weld_tolerance_m >= 0.0)) throw std::invalid_argument("count_open_edges: weld tolerance must be >= 0");
-  // Hash corners on a grid of the tolerance and look in the 27 surrounding cells; any
-  // positive cell size works for tolerance 0 since identical points share a cell.
-  const double cell_m = weld_tolerance_m > 0.0 ? weld_tolerance_m : 1.0;
-  const double tolerance2 = weld_tolerance_m * weld_tolerance_m;
-  auto cell_of = [cell_m](double v) {
-    constexpr double kLimit = 4e18;  // keep the cast defined for huge or NaN coordinates
-    double q = std::floor(v / cell_m);
-    if (!(q >= -kLimit)) q = -kLimit;
-    if (q > kLimit) q = kLimit;
-    return static_cast<long long>(q);
-  };
-  std::vector<Vec3> vertices;
-  vertices.reserve(triangles.size() * 3);
-  std::unordered_map<CellKey, std::vector<std::uint32_t>, CellKeyHash> grid;
-  grid.reserve(triangles.size() * 3);
-  auto weld = [&](const Vec3& p) -> std::uint32_t {
-    const CellKey c{cell_of(p.x), cell_of(p.y), cell_of(p.z)};
-    for (long long dx = -1; dx <= 1; ++dx)
-      for (long long dy = -1; dy <= 1; ++dy)
-        for (long long dz = -1; dz <= 1; ++dz) {
-          const auto it = grid.find(CellKey{c.x + dx, c.y + dy, c.z + dz});
-          if (it == grid.end()) continue;
-          for (const std::uint32_t v : it->second)
-            if (norm2(vertices[v] - p) <= tolerance2) return v;
-        }
-    const auto id = static_cast<std::uint32_t>(vertices.size());
-    vertices.push_back(p);
-    grid[c].push_back(id);
-    return id;
-  };
-
-  std::vector<std::uint64_t> edges;
-  edges.reserve(triangles.size() * 3);
-  for (const auto& t : triangles) {
-    const std::array<std::uint32_t, 3> v{weld(t[0]), weld(t[1]), weld(t[2])};
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t a = v[k], b = v[(k + 1) % 3];
-      if (a == b) continue;  // collapsed by welding: not an edge
-      edges.push_back((std::uint64_t{std::min(a, b)} << 32) | std::max(a, b));
-    }
-  }
-  std::sort(edges.begin(), edges.end());
-  std::size_t open = 0;
-  for (std::size_t i = 0; i < edges.size();) {
-    std::size_t j = i + 1;
-    while (j < edges.size() && edges[j] == edges[i]) ++j;
-    if (j - i == 1) ++open;
-    i = j;
-  }
-  return open;
 }
 
 }  // namespace cofsweep::io

@@ -22,10 +22,4 @@ dem::TriangleSoup read_stl(const std::string& path);
 // from the corner order (right hand). Throws InputError if the file cannot be written.
 void write_stl_ascii(const std::string& path, const std::string& solid_name, const dem::TriangleSoup& triangles);
 
-// Edges used by exactly one triangle after merging corners closer than weld_tolerance_m
-// (0: only identical corners merge). A watertight surface has none. Edges shared by three
-// or more triangles are not open (they are non-manifold, which is a different problem).
-// Throws std::invalid_argument for a negative or NaN tolerance.
-std::size_t count_open_edges(const dem::TriangleSoup& triangles, double weld_tolerance_m);
-
 }  // namespace cofsweep::io

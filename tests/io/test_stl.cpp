@@ -15,19 +15,26 @@
 #include <string>
 #include <string_view>
 
+#include "dem/mesh.h"
 #include "io/input_error.h"
 
 namespace {
 
 namespace fs = std::filesystem;
+using cofsweep::dem::TriangleMesh;
 using cofsweep::dem::TriangleSoup;
 using cofsweep::dem::Vec3;
-using cofsweep::io::count_open_edges;
 using cofsweep::io::InputError;
 using cofsweep::io::read_stl;
 using cofsweep::io::write_stl_ascii;
 
 using Triangle = std::array<Vec3, 3>;
+
+// Edges used by exactly one triangle once corners within the tolerance are welded (what
+// `cofsweep inspect` reports for a mesh).
+std::size_t open_edges(const TriangleSoup& triangles, double weld_tolerance_m) {
+  return TriangleMesh("test", triangles, weld_tolerance_m).boundary_edge_count();
+}
 
 class StlTest : public ::testing::Test {
  protected:
@@ -194,14 +201,14 @@ TEST_F(StlTest, AsciiRoundTripIsExactAndTheCubeIsClosed) {
     for (int v = 0; v < 3; ++v) expect_same_point(soup[t][v], original[t][v].x, original[t][v].y, original[t][v].z);
 
   const TriangleSoup closed = cube(0.1);
-  EXPECT_EQ(count_open_edges(closed, 1e-9), 0U);
+  EXPECT_EQ(open_edges(closed, 1e-9), 0U);
   TriangleSoup open = closed;
   open.erase(open.begin() + 5);
-  EXPECT_EQ(count_open_edges(open, 1e-9), 3U);
+  EXPECT_EQ(open_edges(open, 1e-9), 3U);
 
   const std::string open_path = (dir_ / "open.stl").string();
   write_stl_ascii(open_path, "open cube", open);
-  EXPECT_EQ(count_open_edges(read_stl(open_path), 1e-9), 3U);
+  EXPECT_EQ(open_edges(read_stl(open_path), 1e-9), 3U);
 }
 
 TEST_F(StlTest, OpenEdgesWeldCornersWithinTheTolerance) {
@@ -210,17 +217,16 @@ TEST_F(StlTest, OpenEdgesWeldCornersWithinTheTolerance) {
   std::uniform_real_distribution<double> noise_m(-1e-9, 1e-9);
   for (auto& t : noisy)
     for (Vec3& p : t) p += Vec3(noise_m(generator), noise_m(generator), noise_m(generator));
-  EXPECT_EQ(count_open_edges(noisy, 1e-6), 0U);
-  EXPECT_EQ(count_open_edges(noisy, 0.0), 36U);  // nothing welds: every edge is open
+  EXPECT_EQ(open_edges(noisy, 1e-6), 0U);
+  EXPECT_EQ(open_edges(noisy, 1e-13), 36U);  // nothing welds: every edge is open
 
   const TriangleSoup one = {{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)}};
-  EXPECT_EQ(count_open_edges(one, 0.0), 3U);
+  EXPECT_EQ(open_edges(one, 1e-9), 3U);
   const TriangleSoup two = {{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)},
                             {Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(0, 1, 0)}};
-  EXPECT_EQ(count_open_edges(two, 1e-9), 4U);
-  EXPECT_EQ(count_open_edges(TriangleSoup{}, 1e-9), 0U);
-  EXPECT_THROW(count_open_edges(one, -1.0), std::invalid_argument);
-  EXPECT_THROW(count_open_edges(one, std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
+  EXPECT_EQ(open_edges(two, 1e-9), 4U);
+  EXPECT_THROW(open_edges(one, 0.0), std::invalid_argument);
+  EXPECT_THROW(open_edges(one, std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
 }
 
 TEST_F(StlTest, RejectsMissingFileAndDirectory) {
