@@ -1,9 +1,9 @@
 add_executable(bench_shear_kernel bench_shear_kernel.cpp)
-target_link_libraries(bench_shear_kernel PRIVATE cofsweep_io cofsweep_shear)
+target_link_libraries(bench_shear_kernel PRIVATE cofsweep_config cofsweep_shear)
 
 find_package(benchmark REQUIRED)
 add_executable(bench_micro bench_micro.cpp)
-target_link_libraries(bench_micro PRIVATE cofsweep_dem benchmark::benchmark)
+target_link_libraries(bench_micro PRIVATE cofsweep_dem cofsweep_shear benchmark::benchmark)
 
 add_executable(bench_master bench_master.cpp)
-target_link_libraries(bench_master PRIVATE cofsweep_ensemble cofsweep_io)
+target_link_libraries(bench_master PRIVATE cofsweep_ensemble cofsweep_store)

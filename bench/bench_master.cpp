@@ -20,9 +20,10 @@
 #include <string>
 
 #include "ensemble/case_execution.h"
-#include "io/archive.h"
-#include "io/serialization.h"
-#include "io/sweep_archive.h"
+#include "config/sweep_config.h"
+#include "store/archive.h"
+#include "store/serialization.h"
+#include "store/sweep_archive.h"
 
 namespace {
 
@@ -39,13 +40,13 @@ int main(int argc, char** argv) {
   const std::size_t commit_every = argc > 4 ? std::strtoul(argv[4], nullptr, 10) : 0;
   setenv("COFSWEEP_SYNTHETIC_RESULTS", "1", 1);
 
-  dem::CaseParameters p;
+  shear::CaseParameters p;
   p.shear_displacement_m = (samples - 1) * p.sample_interval_m;  // the synthetic series has this many samples
-  const io::ArchiveLayout layout = io::standard_layout({"contact.sliding_friction"});
-  std::vector<io::CaseRow> rows(n);
+  const store::ArchiveLayout layout = store::standard_layout({"contact.sliding_friction"});
+  std::vector<store::CaseRow> rows(n);
   for (std::size_t k = 0; k < n; ++k) {
-    rows[k].case_id = io::case_id(k);
-    rows[k].parameters = io::parameter_values(layout, p);
+    rows[k].case_id = config::case_id(k);
+    rows[k].parameters = store::parameter_values(layout, p);
   }
   const auto dir = std::filesystem::temp_directory_path() / ("bench_master_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
@@ -56,8 +57,8 @@ int main(int argc, char** argv) {
   std::size_t bytes = 0;
   const auto t0 = Clock::now();
   {
-    io::SweepArchive archive =
-        io::SweepArchive::create(path, "[sweep]\nname = \"bench\"\n", layout, rows, true, commit_interval_s);
+    store::SweepArchive archive =
+        store::SweepArchive::create(path, "[sweep]\nname = \"bench\"\n", layout, rows, true, commit_interval_s);
     // One message, made once: what a worker sends.
     std::string message;
     {
@@ -79,8 +80,8 @@ int main(int argc, char** argv) {
       t_receive += seconds_since(t);
       t = Clock::now();
       archive.mark_running(k);
-      io::CaseRow row = archive.rows()[k];
-      io::set_result_scalars(row, outcome.result);
+      store::CaseRow row = archive.rows()[k];
+      store::set_result_scalars(row, outcome.result);
       archive.record_done(k, row, p, outcome.result);
       t_journal += seconds_since(t);
       const bool due = commit_every ? (k + 1) % commit_every == 0 : archive.commit_due();

@@ -13,10 +13,12 @@
 
 #include "dem/neighbour_list.h"
 #include "dem/packing.h"
-#include "dem/shear_cell.h"
+#include "shear/cell_geometry.h"
 #include "dem/world.h"
 
 using namespace cofsweep::dem;
+using cofsweep::shear::ShearCellGeometry;
+using cofsweep::shear::bottom_ring_triangles;
 
 namespace {
 

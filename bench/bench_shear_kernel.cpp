@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "dem/shear_test.h"
+#include "shear/protocol.h"
 #include "dem/world.h"
-#include "io/config.h"
+#include "config/case_config.h"
 #include "servo/servo_wall.h"
 
 using namespace cofsweep;
@@ -57,8 +57,8 @@ bool load(const std::string& path, dem::World& w, std::size_t lid) {
 
 // One cell under test: its state after consolidation, the servo, the timings.
 struct KernelRun {
-  dem::CaseParameters p;
-  std::unique_ptr<dem::ShearCell> cell;
+  shear::CaseParameters p;
+  std::unique_ptr<shear::ShearCell> cell;
   std::unique_ptr<servo::ServoWall> servo;
   std::vector<double> ns;
   double contacts = 0, wall_contacts = 0;
@@ -67,16 +67,16 @@ struct KernelRun {
 };
 
 bool setup(KernelRun& r, const std::string& config, const std::vector<std::string>& overrides, std::string checkpoint) {
-  r.p = io::load_case_config(config, overrides).parameters;
-  const dem::CaseParameters& p = r.p;
-  if (checkpoint.empty()) checkpoint = "bench-checkpoint-" + std::to_string(std::hash<std::string>{}(io::to_toml(p))) + ".bin";
-  r.cell = std::make_unique<dem::ShearCell>(dem::build_shear_cell(p));
+  r.p = config::load_case_config(config, overrides).parameters;
+  const shear::CaseParameters& p = r.p;
+  if (checkpoint.empty()) checkpoint = "bench-checkpoint-" + std::to_string(std::hash<std::string>{}(config::to_toml(p))) + ".bin";
+  r.cell = std::make_unique<shear::ShearCell>(shear::build_shear_cell(p));
   dem::World& w = *r.cell->world;
   if (!load(checkpoint, w, r.cell->lid)) {
     std::fprintf(stderr, "bench: no checkpoint %s, running settle + consolidation once\n", checkpoint.c_str());
-    dem::CaseParameters q = p;
+    shear::CaseParameters q = p;
     q.shear_displacement_m = q.sample_interval_m;  // stop right after consolidation
-    dem::run_shear_test(q, {}, [&](dem::World& done, const char* phase) {
+    shear::run_shear_test(q, {}, [&](dem::World& done, const char* phase) {
       if (std::string(phase) == "consolidation") save(checkpoint, done, r.cell->lid);
     });
     if (!load(checkpoint, w, r.cell->lid)) return false;

@@ -9,24 +9,23 @@ seconds=${1:-60}
 command -v clang++ >/dev/null || apt-get install -y -qq clang libclang-rt-14-dev >/dev/null
 work=${FUZZ_DIR:-$root/build/fuzz}
 mkdir -p "$work"
-hdf5_inc=$(pkg-config --cflags hdf5 2>/dev/null || echo -I/usr/include/hdf5/serial)
 common=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-        -I"$root/src" -I"$root" $hdf5_inc -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
-dem=("$root"/src/dem/*.cpp "$root"/src/servo/*.cpp)
-io=("$root"/src/io/{schema,config,sweep_config,stl,measured_csv,archive}.cpp)
+        -I"$root/src" -I"$root" -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
+dem=("$root"/src/dem/*.cpp "$root"/src/servo/*.cpp "$root"/src/shear/*.cpp "$root"/src/observe/*.cpp)
+config=("$root"/src/config/*.cpp)
 mkdir -p "$work/gen"
 # The built-in sweep header that CMake generates.
 { echo '#pragma once'; printf 'inline constexpr const char* kQuickDefaultSweepToml = R"cofsweep_toml(%s)cofsweep_toml";\n' "$(cat "$root/configs/quick-default.toml")"; } > "$work/gen/quick_default_sweep.h"
-libs=(-ltomlplusplus -lhdf5_serial -lboost_serialization)
+libs=(-ltomlplusplus)
 build() {
   local name=$1; shift
   [ -x "$work/$name" ] && [ "$work/$name" -nt "$root/fuzz/$name.cpp" ] && return
   echo "fuzz: building $name"
   clang++ "${common[@]}" -I"$work/gen" "$root/fuzz/$name.cpp" "$@" -o "$work/$name" "${libs[@]}"
 }
-build fuzz_config "${dem[@]}" "${io[@]}"
-build fuzz_measured_csv "$root/src/io/measured_csv.cpp"
-build fuzz_stl "${dem[@]}" "$root/src/io/stl.cpp"
+build fuzz_config "${dem[@]}" "${config[@]}"
+build fuzz_measured_csv "$root/src/observe/measured_csv.cpp"
+build fuzz_stl "${dem[@]}" "$root/src/config/stl.cpp"
 
 run() {
   local name=$1; shift

@@ -1,13 +1,13 @@
 // libFuzzer target: the measured-data CSV reader.
 #include "fuzz/fuzz_input.h"
-#include "io/input_error.h"
-#include "io/measured_csv.h"
+#include "common/input_error.h"
+#include "observe/measured_csv.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string path = cofsweep::fuzz::write_input(data, size, ".csv");
   try {
-    cofsweep::io::read_measured_csv(path);
-  } catch (const cofsweep::io::InputError&) {
+    cofsweep::observe::read_measured_csv(path);
+  } catch (const cofsweep::InputError&) {
   }
   return 0;
 }

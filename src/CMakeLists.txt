@@ -1,20 +1,56 @@
+# One library per folder, in dependency order: each links only what its concern needs
+# (docs/architecture.md). Nothing below `store` knows HDF5; nothing below `ensemble`
+# knows MPI; `config` and `observe` build without either.
+
+# common: the input-error type every reader throws (header only).
+add_library(cofsweep_common INTERFACE)
+target_include_directories(cofsweep_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# dem: the engine (particles, contact sub-models, neighbour search, mesh walls, integrator).
 add_library(cofsweep_dem
   dem/particles.cpp
   dem/mesh.cpp
   dem/neighbour_list.cpp
   dem/world.cpp
-  dem/shear_cell.cpp
   dem/packing.cpp)
 target_include_directories(cofsweep_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# servo: PID with anti-windup and output limitation, bound to a mesh of the engine.
 add_library(cofsweep_servo servo/pid.cpp servo/servo_wall.cpp)
 target_link_libraries(cofsweep_servo PUBLIC cofsweep_dem)
 
-add_library(cofsweep_shear dem/shear_test.cpp)
-target_link_libraries(cofsweep_shear PUBLIC cofsweep_dem cofsweep_servo)
+# observe: measured data and every derived observable (no engine, no HDF5, no MPI).
+add_library(cofsweep_observe observe/measured_csv.cpp)
+target_link_libraries(cofsweep_observe PUBLIC cofsweep_common)
 
-add_subdirectory(io)
+# shear: the shear cell and its test protocol, on top of the engine and the servo.
+add_library(cofsweep_shear shear/cell_geometry.cpp shear/protocol.cpp)
+target_link_libraries(cofsweep_shear PUBLIC cofsweep_dem cofsweep_servo cofsweep_observe)
 
+# config: the schema, case and sweep configs (TOML), STL meshes (no HDF5, no MPI).
+set(quick_default ${CMAKE_SOURCE_DIR}/configs/quick-default.toml)
+file(READ ${quick_default} COFSWEEP_QUICK_DEFAULT_TOML)
+configure_file(config/quick_default_sweep.h.in ${CMAKE_CURRENT_BINARY_DIR}/config/quick_default_sweep.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${quick_default})
+add_library(cofsweep_config config/schema.cpp config/case_config.cpp config/sweep_config.cpp config/stl.cpp)
+target_link_libraries(cofsweep_config PUBLIC cofsweep_shear cofsweep_common tomlplusplus::tomlplusplus)
+target_include_directories(cofsweep_config PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/config)
+
+# store: the HDF5 archive, its journal and crash safety, and what crosses processes.
+add_library(cofsweep_store store/archive.cpp store/tracked_file.cpp store/sweep_archive.cpp)
+target_link_libraries(cofsweep_store PUBLIC cofsweep_config cofsweep_shear Boost::serialization ${HDF5_C_LIBRARIES}
+                                             ZLIB::ZLIB)
+target_include_directories(cofsweep_store SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(cofsweep_store PUBLIC ${HDF5_C_DEFINITIONS} PRIVATE COFSWEEP_VERSION="${PROJECT_VERSION}")
+
+# plot: SVG line charts without dependencies.
+add_library(cofsweep_plot plot/svg_plot.cpp)
+target_include_directories(cofsweep_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# ensemble: the MPI master/worker runner.
 add_library(cofsweep_ensemble ensemble/case_execution.cpp ensemble/runner.cpp)
-target_link_libraries(cofsweep_ensemble PUBLIC cofsweep_io cofsweep_shear Boost::mpi Boost::serialization MPI::MPI_CXX)
+target_link_libraries(cofsweep_ensemble PUBLIC cofsweep_store cofsweep_config cofsweep_shear Boost::mpi
+                                                Boost::serialization MPI::MPI_CXX)
+
+# app: the command line.
 add_subdirectory(app)

@@ -22,27 +22,29 @@ cofsweep_test(test_dem
   SOURCES dem/test_contact.cpp dem/test_mesh.cpp dem/test_motion.cpp dem/test_neighbours.cpp
   LIBS cofsweep_dem LABELS unit)
 cofsweep_test(test_servo SOURCES servo/test_pid.cpp LIBS cofsweep_servo LABELS unit)
-cofsweep_test(test_io
-  SOURCES io/test_stl.cpp io/test_measured_csv.cpp io/test_config.cpp io/test_archive.cpp
-  LIBS cofsweep_io cofsweep_shear LABELS unit)
-cofsweep_test(test_shear SOURCES dem/test_shear_test.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
-cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_io LABELS integration TIMEOUT 900)
+# observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.
+cofsweep_test(test_observe SOURCES observe/test_measured_csv.cpp LIBS cofsweep_observe LABELS unit)
+cofsweep_test(test_config
+  SOURCES config/test_stl.cpp config/test_case_config.cpp config/test_sweep_config.cpp
+  LIBS cofsweep_config LABELS unit)
+target_compile_definitions(test_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
+cofsweep_test(test_store SOURCES store/test_archive.cpp LIBS cofsweep_store LABELS unit)
+cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
+cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)
 
 # Against LIGGGHTS 3.8 on the reference cell: ~20 full reference cases, a few minutes.
-cofsweep_test(test_validation SOURCES validation/test_liggghts.cpp LIBS cofsweep_io cofsweep_shear
+cofsweep_test(test_validation SOURCES validation/test_liggghts.cpp LIBS cofsweep_store cofsweep_config cofsweep_observe
               LABELS validation TIMEOUT 2400)
 target_compile_definitions(test_validation PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 
-cofsweep_test(test_sweep_config SOURCES ensemble/test_sweep_config.cpp LIBS cofsweep_io LABELS unit)
-target_compile_definitions(test_sweep_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 # mpirun with up to 4 ranks on 2 cores (--oversubscribe); the tests run one at a time
 # because each takes the whole machine.
-cofsweep_test(test_mpi_sweep SOURCES ensemble/test_mpi_sweep.cpp LIBS cofsweep_io LABELS integration TIMEOUT 900)
+cofsweep_test(test_mpi_sweep SOURCES ensemble/test_mpi_sweep.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_mpi_sweep cofsweep)
 
 # The bad-input corpus (tests/corpus/MANIFEST).
-cofsweep_test(test_corpus SOURCES corpus/test_corpus.cpp LIBS cofsweep_io LABELS integration TIMEOUT 600)
+cofsweep_test(test_corpus SOURCES corpus/test_corpus.cpp LIBS cofsweep_store LABELS integration TIMEOUT 600)
 add_dependencies(test_corpus cofsweep)
 
 # A real Slurm (slurmctld + slurmd on loopback, munge): the batch scripts of slurm/,
@@ -52,5 +54,5 @@ add_test(NAME slurm_batch_scripts
 set_tests_properties(slurm_batch_scripts PROPERTIES TIMEOUT 900 LABELS slurm RUN_SERIAL TRUE)
 
 # Kills at random moments and resume (docs/reliability.md): about 4 minutes.
-cofsweep_test(test_kill SOURCES ensemble/test_kill.cpp LIBS cofsweep_io LABELS reliability TIMEOUT 1500)
+cofsweep_test(test_kill SOURCES ensemble/test_kill.cpp LIBS cofsweep_store LABELS reliability TIMEOUT 1500)
 add_dependencies(test_kill cofsweep)

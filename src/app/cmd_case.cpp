@@ -9,9 +9,10 @@
 
 #include "app/commands.h"
 #include "app/report.h"
-#include "io/archive.h"
-#include "io/config.h"
-#include "io/input_error.h"
+#include "config/sweep_config.h"
+#include "store/archive.h"
+#include "config/case_config.h"
+#include "common/input_error.h"
 
 namespace cofsweep::app {
 
@@ -26,20 +27,20 @@ struct CaseOptions {
 };
 
 int run_case(const CaseOptions& o) {
-  const io::CaseConfig config = io::load_case_config(o.config, o.overrides);
+  const config::CaseConfig config = config::load_case_config(o.config, o.overrides);
   if (std::filesystem::exists(o.output) && !o.force) {
-    throw io::InputError(o.output, 0, "exists already; use --force to replace it");
+    throw InputError(o.output, 0, "exists already; use --force to replace it");
   }
   const std::string source = o.config.empty() ? "built-in default" : o.config;
   std::string config_text = "# cofsweep case, from " + source + "\n";
   for (const auto& s : o.overrides) config_text += "# --set " + s + "\n";
-  config_text += io::to_toml(config.parameters);
+  config_text += config::to_toml(config.parameters);
 
   ProgressPrinter progress("case", o.quiet);
-  dem::CaseResult result;
+  shear::CaseResult result;
   try {
-    result = dem::run_shear_test(config.parameters, [&](const dem::Progress& p) { progress.update(p); });
-  } catch (const dem::CaseFailure& e) {
+    result = shear::run_shear_test(config.parameters, [&](const shear::Progress& p) { progress.update(p); });
+  } catch (const shear::CaseFailure& e) {
     progress.finish();
     std::cerr << "cofsweep: case failed: " << e.what() << "\n";
     return 1;
@@ -49,12 +50,12 @@ int run_case(const CaseOptions& o) {
   // Written under a temporary name and renamed: a reader never sees half a file.
   const std::string partial = o.output + ".partial-" + std::to_string(::getpid());
   try {
-    const io::ArchiveLayout layout = io::standard_layout();
-    io::CaseRow row;
-    row.case_id = io::case_id(0);
-    row.parameters = io::parameter_values(layout, config.parameters);
-    io::set_result_scalars(row, result);
-    auto writer = io::ArchiveWriter::create(partial, config_text, layout, {row}, true);
+    const store::ArchiveLayout layout = store::standard_layout();
+    store::CaseRow row;
+    row.case_id = config::case_id(0);
+    row.parameters = store::parameter_values(layout, config.parameters);
+    store::set_result_scalars(row, result);
+    auto writer = store::ArchiveWriter::create(partial, config_text, layout, {row}, true);
     writer.write_case(0, row, config.parameters, result);
     writer.close();
     std::filesystem::rename(partial, o.output);
@@ -62,7 +63,7 @@ int run_case(const CaseOptions& o) {
     std::filesystem::remove(partial);
     throw;
   }
-  print_case_report(std::cout, io::case_id(0), result);
+  print_case_report(std::cout, config::case_id(0), result);
   std::cout << "written " << o.output << "\n";
   return 0;
 }

@@ -5,9 +5,9 @@
 #include <iostream>
 
 #include "app/commands.h"
-#include "dem/shear_cell.h"
-#include "io/config.h"
-#include "io/stl.h"
+#include "shear/cell_geometry.h"
+#include "config/case_config.h"
+#include "config/stl.h"
 
 namespace cofsweep::app {
 
@@ -25,16 +25,16 @@ Runner add_export_mesh_command(CLI::App& app) {
   c->add_option("--set", o->overrides, "override a parameter: key=value")->type_name("KEY=VALUE");
   c->add_option("-o,--output-dir", o->directory, "folder for the STL files")->capture_default_str();
   return [o] {
-    const io::CaseConfig config = io::load_case_config(o->config, o->overrides);
-    const dem::ShearCellGeometry& g = config.parameters.cell;
+    const config::CaseConfig config = config::load_case_config(o->config, o->overrides);
+    const shear::ShearCellGeometry& g = config.parameters.cell;
     std::filesystem::create_directories(o->directory);
-    dem::TriangleSoup lid = dem::lid_triangles(g);
+    dem::TriangleSoup lid = shear::lid_triangles(g);
     for (auto& t : lid)
       for (auto& v : t) v.z += g.lid_start_height_m;
     const std::filesystem::path dir(o->directory);
-    io::write_stl_ascii((dir / "bottom.stl").string(), "bottom", dem::bottom_ring_triangles(g));
-    io::write_stl_ascii((dir / "top.stl").string(), "top", dem::top_ring_triangles(g));
-    io::write_stl_ascii((dir / "lid.stl").string(), "lid", lid);
+    config::write_stl_ascii((dir / "bottom.stl").string(), "bottom", shear::bottom_ring_triangles(g));
+    config::write_stl_ascii((dir / "top.stl").string(), "top", shear::top_ring_triangles(g));
+    config::write_stl_ascii((dir / "lid.stl").string(), "lid", lid);
     std::cout << "written " << (dir / "bottom.stl").string() << ", top.stl, lid.stl\n";
     return 0;
   };

@@ -8,9 +8,9 @@
 
 #include "app/commands.h"
 #include "dem/mesh.h"
-#include "io/input_error.h"
-#include "io/measured_csv.h"
-#include "io/stl.h"
+#include "common/input_error.h"
+#include "observe/measured_csv.h"
+#include "config/stl.h"
 
 namespace cofsweep::app {
 
@@ -21,7 +21,7 @@ Runner add_measured_command(CLI::App& app) {
                                    "holds: metadata, tests and phases, stress ranges. Errors name the line.");
   c->add_option("csv", *path, "measured data (CSV)")->required();
   return [path] {
-    const io::MeasuredData d = io::read_measured_csv(*path);
+    const observe::MeasuredData d = observe::read_measured_csv(*path);
     std::cout << *path << ": " << d.tests.size() << " runs, particle diameter " << d.particle_diameter_m << " m\n";
     for (const auto& [key, value] : d.metadata) std::cout << "  " << key << ": " << value << "\n";
     for (const auto& key : d.unknown_metadata_keys) std::cout << "  note: metadata key '" << key << "' is not a known one (kept)\n";
@@ -52,12 +52,12 @@ Runner add_mesh_command(CLI::App& app) {
   c->add_option("stl", o->path, "STL file")->required();
   c->add_option("--weld", o->weld_m, "vertices closer than this are one (m)")->capture_default_str();
   return [o] {
-    const dem::TriangleSoup soup = io::read_stl(o->path);
+    const dem::TriangleSoup soup = config::read_stl(o->path);
     dem::TriangleMesh mesh = [&] {
       try {
         return dem::TriangleMesh(o->path, soup, o->weld_m);
       } catch (const std::invalid_argument& e) {
-        throw io::InputError(o->path, 0, e.what());
+        throw InputError(o->path, 0, e.what());
       }
     }();
     dem::Vec3 lo, hi;

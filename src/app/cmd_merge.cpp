@@ -5,7 +5,7 @@
 
 #include "app/commands.h"
 #include "app/summary_table.h"
-#include "io/archive.h"
+#include "store/archive.h"
 
 namespace cofsweep::app {
 
@@ -23,7 +23,7 @@ Runner add_merge_command(CLI::App& app) {
   c->add_option("-o,--output", o->output, "merged archive")->required();
   c->add_flag("--force", o->force, "replace an existing output");
   return [o] {
-    io::merge_archives(o->output, o->inputs, o->force);
+    store::merge_archives(o->output, o->inputs, o->force);
     print_summary_table(std::cout, o->output);
     return 0;
   };

@@ -5,7 +5,7 @@
 #include <iostream>
 
 #include "app/commands.h"
-#include "io/schema.h"
+#include "config/schema.h"
 
 namespace cofsweep::app {
 
@@ -18,16 +18,16 @@ Runner add_params_command(CLI::App& app) {
   return [as_toml] {
     if (*as_toml) {
       std::cout << "# cofsweep case config with every key at its default (cofsweep params --toml)\n"
-                << io::to_toml(dem::CaseParameters{});
+                << config::to_toml(shear::CaseParameters{});
       return 0;
     }
-    for (const auto& s : io::case_schema()) {
+    for (const auto& s : config::case_schema()) {
       std::cout << s.key;
       if (!s.alias.empty()) std::cout << " (" << s.alias << ")";
       std::cout << "\n    " << s.type_name();
       if (!s.unit.empty() && s.unit != "1") std::cout << ", " << s.unit;
       std::cout << ", default " << s.default_text();
-      if (s.type == io::ParamType::Real || s.type == io::ParamType::Integer) std::cout << ", range " << s.range.describe();
+      if (s.type == config::ParamType::Real || s.type == config::ParamType::Integer) std::cout << ", range " << s.range.describe();
       std::cout << "\n    " << s.help << "\n";
     }
     return 0;

@@ -8,10 +8,10 @@
 #include <numeric>
 
 #include "app/commands.h"
-#include "io/archive.h"
-#include "io/input_error.h"
-#include "io/measured_csv.h"
-#include "io/svg_plot.h"
+#include "store/archive.h"
+#include "common/input_error.h"
+#include "observe/measured_csv.h"
+#include "plot/svg_plot.h"
 
 namespace cofsweep::app {
 
@@ -63,7 +63,7 @@ Curve mean_curve(const std::vector<Curve>& curves, const std::string& label) {
 }
 
 int run_plot(const PlotOptions& o) {
-  std::vector<io::PlotSeries> ratio, sigma, lid;
+  std::vector<plot::PlotSeries> ratio, sigma, lid;
   auto add = [&](const Curve& c, bool dashed, const std::string& color) {
     ratio.push_back({c.label, c.displacement_mm, c.ratio, {}, color, dashed});
     sigma.push_back({"", c.displacement_mm, c.sigma_pa, {}, color, dashed});
@@ -73,7 +73,7 @@ int run_plot(const PlotOptions& o) {
   std::map<std::string, std::map<double, std::vector<double>>> steady;  // column -> value -> ratios
   std::size_t shown = 0;
   for (const auto& path : o.archives) {
-    const io::ArchiveReader reader(path);
+    const store::ArchiveReader reader(path);
     const auto& columns = reader.layout().parameter_columns;
     std::vector<std::size_t> varying;
     for (std::size_t c = 0; c < columns.size(); ++c) {
@@ -87,14 +87,14 @@ int run_plot(const PlotOptions& o) {
     }
     std::map<std::vector<double>, std::vector<Curve>> groups;
     for (const auto& row : reader.rows()) {
-      if (row.status != io::CaseStatus::Done) continue;
+      if (row.status != store::CaseStatus::Done) continue;
       for (std::size_t c = 0; c < columns.size(); ++c) {
         if (columns[c] != "seed" && row.sigma_steady_pa != 0) {
           steady[columns[c]][row.parameters[c]].push_back(row.tau_steady_pa / row.sigma_steady_pa);
         }
       }
       if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
-      const io::SeriesData s = reader.read_series(row.case_id);
+      const store::SeriesData s = reader.read_series(row.case_id);
       Curve c;
       std::vector<double> key;
       for (std::size_t v : varying) {
@@ -126,7 +126,7 @@ int run_plot(const PlotOptions& o) {
   }
   std::vector<Curve> measured;
   for (const auto& path : o.measured) {
-    const io::MeasuredData data = io::read_measured_csv(path);
+    const observe::MeasuredData data = observe::read_measured_csv(path);
     for (const auto& test : data.tests) {
       if (test.phase == "preshear") continue;
       Curve c;
@@ -146,9 +146,9 @@ int run_plot(const PlotOptions& o) {
   } else {
     for (const auto& c : measured) add(c, true, "");
   }
-  if (ratio.empty()) throw io::InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
+  if (ratio.empty()) throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
 
-  std::vector<io::PlotPanel> panels;
+  std::vector<plot::PlotPanel> panels;
   panels.push_back({"shear / normal stress", "displacement (mm)", "tau / sigma", ratio});
   panels.push_back({"normal stress (servo lid)", "displacement (mm)", "sigma (Pa)", sigma});
   if (!lid.empty()) panels.push_back({"lid rise (dilation)", "displacement (mm)", "lid rise (mm)", lid});
@@ -159,7 +159,7 @@ int run_plot(const PlotOptions& o) {
     if (values.size() > most) most = values.size(), axis = column;
   }
   if (!axis.empty()) {
-    io::PlotSeries s{"mean +- sd over seeds", {}, {}, {}, "", false, true, true};
+    plot::PlotSeries s{"mean +- sd over seeds", {}, {}, {}, "", false, true, true};
     for (const auto& [value, ratios] : steady[axis]) {
       const double m = std::accumulate(ratios.begin(), ratios.end(), 0.0) / ratios.size();
       double var = 0;
@@ -170,7 +170,7 @@ int run_plot(const PlotOptions& o) {
     }
     panels.push_back({"steady tau/sigma (second half of the shear)", axis, "tau / sigma", {s}});
   }
-  std::ofstream(o.output) << io::render_svg(panels, 2);
+  std::ofstream(o.output) << plot::render_svg(panels, 2);
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
   return 0;
 }

@@ -10,8 +10,8 @@
 #include "app/commands.h"
 #include "app/summary_table.h"
 #include "ensemble/runner.h"
-#include "io/input_error.h"
-#include "io/sweep_config.h"
+#include "common/input_error.h"
+#include "config/sweep_config.h"
 
 namespace cofsweep::app {
 
@@ -37,16 +37,16 @@ int run_command(const RunCommandOptions& o, const boost::mpi::communicator& worl
     int k = -1, n = 0;
     char tail = 0;
     if (std::sscanf(o.shard.c_str(), "%d/%d%c", &k, &n, &tail) != 2 || n < 1 || k < 0 || k >= n) {
-      throw io::InputError("--shard", 0, "'" + o.shard + "' is not K/N with 0 <= K < N");
+      throw InputError("--shard", 0, "'" + o.shard + "' is not K/N with 0 <= K < N");
     }
     options.shard_index = k;
     options.shard_count = n;
   }
-  if (o.resume && o.force) throw io::InputError("--resume", 0, "--resume and --force exclude each other");
-  io::SweepSpec spec;
+  if (o.resume && o.force) throw InputError("--resume", 0, "--resume and --force exclude each other");
+  config::SweepSpec spec;
   try {
-    spec = io::load_sweep_config(o.config, o.overrides);
-  } catch (const io::InputError&) {
+    spec = config::load_sweep_config(o.config, o.overrides);
+  } catch (const InputError&) {
     if (!root) return 2;  // rank 0 reports it
     throw;
   }
@@ -54,7 +54,7 @@ int run_command(const RunCommandOptions& o, const boost::mpi::communicator& worl
   ensemble::RunSummary summary;
   try {
     summary = ensemble::run_sweep(world, spec, options);
-  } catch (const io::InputError&) {
+  } catch (const InputError&) {
     if (!root) return 2;
     throw;
   }
@@ -99,7 +99,7 @@ Runner add_run_command(CLI::App& app) {
     // Boost.MPI abort the job before the message is printed.
     try {
       return run_command(*o, world);
-    } catch (const io::InputError& e) {
+    } catch (const InputError& e) {
       if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
       return 2;
     } catch (const std::exception& e) {

@@ -4,8 +4,8 @@
 #include <map>
 
 #include "app/commands.h"
-#include "dem/shear_test.h"
-#include "io/input_error.h"
+#include "shear/protocol.h"
+#include "common/input_error.h"
 
 #ifndef COFSWEEP_VERSION
 #define COFSWEEP_VERSION "unknown"
@@ -50,10 +50,10 @@ int main(int argc, char** argv) {
     if (!sub->parsed()) continue;
     try {
       return run();
-    } catch (const io::InputError& e) {
+    } catch (const InputError& e) {
       std::cerr << "cofsweep: error: " << e.what() << "\n";
       return 2;
-    } catch (const dem::InvalidCase& e) {  // found only when the case starts (e.g. the fill does not fit)
+    } catch (const shear::InvalidCase& e) {  // found only when the case starts (e.g. the fill does not fit)
       std::cerr << "cofsweep: error: " << e.what() << "\n";
       return 2;
     } catch (const std::exception& e) {

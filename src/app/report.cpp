@@ -7,7 +7,7 @@
 
 namespace cofsweep::app {
 
-void ProgressPrinter::update(const dem::Progress& p) {
+void ProgressPrinter::update(const shear::Progress& p) {
   if (quiet_) return;
   const auto now = std::chrono::steady_clock::now();
   if (printed_ && now - last_ < std::chrono::seconds(2)) return;
@@ -23,7 +23,7 @@ void ProgressPrinter::finish() {
   if (!quiet_ && printed_ && isatty(2)) std::cerr << "\n";
 }
 
-void print_case_report(std::ostream& out, const std::string& case_id, const dem::CaseResult& r) {
+void print_case_report(std::ostream& out, const std::string& case_id, const shear::CaseResult& r) {
   char buf[400];
   std::snprintf(buf, sizeof buf,
                 "case %s: %llu particles, %llu steps (dt %.3g s = %.2f of the Rayleigh time), %.1f s wall\n"

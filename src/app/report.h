@@ -6,15 +6,15 @@
 #include <ostream>
 #include <string>
 
-#include "dem/shear_test.h"
-#include "io/archive.h"
+#include "shear/protocol.h"
+#include "store/archive.h"
 
 namespace cofsweep::app {
 
 class ProgressPrinter {
  public:
   ProgressPrinter(std::string label, bool quiet) : label_(std::move(label)), quiet_(quiet) {}
-  void update(const dem::Progress& p);
+  void update(const shear::Progress& p);
   void finish();
 
  private:
@@ -24,6 +24,6 @@ class ProgressPrinter {
   std::chrono::steady_clock::time_point last_{};
 };
 
-void print_case_report(std::ostream& out, const std::string& case_id, const dem::CaseResult& r);
+void print_case_report(std::ostream& out, const std::string& case_id, const shear::CaseResult& r);
 
 }  // namespace cofsweep::app

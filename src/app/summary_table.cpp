@@ -6,14 +6,14 @@
 #include <numeric>
 #include <sstream>
 
-#include "io/archive.h"
-#include "io/sweep_archive.h"
+#include "store/archive.h"
+#include "store/sweep_archive.h"
 
 namespace cofsweep::app {
 
 namespace {
 
-double ratio(const io::CaseRow& r) { return r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0; }
+double ratio(const store::CaseRow& r) { return r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0; }
 
 std::string fmt(const char* f, double v) {
   char buf[64];
@@ -24,13 +24,13 @@ std::string fmt(const char* f, double v) {
 }  // namespace
 
 void print_summary_csv(std::ostream& out, const std::string& path) {
-  const io::ArchiveReader reader(path);
+  const store::ArchiveReader reader(path);
   const auto& columns = reader.layout().parameter_columns;
   out << "case_id,status";
   for (const auto& c : columns) out << "," << c;
   out << ",n_particles,steps,tau_peak_pa,tau_steady_pa,sigma_steady_pa,tau_over_sigma,force_ratio_steady,wall_s,message\n";
   for (const auto& r : reader.rows()) {
-    out << r.case_id << "," << io::status_name(r.status);
+    out << r.case_id << "," << store::status_name(r.status);
     for (double v : r.parameters) out << "," << v;
     std::string message = r.message;
     for (auto& ch : message) if (ch == '"') ch = '\'';
@@ -41,7 +41,7 @@ void print_summary_csv(std::ostream& out, const std::string& path) {
 }
 
 void print_summary_table(std::ostream& out, const std::string& path) {
-  const io::ArchiveReader reader(path);
+  const store::ArchiveReader reader(path);
   const auto& columns = reader.layout().parameter_columns;
   const auto& rows = reader.rows();
   // The swept axes are the columns that vary; the seed is listed but not grouped on.
@@ -61,9 +61,9 @@ void print_summary_table(std::ostream& out, const std::string& path) {
   }
   std::size_t done = 0, failed = 0, running = 0;
   for (const auto& r : rows) {
-    done += r.status == io::CaseStatus::Done;
-    failed += r.status == io::CaseStatus::Failed;
-    running += r.status == io::CaseStatus::Running;
+    done += r.status == store::CaseStatus::Done;
+    failed += r.status == store::CaseStatus::Failed;
+    running += r.status == store::CaseStatus::Running;
   }
   out << path << ": " << rows.size() << " cases (" << done << " done, " << failed << " failed, " << running
       << " running, " << rows.size() - done - failed - running << " pending); " << reader.creator() << ", created "
@@ -74,7 +74,7 @@ void print_summary_table(std::ostream& out, const std::string& path) {
     out << "\n";
   }
   // Groups: same values of the swept axes.
-  std::map<std::vector<double>, std::vector<const io::CaseRow*>> groups;
+  std::map<std::vector<double>, std::vector<const store::CaseRow*>> groups;
   for (const auto& r : rows) {
     std::vector<double> key;
     for (std::size_t c : varying) key.push_back(r.parameters[c]);
@@ -92,15 +92,15 @@ void print_summary_table(std::ostream& out, const std::string& path) {
   out << line;
   for (const auto& [key, members] : groups) {
     std::vector<double> ratios;
-    for (const io::CaseRow* r : members) {
-      std::snprintf(line, sizeof line, "%-8s %-8s", r->case_id.c_str(), io::status_name(r->status));
+    for (const store::CaseRow* r : members) {
+      std::snprintf(line, sizeof line, "%-8s %-8s", r->case_id.c_str(), store::status_name(r->status));
       out << line;
       for (std::size_t c : varying) {
         std::snprintf(line, sizeof line, " %12.6g", r->parameters[c]);
         out << line;
       }
       const double seed = seed_column < columns.size() ? r->parameters[seed_column] : 0.0;
-      if (r->status == io::CaseStatus::Done) {
+      if (r->status == store::CaseStatus::Done) {
         std::snprintf(line, sizeof line, " %10.0f %9lld %10.1f %10.1f %8.1f %8.4f %8.1f\n", seed,
                       static_cast<long long>(r->n_particles), r->tau_peak_pa, r->tau_steady_pa, r->sigma_steady_pa,
                       ratio(*r), r->wall_s);
@@ -120,9 +120,9 @@ void print_summary_table(std::ostream& out, const std::string& path) {
     }
   }
   for (const auto& r : rows) {
-    if (r.status == io::CaseStatus::Failed) out << "failed " << r.case_id << ": " << r.message << "\n";
+    if (r.status == store::CaseStatus::Failed) out << "failed " << r.case_id << ": " << r.message << "\n";
   }
-  const std::size_t journaled = io::count_journal_records(path, rows);
+  const std::size_t journaled = store::count_journal_records(path, rows);
   if (journaled > 0) {
     out << "note: " << journaled << " more results are in " << path
         << ".journal (left by a run that was killed); cofsweep run --resume applies them\n";

@@ -19,6 +19,9 @@
 
 namespace cofsweep::dem {
 
+// Triangles as three corners each, unwelded: what STL files and the cell generator give.
+using TriangleSoup = std::vector<std::array<Vec3, 3>>;
+
 enum class SurfaceFeature : std::uint8_t { Face, Edge, Vertex };
 
 struct TrianglePoint {

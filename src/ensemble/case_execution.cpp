@@ -16,7 +16,7 @@ class CaseInterrupted : public std::runtime_error {
 
 extern "C" void on_interrupt(int) { interrupt_flag().store(true); }
 
-bool all_finite(const dem::PhaseSeries& s) {
+bool all_finite(const shear::PhaseSeries& s) {
   for (const auto* v : {&s.time_s, &s.displacement_m, &s.shear_force_n, &s.shear_stress_pa, &s.normal_force_n,
                         &s.normal_stress_pa, &s.lid_position_m, &s.kinetic_energy_j}) {
     for (double x : *v)
@@ -54,8 +54,8 @@ void install_interrupt_handlers() {
 }
 
 // For the master benchmark: a result of realistic size made up at once (no DEM).
-dem::CaseResult synthetic_result(const dem::CaseParameters& p) {
-  dem::CaseResult r;
+shear::CaseResult synthetic_result(const shear::CaseParameters& p) {
+  shear::CaseResult r;
   const std::size_t samples = static_cast<std::size_t>(p.shear_displacement_m / p.sample_interval_m) + 1;
   for (auto [series, n] : {std::pair{&r.settle, samples}, std::pair{&r.consolidation, samples}, std::pair{&r.shear, samples}}) {
     for (std::size_t k = 0; k < n; ++k) {
@@ -79,7 +79,7 @@ dem::CaseResult synthetic_result(const dem::CaseParameters& p) {
   return r;
 }
 
-CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const dem::CaseParameters& params) {
+CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& params) {
   CaseOutcome out;
   out.index = index;
   if (std::getenv("COFSWEEP_SYNTHETIC_RESULTS")) {
@@ -87,17 +87,17 @@ CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const 
     out.ok = true;
     return out;
   }
-  dem::CaseParameters p = params;
+  shear::CaseParameters p = params;
   const std::string fault = injected_fault(case_id);
   if (fault == "hang") p.wall_time_limit_s = 1e-3;  // overruns at once, through the real limit check
   try {
     if (fault == "throw") throw std::runtime_error("injected fault: an exception inside the case");
-    out.result = dem::run_shear_test(p, [](const dem::Progress&) {
+    out.result = shear::run_shear_test(p, [](const shear::Progress&) {
       if (interrupt_flag().load()) throw CaseInterrupted();
     });
     if (fault == "nan") out.result.shear.shear_stress_pa.back() = std::nan("");
     if (!all_finite(out.result.settle) || !all_finite(out.result.consolidation) || !all_finite(out.result.shear)) {
-      throw dem::CaseFailure("non-finite values in the result series: the case diverged; lower numerics.time_step_s");
+      throw shear::CaseFailure("non-finite values in the result series: the case diverged; lower numerics.time_step_s");
     }
     out.ok = true;
   } catch (const CaseInterrupted&) {

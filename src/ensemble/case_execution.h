@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <string>
 
-#include "dem/shear_test.h"
+#include "shear/protocol.h"
 
 namespace cofsweep::ensemble {
 
@@ -16,7 +16,7 @@ struct CaseOutcome {
   bool ok = false;
   bool interrupted = false;  // stopped by SIGTERM/SIGINT: the case goes back to pending
   std::string message;
-  dem::CaseResult result;
+  shear::CaseResult result;
 
   template <class Archive>
   void serialize(Archive& ar, unsigned /*version*/) {
@@ -33,6 +33,6 @@ void install_interrupt_handlers();
 // that case fail in the given way (a case that throws, one whose series turn NaN, one
 // that overruns its wall-time limit); for the master benchmark,
 // COFSWEEP_SYNTHETIC_RESULTS=1 returns made-up results of the case's size at once.
-CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const dem::CaseParameters& p);
+CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& p);
 
 }  // namespace cofsweep::ensemble

@@ -16,9 +16,9 @@
 #include <thread>
 
 #include "ensemble/case_execution.h"
-#include "io/input_error.h"
-#include "io/serialization.h"
-#include "io/sweep_archive.h"
+#include "common/input_error.h"
+#include "store/serialization.h"
+#include "store/sweep_archive.h"
 
 namespace cofsweep::ensemble {
 
@@ -42,7 +42,7 @@ struct Assignment {
   bool stop = true;
   std::uint64_t index = 0;
   std::string case_id;
-  dem::CaseParameters parameters;
+  shear::CaseParameters parameters;
   template <class Archive>
   void serialize(Archive& ar, unsigned /*version*/) {
     ar & stop;
@@ -67,33 +67,33 @@ std::string clock_text(double seconds) {
 // The master's bookkeeping: what is to do, what runs where, and the archive.
 class Master {
  public:
-  Master(const io::SweepSpec& spec, const RunOptions& options, int workers)
+  Master(const config::SweepSpec& spec, const RunOptions& options, int workers)
       : spec_(spec), options_(options), workers_(workers) {
-    for (auto& c : io::expand_cases(spec)) {
+    for (auto& c : config::expand_cases(spec)) {
       if (static_cast<int>(c.index % options.shard_count) == options.shard_index) cases_.push_back(std::move(c));
     }
-    const io::ArchiveLayout layout = io::standard_layout(io::swept_columns(spec));
+    const store::ArchiveLayout layout = store::standard_layout(config::swept_columns(spec));
     if (options.resume) {
-      archive_.emplace(io::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s));
+      archive_.emplace(store::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s));
       if (archive_->rows().size() != cases_.size()) {
-        throw io::InputError(options.output, 0, "the archive holds " + std::to_string(archive_->rows().size()) +
+        throw InputError(options.output, 0, "the archive holds " + std::to_string(archive_->rows().size()) +
                                                     " cases, this sweep (and shard) has " + std::to_string(cases_.size()));
       }
     } else {
-      std::vector<io::CaseRow> rows;
+      std::vector<store::CaseRow> rows;
       for (const auto& c : cases_) {
-        io::CaseRow row;
+        store::CaseRow row;
         row.case_id = c.case_id;
-        row.parameters = io::parameter_values(layout, c.parameters);
+        row.parameters = store::parameter_values(layout, c.parameters);
         rows.push_back(std::move(row));
       }
-      archive_.emplace(io::SweepArchive::create(options.output, spec.config_text, layout, rows, options.force,
+      archive_.emplace(store::SweepArchive::create(options.output, spec.config_text, layout, rows, options.force,
                                                 spec.commit_interval_s));
     }
     // The longest cases first, so that the last ones to finish are short.
     std::vector<std::size_t> order;
     for (std::size_t k = 0; k < cases_.size(); ++k) {
-      if (archive_->rows()[k].status != io::CaseStatus::Done) order.push_back(k);
+      if (archive_->rows()[k].status != store::CaseStatus::Done) order.push_back(k);
       else ++done_;
     }
     std::stable_sort(order.begin(), order.end(),
@@ -119,15 +119,15 @@ class Master {
     archive_->mark_running(k);
     return k;
   }
-  const io::SweepCase& case_at(std::size_t k) const { return cases_[k]; }
+  const config::SweepCase& case_at(std::size_t k) const { return cases_[k]; }
 
   void finish(std::size_t k, const CaseOutcome& outcome) {
     --running_;
-    io::CaseRow row = archive_->rows()[k];
+    store::CaseRow row = archive_->rows()[k];
     if (outcome.ok) {
       row.message.clear();
       const auto& r = outcome.result;
-      io::set_result_scalars(row, r);
+      store::set_result_scalars(row, r);
       archive_->record_done(k, row, cases_[k].parameters, r);
       ++done_;
       case_seconds_ += r.wall_s;
@@ -174,8 +174,8 @@ class Master {
     archive_->commit();
     RunSummary s;
     for (const auto& row : archive_->rows()) {
-      if (row.status == io::CaseStatus::Done) ++s.done;
-      else if (row.status == io::CaseStatus::Failed) ++s.failed;
+      if (row.status == store::CaseStatus::Done) ++s.done;
+      else if (row.status == store::CaseStatus::Failed) ++s.failed;
       else ++s.pending;
     }
     s.interrupted = interrupt_flag().load();
@@ -198,11 +198,11 @@ class Master {
   }
 
  private:
-  const io::SweepSpec& spec_;
+  const config::SweepSpec& spec_;
   RunOptions options_;
   int workers_;
-  std::vector<io::SweepCase> cases_;
-  std::optional<io::SweepArchive> archive_;
+  std::vector<config::SweepCase> cases_;
+  std::optional<store::SweepArchive> archive_;
   std::deque<std::size_t> todo_;
   std::vector<int> attempts_;
   std::size_t done_ = 0, failed_ = 0, running_ = 0, skipped_ = 0;
@@ -310,7 +310,7 @@ void run_worker(const boost::mpi::communicator& world) {
 
 }  // namespace
 
-RunSummary run_sweep(const boost::mpi::communicator& world, const io::SweepSpec& spec, const RunOptions& options) {
+RunSummary run_sweep(const boost::mpi::communicator& world, const config::SweepSpec& spec, const RunOptions& options) {
   install_interrupt_handlers();
   // The master opens the archive first; if that fails (it exists, the config differs)
   // the workers are told to go home instead of waiting for work forever.

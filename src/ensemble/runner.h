@@ -11,7 +11,7 @@
 
 #include <string>
 
-#include "io/sweep_config.h"
+#include "config/sweep_config.h"
 
 namespace cofsweep::ensemble {
 
@@ -32,6 +32,6 @@ struct RunSummary {
 };
 
 // Collective: every rank calls it. Returns on every rank; the summary is filled on rank 0.
-RunSummary run_sweep(const boost::mpi::communicator& world, const io::SweepSpec& spec, const RunOptions& options);
+RunSummary run_sweep(const boost::mpi::communicator& world, const config::SweepSpec& spec, const RunOptions& options);
 
 }  // namespace cofsweep::ensemble

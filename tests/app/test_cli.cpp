@@ -9,7 +9,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/archive.h"
+#include "store/archive.h"
 #include "test_files.h"
 
 namespace {
@@ -70,9 +70,9 @@ TEST_F(Cli, SmallCaseRunsWritesAnArchiveAndRefusesToOverwriteIt) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("ns per particle-step"), std::string::npos) << r.out;
   ASSERT_TRUE(fs::exists(dir_ / "out.h5"));
-  const cofsweep::io::ArchiveReader archive((dir_ / "out.h5").string());
+  const cofsweep::store::ArchiveReader archive((dir_ / "out.h5").string());
   ASSERT_EQ(archive.rows().size(), 1u);
-  EXPECT_EQ(archive.rows()[0].status, cofsweep::io::CaseStatus::Done);
+  EXPECT_EQ(archive.rows()[0].status, cofsweep::store::CaseStatus::Done);
   EXPECT_EQ(archive.rows()[0].parameters[0], 0.3);
   EXPECT_NE(archive.config_text().find("--set mu=0.3"), std::string::npos);
   EXPECT_NE(archive.config_text().find("sliding_friction = 0.3"), std::string::npos);
@@ -118,8 +118,8 @@ TEST_F(Cli, CaseRunsOnStlMeshesAndBrokenStlIsRefused) {
                               " --set cell.lid_stl=meshes/lid.stl";
   r = run("case '" + kSmallCase + "'" + stl_set + " -q -o stl.h5");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const cofsweep::io::ArchiveReader archive((dir_ / "stl.h5").string());
-  EXPECT_EQ(archive.rows()[0].status, cofsweep::io::CaseStatus::Done);
+  const cofsweep::store::ArchiveReader archive((dir_ / "stl.h5").string());
+  EXPECT_EQ(archive.rows()[0].status, cofsweep::store::CaseStatus::Done);
   EXPECT_NEAR(archive.rows()[0].sigma_steady_pa, 2000.0, 100.0);
 
   write("meshes/lid.stl", "solid lid\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n"

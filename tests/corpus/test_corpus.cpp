@@ -11,8 +11,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/archive.h"
-#include "io/stl.h"
+#include "store/archive.h"
+#include "config/stl.h"
 #include "test_files.h"
 
 namespace {
@@ -82,31 +82,31 @@ class Corpus : public ::testing::Test {
       fs::resize_file(g / "huge.csv", (1ull << 30) + (100ull << 20));
     }
     ASSERT_EQ(run("export-mesh '" + kSmallCase + "' -o good"), 0) << slurp(dir_ / "stderr");
-    cofsweep::dem::TriangleSoup cup = cofsweep::io::read_stl((dir_ / "good/bottom.stl").string());
+    cofsweep::dem::TriangleSoup cup = cofsweep::config::read_stl((dir_ / "good/bottom.stl").string());
     cofsweep::dem::TriangleSoup open_cup;
     for (const auto& t : cup) {
       if (!(t[0].z == 0 && t[1].z == 0 && t[2].z == 0)) open_cup.push_back(t);  // drop the floor
     }
-    cofsweep::io::write_stl_ascii((g / "cup-without-floor.stl").string(), "cup", open_cup);
-    cofsweep::dem::TriangleSoup lid = cofsweep::io::read_stl((dir_ / "good/lid.stl").string());
+    cofsweep::config::write_stl_ascii((g / "cup-without-floor.stl").string(), "cup", open_cup);
+    cofsweep::dem::TriangleSoup lid = cofsweep::config::read_stl((dir_ / "good/lid.stl").string());
     for (auto& t : lid)
       for (auto& v : t) v.x *= 1.3, v.y *= 1.3;
-    cofsweep::io::write_stl_ascii((g / "lid-larger-than-ring.stl").string(), "lid", lid);
+    cofsweep::config::write_stl_ascii((g / "lid-larger-than-ring.stl").string(), "lid", lid);
 
     hid_t f = H5Fcreate((g / "archive-foreign.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
     H5Fclose(f);
-    cofsweep::io::CaseRow row;
+    cofsweep::store::CaseRow row;
     row.case_id = "000000";
     for (const char* name : {"archive-wrong-version.h5", "archive-truncated.h5"}) {
-      auto w = cofsweep::io::ArchiveWriter::create((g / name).string(), "", cofsweep::io::standard_layout(), {row}, true);
-      cofsweep::dem::CaseResult r;
+      auto w = cofsweep::store::ArchiveWriter::create((g / name).string(), "", cofsweep::store::standard_layout(), {row}, true);
+      cofsweep::shear::CaseResult r;
       r.shear.time_s.assign(5000, 1.0);
       for (auto* v : {&r.shear.displacement_m, &r.shear.shear_force_n, &r.shear.shear_stress_pa,
                       &r.shear.contact_area_m2, &r.shear.normal_force_n, &r.shear.normal_stress_pa,
                       &r.shear.lid_position_m, &r.shear.kinetic_energy_j, &r.shear.particle_count}) {
         v->assign(5000, 2.0);
       }
-      w.write_case(0, row, cofsweep::dem::CaseParameters{}, r);
+      w.write_case(0, row, cofsweep::shear::CaseParameters{}, r);
     }
     f = H5Fopen((g / "archive-wrong-version.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);

@@ -4,7 +4,6 @@
 
 #include <numbers>
 
-#include "dem/shear_cell.h"
 #include "dem/test_support.h"
 
 namespace cofsweep::dem {
@@ -32,17 +31,6 @@ TEST(ClosestPoint, ClassifiesFaceEdgeAndVertexRegions) {
   EXPECT_EQ(vertex.local_index, 0);
 }
 
-TEST(MeshTopology, WeldsSharedVerticesAndFindsPlanes) {
-  ShearCellGeometry g;
-  TriangleMesh bottom("bottom", bottom_ring_triangles(g), 1e-9);
-  // Wall (2 n), flange (2 n), floor (n) triangles; floor fan centre + 3 rings of n vertices.
-  EXPECT_EQ(bottom.triangle_count(), 5u * g.segments);
-  EXPECT_EQ(bottom.vertex_count(), 3u * g.segments + 1);
-  // Only the outer rim of the flange is open.
-  EXPECT_EQ(bottom.boundary_edge_count(), static_cast<std::size_t>(g.segments));
-  // One plane per wall facet, plus the floor and the flange.
-  EXPECT_EQ(bottom.plane_count(), static_cast<std::size_t>(g.segments) + 2);
-}
 
 TEST(MeshTopology, RejectsDegenerateTriangles) {
   EXPECT_THROW(TriangleMesh("bad", {{Vec3{0, 0, 0}, Vec3{1, 0, 0}, Vec3{2, 0, 0}}}, 1e-9), std::invalid_argument);

@@ -17,14 +17,14 @@
 #include <thread>
 #include <vector>
 
-#include "io/archive.h"
+#include "store/archive.h"
 #include "test_files.h"
 
 namespace cofsweep::test {
 
 namespace fs = std::filesystem;
-using io::ArchiveReader;
-using io::CaseStatus;
+using store::ArchiveReader;
+using store::CaseStatus;
 
 inline const std::string kTinySweep = std::string(COFSWEEP_TEST_DATA_DIR) + "/tiny-sweep.toml";
 

@@ -16,8 +16,8 @@ namespace {
 using cofsweep::test::expect_same_results;
 using cofsweep::test::kTinySweep;
 using cofsweep::test::MpiSweep;
-using cofsweep::io::ArchiveReader;
-using cofsweep::io::CaseStatus;
+using cofsweep::store::ArchiveReader;
+using cofsweep::store::CaseStatus;
 namespace fs = std::filesystem;
 
 const std::string kFrequentCommits = " --set sweep.commit_interval_s=0.05";

@@ -12,8 +12,8 @@ namespace {
 using cofsweep::test::MpiSweep;
 using cofsweep::test::expect_same_results;
 using cofsweep::test::kTinySweep;
-using cofsweep::io::ArchiveReader;
-using cofsweep::io::CaseStatus;
+using cofsweep::store::ArchiveReader;
+using cofsweep::store::CaseStatus;
 namespace fs = std::filesystem;
 
 TEST_F(MpiSweep, ResultsAreBitIdenticalForOneTwoAndThreeWorkers) {
@@ -92,7 +92,7 @@ TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
   for (const auto& row : r.rows()) {
     if (row.status == CaseStatus::Done) ++done;
     else if (row.status == CaseStatus::Pending) ++left;
-    else ADD_FAILURE() << row.case_id << " is " << cofsweep::io::status_name(row.status);
+    else ADD_FAILURE() << row.case_id << " is " << cofsweep::store::status_name(row.status);
   }
   EXPECT_EQ(done + left, 6u);
   if (left > 0) {

@@ -27,11 +27,12 @@
 #include <numbers>
 #include <numeric>
 
-#include "dem/shear_cell.h"
-#include "io/archive.h"
-#include "io/config.h"
-#include "io/measured_csv.h"
-#include "io/schema.h"
+#include "shear/cell_geometry.h"
+#include "config/sweep_config.h"
+#include "store/archive.h"
+#include "config/case_config.h"
+#include "observe/measured_csv.h"
+#include "config/schema.h"
 
 namespace cofsweep {
 namespace {
@@ -57,7 +58,7 @@ Metrics metrics_of(const std::vector<double>& displacement, const std::vector<do
     bt[bin] += tau[k];
     bs[bin] += sigma[k];
     if (displacement[k] < half) continue;
-    f_shear += tau[k] * dem::sheared_area_m2(kRadius, displacement[k]);
+    f_shear += tau[k] * shear::sheared_area_m2(kRadius, displacement[k]);
     f_normal += sigma[k] * std::numbers::pi * kRadius * kRadius;
     t += tau[k];
     s += sigma[k];
@@ -77,7 +78,7 @@ Metrics metrics_of(const std::vector<double>& displacement, const std::vector<do
 }
 
 Metrics liggghts(const std::string& file) {
-  const auto data = io::read_measured_csv(std::string(COFSWEEP_TEST_DATA_DIR) + "/liggghts/" + file);
+  const auto data = observe::read_measured_csv(std::string(COFSWEEP_TEST_DATA_DIR) + "/liggghts/" + file);
   std::vector<double> d, tau, sigma;
   for (const auto& s : data.tests.at(0).samples) {
     d.push_back(s.displacement_m);
@@ -94,14 +95,14 @@ struct OurRuns {
 // Runs the reference config for the given seeds (two at a time: the machine has two
 // cores) and writes them to an archive.
 OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
-  std::vector<std::future<std::pair<dem::CaseParameters, dem::CaseResult>>> futures;
-  std::vector<std::pair<dem::CaseParameters, dem::CaseResult>> results;
+  std::vector<std::future<std::pair<shear::CaseParameters, shear::CaseResult>>> futures;
+  std::vector<std::pair<shear::CaseParameters, shear::CaseResult>> results;
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     futures.push_back(std::async(std::launch::async, [=] {
-      const auto config = io::load_case_config(std::string(COFSWEEP_CONFIG_DIR) + "/liggghts-reference.toml",
+      const auto config = config::load_case_config(std::string(COFSWEEP_CONFIG_DIR) + "/liggghts-reference.toml",
                                                {"mu=" + std::to_string(mu), "v_ring_m_s=" + std::to_string(v_ring),
                                                 "seed=" + std::to_string(seeds[k])});
-      return std::pair{config.parameters, dem::run_shear_test(config.parameters)};
+      return std::pair{config.parameters, shear::run_shear_test(config.parameters)};
     }));
     if (futures.size() == 2 || k + 1 == seeds.size()) {
       for (auto& f : futures) results.push_back(f.get());
@@ -110,18 +111,18 @@ OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
   }
   char name[96];
   std::snprintf(name, sizeof name, "validation-v%.1f-mu%.1f.h5", v_ring, mu);
-  const io::ArchiveLayout layout = io::standard_layout();
-  std::vector<io::CaseRow> rows(results.size());
+  const store::ArchiveLayout layout = store::standard_layout();
+  std::vector<store::CaseRow> rows(results.size());
   for (std::size_t k = 0; k < rows.size(); ++k) {
-    rows[k].case_id = io::case_id(k);
-    rows[k].parameters = io::parameter_values(layout, results[k].first);
+    rows[k].case_id = config::case_id(k);
+    rows[k].parameters = store::parameter_values(layout, results[k].first);
   }
-  auto writer = io::ArchiveWriter::create(name, io::to_toml(results[0].first), layout, rows, true);
+  auto writer = store::ArchiveWriter::create(name, config::to_toml(results[0].first), layout, rows, true);
   OurRuns out;
   for (std::size_t k = 0; k < results.size(); ++k) {
     const auto& r = results[k].second;
-    io::CaseRow row = rows[k];
-    io::set_result_scalars(row, r);
+    store::CaseRow row = rows[k];
+    store::set_result_scalars(row, r);
     writer.write_case(k, row, results[k].first, r);
     out.runs.push_back(metrics_of(r.shear.displacement_m, r.shear.shear_stress_pa, r.shear.normal_stress_pa));
     std::printf("ours  mu %.1f v %.1f seed %d: force ratio %.4f  tau/sigma %.4f  (%llu particles, %.1f s)\n", mu, v_ring,

@@ -1,0 +1,418 @@
+#include "config/schema.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+namespace cofsweep::config {
+
+using shear::CaseParameters;
+
+namespace {
+
+constexpr Range positive{0, 1e308, true, false};
+constexpr Range non_negative{0, 1e308, false, false};
+
+std::string format_real(double v) {
+  std::ostringstream s;
+  s.precision(15);
+  s << v;
+  std::string t = s.str();
+  // Keep it a TOML float: 3 -> 3.0 (but 1e-05 stays as it is).
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";
+  return t;
+}
+
+// Builders. `Ref` returns a reference to the field inside a CaseParameters.
+template <class Ref>
+ParamSpec real(std::string key, std::string alias, std::string unit, Range range, std::string help, Ref ref) {
+  ParamSpec s;
+  s.key = std::move(key);
+  s.alias = std::move(alias);
+  s.unit = std::move(unit);
+  s.type = ParamType::Real;
+  s.range = range;
+  s.help = std::move(help);
+  s.get = [ref](const CaseParameters& p) -> ParamValue { return ref(const_cast<CaseParameters&>(p)); };
+  s.set = [ref](CaseParameters& p, const ParamValue& v) { ref(p) = std::get<double>(v); };
+  return s;
+}
+
+template <class Ref>
+ParamSpec integer(std::string key, std::string alias, std::string unit, Range range, std::string help, Ref ref) {
+  ParamSpec s;
+  s.key = std::move(key);
+  s.alias = std::move(alias);
+  s.unit = std::move(unit);
+  s.type = ParamType::Integer;
+  s.range = range;
+  s.help = std::move(help);
+  s.get = [ref](const CaseParameters& p) -> ParamValue {
+    return static_cast<std::int64_t>(ref(const_cast<CaseParameters&>(p)));
+  };
+  s.set = [ref](CaseParameters& p, const ParamValue& v) {
+    ref(p) = static_cast<std::remove_reference_t<decltype(ref(p))>>(std::get<std::int64_t>(v));
+  };
+  return s;
+}
+
+template <class Ref>
+ParamSpec path(std::string key, std::string help, Ref ref) {
+  ParamSpec s;
+  s.is_path = true;
+  s.key = std::move(key);
+  s.unit = "";
+  s.type = ParamType::Text;
+  s.help = std::move(help);
+  s.get = [ref](const CaseParameters& p) -> ParamValue { return ref(const_cast<CaseParameters&>(p)); };
+  s.set = [ref](CaseParameters& p, const ParamValue& v) { ref(p) = std::get<std::string>(v); };
+  return s;
+}
+
+// A wall value that is the particle value until it is set.
+template <class Ref, class Fallback>
+ParamSpec inheriting(std::string key, std::string alias, std::string unit, Range range, std::string inherits,
+                     std::string help, Ref ref, Fallback fallback) {
+  ParamSpec s;
+  s.key = std::move(key);
+  s.alias = std::move(alias);
+  s.unit = std::move(unit);
+  s.type = ParamType::Real;
+  s.range = range;
+  s.inherits = std::move(inherits);
+  s.help = std::move(help) + " (default: the value of " + s.inherits + ")";
+  s.get = [ref, fallback](const CaseParameters& p) -> ParamValue {
+    auto& c = const_cast<CaseParameters&>(p);
+    return ref(c).value_or(fallback(c));
+  };
+  s.set = [ref](CaseParameters& p, const ParamValue& v) { ref(p) = std::get<double>(v); };
+  s.is_set = [ref](const CaseParameters& p) { return ref(const_cast<CaseParameters&>(p)).has_value(); };
+  return s;
+}
+
+std::vector<ParamSpec> build_schema() {
+  using P = CaseParameters;
+  std::vector<ParamSpec> s;
+  // [particles]
+  s.push_back(real("particles.diameter_m", "d_p", "m", {0, 0.1, true, false}, "mean particle diameter",
+                   [](P& p) -> double& { return p.particle_diameter_m; }));
+  s.push_back(real("particles.diameter_spread", "", "1", {0, 0.5, false, true},
+                   "relative half-width of a uniform diameter distribution (0: monodisperse)",
+                   [](P& p) -> double& { return p.diameter_spread; }));
+  s.push_back(real("particles.density_kg_m3", "rho", "kg/m^3", {0, 1e5, true, false}, "particle density",
+                   [](P& p) -> double& { return p.particle_density_kg_m3; }));
+  s.push_back(real("particles.youngs_modulus_pa", "youngs_modulus_pa", "Pa", {0, 1e13, true, false},
+                   "Young's modulus of the particles (reduced values make the case cheaper; keep overlaps < 1 % of d_p)",
+                   [](P& p) -> double& { return p.particle_material.youngs_modulus_pa; }));
+  s.push_back(real("particles.poisson_ratio", "nu", "1", {-1, 0.5, true, true}, "Poisson's ratio of the particles",
+                   [](P& p) -> double& { return p.particle_material.poisson_ratio; }));
+  // [contact] particle-particle
+  s.push_back(real("contact.restitution", "e", "1", {0, 1, true, false},
+                   "coefficient of restitution of particle-particle contacts",
+                   [](P& p) -> double& { return p.particle_particle.restitution; }));
+  s.push_back(real("contact.sliding_friction", "mu", "1", {0, 10, false, false},
+                   "sliding friction coefficient mu of particle-particle contacts (the quantity calibrated)",
+                   [](P& p) -> double& { return p.particle_particle.sliding_friction; }));
+  s.push_back(real("contact.rolling_friction", "mu_r", "1", {0, 10, false, false},
+                   "rolling friction coefficient mu_r of particle-particle contacts",
+                   [](P& p) -> double& { return p.particle_particle.rolling_friction; }));
+  s.push_back(real("contact.cohesion_energy_density_j_m3", "k_c", "J/m^3", non_negative,
+                   "SJKR cohesion energy density of particle-particle contacts (0: no cohesion)",
+                   [](P& p) -> double& { return p.particle_particle.cohesion_energy_density_j_m3; }));
+  {
+    ParamSpec c;
+    c.key = "contact.rolling_model";
+    c.alias = "rolling_model";
+    c.unit = "";
+    c.type = ParamType::Choice;
+    c.choices = {"none", "epsd2", "cdt"};
+    c.help = "rolling resistance model: none, epsd2 (elastic-plastic spring) or cdt (constant directional torque)";
+    c.get = [](const P& p) -> ParamValue {
+      switch (p.rolling_model) {
+        case dem::RollingModel::None: return std::string("none");
+        case dem::RollingModel::Cdt: return std::string("cdt");
+        case dem::RollingModel::Epsd2: break;
+      }
+      return std::string("epsd2");
+    };
+    c.set = [](P& p, const ParamValue& v) {
+      const auto& t = std::get<std::string>(v);
+      p.rolling_model = t == "none" ? dem::RollingModel::None : t == "cdt" ? dem::RollingModel::Cdt : dem::RollingModel::Epsd2;
+    };
+    s.push_back(c);
+  }
+  // [wall] particle-wall
+  s.push_back(inheriting("wall.youngs_modulus_pa", "", "Pa", {0, 1e13, true, false}, "particles.youngs_modulus_pa",
+                         "Young's modulus of the walls", [](P& p) -> auto& { return p.wall.youngs_modulus_pa; },
+                         [](P& p) { return p.particle_material.youngs_modulus_pa; }));
+  s.push_back(inheriting("wall.poisson_ratio", "", "1", {-1, 0.5, true, true}, "particles.poisson_ratio",
+                         "Poisson's ratio of the walls", [](P& p) -> auto& { return p.wall.poisson_ratio; },
+                         [](P& p) { return p.particle_material.poisson_ratio; }));
+  s.push_back(inheriting("wall.restitution", "", "1", {0, 1, true, false}, "contact.restitution",
+                         "restitution of particle-wall contacts", [](P& p) -> auto& { return p.wall.restitution; },
+                         [](P& p) { return p.particle_particle.restitution; }));
+  s.push_back(inheriting("wall.sliding_friction", "mu_wall", "1", {0, 10, false, false}, "contact.sliding_friction",
+                         "sliding friction of particle-wall contacts",
+                         [](P& p) -> auto& { return p.wall.sliding_friction; },
+                         [](P& p) { return p.particle_particle.sliding_friction; }));
+  s.push_back(inheriting("wall.rolling_friction", "mu_r_wall", "1", {0, 10, false, false}, "contact.rolling_friction",
+                         "rolling friction of particle-wall contacts",
+                         [](P& p) -> auto& { return p.wall.rolling_friction; },
+                         [](P& p) { return p.particle_particle.rolling_friction; }));
+  s.push_back(inheriting("wall.cohesion_energy_density_j_m3", "k_c_wall", "J/m^3", non_negative,
+                         "contact.cohesion_energy_density_j_m3", "SJKR cohesion of particle-wall contacts",
+                         [](P& p) -> auto& { return p.wall.cohesion_energy_density_j_m3; },
+                         [](P& p) { return p.particle_particle.cohesion_energy_density_j_m3; }));
+  // [cell]
+  s.push_back(real("cell.diameter_m", "cell_diameter_m", "m", {0, 10, true, false},
+                   "inner diameter of the rings (also the radius of the area correction for user meshes)",
+                   [](P& p) -> double& { return p.cell.cell_diameter_m; }));
+  s.push_back(real("cell.ring_height_m", "ring_height_m", "m", positive,
+                   "height of the bottom ring = height of the shear plane above the floor",
+                   [](P& p) -> double& { return p.cell.ring_height_m; }));
+  s.push_back(real("cell.top_ring_top_m", "", "m", positive, "height of the upper rim of the top ring above the floor",
+                   [](P& p) -> double& { return p.cell.top_ring_top_m; }));
+  s.push_back(real("cell.flange_width_m", "", "m", non_negative,
+                   "radial width of the flanges at the shear plane (keep grains in when the rings are offset)",
+                   [](P& p) -> double& { return p.cell.flange_width_m; }));
+  s.push_back(real("cell.lid_clearance_m", "", "m", non_negative, "cell radius minus lid radius",
+                   [](P& p) -> double& { return p.cell.lid_clearance_m; }));
+  s.push_back(real("cell.lid_start_height_m", "", "m", positive, "height of the lid while the bed settles",
+                   [](P& p) -> double& { return p.cell.lid_start_height_m; }));
+  s.push_back(integer("cell.segments", "", "1", {8, 4096}, "facets around the circumference of the generated meshes",
+                      [](P& p) -> int& { return p.cell.segments; }));
+  s.push_back(path("cell.bottom_stl", "STL file of the bottom ring (cup); with top_stl and lid_stl replaces the generated cell",
+                   [](P& p) -> std::string& { return p.bottom_stl; }));
+  s.push_back(path("cell.top_stl", "STL file of the top ring", [](P& p) -> std::string& { return p.top_stl; }));
+  s.push_back(path("cell.lid_stl", "STL file of the lid (moved along z by the servo)",
+                   [](P& p) -> std::string& { return p.lid_stl; }));
+  // [fill]
+  s.push_back(integer("fill.particle_count", "n_particles", "1", {0, 1e8},
+                      "number of particles (0: as many as give fill.bed_height_m at packing fraction 0.6)",
+                      [](P& p) -> std::uint64_t& { return p.particle_count; }));
+  s.push_back(real("fill.bed_height_m", "bed_height_m", "m", non_negative,
+                   "settled bed height that sets the particle count when fill.particle_count is 0",
+                   [](P& p) -> double& { return p.bed_height_m; }));
+  s.push_back(real("fill.region_radius_m", "", "m", non_negative,
+                   "radius of the cylinder the particles are poured into (0: cell radius - 0.6 d_p)",
+                   [](P& p) -> double& { return p.fill_region_radius_m; }));
+  s.push_back(real("fill.region_bottom_m", "", "m", non_negative, "bottom of the fill cylinder (0: 0.6 d_p)",
+                   [](P& p) -> double& { return p.fill_region_bottom_m; }));
+  s.push_back(real("fill.region_top_m", "", "m", non_negative, "top of the fill cylinder (0: lid start height - d_p)",
+                   [](P& p) -> double& { return p.fill_region_top_m; }));
+  s.push_back(integer("fill.seed", "seed", "1", {0, 9.0e18}, "seed of the random packing (replicas differ only here)",
+                      [](P& p) -> std::uint64_t& { return p.seed; }));
+  // [settle]
+  s.push_back(real("settle.energy_ratio", "", "1", positive,
+                   "settled when kinetic energy / (N m g d_p) falls below this",
+                   [](P& p) -> double& { return p.settle_energy_ratio; }));
+  s.push_back(real("settle.min_time_s", "", "s", non_negative, "settle at least this long",
+                   [](P& p) -> double& { return p.settle_min_time_s; }));
+  s.push_back(real("settle.max_time_s", "", "s", positive, "settle at most this long",
+                   [](P& p) -> double& { return p.settle_max_time_s; }));
+  // [servo] (consolidation and the lid during shear)
+  s.push_back(real("servo.sigma_pre_pa", "sigma_pre_pa", "Pa", {0, 1e9, true, false},
+                   "normal stress the servo lid holds (consolidation and shear)",
+                   [](P& p) -> double& { return p.sigma_pre_pa; }));
+  s.push_back(real("servo.max_speed_m_s", "", "m/s", positive,
+                   "output limit of the lid controller (must move less than skin/2 per step)",
+                   [](P& p) -> double& { return p.servo_max_speed_m_s; }));
+  s.push_back(real("servo.kp", "kp", "1", non_negative, "proportional gain (dimensionless: scaled by max speed / target force)",
+                   [](P& p) -> double& { return p.servo_kp; }));
+  s.push_back(real("servo.ki_per_s", "ki", "1/s", non_negative,
+                   "integral gain (0: pure P-controller as in the LIGGGHTS reference)",
+                   [](P& p) -> double& { return p.servo_ki_per_s; }));
+  s.push_back(real("servo.kd_s", "kd", "s", non_negative, "derivative gain (on the measurement)",
+                   [](P& p) -> double& { return p.servo_kd_s; }));
+  // [consolidate]
+  s.push_back(real("consolidate.min_time_s", "", "s", non_negative, "consolidate at least this long",
+                   [](P& p) -> double& { return p.consolidate_min_time_s; }));
+  s.push_back(real("consolidate.max_time_s", "", "s", positive, "consolidate at most this long",
+                   [](P& p) -> double& { return p.consolidate_max_time_s; }));
+  s.push_back(real("consolidate.tolerance", "", "1", positive,
+                   "consolidated when |sigma - sigma_pre| / sigma_pre over the last 1 ms is below this",
+                   [](P& p) -> double& { return p.consolidate_tolerance; }));
+  // [shear]
+  s.push_back(real("shear.v_ring_m_s", "v_ring_m_s", "m/s", {0, 100, true, false}, "speed of the bottom ring",
+                   [](P& p) -> double& { return p.v_ring_m_s; }));
+  s.push_back(real("shear.displacement_m", "shear_displacement_m", "m", positive, "total ring displacement",
+                   [](P& p) -> double& { return p.shear_displacement_m; }));
+  s.push_back(real("shear.ramp_time_s", "ramp_time_s", "s", non_negative,
+                   "ramp the ring speed up linearly over this time (0: start at full speed, as LIGGGHTS)",
+                   [](P& p) -> double& { return p.shear_ramp_time_s; }));
+  s.push_back(real("shear.sample_interval_m", "", "m", positive, "ring displacement between two samples",
+                   [](P& p) -> double& { return p.sample_interval_m; }));
+  // [numerics]
+  s.push_back(real("numerics.time_step_s", "dt", "s", non_negative,
+                   "time step (0: numerics.rayleigh_fraction of the Rayleigh time of the smallest particle)",
+                   [](P& p) -> double& { return p.time_step_s; }));
+  s.push_back(real("numerics.rayleigh_fraction", "", "1", {0, 1, true, false},
+                   "the automatic time step as a fraction of the Rayleigh time (0.1 to 0.2 is usual)",
+                   [](P& p) -> double& { return p.rayleigh_fraction; }));
+  s.push_back(real("numerics.max_rayleigh_fraction", "", "1", {0, 1, true, false},
+                   "largest allowed time step as a fraction of the Rayleigh time",
+                   [](P& p) -> double& { return p.max_rayleigh_fraction; }));
+  s.push_back(real("numerics.skin_in_diameters", "", "1", {0, 5, true, false}, "Verlet skin in particle diameters",
+                   [](P& p) -> double& { return p.skin_in_diameters; }));
+  s.push_back(real("numerics.gravity_m_s2", "", "m/s^2", non_negative, "gravitational acceleration (along -z)",
+                   [](P& p) -> double& { return p.gravity_m_s2; }));
+  // [limits]
+  s.push_back(real("limits.max_overlap_fraction", "", "1", positive,
+                   "largest overlap / d_p before a case counts as diverged",
+                   [](P& p) -> double& { return p.max_overlap_fraction; }));
+  s.push_back(real("limits.max_escaped_fraction", "", "1", {0, 1, false, false},
+                   "fraction of particles that may leave the cell before a case fails",
+                   [](P& p) -> double& { return p.max_escaped_fraction; }));
+  s.push_back(real("limits.max_rms_speed_m_s", "", "m/s", positive,
+                   "energy blow-up limit: sqrt(2 E_kin / total mass) above it fails a case",
+                   [](P& p) -> double& { return p.max_rms_speed_m_s; }));
+  s.push_back(real("limits.wall_time_s", "wall_time_limit_s", "s", non_negative,
+                   "wall-clock limit of one case (0: none)", [](P& p) -> double& { return p.wall_time_limit_s; }));
+  return s;
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+std::string Range::describe() const {
+  auto bound = [](double v) {
+    if (v >= 1e307) return std::string("inf");
+    if (v <= -1e307) return std::string("-inf");
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  };
+  return (lo_open ? "(" : "[") + bound(lo) + ", " + bound(hi) + (hi_open ? ")" : "]");
+}
+
+std::string ParamSpec::type_name() const {
+  switch (type) {
+    case ParamType::Real: return "number";
+    case ParamType::Integer: return "integer";
+    case ParamType::Boolean: return "boolean";
+    case ParamType::Text: return "string";
+    case ParamType::Choice: break;
+  }
+  std::string t = "one of";
+  for (const auto& c : choices) t += " \"" + c + "\"";
+  return t;
+}
+
+std::string ParamSpec::default_text() const {
+  if (!inherits.empty()) return "= " + inherits;
+  return format_value(get(CaseParameters{}));
+}
+
+const std::vector<ParamSpec>& case_schema() {
+  static const std::vector<ParamSpec> schema = build_schema();
+  return schema;
+}
+
+const ParamSpec* find_param(std::string_view key_or_alias) {
+  for (const auto& s : case_schema()) {
+    if (s.key == key_or_alias || (!s.alias.empty() && s.alias == key_or_alias)) return &s;
+  }
+  return nullptr;
+}
+
+std::string suggest_key(std::string_view unknown) {
+  std::string best;
+  std::size_t best_distance = 4;  // suggest only near misses
+  for (const auto& s : case_schema()) {
+    for (const std::string* name : {&s.key, &s.alias}) {
+      if (name->empty()) continue;
+      const std::size_t d = edit_distance(unknown, *name);
+      if (d < best_distance) {
+        best_distance = d;
+        best = *name;
+      }
+      // "sliding_friction" for "contact.sliding_friction": match the part after the dot.
+      const auto dot = name->find('.');
+      if (dot != std::string::npos && unknown.find('.') == std::string_view::npos &&
+          edit_distance(unknown, std::string_view(*name).substr(dot + 1)) < best_distance) {
+        best_distance = edit_distance(unknown, std::string_view(*name).substr(dot + 1));
+        best = *name;
+      }
+    }
+  }
+  return best;
+}
+
+std::string format_value(const ParamValue& v) {
+  struct {
+    std::string operator()(double d) const { return format_real(d); }
+    std::string operator()(std::int64_t i) const { return std::to_string(i); }
+    std::string operator()(bool b) const { return b ? "true" : "false"; }
+    std::string operator()(const std::string& t) const {
+      std::string q = "\"";
+      for (char c : t) {
+        if (c == '"' || c == '\\') q += '\\';
+        q += c;
+      }
+      return q + "\"";
+    }
+  } visitor;
+  return std::visit(visitor, v);
+}
+
+std::string check_value(const ParamSpec& spec, const ParamValue& v) {
+  switch (spec.type) {
+    case ParamType::Real: {
+      const double d = std::get<double>(v);
+      if (!std::isfinite(d)) return "must be a finite number";
+      if (!spec.range.contains(d)) return "must be in " + spec.range.describe() + (spec.unit.empty() || spec.unit == "1" ? "" : " " + spec.unit);
+      return {};
+    }
+    case ParamType::Integer: {
+      const auto i = static_cast<double>(std::get<std::int64_t>(v));
+      if (!spec.range.contains(i)) return "must be an integer in " + spec.range.describe();
+      return {};
+    }
+    case ParamType::Choice: {
+      const auto& t = std::get<std::string>(v);
+      if (std::find(spec.choices.begin(), spec.choices.end(), t) == spec.choices.end()) return "must be " + spec.type_name();
+      return {};
+    }
+    case ParamType::Boolean:
+    case ParamType::Text:
+      break;
+  }
+  return {};
+}
+
+std::string to_toml(const CaseParameters& p) {
+  std::ostringstream out;
+  std::string section;
+  for (const auto& s : case_schema()) {
+    const auto dot = s.key.find('.');
+    const std::string table = s.key.substr(0, dot);
+    if (table != section) {
+      out << (section.empty() ? "" : "\n") << "[" << table << "]\n";
+      section = table;
+    }
+    const std::string name = s.key.substr(dot + 1);
+    if (s.is_set && !s.is_set(p)) {
+      out << "# " << name << " = " << format_value(s.get(p)) << "  (from " << s.inherits << ")\n";
+    } else {
+      out << name << " = " << format_value(s.get(p)) << "\n";
+    }
+  }
+  return out.str();
+}
+
+}  // namespace cofsweep::config

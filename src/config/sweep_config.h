@@ -1,0 +1,71 @@
+// Sweep configs: a case config (the base case) plus a [sweep] table that declares the
+// swept axes, the number of seeds (replicas) and how the run behaves.
+//
+//   [sweep]
+//   name = "cof"
+//   seeds = 3                          # replica r has seed = fill.seed + r
+//   retries = 1                        # a failed case is run once more
+//   [sweep.axes]                       # the grid is the product of the axes
+//   mu = [0.1, 0.2, 0.3]               # a list, by short name or full key
+//   sigma_pre_pa = { from = 1000.0, to = 4000.0, count = 4 }   # or a range (count or step)
+//   cell_diameter_dp = [25, 50]        # cell diameter in particle diameters
+//   [[sweep.case]]                     # or an explicit case list instead of axes
+//   mu = 0.2
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "shear/protocol.h"
+#include "config/schema.h"
+
+namespace cofsweep::config {
+
+// The one axis that is not a schema key: the cell diameter in particle diameters.
+inline constexpr const char* kCellDiameterDpAxis = "cell_diameter_dp";
+
+struct SweepAxis {
+  std::string key;  // schema key (full) or kCellDiameterDpAxis
+  std::string column;  // name in the /cases table (the short name where there is one)
+  std::vector<ParamValue> values;
+};
+
+using CaseAssignment = std::vector<std::pair<std::string, ParamValue>>;  // key (full) -> value
+
+struct SweepSpec {
+  std::string path;  // empty: the built-in quick default
+  std::string name;
+  shear::CaseParameters base;
+  std::vector<SweepAxis> axes;
+  std::vector<CaseAssignment> explicit_cases;
+  std::int64_t seeds = 1;
+  std::int64_t retries = 0;
+  double commit_interval_s = 10.0;
+  std::string config_text;  // the resolved sweep (base + [sweep]) for the archive and --resume
+};
+
+struct SweepCase {
+  std::size_t index = 0;
+  std::string case_id;
+  shear::CaseParameters parameters;
+  double expected_cost = 0;  // particle-steps, for scheduling the longest first
+};
+
+// Reads a sweep config (empty path: the built-in quick default) and applies the
+// overrides to the base case. Every case of the grid is validated here, so a bad value
+// anywhere is reported before anything runs. Throws InputError.
+SweepSpec load_sweep_config(const std::string& path, const std::vector<std::string>& overrides);
+
+// The id of case number `index` of a sweep: zero-padded, "000042".
+std::string case_id(std::size_t index);
+
+// The cases in a fixed order: axes in file order, the last one fastest, seeds innermost.
+std::vector<SweepCase> expand_cases(const SweepSpec& spec);
+
+// Archive columns for the swept parameters (beyond the standard ones).
+std::vector<std::string> swept_columns(const SweepSpec& spec);
+
+// Text of the built-in quick default sweep (configs/quick-default.toml).
+const char* builtin_quick_sweep_text();
+
+}  // namespace cofsweep::config

@@ -1,0 +1,117 @@
+// The parameters of one shear-test case: a case is a value, parameters in, time series
+// out (docs/architecture.md). The defaults written here are the defaults of the config
+// schema (src/config/schema.cpp reads them from a default-constructed CaseParameters),
+// so they are written only here.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "dem/contact_model.h"
+#include "dem/material.h"
+#include "dem/mesh.h"
+#include "shear/cell_geometry.h"
+
+namespace cofsweep::shear {
+
+using dem::ElasticMaterial;
+using dem::PairProperties;
+using dem::RollingModel;
+using dem::TriangleSoup;
+
+struct CaseParameters {
+  // Particles.
+  double particle_diameter_m = 5e-4;
+  double diameter_spread = 0.0;  // relative half-width of a uniform size distribution
+  double particle_density_kg_m3 = 2500;
+  ElasticMaterial particle_material{5e6, 0.45};
+  PairProperties particle_particle{0.9, 0.2, 0.06, 0.0};
+  // Walls: their own material and particle-wall pair properties; a value that is not set
+  // is the particle one (the LIGGGHTS reference cell has walls of the particle material).
+  struct WallValues {
+    std::optional<double> youngs_modulus_pa, poisson_ratio, restitution, sliding_friction, rolling_friction,
+        cohesion_energy_density_j_m3;
+  } wall;
+  RollingModel rolling_model = RollingModel::Epsd2;
+
+  [[nodiscard]] ElasticMaterial wall_material() const {
+    return {wall.youngs_modulus_pa.value_or(particle_material.youngs_modulus_pa),
+            wall.poisson_ratio.value_or(particle_material.poisson_ratio)};
+  }
+  [[nodiscard]] PairProperties particle_wall() const {
+    return {wall.restitution.value_or(particle_particle.restitution),
+            wall.sliding_friction.value_or(particle_particle.sliding_friction),
+            wall.rolling_friction.value_or(particle_particle.rolling_friction),
+            wall.cohesion_energy_density_j_m3.value_or(particle_particle.cohesion_energy_density_j_m3)};
+  }
+
+  // Geometry: the generated standard cell, or the user's meshes: STL paths (read by io
+  // into the triangle soups before the case runs).
+  ShearCellGeometry cell;
+  std::string bottom_stl, top_stl, lid_stl;
+  std::optional<TriangleSoup> bottom_mesh, top_mesh, lid_mesh;
+
+  // Filling: `particle_count` spheres, or (count 0) as many as give `bed_height_m` at a
+  // packing fraction of 0.6. The region is a cylinder (0 = derived from the cell).
+  std::uint64_t particle_count = 3342;
+  double bed_height_m = 0.0;
+  double fill_region_radius_m = 0.0;  // 0: cell radius - 0.6 d_p
+  double fill_region_bottom_m = 0.0;  // 0: 0.6 d_p above the floor
+  double fill_region_top_m = 0.0;     // 0: lid start height - 1 d_p
+  std::uint64_t seed = 1;
+
+  // Settling: until kinetic energy / (N m g d_p) < settle_energy_ratio, after at least
+  // settle_min_time_s, at most settle_max_time_s.
+  double settle_energy_ratio = 1e-3;
+  double settle_min_time_s = 0.02;
+  double settle_max_time_s = 0.5;
+
+  // Consolidation and servo lid (PID on the lid force, PHYSICS.md section 4).
+  double sigma_pre_pa = 2000;
+  double servo_max_speed_m_s = 0.2;
+  double servo_kp = 5.0;
+  double servo_ki_per_s = 20.0;
+  double servo_kd_s = 0.0;
+  double consolidate_min_time_s = 0.02;
+  double consolidate_max_time_s = 0.2;
+  double consolidate_tolerance = 0.02;  // |sigma - sigma_pre| / sigma_pre, averaged over 1 ms
+
+  // Shear.
+  double v_ring_m_s = 0.1;
+  double shear_displacement_m = 0.003;
+  double shear_ramp_time_s = 0.0;  // linear ramp of the ring speed from 0 (0: start at full speed)
+  double sample_interval_m = 2e-5;  // shear displacement between samples
+
+  // Numerics.
+  double time_step_s = 2e-6;           // 0: rayleigh_fraction of the Rayleigh time
+  double rayleigh_fraction = 0.15;     // the automatic time step
+  double max_rayleigh_fraction = 0.2;  // dt must not exceed this fraction of the Rayleigh time
+  double skin_in_diameters = 0.3;      // Verlet skin / d_p
+  double gravity_m_s2 = 9.81;
+
+  // Failure limits.
+  double max_overlap_fraction = 0.2;    // largest overlap / d_p before the case counts as diverged
+  double max_escaped_fraction = 0.01;   // particles lost over the flanges / N
+  double max_rms_speed_m_s = 5.0;       // sqrt(2 E_kin / M) above which the energy has blown up
+  double wall_time_limit_s = 0.0;       // 0: none
+};
+
+// Invalid parameters (checked before anything runs).
+class InvalidCase : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// Rayleigh time of the smallest particle (PHYSICS.md section 3) and the time step in use.
+double case_rayleigh_time_s(const CaseParameters& p);
+double resolved_time_step_s(const CaseParameters& p);
+
+// Mesh vertices closer than this are one vertex (user meshes are welded with it).
+inline double weld_tolerance_m(const CaseParameters& p) { return 1e-6 * p.particle_diameter_m; }
+
+// Number of particles the case will have after filling.
+std::uint64_t resolved_particle_count(const CaseParameters& p);
+
+}  // namespace cofsweep::shear

@@ -1,0 +1,60 @@
+// What one shear-test case gives back: the time series of its phases, their timing and
+// the scalars of the shear phase.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+namespace cofsweep::shear {
+
+// Time series of one phase, one sample per row.
+struct PhaseSeries {
+  std::vector<double> time_s;
+  std::vector<double> displacement_m;    // bottom ring displacement
+  std::vector<double> shear_force_n;     // x force of the particles on top ring + lid
+  std::vector<double> shear_stress_pa;   // shear_force / contact_area
+  std::vector<double> contact_area_m2;   // circle-overlap area A_cell(displacement)
+  std::vector<double> normal_force_n;    // z force of the particles on the lid
+  std::vector<double> normal_stress_pa;  // normal_force / (pi r^2)
+  std::vector<double> lid_position_m;    // z of the lid
+  std::vector<double> kinetic_energy_j;
+  std::vector<double> particle_count;
+  [[nodiscard]] std::size_t size() const { return time_s.size(); }
+};
+
+struct PhaseTiming {
+  std::uint64_t steps = 0;
+  double wall_s = 0;
+  double particle_steps = 0;  // sum over steps of the particle count
+  [[nodiscard]] double ns_per_particle_step() const {
+    return particle_steps > 0 ? 1e9 * wall_s / particle_steps : 0.0;
+  }
+};
+
+struct CaseResult {
+  PhaseSeries settle, consolidation, shear;
+  PhaseTiming settle_timing, consolidation_timing, shear_timing;
+  std::uint64_t n_particles = 0;  // at the start of the shear
+  std::uint64_t steps = 0;        // all phases
+  double wall_s = 0;
+  double time_step_s = 0;
+  double rayleigh_time_s = 0;
+  bool settled = false;       // kinetic-energy criterion met (else stopped at settle_max_time_s)
+  bool consolidated = false;  // sigma within tolerance (else stopped at consolidate_max_time_s)
+  // Scalars of the shear phase; "steady" = mean over the second half of the displacement.
+  double tau_peak_pa = 0;
+  double tau_steady_pa = 0;
+  double sigma_steady_pa = 0;
+  double force_ratio_steady = 0;  // mean shear force / mean normal force (no area correction)
+  double lid_rise_m = 0;          // lid position at the end of shear - at its start
+};
+
+// A case that cannot go on (diverged, particles lost, time limit); the message says what
+// to change.
+class CaseFailure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace cofsweep::shear

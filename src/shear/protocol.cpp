@@ -1,0 +1,426 @@
+#include "shear/protocol.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "dem/packing.h"
+#include "dem/world.h"
+#include "servo/servo_wall.h"
+
+namespace cofsweep::shear {
+
+using dem::CohesionModel;
+using dem::CylinderRegion;
+using dem::PackedSphere;
+using dem::TriangleMesh;
+using dem::Vec3;
+using dem::WorldSettings;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr double kRandomPackingFraction = 0.6;
+
+std::string format(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << v;
+  return s.str();
+}
+
+double particle_volume_m3(double diameter_m) { return std::numbers::pi / 6.0 * diameter_m * diameter_m * diameter_m; }
+
+CylinderRegion fill_region(const CaseParameters& p) {
+  const double dp = p.particle_diameter_m;
+  CylinderRegion r;
+  r.radius_m = p.fill_region_radius_m > 0 ? p.fill_region_radius_m : p.cell.radius_m() - 0.6 * dp;
+  r.z_bottom_m = p.fill_region_bottom_m > 0 ? p.fill_region_bottom_m : 0.6 * dp;
+  r.z_top_m = p.fill_region_top_m > 0 ? p.fill_region_top_m : p.cell.lid_start_height_m - dp;
+  return r;
+}
+
+// The observables of one sample.
+struct Observer {
+  const World& world;
+  std::size_t bottom, top, lid;
+  double radius_m;
+  double lid_z0;
+
+  void record(PhaseSeries& s, double t, double displacement) const {
+    const double f_shear = world.mesh(top).force_n.x + world.mesh(lid).force_n.x;
+    const double f_normal = world.mesh(lid).force_n.z;
+    const double area = sheared_area_m2(radius_m, displacement);
+    s.time_s.push_back(t);
+    s.displacement_m.push_back(displacement);
+    s.shear_force_n.push_back(f_shear);
+    s.contact_area_m2.push_back(area);
+    s.shear_stress_pa.push_back(f_shear / area);
+    s.normal_force_n.push_back(f_normal);
+    s.normal_stress_pa.push_back(f_normal / (std::numbers::pi * radius_m * radius_m));
+    s.lid_position_m.push_back(lid_z0 + world.mesh(lid).displacement().z);
+    s.kinetic_energy_j.push_back(world.particles().kinetic_energy_j());
+    s.particle_count.push_back(static_cast<double>(world.particles().size()));
+  }
+};
+
+class FailureWatch {
+ public:
+  FailureWatch(const CaseParameters& p, std::uint64_t n0, Clock::time_point start)
+      : p_(p), n0_(n0), start_(start) {}
+
+  void check(const World& w, const char* phase) const {
+    const auto& s = w.statistics();
+    const double dp = p_.particle_diameter_m;
+    const auto& lid = w.mesh(2).force_n;
+    if (!std::isfinite(lid.x + lid.y + lid.z) || !std::isfinite(w.mesh(0).force_n.x)) {
+      throw CaseFailure(std::string("diverged in the ") + phase + " phase at t = " + format(w.time_s()) +
+                        " s: forces are not finite; lower numerics.time_step_s");
+    }
+    if (s.max_overlap_m > p_.max_overlap_fraction * dp) {
+      throw CaseFailure(std::string("diverged in the ") + phase + " phase at t = " + format(w.time_s()) +
+                        " s: an overlap of " + format(100.0 * s.max_overlap_m / dp) + " % of d_p exceeds the limit of " +
+                        format(100.0 * p_.max_overlap_fraction) +
+                        " %; raise the Young's modulus, lower sigma_pre_pa or lower numerics.time_step_s");
+    }
+    // An energy blow-up (a time step too large for a stiff contact pumps energy in):
+    // the kinetic energy, as the speed at which all particles would carry it, above
+    // any speed that a shear test drives.
+    const auto& particles = w.particles();
+    double mass = 0;
+    for (const double m : particles.mass) mass += m;
+    const double rms_speed = mass > 0 ? std::sqrt(2.0 * particles.kinetic_energy_j() / mass) : 0.0;
+    if (!(rms_speed <= p_.max_rms_speed_m_s)) {
+      throw CaseFailure(std::string("energy blow-up in the ") + phase + " phase at t = " + format(w.time_s()) +
+                        " s: the kinetic energy is that of all particles moving at " + format(rms_speed) +
+                        " m/s (limits.max_rms_speed_m_s = " + format(p_.max_rms_speed_m_s) +
+                        " m/s); lower numerics.time_step_s or numerics.rayleigh_fraction");
+    }
+    if (static_cast<double>(s.escaped_particles) > p_.max_escaped_fraction * static_cast<double>(n0_)) {
+      throw CaseFailure(std::to_string(s.escaped_particles) + " of " + std::to_string(n0_) + " particles left the cell in the " +
+                        phase + " phase (limit " + format(100.0 * p_.max_escaped_fraction) +
+                        " %); check the geometry (flange width, lid clearance) and the time step");
+    }
+    if (p_.wall_time_limit_s > 0) {
+      const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+      if (elapsed > p_.wall_time_limit_s) {
+        throw CaseFailure("wall-time limit of " + format(p_.wall_time_limit_s) + " s exceeded in the " + phase +
+                          " phase");
+      }
+    }
+  }
+
+ private:
+  const CaseParameters& p_;
+  std::uint64_t n0_;
+  Clock::time_point start_;
+};
+
+double mean_of(const std::vector<double>& v, std::size_t from) {
+  double sum = 0;
+  for (std::size_t k = from; k < v.size(); ++k) sum += v[k];
+  return v.size() > from ? sum / static_cast<double>(v.size() - from) : 0.0;
+}
+
+}  // namespace
+
+ShearCell::ShearCell() = default;
+ShearCell::ShearCell(ShearCell&&) noexcept = default;
+ShearCell::~ShearCell() = default;
+
+double case_rayleigh_time_s(const CaseParameters& p) {
+  const double r_min = 0.5 * p.particle_diameter_m * (1.0 - p.diameter_spread);
+  return rayleigh_time_s(r_min, p.particle_density_kg_m3, p.particle_material);
+}
+
+double resolved_time_step_s(const CaseParameters& p) {
+  return p.time_step_s > 0 ? p.time_step_s : p.rayleigh_fraction * case_rayleigh_time_s(p);
+}
+
+std::uint64_t resolved_particle_count(const CaseParameters& p) {
+  if (p.particle_count > 0) return p.particle_count;
+  const double r = p.cell.radius_m();
+  return static_cast<std::uint64_t>(std::llround(kRandomPackingFraction * std::numbers::pi * r * r * p.bed_height_m /
+                                                 particle_volume_m3(p.particle_diameter_m)));
+}
+
+void check_cup_mesh(const TriangleSoup& soup, const CaseParameters& p) {
+  // The cup may be open only at its rim (the shear plane, where the flange ends):
+  // anywhere else particles would fall out.
+  const TriangleMesh cup("bottom", soup, weld_tolerance_m(p));
+  Vec3 lo, hi;
+  cup.bounds(lo, hi);
+  for (const auto& edge : cup.boundary_edges()) {
+    const double z = std::min(edge[0].z, edge[1].z);
+    if (z < hi.z - 1e-3 * p.particle_diameter_m) {
+      throw InvalidCase("the cup is open at z = " + format(z) + " m, below its rim at z = " + format(hi.z) +
+                        " m: particles would fall out; close the surface");
+    }
+  }
+}
+
+void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p) {
+  double lid_radius = 0;
+  for (const auto& t : soup)
+    for (const auto& v : t) lid_radius = std::max(lid_radius, std::hypot(v.x, v.y));
+  if (lid_radius >= p.cell.radius_m()) {
+    throw InvalidCase("the lid (radius " + format(lid_radius) + " m) is not smaller than the ring (cell.diameter_m / 2 = " +
+                      format(p.cell.radius_m()) + " m): it cannot move into the cell");
+  }
+}
+
+void validate(const CaseParameters& p) {
+  const double dp = p.particle_diameter_m;
+  const double r_min = 0.5 * dp * (1.0 - p.diameter_spread);
+  const double t_rayleigh = case_rayleigh_time_s(p);
+  const double dt = resolved_time_step_s(p);
+  if (dt > p.max_rayleigh_fraction * t_rayleigh) {
+    throw InvalidCase("time step " + format(dt) + " s exceeds " + format(p.max_rayleigh_fraction) +
+                      " of the Rayleigh time " + format(t_rayleigh) + " s; set numerics.time_step_s <= " +
+                      format(p.max_rayleigh_fraction * t_rayleigh));
+  }
+  const double skin = p.skin_in_diameters * dp;
+  for (auto [name, speed] : {std::pair{"servo.max_speed_m_s", p.servo_max_speed_m_s}, std::pair{"shear.v_ring_m_s", p.v_ring_m_s}}) {
+    if (speed * dt >= 0.5 * skin) {
+      throw InvalidCase(std::string(name) + " = " + format(speed) + " m/s moves a wall more than skin/2 = " +
+                        format(0.5 * skin) + " m per time step; lower it or raise numerics.skin_in_diameters");
+    }
+  }
+  if (p.particle_count == 0 && !(p.bed_height_m > 0)) {
+    throw InvalidCase("fill.particle_count is 0 and fill.bed_height_m is not set: give one of them");
+  }
+  const bool generated = !p.bottom_mesh && !p.top_mesh && !p.lid_mesh;
+  if (generated) {
+    const auto& g = p.cell;
+    if (g.lid_radius_m() <= 0) throw InvalidCase("cell.lid_clearance_m must be smaller than the cell radius");
+    if (g.lid_clearance_m >= 0.5 * r_min) {
+      throw InvalidCase("cell.lid_clearance_m = " + format(g.lid_clearance_m) +
+                        " m lets particles pass beside the lid; use less than half the smallest particle radius");
+    }
+    if (g.top_ring_top_m <= g.ring_height_m) throw InvalidCase("cell.top_ring_top_m must be above cell.ring_height_m");
+    if (g.lid_start_height_m <= g.ring_height_m || g.lid_start_height_m >= g.top_ring_top_m) {
+      throw InvalidCase("cell.lid_start_height_m must lie between cell.ring_height_m and cell.top_ring_top_m");
+    }
+    if (p.shear_displacement_m >= g.flange_width_m + g.cell_diameter_m) {
+      throw InvalidCase("shear.displacement_m must be smaller than the cell diameter plus the flange width");
+    }
+  } else if (!(p.bottom_mesh && p.top_mesh && p.lid_mesh)) {
+    throw InvalidCase("user meshes need all three of cell.bottom_stl, cell.top_stl and cell.lid_stl");
+  } else {
+    check_cup_mesh(*p.bottom_mesh, p);
+    check_lid_mesh(*p.lid_mesh, p);
+  }
+  const CylinderRegion region = fill_region(p);
+  if (region.radius_m > p.cell.radius_m() || region.z_top_m <= region.z_bottom_m + dp) {
+    throw InvalidCase("the fill region (fill.region_*) must lie inside the cell and be taller than one particle");
+  }
+  // Random sequential insertion jams near a volume fraction of 0.38: ask for less.
+  const double r_mean = 0.5 * dp;
+  const double usable = std::numbers::pi * std::pow(region.radius_m - r_mean, 2) *
+                        (region.z_top_m - region.z_bottom_m - 2 * r_mean);
+  const double fraction = static_cast<double>(resolved_particle_count(p)) * particle_volume_m3(dp) / usable;
+  if (fraction > 0.35) {
+    throw InvalidCase(std::to_string(resolved_particle_count(p)) + " particles fill " + format(100 * fraction) +
+                      " % of the fill region, more than random insertion can place (about 35 %); raise "
+                      "cell.lid_start_height_m (the region reaches up to it) or lower fill.particle_count");
+  }
+  if (generated && region.z_top_m > p.cell.lid_start_height_m) {
+    throw InvalidCase("fill.region_top_m is above the lid (cell.lid_start_height_m)");
+  }
+}
+
+ShearCell build_shear_cell(const CaseParameters& p) {
+  const double dp = p.particle_diameter_m;
+  const double dt = resolved_time_step_s(p);
+  WorldSettings ws;
+  ws.time_step_s = dt;
+  ws.gravity_m_s2 = {0.0, 0.0, -p.gravity_m_s2};
+  ws.skin_m = p.skin_in_diameters * dp;
+  ws.rolling = p.rolling_model;
+  ws.cohesion = (p.particle_particle.cohesion_energy_density_j_m3 > 0 || p.particle_wall().cohesion_energy_density_j_m3 > 0)
+                    ? CohesionModel::Sjkr
+                    : CohesionModel::None;
+  ws.particle_particle = derive_pair_constants(p.particle_material, p.particle_material, p.particle_particle);
+  ws.particle_wall = derive_pair_constants(p.particle_material, p.wall_material(), p.particle_wall());
+
+  const double weld = weld_tolerance_m(p);
+  const bool generated = !p.bottom_mesh;
+  TriangleMesh bottom("bottom", generated ? bottom_ring_triangles(p.cell) : *p.bottom_mesh, weld);
+  TriangleMesh top("top", generated ? top_ring_triangles(p.cell) : *p.top_mesh, weld);
+  TriangleMesh lid("lid", generated ? lid_triangles(p.cell) : *p.lid_mesh, weld);
+  double lid_z0 = 0;
+  if (generated) {
+    lid.translate({0.0, 0.0, p.cell.lid_start_height_m});
+  } else {
+    Vec3 lo, hi;
+    lid.bounds(lo, hi);
+    lid_z0 = 0.5 * (lo.z + hi.z);
+  }
+  // Domain: everything the meshes span, with room for the ring displacement.
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (const TriangleMesh* m : {&bottom, &top, &lid}) {
+    Vec3 a, b;
+    m->bounds(a, b);
+    lo = {std::min(lo.x, a.x), std::min(lo.y, a.y), std::min(lo.z, a.z)};
+    hi = {std::max(hi.x, b.x), std::max(hi.y, b.y), std::max(hi.z, b.z)};
+  }
+  const double margin = 2.0 * dp;
+  ws.domain_lo = lo - Vec3{margin, margin, margin};
+  ws.domain_hi = hi + Vec3{margin + p.shear_displacement_m, margin, margin};
+
+  ShearCell cell;
+  cell.world = std::make_unique<World>(ws);
+  World& world = *cell.world;
+  cell.bottom = world.add_mesh(std::move(bottom));
+  cell.top = world.add_mesh(std::move(top));
+  cell.lid = world.add_mesh(std::move(lid));
+  cell.lid_z0 = lid_z0;
+
+  const std::uint64_t n_target = resolved_particle_count(p);
+  CylinderRegion region = fill_region(p);
+  std::vector<PackedSphere> packing;
+  try {
+    packing = random_packing(region, n_target, 0.5 * dp, p.diameter_spread, p.seed);
+  } catch (const std::runtime_error& e) {
+    throw InvalidCase(e.what());
+  }
+  for (const auto& s : packing) world.particles().add(s.position, s.radius_m, p.particle_density_kg_m3);
+
+  return cell;
+}
+
+CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end) {
+  validate(p);
+  const auto start = Clock::now();
+  const double dp = p.particle_diameter_m;
+  const double r_cell = p.cell.radius_m();
+  const double dt = resolved_time_step_s(p);
+
+  ShearCell cell = build_shear_cell(p);
+  World& world = *cell.world;
+  const std::size_t i_bottom = cell.bottom, i_top = cell.top, i_lid = cell.lid;
+  const double lid_z0 = cell.lid_z0;
+  const std::uint64_t n_target = world.particles().size();
+
+  CaseResult result;
+  result.time_step_s = dt;
+  result.rayleigh_time_s = case_rayleigh_time_s(p);
+  // The generated lid is built at z = 0 and translated, so its displacement is its height.
+  const Observer observe{world, i_bottom, i_top, i_lid, r_cell, lid_z0};
+  const FailureWatch watch(p, n_target, start);
+  const double mean_mass = p.particle_density_kg_m3 * particle_volume_m3(dp);
+  const double energy_scale = static_cast<double>(n_target) * mean_mass * p.gravity_m_s2 * dp;
+  const std::uint64_t check_every = 100;
+  const auto progress_every = static_cast<std::uint64_t>(std::max(1.0, 2e-3 / dt));
+
+  auto run_phase = [&](PhaseTiming& timing, auto&& body) {
+    const auto t0 = Clock::now();
+    const std::uint64_t s0 = world.step_count();
+    double particle_steps = 0;
+    for (std::uint64_t k = 0;; ++k) {
+      world.step();
+      particle_steps += static_cast<double>(world.particles().size());
+      if (!body(k)) break;
+    }
+    timing.steps = world.step_count() - s0;
+    timing.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    timing.particle_steps = particle_steps;
+  };
+
+  // Phase 1: settle with the lid parked above the fill.
+  const auto settle_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(5e-4 / dt)));
+  const double t_settle0 = world.time_s();
+  run_phase(result.settle_timing, [&](std::uint64_t k) {
+    const double t = world.time_s() - t_settle0;
+    if (k % check_every == 0) watch.check(world, "settle");
+    if (progress && k % progress_every == 0) progress({"settle", t / p.settle_max_time_s, t, 0.0, 0.0});
+    if ((k + 1) % settle_sample != 0) return t < p.settle_max_time_s;
+    observe.record(result.settle, t, 0.0);
+    const double energy = result.settle.kinetic_energy_j.back();
+    if (t >= p.settle_min_time_s && energy < p.settle_energy_ratio * energy_scale) {
+      result.settled = true;
+      return false;
+    }
+    return t < p.settle_max_time_s;
+  });
+
+  if (phase_end) phase_end(world, "settle");
+
+  // Phase 2: consolidate with the servo lid.
+  const double lid_area = std::numbers::pi * r_cell * r_cell;
+  servo::ServoWall servo(i_lid, {0.0, 0.0, -1.0}, p.sigma_pre_pa * lid_area, p.servo_max_speed_m_s, p.servo_kp,
+                         p.servo_ki_per_s, p.servo_kd_s);
+  const auto consolidate_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(2.5e-4 / dt)));
+  const double t_cons0 = world.time_s();
+  run_phase(result.consolidation_timing, [&](std::uint64_t k) {
+    servo.update(world, dt);
+    const double t = world.time_s() - t_cons0;
+    if (k % check_every == 0) watch.check(world, "consolidation");
+    if ((k + 1) % consolidate_sample != 0) return t < p.consolidate_max_time_s;
+    observe.record(result.consolidation, t, 0.0);
+    const auto& sigma = result.consolidation.normal_stress_pa;
+    if (progress && k % progress_every < consolidate_sample) {
+      progress({"consolidate", t / p.consolidate_max_time_s, t, sigma.back(), 0.0});
+    }
+    if (t >= p.consolidate_min_time_s && sigma.size() >= 4) {
+      const double window = (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] +
+                             sigma[sigma.size() - 4]) / 4.0;
+      if (std::abs(window - p.sigma_pre_pa) < p.consolidate_tolerance * p.sigma_pre_pa) {
+        result.consolidated = true;
+        return false;
+      }
+    }
+    return t < p.consolidate_max_time_s;
+  });
+
+  if (phase_end) phase_end(world, "consolidation");
+
+  // Phase 3: shear. The ring speed ramps up linearly over shear_ramp_time_s.
+  result.n_particles = world.particles().size();
+  TriangleMesh& ring = world.mesh(i_bottom);
+  const double x0 = ring.displacement().x;
+  const double t_shear0 = world.time_s();
+  observe.record(result.shear, 0.0, 0.0);
+  double next_sample = p.sample_interval_m;
+  run_phase(result.shear_timing, [&](std::uint64_t k) {
+    servo.update(world, dt);
+    const double t = world.time_s() - t_shear0;
+    const double ramp = p.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt) / p.shear_ramp_time_s) : 1.0;
+    ring.velocity = {p.v_ring_m_s * ramp, 0.0, 0.0};
+    if (k % check_every == 0) watch.check(world, "shear");
+    const double displacement = ring.displacement().x - x0;
+    const bool done = displacement >= p.shear_displacement_m * (1.0 - 1e-9);
+    if (displacement >= next_sample * (1.0 - 1e-9) || done) {
+      observe.record(result.shear, t, displacement);
+      next_sample += p.sample_interval_m;
+      if (progress && k % progress_every < 50) {
+        progress({"shear", displacement / p.shear_displacement_m, t, result.shear.normal_stress_pa.back(),
+                  result.shear.shear_stress_pa.back()});
+      }
+    }
+    return !done;
+  });
+  ring.velocity = {};
+  watch.check(world, "shear");
+  if (phase_end) phase_end(world, "shear");
+
+  // Scalars.
+  const PhaseSeries& s = result.shear;
+  const double half = 0.5 * s.displacement_m.back();
+  std::size_t from = 0;
+  while (from < s.size() && s.displacement_m[from] < half) ++from;
+  result.tau_peak_pa = *std::max_element(s.shear_stress_pa.begin(), s.shear_stress_pa.end());
+  result.tau_steady_pa = mean_of(s.shear_stress_pa, from);
+  result.sigma_steady_pa = mean_of(s.normal_stress_pa, from);
+  const double f_normal = mean_of(s.normal_force_n, from);
+  result.force_ratio_steady = f_normal != 0 ? mean_of(s.shear_force_n, from) / f_normal : 0.0;
+  result.lid_rise_m = s.lid_position_m.back() - s.lid_position_m.front();
+  result.steps = world.step_count();
+  result.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  return result;
+}
+
+}  // namespace cofsweep::shear

@@ -1,0 +1,674 @@
+#include "store/archive.h"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <map>
+#include <stdexcept>
+
+#include "common/input_error.h"
+#include "config/schema.h"
+#include "store/tracked_file.h"
+
+#ifndef COFSWEEP_VERSION
+#define COFSWEEP_VERSION "unknown"
+#endif
+
+namespace cofsweep::store {
+
+using config::case_schema;
+using config::find_param;
+using config::ParamSpec;
+using config::ParamValue;
+
+namespace {
+
+constexpr std::size_t kIdSize = 32;
+constexpr std::size_t kStatusSize = 8;
+constexpr std::size_t kMessageSize = 256;
+
+// Owns an HDF5 identifier and closes it with the right function.
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer closer, const char* what) : id_(id), closer_(closer) {
+    if (id < 0) throw std::runtime_error(std::string("HDF5: cannot ") + what);
+  }
+  Handle(Handle&& o) noexcept : id_(o.id_), closer_(o.closer_) { o.id_ = -1; }
+  Handle& operator=(Handle&& o) noexcept {
+    if (this != &o) {
+      reset();
+      id_ = o.id_;
+      closer_ = o.closer_;
+      o.id_ = -1;
+    }
+    return *this;
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle() { reset(); }
+  void reset() {
+    if (id_ >= 0 && closer_) closer_(id_);
+    id_ = -1;
+  }
+  [[nodiscard]] hid_t get() const { return id_; }
+  operator hid_t() const { return id_; }  // NOLINT: reads naturally in HDF5 calls
+
+ private:
+  hid_t id_ = -1;
+  Closer closer_ = nullptr;
+};
+
+void check(herr_t status, const char* what) {
+  if (status < 0) throw std::runtime_error(std::string("HDF5: cannot ") + what);
+}
+
+void silence_hdf5_errors() {
+  static const bool done = [] {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    return true;
+  }();
+  (void)done;
+}
+
+Handle utf8_string_type() {
+  Handle t(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
+  check(H5Tset_size(t, H5T_VARIABLE), "set string size");
+  check(H5Tset_cset(t, H5T_CSET_UTF8), "set string charset");
+  return t;
+}
+
+// What new objects share, made once per file or case (a case is ~25 objects and ~100
+// attributes): one string type, one scalar dataspace, the compact dataset properties.
+// Attributes go on objects just created, where none can exist yet: no lookup before
+// each create (with the compact attribute storage of the earliest file format, a lookup
+// compares the name with every attribute already there).
+class NewObjects {
+ public:
+  NewObjects()
+      : string_type_(utf8_string_type()),
+        scalar_(H5Screate(H5S_SCALAR), H5Sclose, "create scalar space"),
+        compact_(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties") {
+    check(H5Pset_layout(compact_, H5D_COMPACT), "set compact layout");
+  }
+  [[nodiscard]] hid_t compact_dataset() const { return compact_; }
+  void string(hid_t object, const char* name, const std::string& value) const {
+    Handle attr(H5Acreate2(object, name, string_type_, scalar_, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "create attribute");
+    const char* data = value.c_str();
+    check(H5Awrite(attr, string_type_, &data), "write attribute");
+  }
+  template <class T>
+  void number(hid_t object, const char* name, T value) const {
+    const hid_t type = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : H5T_NATIVE_INT64;
+    Handle attr(H5Acreate2(object, name, type, scalar_, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "create attribute");
+    check(H5Awrite(attr, type, &value), "write attribute");
+  }
+
+ private:
+  Handle string_type_, scalar_, compact_;
+};
+
+std::string read_string_attribute(hid_t object, const char* name) {
+  if (H5Aexists(object, name) <= 0) return {};
+  Handle attr(H5Aopen(object, name, H5P_DEFAULT), H5Aclose, "open attribute");
+  Handle file_type(H5Aget_type(attr), H5Tclose, "get attribute type");
+  if (H5Tget_class(file_type) != H5T_STRING) return {};
+  if (H5Tis_variable_str(file_type) > 0) {
+    Handle type = utf8_string_type();
+    char* data = nullptr;
+    check(H5Aread(attr, type, &data), "read attribute");
+    std::string s = data ? data : "";
+    Handle space(H5Aget_space(attr), H5Sclose, "get attribute space");
+    H5Dvlen_reclaim(type, space, H5P_DEFAULT, &data);
+    return s;
+  }
+  std::string s(H5Tget_size(file_type), '\0');
+  check(H5Aread(attr, file_type, s.data()), "read attribute");
+  return s.substr(0, s.find('\0'));
+}
+
+long long read_integer_attribute(hid_t object, const char* name, long long fallback) {
+  if (H5Aexists(object, name) <= 0) return fallback;
+  Handle attr(H5Aopen(object, name, H5P_DEFAULT), H5Aclose, "open attribute");
+  long long v = fallback;
+  if (H5Aread(attr, H5T_NATIVE_LLONG, &v) < 0) return fallback;
+  return v;
+}
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+// Byte layout of one /cases row.
+struct RowLayout {
+  std::size_t n_parameters = 0;
+  std::size_t off_id = 0, off_status = 0, off_params = 0, off_n = 0, off_steps = 0, off_scalars = 0, off_message = 0;
+  std::size_t size = 0;
+  static constexpr const char* scalar_names[] = {"tau_peak_pa", "tau_steady_pa", "sigma_steady_pa",
+                                                  "force_ratio_steady", "wall_s"};
+  static constexpr std::size_t n_scalars = 5;
+
+  explicit RowLayout(std::size_t n_params) : n_parameters(n_params) {
+    off_id = 0;
+    off_status = off_id + kIdSize;
+    off_params = off_status + kStatusSize;
+    off_n = off_params + 8 * n_parameters;
+    off_steps = off_n + 8;
+    off_scalars = off_steps + 8;
+    off_message = off_scalars + 8 * n_scalars;
+    size = off_message + kMessageSize;
+  }
+
+  [[nodiscard]] Handle type(const ArchiveLayout& layout) const {
+    Handle t(H5Tcreate(H5T_COMPOUND, size), H5Tclose, "create row type");
+    Handle id_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
+    check(H5Tset_size(id_type, kIdSize), "size");
+    Handle status_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
+    check(H5Tset_size(status_type, kStatusSize), "size");
+    Handle message_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
+    check(H5Tset_size(message_type, kMessageSize), "size");
+    check(H5Tinsert(t, "case_id", off_id, id_type), "insert");
+    check(H5Tinsert(t, "status", off_status, status_type), "insert");
+    for (std::size_t k = 0; k < n_parameters; ++k) {
+      check(H5Tinsert(t, layout.parameter_columns[k].c_str(), off_params + 8 * k, H5T_NATIVE_DOUBLE), "insert");
+    }
+    check(H5Tinsert(t, "n_particles", off_n, H5T_NATIVE_INT64), "insert");
+    check(H5Tinsert(t, "steps", off_steps, H5T_NATIVE_INT64), "insert");
+    for (std::size_t k = 0; k < n_scalars; ++k) {
+      check(H5Tinsert(t, scalar_names[k], off_scalars + 8 * k, H5T_NATIVE_DOUBLE), "insert");
+    }
+    check(H5Tinsert(t, "message", off_message, message_type), "insert");
+    return t;
+  }
+
+  void pack(const CaseRow& row, unsigned char* out) const {
+    std::memset(out, 0, size);
+    std::memcpy(out + off_id, row.case_id.data(), std::min(row.case_id.size(), kIdSize));
+    const std::string status = status_name(row.status);
+    std::memcpy(out + off_status, status.data(), std::min(status.size(), kStatusSize));
+    for (std::size_t k = 0; k < n_parameters; ++k) {
+      const double v = k < row.parameters.size() ? row.parameters[k] : 0.0;
+      std::memcpy(out + off_params + 8 * k, &v, 8);
+    }
+    std::memcpy(out + off_n, &row.n_particles, 8);
+    std::memcpy(out + off_steps, &row.steps, 8);
+    const double scalars[n_scalars] = {row.tau_peak_pa, row.tau_steady_pa, row.sigma_steady_pa, row.force_ratio_steady,
+                                       row.wall_s};
+    std::memcpy(out + off_scalars, scalars, sizeof scalars);
+    std::memcpy(out + off_message, row.message.data(), std::min(row.message.size(), kMessageSize - 1));
+  }
+
+  [[nodiscard]] CaseRow unpack(const unsigned char* in) const {
+    CaseRow row;
+    auto text = [&](std::size_t off, std::size_t n) {
+      std::string s(reinterpret_cast<const char*>(in + off), n);
+      return s.substr(0, s.find('\0'));
+    };
+    row.case_id = text(off_id, kIdSize);
+    row.status = parse_status(text(off_status, kStatusSize));
+    row.parameters.resize(n_parameters);
+    for (std::size_t k = 0; k < n_parameters; ++k) std::memcpy(&row.parameters[k], in + off_params + 8 * k, 8);
+    std::memcpy(&row.n_particles, in + off_n, 8);
+    std::memcpy(&row.steps, in + off_steps, 8);
+    double scalars[n_scalars];
+    std::memcpy(scalars, in + off_scalars, sizeof scalars);
+    row.tau_peak_pa = scalars[0];
+    row.tau_steady_pa = scalars[1];
+    row.sigma_steady_pa = scalars[2];
+    row.force_ratio_steady = scalars[3];
+    row.wall_s = scalars[4];
+    row.message = text(off_message, kMessageSize);
+    return row;
+  }
+};
+
+struct SeriesColumn {
+  const char* name;
+  const char* unit;
+  const std::vector<double> shear::PhaseSeries::*data;
+  bool before_shear;  // also meaningful in the settle and consolidation phases
+};
+
+constexpr SeriesColumn kSeriesColumns[] = {
+    {"time_s", "s", &shear::PhaseSeries::time_s, true},
+    {"displacement_m", "m", &shear::PhaseSeries::displacement_m, false},
+    {"shear_stress_pa", "Pa", &shear::PhaseSeries::shear_stress_pa, false},
+    {"normal_stress_pa", "Pa", &shear::PhaseSeries::normal_stress_pa, true},
+    {"shear_force_n", "N", &shear::PhaseSeries::shear_force_n, false},
+    {"normal_force_n", "N", &shear::PhaseSeries::normal_force_n, true},
+    {"contact_area_m2", "m^2", &shear::PhaseSeries::contact_area_m2, false},
+    {"lid_position_m", "m", &shear::PhaseSeries::lid_position_m, true},
+    {"kinetic_energy_j", "J", &shear::PhaseSeries::kinetic_energy_j, true},
+    {"particle_count", "1", &shear::PhaseSeries::particle_count, true},
+};
+
+// Series up to this many samples are stored compact (in the dataset's header: nothing
+// worth compressing, and many times faster to write and read); longer ones chunked with
+// shuffle + gzip.
+constexpr hsize_t kCompactSamples = 1024;
+
+void write_dataset(hid_t group, const char* name, const char* unit, const std::vector<double>& values,
+                   const NewObjects& objects) {
+  const hsize_t n = values.size();
+  const bool compact = n <= kCompactSamples;
+  const hsize_t max_dims = compact ? n : H5S_UNLIMITED;
+  Handle space(H5Screate_simple(1, &n, &max_dims), H5Sclose, "create dataspace");
+  Handle chunked;
+  if (!compact) {
+    chunked = Handle(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
+    const hsize_t chunk = std::clamp<hsize_t>(n, 1, 4096);
+    check(H5Pset_chunk(chunked, 1, &chunk), "set chunk");
+    check(H5Pset_shuffle(chunked), "set shuffle");
+    check(H5Pset_deflate(chunked, 4), "set deflate");
+  }
+  const hid_t props = compact ? objects.compact_dataset() : chunked.get();
+  Handle dataset(H5Dcreate2(group, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
+                 "create dataset");
+  if (n > 0) check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "write dataset");
+  objects.string(dataset, "unit", unit);
+}
+
+// The shear phase gets every column; settling and consolidation only those that mean
+// something before the ring moves (no displacement, shear force or sheared area).
+void write_phase(hid_t group, const shear::PhaseSeries& series, bool shear, const NewObjects& objects) {
+  for (const auto& c : kSeriesColumns) {
+    if (shear || c.before_shear) write_dataset(group, c.name, c.unit, series.*(c.data), objects);
+  }
+}
+
+void write_parameter_attributes(hid_t group, const shear::CaseParameters& p, const NewObjects& a) {
+  for (const auto& spec : case_schema()) {
+    const ParamValue v = spec.get(p);
+    if (const auto* d = std::get_if<double>(&v)) a.number(group, spec.key.c_str(), *d);
+    else if (const auto* i = std::get_if<std::int64_t>(&v)) a.number(group, spec.key.c_str(), *i);
+    else if (const auto* b = std::get_if<bool>(&v)) a.number<std::int64_t>(group, spec.key.c_str(), *b);
+    else a.string(group, spec.key.c_str(), std::get<std::string>(v));
+  }
+}
+
+}  // namespace
+
+
+const char* status_name(CaseStatus s) {
+  switch (s) {
+    case CaseStatus::Pending: return "pending";
+    case CaseStatus::Running: return "running";
+    case CaseStatus::Done: return "done";
+    case CaseStatus::Failed: return "failed";
+  }
+  return "pending";
+}
+
+CaseStatus parse_status(const std::string& s) {
+  if (s == "running") return CaseStatus::Running;
+  if (s == "done") return CaseStatus::Done;
+  if (s == "failed") return CaseStatus::Failed;
+  return CaseStatus::Pending;
+}
+
+void set_result_scalars(CaseRow& row, const shear::CaseResult& r) {
+  row.n_particles = static_cast<std::int64_t>(r.n_particles);
+  row.steps = static_cast<std::int64_t>(r.steps);
+  row.tau_peak_pa = r.tau_peak_pa;
+  row.tau_steady_pa = r.tau_steady_pa;
+  row.sigma_steady_pa = r.sigma_steady_pa;
+  row.force_ratio_steady = r.force_ratio_steady;
+  row.wall_s = r.wall_s;
+}
+
+ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
+  ArchiveLayout layout;
+  layout.parameter_columns = {"mu", "mu_r", "mu_wall", "cell_diameter_m", "sigma_pre_pa", "v_ring_m_s", "seed",
+                              "k_c", "youngs_modulus_pa", "d_p"};
+  for (const auto& key : extra_keys) {
+    const ParamSpec* spec = find_param(key);
+    const std::string name = spec && !spec->alias.empty() ? spec->alias : key;
+    if (std::find(layout.parameter_columns.begin(), layout.parameter_columns.end(), name) ==
+        layout.parameter_columns.end()) {
+      layout.parameter_columns.push_back(name);
+    }
+  }
+  return layout;
+}
+
+std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::CaseParameters& p) {
+  std::vector<double> values;
+  for (const auto& column : layout.parameter_columns) {
+    if (column == "cell_diameter_dp") {  // the swept cell size in particle diameters
+      values.push_back(p.cell.cell_diameter_m / p.particle_diameter_m);
+      continue;
+    }
+    const ParamSpec* spec = find_param(column);
+    double v = 0;
+    if (spec) {
+      const ParamValue pv = spec->get(p);
+      if (const auto* d = std::get_if<double>(&pv)) v = *d;
+      else if (const auto* i = std::get_if<std::int64_t>(&pv)) v = static_cast<double>(*i);
+    }
+    values.push_back(v);
+  }
+  return values;
+}
+
+// File access for writing: metadata allocated in 1 MB blocks (larger or smaller metadata
+// caches than the default measured no faster, docs/performance.md), and with a log the
+// tracking driver that records the byte ranges written.
+Handle writer_access(WriteLog* log = nullptr) {
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create file access properties");
+  check(H5Pset_meta_block_size(fapl, 1u << 20), "set the metadata block size");
+  if (log) tracked_file_access(fapl, log);
+  return fapl;
+}
+
+struct ArchiveWriter::State {
+  std::string path;
+  ArchiveLayout layout;
+  Handle file;
+  Handle cases;
+  Handle case_group;
+  std::unique_ptr<RowLayout> row_layout;
+  Handle row_type;
+  bool flush_each_write = true;
+  void flush() const {
+    if (flush_each_write) check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush");
+  }
+};
+
+ArchiveWriter::ArchiveWriter(std::unique_ptr<State> s) : state_(std::move(s)) {}
+ArchiveWriter::ArchiveWriter(ArchiveWriter&&) noexcept = default;
+ArchiveWriter& ArchiveWriter::operator=(ArchiveWriter&&) noexcept = default;
+ArchiveWriter::~ArchiveWriter() {
+  if (state_) close();
+}
+
+const std::string& ArchiveWriter::path() const { return state_->path; }
+void ArchiveWriter::set_flush_each_write(bool flush) { state_->flush_each_write = flush; }
+const ArchiveLayout& ArchiveWriter::layout() const { return state_->layout; }
+
+ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& config_text,
+                                    const ArchiveLayout& layout, const std::vector<CaseRow>& rows, bool overwrite) {
+  silence_hdf5_errors();
+  if (!overwrite && std::filesystem::exists(path)) {
+    throw InputError(path, 0, "the archive exists already; use --resume to continue it or --force to replace it");
+  }
+  auto s = std::make_unique<State>();
+  s->path = path;
+  s->layout = layout;
+  // The default (earliest) file format, on purpose: it keeps attributes in the object
+  // headers, which H5Ocopy (merge) handles; HDF5 1.10's copy of the 1.8 format's dense
+  // attribute storage crashes on string attributes. Measured no slower here.
+  s->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, writer_access()), H5Fclose,
+                   "create the archive file");
+  const NewObjects a;  // the file was just created (truncated): no attributes yet
+  a.string(s->file, "format", kArchiveFormat);
+  a.number<std::int64_t>(s->file, "format_version", kArchiveFormatVersion);
+  a.string(s->file, "creator", std::string("cofsweep ") + COFSWEEP_VERSION);
+  a.string(s->file, "created_utc", utc_now());
+  a.string(s->file, "config", config_text);
+
+  s->row_layout = std::make_unique<RowLayout>(layout.parameter_columns.size());
+  s->row_type = s->row_layout->type(layout);
+  const hsize_t n = rows.size();
+  const hsize_t max_dims = H5S_UNLIMITED;
+  Handle space(H5Screate_simple(1, &n, &max_dims), H5Sclose, "create dataspace");
+  Handle props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
+  const hsize_t chunk = std::clamp<hsize_t>(n, 1, 256);
+  check(H5Pset_chunk(props, 1, &chunk), "set chunk");
+  s->cases = Handle(H5Dcreate2(s->file, "cases", s->row_type, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
+                    "create /cases");
+  std::vector<unsigned char> buffer(s->row_layout->size * rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) s->row_layout->pack(rows[k], buffer.data() + k * s->row_layout->size);
+  if (n > 0) check(H5Dwrite(s->cases, s->row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
+  s->case_group = Handle(H5Gcreate2(s->file, "case", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create /case");
+  check(H5Fflush(s->file, H5F_SCOPE_GLOBAL), "flush");
+  return ArchiveWriter(std::move(s));
+}
+
+ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
+  silence_hdf5_errors();
+  auto s = std::make_unique<State>();
+  {
+    const ArchiveReader check_format(path);  // throws InputError for anything that is not our archive
+    s->layout = check_format.layout();
+  }  // closed again: HDF5 does not open a file for writing while it is open for reading
+  s->path = path;
+  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, writer_access(log)), H5Fclose,
+                   "open the archive for writing (is another cofsweep process still using it?)");
+  s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
+  s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");
+  s->row_layout = std::make_unique<RowLayout>(s->layout.parameter_columns.size());
+  s->row_type = s->row_layout->type(s->layout);
+  return ArchiveWriter(std::move(s));
+}
+
+void ArchiveWriter::write_rows(const std::vector<CaseRow>& rows) {
+  State& s = *state_;
+  const hsize_t n = rows.size();
+  check(H5Dset_extent(s.cases, &n), "size /cases");
+  std::vector<unsigned char> buffer(s.row_layout->size * rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) s.row_layout->pack(rows[k], buffer.data() + k * s.row_layout->size);
+  if (n > 0) check(H5Dwrite(s.cases, s.row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
+  s.flush();
+}
+
+void ArchiveWriter::write_row(std::size_t index, const CaseRow& row) {
+  State& s = *state_;
+  Handle file_space(H5Dget_space(s.cases), H5Sclose, "get /cases space");
+  hsize_t size = 0;
+  H5Sget_simple_extent_dims(file_space, &size, nullptr);
+  if (index >= size) {
+    const hsize_t new_size = index + 1;
+    check(H5Dset_extent(s.cases, &new_size), "extend /cases");
+    file_space = Handle(H5Dget_space(s.cases), H5Sclose, "get /cases space");
+  }
+  const hsize_t start = index, count = 1;
+  check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &start, nullptr, &count, nullptr), "select row");
+  Handle memory_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "create row space");
+  std::vector<unsigned char> buffer(s.row_layout->size);
+  s.row_layout->pack(row, buffer.data());
+  check(H5Dwrite(s.cases, s.row_type, memory_space, file_space, H5P_DEFAULT, buffer.data()), "write row");
+  s.flush();
+}
+
+void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const shear::CaseParameters& p,
+                               const shear::CaseResult& result, RowWrite row_write) {
+  State& s = *state_;
+  CaseRow row = row_in;
+  row.status = CaseStatus::Done;
+  if (H5Lexists(s.case_group, row.case_id.c_str(), H5P_DEFAULT) > 0) {
+    check(H5Ldelete(s.case_group, row.case_id.c_str(), H5P_DEFAULT), "replace case group");
+  }
+  {
+    const NewObjects a;
+    Handle group(H5Gcreate2(s.case_group, row.case_id.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                 "create case group");
+    write_parameter_attributes(group, p, a);
+    a.string(group, "status", status_name(row.status));
+    a.string(group, "message", row.message);
+    a.number<std::int64_t>(group, "n_particles", row.n_particles);
+    a.number<std::int64_t>(group, "steps", row.steps);
+    a.number(group, "wall_s", row.wall_s);
+    a.number(group, "tau_peak_pa", row.tau_peak_pa);
+    a.number(group, "tau_steady_pa", row.tau_steady_pa);
+    a.number(group, "sigma_steady_pa", row.sigma_steady_pa);
+    a.number(group, "force_ratio_steady", row.force_ratio_steady);
+    a.number(group, "time_step_s", result.time_step_s);
+    a.number(group, "rayleigh_time_s", result.rayleigh_time_s);
+    a.number<std::int64_t>(group, "settled", result.settled);
+    a.number<std::int64_t>(group, "consolidated", result.consolidated);
+    a.number(group, "lid_rise_m", result.lid_rise_m);
+    for (const auto& [name, timing] : {std::pair{"settle", &result.settle_timing},
+                                       std::pair{"consolidation", &result.consolidation_timing},
+                                       std::pair{"shear", &result.shear_timing}}) {
+      a.number(group, (std::string(name) + "_ns_per_particle_step").c_str(), timing->ns_per_particle_step());
+    }
+    write_phase(group, result.shear, true, a);
+    for (const auto& [name, series] :
+         {std::pair{"settle", &result.settle}, std::pair{"consolidation", &result.consolidation}}) {
+      Handle sub(H5Gcreate2(group, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create phase group");
+      write_phase(sub, *series, false, a);
+    }
+  }
+  if (row_write == RowWrite::Later) return;
+  s.flush();
+  write_row(index, row);
+}
+
+void ArchiveWriter::copy_case_from(const std::string& source_path, const std::string& id) {
+  State& s = *state_;
+  Handle source(H5Fopen(source_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open a shard archive");
+  if (H5Lexists(s.case_group, id.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(s.case_group, id.c_str(), H5P_DEFAULT), "replace case");
+  check(H5Ocopy(source, ("/case/" + id).c_str(), s.case_group, id.c_str(), H5P_DEFAULT, H5P_DEFAULT), "copy a case");
+}
+
+void merge_archives(const std::string& output, const std::vector<std::string>& inputs, bool overwrite) {
+  if (inputs.empty()) throw InputError("merge", 0, "no input archives");
+  if (std::filesystem::exists(output) && !overwrite) {
+    throw InputError(output, 0, "exists already; use --force to replace it");
+  }
+  std::string config;
+  ArchiveLayout layout;
+  std::map<std::string, std::pair<CaseRow, std::string>> rows;  // case id -> row, file holding its data
+  for (const auto& path : inputs) {
+    const ArchiveReader reader(path);
+    if (&path == &inputs.front()) {
+      config = reader.config_text();
+      layout = reader.layout();
+    } else if (reader.config_text() != config || reader.layout().parameter_columns != layout.parameter_columns) {
+      throw InputError(path, 0, "is not a shard of the same sweep as " + inputs.front() + " (its config differs)");
+    }
+    for (const auto& row : reader.rows()) {
+      auto [it, inserted] = rows.try_emplace(row.case_id, row, path);
+      if (inserted) continue;
+      if (row.status == CaseStatus::Done && it->second.first.status == CaseStatus::Done) {
+        throw InputError(path, 0, "case " + row.case_id + " is done in " + it->second.second + " too: shards overlap");
+      }
+      if (row.status == CaseStatus::Done || (row.status == CaseStatus::Failed && it->second.first.status != CaseStatus::Done)) {
+        it->second = {row, path};
+      }
+    }
+  }
+  std::vector<CaseRow> merged;
+  for (const auto& [id, entry] : rows) merged.push_back(entry.first);  // std::map: in case-id order
+  const std::string partial = output + ".partial";
+  try {
+    auto writer = ArchiveWriter::create(partial, config, layout, merged, true);
+    for (std::size_t k = 0; k < merged.size(); ++k) {
+      if (merged[k].status == CaseStatus::Done) writer.copy_case_from(rows.at(merged[k].case_id).second, merged[k].case_id);
+    }
+    writer.close();
+    std::filesystem::rename(partial, output);
+  } catch (...) {
+    std::filesystem::remove(partial);
+    throw;
+  }
+}
+
+void ArchiveWriter::close() {
+  if (!state_) return;
+  if (state_->file.get() >= 0) H5Fflush(state_->file, H5F_SCOPE_GLOBAL);
+  state_->row_type.reset();
+  state_->case_group.reset();
+  state_->cases.reset();
+  state_->file.reset();
+  state_.reset();
+}
+
+const std::vector<double>* SeriesData::find(const std::string& name) const {
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    if (names[k] == name) return &columns[k];
+  }
+  return nullptr;
+}
+
+ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
+  silence_hdf5_errors();
+  if (!std::filesystem::is_regular_file(path)) throw InputError(path, 0, "no such archive file");
+  if (H5Fis_hdf5(path.c_str()) <= 0) {
+    throw InputError(path, 0, "not an HDF5 file, or a truncated one");
+  }
+  file_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file_ < 0) throw InputError(path, 0, "cannot open the HDF5 file (truncated or damaged?)");
+  const auto file = static_cast<hid_t>(file_);
+  const std::string format = read_string_attribute(file, "format");
+  if (format != kArchiveFormat) {
+    H5Fclose(file);
+    file_ = -1;
+    throw InputError(path, 0, "not a cofsweep archive (root attribute format is '" + format + "')");
+  }
+  const long long version = read_integer_attribute(file, "format_version", -1);
+  if (version != kArchiveFormatVersion) {
+    H5Fclose(file);
+    file_ = -1;
+    throw InputError(path, 0, "archive format version " + std::to_string(version) + " is not supported (this is version " +
+                                  std::to_string(kArchiveFormatVersion) + ")");
+  }
+  config_text_ = read_string_attribute(file, "config");
+  creator_ = read_string_attribute(file, "creator");
+  created_utc_ = read_string_attribute(file, "created_utc");
+  try {
+    Handle cases(H5Dopen2(file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
+    Handle type(H5Dget_type(cases), H5Tclose, "get /cases type");
+    const int n_members = H5Tget_nmembers(type);
+    for (int m = 0; m < n_members; ++m) {
+      char* name = H5Tget_member_name(type, static_cast<unsigned>(m));
+      const std::string member = name;
+      H5free_memory(name);
+      static const std::vector<std::string> fixed = {"case_id", "status", "n_particles", "steps", "tau_peak_pa",
+                                                     "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady",
+                                                     "wall_s", "message"};
+      if (std::find(fixed.begin(), fixed.end(), member) == fixed.end()) layout_.parameter_columns.push_back(member);
+    }
+    const RowLayout row_layout(layout_.parameter_columns.size());
+    Handle memory_type = row_layout.type(layout_);
+    Handle space(H5Dget_space(cases), H5Sclose, "get /cases space");
+    hsize_t n = 0;
+    H5Sget_simple_extent_dims(space, &n, nullptr);
+    std::vector<unsigned char> buffer(row_layout.size * n);
+    if (n > 0) check(H5Dread(cases, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "read /cases");
+    for (hsize_t k = 0; k < n; ++k) rows_.push_back(row_layout.unpack(buffer.data() + k * row_layout.size));
+  } catch (const std::runtime_error& e) {
+    H5Fclose(file);
+    file_ = -1;
+    throw InputError(path, 0, std::string("damaged archive: ") + e.what());
+  }
+}
+
+ArchiveReader::~ArchiveReader() {
+  if (file_ >= 0) H5Fclose(static_cast<hid_t>(file_));
+}
+
+SeriesData ArchiveReader::read_series(const std::string& case_id, const std::string& phase) const {
+  const auto file = static_cast<hid_t>(file_);
+  const std::string group_path = "/case/" + case_id + (phase == "shear" ? "" : "/" + phase);
+  SeriesData out;
+  if (H5Lexists(file, "/case", H5P_DEFAULT) <= 0 ||
+      H5Lexists(file, ("/case/" + case_id).c_str(), H5P_DEFAULT) <= 0) {
+    throw InputError(path_, 0, "no case '" + case_id + "' in the archive");
+  }
+  Handle group(H5Gopen2(file, group_path.c_str(), H5P_DEFAULT), H5Gclose, "open case group");
+  for (const auto& c : kSeriesColumns) {
+    if (H5Lexists(group, c.name, H5P_DEFAULT) <= 0) continue;
+    Handle dataset(H5Dopen2(group, c.name, H5P_DEFAULT), H5Dclose, "open dataset");
+    Handle space(H5Dget_space(dataset), H5Sclose, "get dataset space");
+    hsize_t n = 0;
+    H5Sget_simple_extent_dims(space, &n, nullptr);
+    std::vector<double> values(n);
+    if (n > 0) check(H5Dread(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "read dataset");
+    out.names.emplace_back(c.name);
+    out.columns.push_back(std::move(values));
+  }
+  return out;
+}
+
+}  // namespace cofsweep::store

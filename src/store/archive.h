@@ -1,0 +1,135 @@
+// The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 1
+// (FORMATS.md section 2), readable with h5py, pandas and h5dump without project code.
+//
+//   /                 attrs format, format_version, creator, created_utc, config
+//   /cases            compound table, one row per case (parameters, status, scalars)
+//   /case/<case_id>/  attrs (every parameter, status, scalars); shear-phase datasets;
+//                     settle/ and consolidation/ subgroups with the same datasets
+//
+// The writer adds a case completely (group, datasets, attributes), flushes, and only
+// then marks its row `done`, so a reader never sees a `done` row without its data.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shear/protocol.h"
+
+namespace cofsweep::store {
+
+struct WriteLog;
+
+inline constexpr const char* kArchiveFormat = "cofsweep-archive";
+inline constexpr int kArchiveFormatVersion = 1;
+
+enum class CaseStatus { Pending, Running, Done, Failed };
+
+const char* status_name(CaseStatus s);
+CaseStatus parse_status(const std::string& s);
+
+// One row of /cases.
+struct CaseRow {
+  std::string case_id;
+  CaseStatus status = CaseStatus::Pending;
+  std::vector<double> parameters;  // values of ArchiveLayout::parameter_columns, in order
+  std::int64_t n_particles = 0;
+  std::int64_t steps = 0;
+  double tau_peak_pa = 0;
+  double tau_steady_pa = 0;
+  double sigma_steady_pa = 0;
+  double force_ratio_steady = 0;
+  double wall_s = 0;
+  std::string message;
+};
+
+// The result scalars of a case into its row (particles, steps, tau, sigma, wall time).
+void set_result_scalars(CaseRow& row, const shear::CaseResult& r);
+
+struct ArchiveLayout {
+  std::vector<std::string> parameter_columns;  // schema aliases or keys ("mu", "cell_diameter_m", ...)
+};
+
+// The parameter columns every archive has, plus the swept keys not among them.
+ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys = {});
+// Values of the layout's columns for one case.
+std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::CaseParameters& p);
+
+class ArchiveWriter {
+ public:
+  // Creates a new archive at `path` (an existing file is an error unless `overwrite`)
+  // with one pending row per entry of `rows`.
+  static ArchiveWriter create(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
+                              const std::vector<CaseRow>& rows, bool overwrite = false);
+  // Opens an existing archive to continue it (resume, a commit). With a log, every byte
+  // range written to the file until close() is recorded there (tracked_file.h).
+  static ArchiveWriter open(const std::string& path, WriteLog* log = nullptr);
+
+  ArchiveWriter(ArchiveWriter&&) noexcept;
+  ArchiveWriter& operator=(ArchiveWriter&&) noexcept;
+  ~ArchiveWriter();
+
+  // Writes /case/<id> for row `index` (parameters, series, scalars), flushes, then
+  // stores the row with status done and flushes again. RowWrite::Later writes the case
+  // only, for a caller that writes the whole table afterwards (write_rows).
+  enum class RowWrite { Now, Later };
+  void write_case(std::size_t index, const CaseRow& row, const shear::CaseParameters& p, const shear::CaseResult& result,
+                  RowWrite row_write = RowWrite::Now);
+  // Updates only the row (pending, running or failed with a message), then flushes.
+  void write_row(std::size_t index, const CaseRow& row);
+  // Writes the whole /cases table at once.
+  void write_rows(const std::vector<CaseRow>& rows);
+  // Flush after every write_case / write_row (the default). Off for a writer whose file
+  // only counts once it is closed and renamed into place (a commit): much faster.
+  void set_flush_each_write(bool flush);
+  // Copies /case/<id> of another archive file into this one (merge).
+  void copy_case_from(const std::string& source_path, const std::string& case_id);
+  void close();
+
+  [[nodiscard]] const std::string& path() const;
+  [[nodiscard]] const ArchiveLayout& layout() const;
+
+ private:
+  struct State;
+  explicit ArchiveWriter(std::unique_ptr<State> s);
+  std::unique_ptr<State> state_;
+};
+
+struct SeriesData {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;
+  [[nodiscard]] const std::vector<double>* find(const std::string& name) const;
+};
+
+class ArchiveReader {
+ public:
+  // Opens and checks the format; throws InputError for a file that is not a
+  // cofsweep archive, has another format version, or cannot be read.
+  explicit ArchiveReader(const std::string& path);
+  ~ArchiveReader();
+  ArchiveReader(const ArchiveReader&) = delete;
+  ArchiveReader& operator=(const ArchiveReader&) = delete;
+
+  [[nodiscard]] const std::string& config_text() const { return config_text_; }
+  [[nodiscard]] const std::string& creator() const { return creator_; }
+  [[nodiscard]] const std::string& created_utc() const { return created_utc_; }
+  [[nodiscard]] const ArchiveLayout& layout() const { return layout_; }
+  [[nodiscard]] const std::vector<CaseRow>& rows() const { return rows_; }
+  // Series of a case; `phase` is "shear", "consolidation" or "settle".
+  [[nodiscard]] SeriesData read_series(const std::string& case_id, const std::string& phase = "shear") const;
+
+ private:
+  std::string path_;
+  long long file_ = -1;
+  std::string config_text_, creator_, created_utc_;
+  ArchiveLayout layout_;
+  std::vector<CaseRow> rows_;
+};
+
+// Combines the archives of the shards of one sweep (same config) into `output`: every
+// row, every case's data. Refuses archives of different sweeps and cases that are done
+// in two shards. Written under a temporary name and renamed. Throws InputError.
+void merge_archives(const std::string& output, const std::vector<std::string>& inputs, bool overwrite);
+
+}  // namespace cofsweep::store

@@ -1,0 +1,433 @@
+#include "store/sweep_archive.h"
+
+#include <boost/archive/binary_iarchive.hpp>
+#include <boost/archive/binary_oarchive.hpp>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <utility>
+
+#include "common/input_error.h"
+#include "store/serialization.h"
+#include "store/tracked_file.h"
+
+namespace cofsweep::store {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+constexpr std::uint32_t kRecordMagic = 0x314a5343;  // "CSJ1"
+
+// CRC-32 (IEEE, as in zip and PNG) of a record's payload: zlib's, several times faster
+// than a byte-wise table on the 36 KB of a typical result.
+std::uint32_t crc32(const std::string& data) {
+  uLong c = ::crc32(0L, Z_NULL, 0);
+  const auto* bytes = reinterpret_cast<const Bytef*>(data.data());
+  std::size_t left = data.size();
+  while (left > 0) {
+    const auto n = static_cast<uInt>(std::min<std::size_t>(left, 1u << 30));
+    c = ::crc32(c, bytes, n);
+    bytes += n;
+    left -= n;
+  }
+  return static_cast<std::uint32_t>(c);
+}
+
+// One journal record: a finished case (done with its series, or failed).
+struct JournalRecord {
+  std::uint64_t index = 0;
+  CaseRow row;
+  bool has_result = false;
+  shear::CaseParameters parameters;
+  shear::CaseResult result;
+
+  template <class Archive>
+  void serialize(Archive& ar, unsigned /*version*/) {
+    ar & index & row & has_result;
+    if (has_result) ar & parameters & result;
+  }
+};
+
+std::string journal_path(const std::string& archive) { return archive + ".journal"; }
+
+void fsync_path(const std::string& path, bool directory = false) {
+  const int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return;
+  ::fsync(fd);
+  ::close(fd);
+}
+
+// Reads the complete records of a journal; a torn or damaged tail ends the list.
+template <class F>
+std::size_t read_journal(const std::string& path, F&& apply) {
+  std::ifstream in(path, std::ios::binary);
+  std::size_t n = 0;
+  while (in) {
+    std::uint32_t magic = 0, crc = 0;
+    std::uint64_t size = 0;
+    if (!in.read(reinterpret_cast<char*>(&magic), sizeof magic) || magic != kRecordMagic) break;
+    if (!in.read(reinterpret_cast<char*>(&size), sizeof size) || size > (1ull << 34)) break;
+    if (!in.read(reinterpret_cast<char*>(&crc), sizeof crc)) break;
+    std::string payload(size, '\0');
+    if (!in.read(payload.data(), static_cast<std::streamsize>(size)) || crc32(payload) != crc) break;
+    std::istringstream stream(payload);
+    JournalRecord record;
+    boost::archive::binary_iarchive ia(stream, boost::archive::no_header);
+    ia >> record;
+    apply(record);
+    ++n;
+  }
+  return n;
+}
+
+// For the kill tests: COFSWEEP_INJECT_KILL_IN_COMMIT=N makes the process SIGKILL itself
+// in the middle of its N-th commit that writes a case, after the writes into the spare
+// and before HDF5 has flushed and closed it (the spare is then torn on disk).
+int kill_in_commit() {
+  static const int n = [] {
+    const char* v = std::getenv("COFSWEEP_INJECT_KILL_IN_COMMIT");
+    return v ? std::atoi(v) : 0;
+  }();
+  return n;
+}
+
+// One writer per archive: ARCHIVE.lock, flock()ed for the whole run. Two masters on one
+// archive (a --resume started while the ranks of a killed mpirun still live for the
+// seconds until they notice) would swap files under each other. The kernel drops the
+// lock when its holder dies, even by SIGKILL, so a stale file never blocks a resume.
+class WriterLock {
+ public:
+  WriterLock() = default;
+  explicit WriterLock(const std::string& archive) : path_(archive + ".lock") {
+    for (int attempt = 0; attempt < 10; ++attempt) {
+      fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+      if (fd_ < 0) throw InputError(archive, 0, "cannot create the lock file " + path_);
+      if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+        std::string holder(32, '\0');
+        const ssize_t n = ::pread(fd_, holder.data(), holder.size(), 0);
+        holder.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+        ::close(fd_);
+        fd_ = -1;
+        throw InputError(archive, 0,
+                         "another cofsweep run is writing this archive (pid " +
+                             (holder.empty() ? std::string("?") : holder) + ", " + path_ +
+                             "); wait until it has ended (after a kill of mpirun its ranks live on for a few "
+                             "seconds) and try again");
+      }
+      // The holder before us may have unlinked the file after we opened it: the lock
+      // counts only on the file that the name still names.
+      struct stat held {}, named {};
+      if (::fstat(fd_, &held) == 0 && ::stat(path_.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
+          held.st_dev == named.st_dev) {
+        const std::string pid = std::to_string(::getpid());
+        if (::ftruncate(fd_, 0) == 0 && ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
+          // the pid is only a hint for the message above
+        }
+        return;
+      }
+      ::close(fd_);
+      fd_ = -1;
+    }
+    throw InputError(archive, 0, "cannot lock " + path_ + " (it keeps being replaced)");
+  }
+  WriterLock(WriterLock&& o) noexcept : path_(std::move(o.path_)), fd_(std::exchange(o.fd_, -1)) {}
+  WriterLock& operator=(WriterLock&& o) noexcept {
+    if (this != &o) {
+      release();
+      path_ = std::move(o.path_);
+      fd_ = std::exchange(o.fd_, -1);
+    }
+    return *this;
+  }
+  WriterLock(const WriterLock&) = delete;
+  WriterLock& operator=(const WriterLock&) = delete;
+  ~WriterLock() { release(); }
+  // Unlinked while still held, so that nobody takes the lock on a file about to vanish.
+  void release() {
+    if (fd_ < 0) return;
+    ::unlink(path_.c_str());
+    ::close(fd_);
+    fd_ = -1;
+  }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
+}  // namespace
+
+std::string spare_path(const std::string& archive) { return archive + ".spare"; }
+
+// The archive has a spare: after every commit a byte-for-byte copy of it. The journal
+// holds the results since the last commit, so
+//   archive + journal = everything.
+// A commit applies the journal to the spare, which then becomes the archive (an atomic
+// rename; the old archive becomes the spare). The new spare then lacks exactly the
+// bytes this commit wrote, which the tracking file driver recorded: copying those
+// ranges over makes it the archive's copy again, and the journal is emptied. Every
+// case goes through HDF5 once; no commit copies the whole file (only --resume does,
+// once, and a commit whose spare a reader still holds).
+struct SweepArchive::State {
+  std::string path;
+  ArchiveLayout layout;
+  std::vector<CaseRow> rows;
+  bool rows_changed = false;
+  double commit_interval_s = 10;
+  Clock::time_point last_commit = Clock::now();
+  std::size_t journaled = 0;  // records since the last commit
+  int journal_fd = -1;
+  int case_commits = 0;  // commits that wrote a case (for COFSWEEP_INJECT_KILL_IN_COMMIT)
+  WriterLock lock;
+
+  void open_journal() {
+    journal_fd = ::open(journal_path(path).c_str(), O_RDWR | O_CREAT | O_APPEND, 0644);
+    if (journal_fd < 0) throw std::runtime_error("cannot open the journal " + journal_path(path));
+  }
+
+  void append(const JournalRecord& record) {
+    std::ostringstream stream;
+    {
+      boost::archive::binary_oarchive oa(stream, boost::archive::no_header);
+      oa << record;
+    }
+    const std::string payload = stream.str();
+    const std::uint64_t size = payload.size();
+    const std::uint32_t crc = crc32(payload);
+    std::string bytes(sizeof kRecordMagic + sizeof size + sizeof crc, '\0');
+    std::memcpy(bytes.data(), &kRecordMagic, sizeof kRecordMagic);
+    std::memcpy(bytes.data() + 4, &size, sizeof size);
+    std::memcpy(bytes.data() + 12, &crc, sizeof crc);
+    bytes += payload;
+    // One write() of the whole record: a kill leaves it whole or torn, never mixed.
+    std::size_t written = 0;
+    while (written < bytes.size()) {
+      const ssize_t w = ::write(journal_fd, bytes.data() + written, bytes.size() - written);
+      if (w < 0) throw std::runtime_error("cannot write the journal " + journal_path(path));
+      written += static_cast<std::size_t>(w);
+    }
+    ++journaled;
+  }
+
+  void commit() {
+    if (journaled == 0 && !rows_changed) return;
+    const std::string spare = spare_path(path);
+    WriteLog written;
+    {
+      ArchiveWriter writer = open_spare(&written);
+      writer.set_flush_each_write(false);  // the rename below is what makes it count
+      bool wrote_case = false;
+      read_journal(journal_path(path), [&](const JournalRecord& r) {
+        if (r.has_result) writer.write_case(r.index, r.row, r.parameters, r.result, ArchiveWriter::RowWrite::Later);
+        wrote_case = wrote_case || r.has_result;
+      });
+      writer.write_rows(rows);
+      if (wrote_case && kill_in_commit() > 0 && ++case_commits == kill_in_commit()) ::raise(SIGKILL);
+      writer.close();
+    }
+    fsync_path(spare);
+    // Swap: the spare becomes the archive, the archive the spare. The archive name
+    // always names a complete file: the old one until the rename, the new one after.
+    const std::string old = path + ".old";
+    fs::remove(old);
+    fs::create_hard_link(path, old);
+    fs::rename(spare, path);
+    fs::rename(old, spare);
+    fsync_path(fs::absolute(path).parent_path().string(), true);
+    // The archive has the journal now. The new spare (the archive as it was) gets what
+    // this commit wrote; if a reader still holds it, it is left to them (unlinked) and
+    // the next commit copies the archive instead. A kill in between leaves a spare that
+    // --resume replaces anyway.
+    if (!written.closed || !copy_written_ranges(path, spare, written)) fs::remove(spare);
+    if (::ftruncate(journal_fd, 0) != 0) throw std::runtime_error("cannot empty the journal " + journal_path(path));
+    rows_changed = false;
+    journaled = 0;
+    last_commit = Clock::now();
+  }
+
+  // The spare for writing: the archive's copy. If someone still reads it (h5py holding
+  // the archive of one commit ago: HDF5 locks the file), or a commit could not bring it
+  // up to date, it is left to them: unlinked, and a new one copied from the archive.
+  ArchiveWriter open_spare(WriteLog* log) {
+    const std::string spare = spare_path(path);
+    if (fs::exists(spare)) {
+      try {
+        return ArchiveWriter::open(spare, log);
+      } catch (const std::runtime_error&) {
+        fs::remove(spare);
+      }
+    }
+    fs::copy_file(path, spare);
+    return ArchiveWriter::open(spare, log);
+  }
+
+  // A clean end: the archive has everything, spare and journal go.
+  void finish() {
+    commit();
+    if (journal_fd >= 0) ::close(journal_fd);
+    journal_fd = -1;
+    std::error_code ec;
+    fs::remove(spare_path(path), ec);
+    fs::remove(journal_path(path), ec);
+    lock.release();
+  }
+};
+
+SweepArchive::SweepArchive(std::unique_ptr<State> s) : state_(std::move(s)) {}
+SweepArchive::SweepArchive(SweepArchive&&) noexcept = default;
+SweepArchive& SweepArchive::operator=(SweepArchive&&) noexcept = default;
+
+SweepArchive::~SweepArchive() {
+  if (!state_) return;
+  try {
+    state_->finish();
+  } catch (...) {  // the journal and the spare keep the results; --resume applies them
+  }
+}
+
+SweepArchive SweepArchive::create(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
+                                  const std::vector<CaseRow>& rows, bool overwrite, double commit_interval_s) {
+  const auto refuse_existing = [&] {
+    if (fs::exists(path) && !overwrite) {
+      throw InputError(path, 0, "the archive exists already; use --resume to continue it or --force to replace it");
+    }
+  };
+  refuse_existing();
+  WriterLock lock(path);
+  refuse_existing();  // again under the lock: another run may have written it meanwhile
+  std::error_code ec;
+  fs::remove(journal_path(path), ec);
+  const std::string tmp = path + ".commit";
+  {
+    ArchiveWriter writer = ArchiveWriter::create(tmp, config_text, layout, rows, true);
+    writer.close();
+  }
+  fs::copy_file(tmp, spare_path(path), fs::copy_options::overwrite_existing);
+  fsync_path(tmp);
+  fs::rename(tmp, path);
+  auto s = std::make_unique<State>();
+  s->path = path;
+  s->layout = layout;
+  s->rows = rows;
+  s->commit_interval_s = commit_interval_s;
+  s->lock = std::move(lock);
+  s->open_journal();
+  return SweepArchive(std::move(s));
+}
+
+SweepArchive SweepArchive::resume(const std::string& path, const std::string& config_text, double commit_interval_s) {
+  if (!fs::exists(path) && !fs::exists(path + ".old")) {
+    throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
+  }
+  auto s = std::make_unique<State>();
+  s->lock = WriterLock(path);
+  // A kill between the renames of a commit can leave the spare under its .old name.
+  std::error_code ec;
+  if (!fs::exists(path) && fs::exists(path + ".old")) fs::rename(path + ".old", path, ec);
+  if (!fs::exists(path)) throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
+  {
+    const ArchiveReader reader(path);
+    if (reader.config_text() != config_text) {
+      // Name the first line that differs: that is what the user changed.
+      std::istringstream a(reader.config_text()), b(config_text);
+      std::string la, lb;
+      int line = 0;
+      while (true) {
+        const bool ga = static_cast<bool>(std::getline(a, la)), gb = static_cast<bool>(std::getline(b, lb));
+        ++line;
+        if (!ga && !gb) break;
+        if (!ga || !gb || la != lb) break;
+      }
+      throw InputError(path, 0,
+                       "the archive was written by a different sweep config (resolved line " + std::to_string(line) +
+                           ": archive has '" + la + "', now '" + lb +
+                           "'); resume with the same config and --set values, or use --force to start over");
+    }
+    s->layout = reader.layout();
+    s->rows = reader.rows();
+  }
+  // The spare may be behind by more than the journal after a kill in a commit: start it
+  // again from the archive (which the whole journal may be applied to: writes repeat
+  // harmlessly).
+  fs::copy_file(path, spare_path(path), fs::copy_options::overwrite_existing);
+  fs::remove(path + ".old", ec);
+  s->path = path;
+  s->commit_interval_s = commit_interval_s;
+  s->open_journal();
+  s->journaled = read_journal(journal_path(path), [&](const JournalRecord& r) {
+    if (r.index < s->rows.size()) s->rows[r.index] = r.row;
+  });
+  s->rows_changed = true;
+  s->commit();
+  return SweepArchive(std::move(s));
+}
+
+const std::vector<CaseRow>& SweepArchive::rows() const { return state_->rows; }
+const ArchiveLayout& SweepArchive::layout() const { return state_->layout; }
+const std::string& SweepArchive::path() const { return state_->path; }
+std::size_t SweepArchive::journaled_since_commit() const { return state_->journaled; }
+
+void SweepArchive::mark_running(std::size_t index) {
+  state_->rows[index].status = CaseStatus::Running;
+  state_->rows_changed = true;
+}
+
+void SweepArchive::mark_pending(std::size_t index) {
+  state_->rows[index].status = CaseStatus::Pending;
+  state_->rows_changed = true;
+}
+
+void SweepArchive::record_done(std::size_t index, const CaseRow& row, const shear::CaseParameters& p,
+                               const shear::CaseResult& r) {
+  JournalRecord record;
+  record.index = index;
+  record.row = row;
+  record.row.status = CaseStatus::Done;
+  record.has_result = true;
+  record.parameters = p;
+  record.result = r;
+  state_->append(record);
+  state_->rows[index] = record.row;
+  state_->rows_changed = true;
+}
+
+void SweepArchive::record_failed(std::size_t index, const CaseRow& row) {
+  JournalRecord record;
+  record.index = index;
+  record.row = row;
+  record.row.status = CaseStatus::Failed;
+  state_->append(record);
+  state_->rows[index] = record.row;
+  state_->rows_changed = true;
+}
+
+bool SweepArchive::commit_due() const {
+  const double since = std::chrono::duration<double>(Clock::now() - state_->last_commit).count();
+  return since >= state_->commit_interval_s;
+}
+
+void SweepArchive::commit() { state_->commit(); }
+
+std::size_t count_journal_records(const std::string& archive_path, const std::vector<CaseRow>& rows) {
+  if (!fs::exists(journal_path(archive_path))) return 0;
+  std::size_t n = 0;
+  read_journal(journal_path(archive_path), [&](const JournalRecord& r) {
+    if (r.index >= rows.size() || rows[r.index].status != r.row.status) ++n;
+  });
+  return n;
+}
+
+}  // namespace cofsweep::store

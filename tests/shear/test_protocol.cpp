@@ -1,0 +1,157 @@
+// The three-phase shear test on a small, soft cell: deterministic, in equilibrium after
+// settling, holding sigma_pre during shear, failing with a message that says what to
+// change.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <type_traits>
+
+#include "dem/packing.h"
+#include "dem/world.h"
+#include "shear/protocol.h"
+
+namespace cofsweep::shear {
+namespace {
+
+using namespace cofsweep::dem;
+
+// 10 d_p cell, ~350 particles, 0.6 mm of shear: a few seconds.
+CaseParameters small_case() {
+  CaseParameters p;
+  p.cell.cell_diameter_m = 5e-3;
+  p.cell.ring_height_m = 1.25e-3;
+  p.cell.top_ring_top_m = 10e-3;
+  p.cell.flange_width_m = 1e-3;
+  p.cell.lid_start_height_m = 8e-3;
+  p.cell.segments = 32;
+  p.particle_count = 350;
+  p.settle_min_time_s = 0.01;
+  p.settle_max_time_s = 0.2;
+  p.consolidate_min_time_s = 0.005;
+  p.consolidate_max_time_s = 0.05;
+  p.shear_displacement_m = 6e-4;
+  p.sample_interval_m = 2e-5;
+  return p;
+}
+
+TEST(ShearTest, SameSeedGivesBitIdenticalSeries) {
+  const CaseParameters p = small_case();
+  const CaseResult a = run_shear_test(p);
+  const CaseResult b = run_shear_test(p);
+  ASSERT_GT(a.shear.size(), 20u);
+  EXPECT_EQ(a.shear.shear_force_n, b.shear.shear_force_n);
+  EXPECT_EQ(a.shear.normal_force_n, b.shear.normal_force_n);
+  EXPECT_EQ(a.shear.lid_position_m, b.shear.lid_position_m);
+  EXPECT_EQ(a.consolidation.normal_force_n, b.consolidation.normal_force_n);
+  EXPECT_EQ(a.settle.kinetic_energy_j, b.settle.kinetic_energy_j);
+  EXPECT_EQ(a.steps, b.steps);
+  CaseParameters other = p;
+  other.seed = 2;
+  EXPECT_NE(run_shear_test(other).shear.shear_force_n, a.shear.shear_force_n) << "the seed must matter";
+}
+
+TEST(ShearTest, ServoHoldsSigmaAndTheAreaCorrectionIsApplied) {
+  const CaseParameters p = small_case();
+  const CaseResult r = run_shear_test(p);
+  EXPECT_TRUE(r.settled);
+  EXPECT_TRUE(r.consolidated);
+  EXPECT_EQ(r.n_particles, p.particle_count);
+  // The integral term removes the offset a P-controller leaves when the bed dilates:
+  // mean sigma over the steady half within 3 % of sigma_pre.
+  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.03 * p.sigma_pre_pa);
+  const double radius = 0.5 * p.cell.cell_diameter_m;
+  for (std::size_t k = 0; k < r.shear.size(); ++k) {
+    const double area = sheared_area_m2(radius, r.shear.displacement_m[k]);
+    ASSERT_DOUBLE_EQ(r.shear.contact_area_m2[k], area);
+    ASSERT_DOUBLE_EQ(r.shear.shear_stress_pa[k], r.shear.shear_force_n[k] / area);
+  }
+  EXPECT_NEAR(r.shear.displacement_m.back(), p.shear_displacement_m, 1e-3 * p.shear_displacement_m);
+  EXPECT_GT(r.tau_steady_pa, 0.0);
+  EXPECT_GE(r.tau_peak_pa, r.tau_steady_pa);
+}
+
+TEST(ShearTest, SheardAreaOfTwoCircles) {
+  const double r = 0.005;
+  EXPECT_DOUBLE_EQ(sheared_area_m2(r, 0.0), std::numbers::pi * r * r);
+  // delta = r: h = r/2, alpha = 2 acos(1/2) = 2 pi/3, A = r^2 (2 pi/3 - sqrt(3)/2).
+  EXPECT_NEAR(sheared_area_m2(r, r), r * r * (2 * std::numbers::pi / 3 - std::sqrt(3.0) / 2), 1e-18);
+  EXPECT_NEAR(sheared_area_m2(r, 2 * r), 0.0, 1e-18);
+}
+
+// Static equilibrium after settling: the walls carry the weight of the bed.
+TEST(ShearTest, SettledBedIsCarriedByTheWalls) {
+  const CaseParameters p = small_case();
+  WorldSettings ws;
+  ws.time_step_s = p.time_step_s;
+  const ElasticMaterial m = p.particle_material;
+  ws.particle_particle = derive_pair_constants(m, m, p.particle_particle);
+  ws.particle_wall = derive_pair_constants(m, m, p.particle_wall());
+  ws.skin_m = 1.5e-4;
+  ws.domain_lo = {-0.005, -0.005, -0.002};
+  ws.domain_hi = {0.005, 0.005, 0.012};
+  World w(ws);
+  w.add_mesh(TriangleMesh("bottom", bottom_ring_triangles(p.cell), 1e-9));
+  w.add_mesh(TriangleMesh("top", top_ring_triangles(p.cell), 1e-9));
+  for (const auto& s : random_packing({2.2e-3, 3e-4, 8e-3}, 300, 2.5e-4, 0.1, 11)) {
+    w.particles().add(s.position, s.radius_m, p.particle_density_kg_m3);
+  }
+  double weight = 0;
+  for (double mass : w.particles().mass) weight += mass * 9.81;
+  w.run(60000);  // 0.12 s
+  ASSERT_LT(w.particles().kinetic_energy_j(), 1e-4 * weight * 5e-4) << "not settled";
+  const double carried = w.mesh(0).force_n.z + w.mesh(1).force_n.z;
+  EXPECT_NEAR(-carried, weight, 0.01 * weight);
+}
+
+// The message of the error E that running the case must end with ("" and a test
+// failure if it ends otherwise).
+template <class E>
+std::string error_of(const CaseParameters& p) {
+  try {
+    run_shear_test(p);
+  } catch (const E& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected " << (std::is_same_v<E, InvalidCase> ? "InvalidCase" : "CaseFailure");
+  return "";
+}
+
+TEST(ShearTest, TimeStepAboveTheRayleighLimitIsRejected) {
+  CaseParameters p = small_case();
+  p.time_step_s = 2e-5;
+  const std::string e = error_of<InvalidCase>(p);
+  EXPECT_NE(e.find("Rayleigh time"), std::string::npos) << e;
+}
+
+TEST(ShearTest, DivergenceAndTimeLimitAreReportedAsFailures) {
+  CaseParameters p = small_case();
+  p.max_overlap_fraction = 1e-4;
+  std::string e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("overlap"), std::string::npos) << e;
+  // An energy blow-up: the limit below the speed of settling grains (about 0.2 m/s
+  // after a 2 mm fall) makes the settle phase count as blown up.
+  p = small_case();
+  p.max_rms_speed_m_s = 0.01;
+  e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("energy blow-up in the settle phase"), std::string::npos) << e;
+  EXPECT_NE(e.find("lower numerics.time_step_s"), std::string::npos) << e;
+  p = small_case();
+  p.wall_time_limit_s = 0.05;
+  e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("wall-time limit"), std::string::npos) << e;
+}
+
+// Particles escaping, for real: 4 mm of shear in a 5 mm cell with 1 mm flanges opens a
+// gap between the rings that grains fall through.
+TEST(ShearTest, ParticlesEscapingThroughTheOpenedGapFailTheCase) {
+  CaseParameters p = small_case();
+  p.shear_displacement_m = 4e-3;
+  const std::string e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("particles left the cell in the shear phase"), std::string::npos) << e;
+  EXPECT_NE(e.find("check the geometry (flange width"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace cofsweep::shear

@@ -1,0 +1,240 @@
+// The archive contract of FORMATS.md section 2: written, read back, refused when it is
+// not ours, another version or truncated; the sweep archive's spare kept a byte-for-byte
+// copy of the archive by the ranges each commit wrote.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "config/sweep_config.h"
+#include "store/archive.h"
+#include "common/input_error.h"
+#include "store/sweep_archive.h"
+
+namespace cofsweep::store {
+namespace {
+
+std::filesystem::path temp_path(const std::string& name) {
+  return std::filesystem::temp_directory_path() / ("cofsweep_archive_" + name + ".h5");
+}
+
+shear::CaseResult fake_result(int n) {
+  shear::CaseResult r;
+  for (shear::PhaseSeries* s : {&r.settle, &r.consolidation, &r.shear}) {
+    for (int k = 0; k < n; ++k) {
+      s->time_s.push_back(1e-3 * k);
+      s->displacement_m.push_back(1e-5 * k);
+      s->shear_force_n.push_back(0.1 + k);
+      s->shear_stress_pa.push_back(1000.0 + k);
+      s->contact_area_m2.push_back(7.8e-5);
+      s->normal_force_n.push_back(0.15);
+      s->normal_stress_pa.push_back(2000.0);
+      s->lid_position_m.push_back(0.005);
+      s->kinetic_energy_j.push_back(1e-7);
+      s->particle_count.push_back(3342);
+    }
+  }
+  r.n_particles = 3342;
+  r.steps = 1234;
+  return r;
+}
+
+std::string string_attribute(hid_t object, const char* name) {
+  hid_t attr = H5Aopen(object, name, H5P_DEFAULT);
+  hid_t type = H5Aget_type(attr);
+  char* value = nullptr;
+  H5Aread(attr, type, &value);
+  std::string s = value;
+  H5free_memory(value);
+  H5Tclose(type);
+  H5Aclose(attr);
+  return s;
+}
+
+TEST(Archive, WrittenCaseReadsBackWithUnitsAndAttributes) {
+  const auto path = temp_path("roundtrip");
+  std::filesystem::remove(path);
+  const ArchiveLayout layout = standard_layout({"contact.restitution"});
+  ASSERT_EQ(layout.parameter_columns.back(), "e");
+  shear::CaseParameters p;
+  p.particle_particle.sliding_friction = 0.25;
+  std::vector<CaseRow> rows(2);
+  rows[0].case_id = "000000";
+  rows[1].case_id = "000001";
+  for (auto& r : rows) r.parameters = parameter_values(layout, p);
+  {
+    auto writer = ArchiveWriter::create(path.string(), "[contact]\nsliding_friction = 0.25\n", layout, rows);
+    CaseRow done = rows[1];
+    done.n_particles = 3342;
+    done.tau_steady_pa = 1234.5;
+    writer.write_case(1, done, p, fake_result(50));
+    CaseRow failed = rows[0];
+    failed.status = CaseStatus::Failed;
+    failed.message = "diverged";
+    writer.write_row(0, failed);
+  }
+  const ArchiveReader reader(path.string());
+  EXPECT_EQ(reader.config_text(), "[contact]\nsliding_friction = 0.25\n");
+  ASSERT_EQ(reader.rows().size(), 2u);
+  EXPECT_EQ(reader.rows()[0].status, CaseStatus::Failed);
+  EXPECT_EQ(reader.rows()[0].message, "diverged");
+  EXPECT_EQ(reader.rows()[1].status, CaseStatus::Done);
+  EXPECT_EQ(reader.rows()[1].tau_steady_pa, 1234.5);
+  EXPECT_EQ(reader.rows()[1].parameters[0], 0.25);  // mu is the first column
+  EXPECT_EQ(reader.layout().parameter_columns, layout.parameter_columns);
+  const SeriesData shear = reader.read_series("000001");
+  ASSERT_NE(shear.find("shear_stress_pa"), nullptr);
+  EXPECT_EQ(shear.find("shear_stress_pa")->size(), 50u);
+  EXPECT_EQ((*shear.find("shear_stress_pa"))[3], 1003.0);
+  EXPECT_EQ(reader.read_series("000001", "consolidation").find("time_s")->size(), 50u);
+  EXPECT_THROW(reader.read_series("000000"), InputError) << "a failed case has no data";
+
+  // Plain HDF5 view: units on every dataset, parameters as attributes.
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  EXPECT_EQ(string_attribute(file, "format"), "cofsweep-archive");
+  hid_t dataset = H5Dopen2(file, "/case/000001/normal_stress_pa", H5P_DEFAULT);
+  EXPECT_EQ(string_attribute(dataset, "unit"), "Pa");
+  H5Dclose(dataset);
+  hid_t group = H5Gopen2(file, "/case/000001", H5P_DEFAULT);
+  double mu = 0;
+  hid_t attr = H5Aopen(group, "contact.sliding_friction", H5P_DEFAULT);
+  H5Aread(attr, H5T_NATIVE_DOUBLE, &mu);
+  EXPECT_EQ(mu, 0.25);
+  H5Aclose(attr);
+  H5Gclose(group);
+  H5Fclose(file);
+  std::filesystem::remove(path);
+}
+
+TEST(Archive, ExistingFileIsNotOverwrittenWithoutForce) {
+  const auto path = temp_path("exists");
+  std::ofstream(path) << "precious";
+  EXPECT_THROW(ArchiveWriter::create(path.string(), "", standard_layout(), {}), InputError);
+  std::ifstream in(path);
+  std::string content;
+  in >> content;
+  EXPECT_EQ(content, "precious");
+  std::filesystem::remove(path);
+}
+
+TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
+  const auto text = temp_path("text");
+  std::ofstream(text) << "not hdf5 at all\n";
+  EXPECT_THROW(ArchiveReader r(text.string()), InputError);
+
+  const auto foreign = temp_path("foreign");
+  hid_t f = H5Fcreate(foreign.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  H5Fclose(f);
+  try {
+    ArchiveReader r(foreign.string());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a cofsweep archive"), std::string::npos);
+  }
+
+  const auto versioned = temp_path("versioned");
+  { auto w = ArchiveWriter::create(versioned.string(), "", standard_layout(), {}, true); }
+  f = H5Fopen(versioned.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);
+  const long long two = 2;
+  H5Awrite(attr, H5T_NATIVE_LLONG, &two);
+  H5Aclose(attr);
+  H5Fclose(f);
+  try {
+    ArchiveReader r(versioned.string());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("version 2 is not supported"), std::string::npos) << e.what();
+  }
+
+  const auto truncated = temp_path("truncated");
+  {
+    CaseRow row;
+    row.case_id = "000000";
+    auto w = ArchiveWriter::create(truncated.string(), "", standard_layout(), {row}, true);
+    w.write_case(0, row, shear::CaseParameters{}, fake_result(2000));
+  }
+  std::filesystem::resize_file(truncated, std::filesystem::file_size(truncated) / 2);
+  EXPECT_THROW(ArchiveReader r(truncated.string()), InputError);
+  for (const auto& p : {text, foreign, versioned, truncated}) std::filesystem::remove(p);
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// A commit writes the journal into the spare through HDF5 once, swaps, and brings the
+// new spare (the archive as it was) up to date by copying the byte ranges it wrote.
+// That is only right if the two files are the same bytes after every commit; a reader
+// holding the old archive keeps it untouched (the spare is then made anew by a copy).
+TEST(SweepArchive, AfterEveryCommitTheSpareIsTheArchiveByteForByte) {
+  const auto path = temp_path("spare").string();
+  const std::string spare = path + ".spare", journal = path + ".journal";
+  const ArchiveLayout layout = standard_layout({"contact.sliding_friction"});
+  shear::CaseParameters p;
+  std::vector<CaseRow> rows(15);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    rows[k].case_id = config::case_id(k);
+    rows[k].parameters = parameter_values(layout, p);
+  }
+  auto finish = [&](SweepArchive& a, std::size_t k) {
+    a.mark_running(k);
+    CaseRow row = a.rows()[k];
+    row.tau_steady_pa = 1000.0 + static_cast<double>(k);
+    a.record_done(k, row, p, fake_result(40 + static_cast<int>(k)));
+  };
+  {
+    SweepArchive a = SweepArchive::create(path, "[sweep]\n", layout, rows, true, 1e9);
+    ASSERT_EQ(file_bytes(path), file_bytes(spare));
+    std::size_t next = 0;
+    for (int commit = 0; commit < 3; ++commit) {
+      for (int k = 0; k < 3; ++k) finish(a, next++);
+      a.commit();
+      ASSERT_TRUE(std::filesystem::exists(spare));
+      EXPECT_EQ(std::filesystem::file_size(journal), 0u) << "the archive and the spare have every result";
+      const std::string archive_bytes = file_bytes(path);
+      EXPECT_GT(archive_bytes.size(), 10000u);
+      EXPECT_TRUE(archive_bytes == file_bytes(spare)) << "commit " << commit;
+    }
+    // A reader holding the archive across a commit: the old file becomes the spare,
+    // which must not change under the reader; it is unlinked instead (a second name
+    // for the file shows that its bytes stayed), and the archive has the new commit.
+    const hid_t reader = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(reader, 0);
+    const std::string held = path + ".held", before = file_bytes(path);
+    std::filesystem::remove(held);
+    std::filesystem::create_hard_link(path, held);
+    for (int k = 0; k < 3; ++k) finish(a, next++);
+    a.commit();
+    EXPECT_FALSE(std::filesystem::exists(spare)) << "the spare was held by the reader";
+    EXPECT_TRUE(file_bytes(held) == before) << "the reader's file changed under it";
+    {
+      const ArchiveReader now(path);
+      EXPECT_EQ(std::count_if(now.rows().begin(), now.rows().end(),
+                              [](const CaseRow& r) { return r.status == CaseStatus::Done; }),
+                12);
+    }
+    H5Fclose(reader);
+    std::filesystem::remove(held);
+    for (int k = 0; k < 3; ++k) finish(a, next++);
+    a.commit();  // copies a new spare from the archive, then keeps it up to date again
+    EXPECT_TRUE(file_bytes(path) == file_bytes(spare));
+    EXPECT_NE(before, file_bytes(path));
+  }
+  EXPECT_FALSE(std::filesystem::exists(spare));
+  EXPECT_FALSE(std::filesystem::exists(journal));
+  const ArchiveReader done(path);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    ASSERT_EQ(done.rows()[k].status, CaseStatus::Done) << k;
+    EXPECT_EQ(done.rows()[k].tau_steady_pa, 1000.0 + static_cast<double>(k));
+    EXPECT_EQ(done.read_series(config::case_id(k)).find("time_s")->size(), 40u + k);
+  }
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace cofsweep::store
