@@ -11,6 +11,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "dem/contact/registry.h"
 #include "dem/neighbour_list.h"
 #include "dem/packing.h"
 #include "shear/cell_geometry.h"
@@ -24,13 +25,14 @@ namespace {
 
 constexpr double kRadius = 2.5e-4;
 
-WorldSettings settings(RollingModel rolling) {
+WorldSettings settings(const std::string& rolling_model) {
   WorldSettings s;
-  const ElasticMaterial m{5e6, 0.45};
-  const PairProperties pair{0.9, 0.2, 0.06, 0.0};
+  const ElasticMaterial m{.youngs_modulus_pa = 5e6, .poisson_ratio = 0.45};
+  PairProperties pair{.restitution = 0.9, .sliding_friction = 0.2, .sub_models = {}};
+  set_sub_model_parameter(pair.sub_models, "rolling_friction", 0.06);
   s.particle_particle = derive_pair_constants(m, m, pair);
   s.particle_wall = s.particle_particle;
-  s.rolling = rolling;
+  s.rolling_model = rolling_model;
   s.time_step_s = 2e-6;
   s.skin_m = 1.5e-4;
   s.domain_lo = {-1, -1, -1};
@@ -59,7 +61,8 @@ void fill_fcc(World& w, int n) {
 }
 
 void ContactKernel(benchmark::State& state) {
-  World w(settings(static_cast<RollingModel>(state.range(0))));
+  // The argument: the rolling model's index in its list (0 none, 1 epsd2).
+  World w(settings(model_names(SubModelKind::Rolling).at(static_cast<std::size_t>(state.range(0)))));
   fill_fcc(w, 12);  // 6912 particles
   w.compute_forces();
   std::uint64_t contacts = 0;
@@ -71,11 +74,11 @@ void ContactKernel(benchmark::State& state) {
   state.counters["contacts_per_particle"] =
       static_cast<double>(w.statistics().pair_contacts) / static_cast<double>(w.particles().size());
 }
-BENCHMARK(ContactKernel)->Arg(static_cast<int>(RollingModel::None))->Arg(static_cast<int>(RollingModel::Epsd2))
+BENCHMARK(ContactKernel)->Arg(0)->Arg(1)
     ->Unit(benchmark::kMicrosecond);
 
 void NeighbourBuild(benchmark::State& state) {
-  World w(settings(RollingModel::Epsd2));
+  World w(settings("epsd2"));
   fill_fcc(w, static_cast<int>(state.range(0)));
   w.compute_forces();
   NeighbourList nl;
@@ -88,7 +91,7 @@ void NeighbourBuild(benchmark::State& state) {
 BENCHMARK(NeighbourBuild)->Arg(8)->Arg(16)->Arg(24)->Unit(benchmark::kMicrosecond);
 
 void MeshContacts(benchmark::State& state) {
-  WorldSettings s = settings(RollingModel::Epsd2);
+  WorldSettings s = settings("epsd2");
   World w(s);
   ShearCellGeometry g;  // 20 d_p cup, 64 segments
   w.add_mesh(TriangleMesh("bottom", bottom_ring_triangles(g), 1e-9));

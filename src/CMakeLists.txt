@@ -12,7 +12,8 @@ add_library(cofsweep_dem
   dem/mesh.cpp
   dem/neighbour_list.cpp
   dem/world.cpp
-  dem/packing.cpp)
+  dem/packing.cpp
+  dem/contact/registry.cpp)
 target_include_directories(cofsweep_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # servo: PID with anti-windup and output limitation, bound to a mesh of the engine.

@@ -1,5 +1,7 @@
 #include "config/schema.h"
 
+#include "dem/contact/registry.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -91,6 +93,80 @@ ParamSpec inheriting(std::string key, std::string alias, std::string unit, Range
   return s;
 }
 
+// A choice of contact sub-model: one of the names of its list (dem/contact/models.h).
+ParamSpec sub_model_choice(std::string key, std::string alias, dem::SubModelKind kind, const std::string& what,
+                           std::string CaseParameters::*field) {
+  ParamSpec c;
+  c.key = std::move(key);
+  c.alias = std::move(alias);
+  c.unit = "";
+  c.type = ParamType::Choice;
+  c.choices = dem::model_names(kind);
+  c.help = what + " model:";
+  for (std::size_t k = 0; k < c.choices.size(); ++k) {
+    c.help += (k ? "; " : " ") + c.choices[k] + " (" + dem::model_description(kind, c.choices[k]) + ")";
+  }
+  c.get = [field](const CaseParameters& p) -> ParamValue { return p.*field; };
+  c.set = [field](CaseParameters& p, const ParamValue& v) { p.*field = std::get<std::string>(v); };
+  return c;
+}
+
+std::string used_by(const dem::SubModelParameterInfo& info) {
+  std::string models;
+  for (const auto& m : info.models) models += (models.empty() ? "" : ", ") + m;
+  return std::string(info.kind == dem::SubModelKind::Rolling ? "rolling" : "cohesion") + " model " + models;
+}
+
+// The coefficients the contact sub-models declare (dem/contact/), as contact.<name> for
+// particle-particle contacts, then the two model choices.
+void add_sub_model_entries(std::vector<ParamSpec>& s) {
+  using P = CaseParameters;
+  for (const auto& info : dem::sub_model_parameters()) {
+    ParamSpec spec;
+    spec.key = "contact." + info.name;
+    spec.alias = info.alias;
+    spec.unit = info.unit;
+    spec.type = ParamType::Real;
+    spec.range = {info.lo, info.hi, info.lo_open, info.hi_open};
+    spec.help = info.help + " of particle-particle contacts (" + used_by(info) + ")";
+    spec.get = [name = info.name](const P& p) -> ParamValue {
+      return dem::get_sub_model_parameter(p.particle_particle.sub_models, name);
+    };
+    spec.set = [name = info.name](P& p, const ParamValue& v) {
+      dem::set_sub_model_parameter(p.particle_particle.sub_models, name, std::get<double>(v));
+    };
+    s.push_back(std::move(spec));
+  }
+  s.push_back(sub_model_choice("contact.rolling_model", "rolling_model", dem::SubModelKind::Rolling,
+                               "rolling resistance", &P::rolling_model));
+  s.push_back(sub_model_choice("contact.cohesion_model", "cohesion_model", dem::SubModelKind::Cohesion, "cohesion",
+                               &P::cohesion_model));
+}
+
+// The same coefficients for particle-wall contacts, as wall.<name>: the particle value
+// until set.
+void add_sub_model_wall_entries(std::vector<ParamSpec>& s) {
+  using P = CaseParameters;
+  for (const auto& info : dem::sub_model_parameters()) {
+    ParamSpec spec;
+    spec.key = "wall." + info.name;
+    spec.alias = info.alias.empty() ? "" : info.alias + "_wall";
+    spec.unit = info.unit;
+    spec.type = ParamType::Real;
+    spec.range = {info.lo, info.hi, info.lo_open, info.hi_open};
+    spec.inherits = "contact." + info.name;
+    spec.help = info.help + " of particle-wall contacts (default: the value of " + spec.inherits + ")";
+    spec.get = [name = info.name](const P& p) -> ParamValue {
+      const auto it = p.wall.sub_models.find(name);
+      return it != p.wall.sub_models.end() ? it->second
+                                           : dem::get_sub_model_parameter(p.particle_particle.sub_models, name);
+    };
+    spec.set = [name = info.name](P& p, const ParamValue& v) { p.wall.sub_models[name] = std::get<double>(v); };
+    spec.is_set = [name = info.name](const P& p) { return p.wall.sub_models.count(name) > 0; };
+    s.push_back(std::move(spec));
+  }
+}
+
 std::vector<ParamSpec> build_schema() {
   using P = CaseParameters;
   std::vector<ParamSpec> s;
@@ -114,34 +190,7 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("contact.sliding_friction", "mu", "1", {0, 10, false, false},
                    "sliding friction coefficient mu of particle-particle contacts (the quantity calibrated)",
                    [](P& p) -> double& { return p.particle_particle.sliding_friction; }));
-  s.push_back(real("contact.rolling_friction", "mu_r", "1", {0, 10, false, false},
-                   "rolling friction coefficient mu_r of particle-particle contacts",
-                   [](P& p) -> double& { return p.particle_particle.rolling_friction; }));
-  s.push_back(real("contact.cohesion_energy_density_j_m3", "k_c", "J/m^3", non_negative,
-                   "SJKR cohesion energy density of particle-particle contacts (0: no cohesion)",
-                   [](P& p) -> double& { return p.particle_particle.cohesion_energy_density_j_m3; }));
-  {
-    ParamSpec c;
-    c.key = "contact.rolling_model";
-    c.alias = "rolling_model";
-    c.unit = "";
-    c.type = ParamType::Choice;
-    c.choices = {"none", "epsd2", "cdt"};
-    c.help = "rolling resistance model: none, epsd2 (elastic-plastic spring) or cdt (constant directional torque)";
-    c.get = [](const P& p) -> ParamValue {
-      switch (p.rolling_model) {
-        case dem::RollingModel::None: return std::string("none");
-        case dem::RollingModel::Cdt: return std::string("cdt");
-        case dem::RollingModel::Epsd2: break;
-      }
-      return std::string("epsd2");
-    };
-    c.set = [](P& p, const ParamValue& v) {
-      const auto& t = std::get<std::string>(v);
-      p.rolling_model = t == "none" ? dem::RollingModel::None : t == "cdt" ? dem::RollingModel::Cdt : dem::RollingModel::Epsd2;
-    };
-    s.push_back(c);
-  }
+  add_sub_model_entries(s);
   // [wall] particle-wall
   s.push_back(inheriting("wall.youngs_modulus_pa", "", "Pa", {0, 1e13, true, false}, "particles.youngs_modulus_pa",
                          "Young's modulus of the walls", [](P& p) -> auto& { return p.wall.youngs_modulus_pa; },
@@ -156,14 +205,7 @@ std::vector<ParamSpec> build_schema() {
                          "sliding friction of particle-wall contacts",
                          [](P& p) -> auto& { return p.wall.sliding_friction; },
                          [](P& p) { return p.particle_particle.sliding_friction; }));
-  s.push_back(inheriting("wall.rolling_friction", "mu_r_wall", "1", {0, 10, false, false}, "contact.rolling_friction",
-                         "rolling friction of particle-wall contacts",
-                         [](P& p) -> auto& { return p.wall.rolling_friction; },
-                         [](P& p) { return p.particle_particle.rolling_friction; }));
-  s.push_back(inheriting("wall.cohesion_energy_density_j_m3", "k_c_wall", "J/m^3", non_negative,
-                         "contact.cohesion_energy_density_j_m3", "SJKR cohesion of particle-wall contacts",
-                         [](P& p) -> auto& { return p.wall.cohesion_energy_density_j_m3; },
-                         [](P& p) { return p.particle_particle.cohesion_energy_density_j_m3; }));
+  add_sub_model_wall_entries(s);
   // [cell]
   s.push_back(real("cell.diameter_m", "cell_diameter_m", "m", {0, 10, true, false},
                    "inner diameter of the rings (also the radius of the area correction for user meshes)",

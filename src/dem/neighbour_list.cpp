@@ -15,7 +15,7 @@ constexpr std::uint32_t kNoIndex = std::numeric_limits<std::uint32_t>::max();
 struct PairRecord {
   std::uint64_t key;        // (min tag << 32) | max tag
   std::uint32_t first_tag;  // tag of the particle the history is oriented from
-  std::uint32_t slot;       // its place in the old contacts
+  std::uint32_t slot;       // its place in the old pool
 };
 
 std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
@@ -23,6 +23,45 @@ std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
 }
 
 }  // namespace
+
+void PairHistoryPool::set_layout(std::uint32_t size, const double* swap_sign) {
+  if (size > kMaxHistorySize) throw std::invalid_argument("contact history larger than kMaxHistorySize");
+  size_ = size;
+  swap_sign_.fill(1.0);
+  for (std::uint32_t k = 0; k < size; ++k) swap_sign_[k] = swap_sign[k];
+  reset(0);
+}
+
+void PairHistoryPool::reset(std::size_t expected) {
+  std::vector<double>().swap(data_);  // the old slots, freed now
+  data_.reserve((expected + 1) * stride());
+  add();  // slot 0: never touching
+}
+
+std::uint32_t PairHistoryPool::add() {
+  const auto slot = static_cast<std::uint32_t>(data_.size() / stride());
+  data_.resize(data_.size() + stride(), 0.0);
+  data_.back() = NeighbourList::kNever;
+  return slot;
+}
+
+void NeighbourList::configure(std::uint32_t history_size, const double* swap_sign, double pair_range_m,
+                              double wall_range_m) {
+  pool_.set_layout(history_size, swap_sign);
+  pair_range_m_ = pair_range_m;
+  wall_range_m_ = wall_range_m;
+}
+
+std::uint32_t NeighbourList::open_slot(std::uint32_t k) {
+  if (pair_slot_[k] == 0) pair_slot_[k] = pool_.add();
+  return pair_slot_[k];
+}
+
+std::uint32_t NeighbourList::open_near_slot(std::uint32_t e) {
+  const std::uint32_t slot = open_slot(near_entry_[e]);
+  near_slot_[e] = slot;
+  return slot;
+}
 
 Vec3 NeighbourList::grid_order(const Vec3& v) const {
   const double c[3] = {v.x, v.y, v.z};
@@ -43,15 +82,15 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   skin_m_ = skin_m;
   // 1. Remember the histories by particle tag, so they survive removal and reordering.
   std::vector<PairRecord> records;
-  for (std::uint32_t i = 0; i + 1 < pair_start.size(); ++i) {
-    for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
+  for (std::uint32_t i = 0; i + 1 < pair_start_.size(); ++i) {
+    for (std::uint32_t k = pair_start_[i]; k < pair_start_[i + 1]; ++k) {
       if (!touching(k)) continue;
-      const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner[k]];
-      records.push_back({pair_key(ti, tj), ti, pair_slot[k]});
+      const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner_[k]];
+      records.push_back({pair_key(ti, tj), ti, pair_slot_[k]});
     }
   }
   std::sort(records.begin(), records.end(), [](const PairRecord& a, const PairRecord& b) { return a.key < b.key; });
-  for (auto& c : wall_contacts) c.particle = particles.tag[c.particle];  // index -> tag for now
+  for (auto& c : wall_contacts_) c.particle = particles.tag[c.particle];  // index -> tag for now
 
   // 2. Remove particles that left the domain (or whose state is no longer finite).
   std::vector<char> escaped(particles.size(), 0);
@@ -69,7 +108,7 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   // 3. Grid over the particles' bounding box (not the whole domain: a sparse gas in a
   // big box must not allocate billions of cells), at least the pair reach wide, and
   // coarse enough that there are at most ~4 cells per particle.
-  const double reach = 2.0 * particles.max_radius() + skin_m;
+  const double reach = 2.0 * particles.max_radius() + (skin_m + pair_range_m_);
   Vec3 box_lo = hi, box_hi = lo;
   for (std::size_t i = 0; i < particles.size(); ++i) {
     box_lo = {std::min(box_lo.x, particles.x[i]), std::min(box_lo.y, particles.y[i]),
@@ -106,38 +145,36 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   // 4. Pairs, with history carried over by tag into new slots in list order (room for
   // the contacts that will form before the next build).
   build_pairs(particles);
-  std::vector<PairContact> kept_contacts;
-  kept_contacts.reserve(records.size() + records.size() / 8 + 64);
-  kept_contacts.emplace_back();  // slot 0: never touching
-  for (std::uint32_t i = 0; i + 1 < pair_start.size(); ++i) {
-    for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
-      const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner[k]];
+  std::vector<double> old_histories(pool_.data(), pool_.data() + static_cast<std::size_t>(pool_.slots()) * pool_.stride());
+  const std::uint32_t stride = pool_.stride(), history_size = pool_.history_size();
+  pool_.reset(records.size() + records.size() / 8 + 64);
+  for (std::uint32_t i = 0; i + 1 < pair_start_.size(); ++i) {
+    for (std::uint32_t k = pair_start_[i]; k < pair_start_[i + 1]; ++k) {
+      const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner_[k]];
       const std::uint64_t key = pair_key(ti, tj);
       auto it = std::lower_bound(records.begin(), records.end(), key,
                                  [](const PairRecord& r, std::uint64_t v) { return r.key < v; });
       if (it != records.end() && it->key == key) {
-        ContactHistory h = contacts[it->slot].history;
-        if (it->first_tag != ti) {  // stored from the partner's side: both vectors flip sign
-          h.tangential_m = -h.tangential_m;
-          h.rolling_nm = -h.rolling_nm;
-        }
-        pair_slot[k] = static_cast<std::uint32_t>(kept_contacts.size());
-        kept_contacts.push_back({h, evaluation});
+        const double* old = old_histories.data() + static_cast<std::size_t>(it->slot) * stride;
+        const bool flip = it->first_tag != ti;  // stored from the partner's side
+        const std::uint32_t slot = pool_.add();
+        double* h = pool_.history(slot);
+        for (std::uint32_t s = 0; s < history_size; ++s) h[s] = flip ? pool_.swap_sign(s) * old[s] : old[s];
+        pool_.set_stamp(slot, static_cast<double>(evaluation_));
+        pair_slot_[k] = slot;
       }
     }
   }
-  contacts.swap(kept_contacts);
-  std::vector<PairContact>().swap(kept_contacts);  // the old ones, freed now
 
-  // 5. Walls: candidate triangles per particle; wall contacts re-indexed by tag.
+  // 5. Walls: candidate triangles_ per particle; wall contacts re-indexed by tag.
   build_wall_candidates(particles, meshes);
   std::uint32_t max_tag = 0;
   for (std::uint32_t t : particles.tag) max_tag = std::max(max_tag, t);
   std::vector<std::uint32_t> index_of_tag(particles.size() ? max_tag + 1 : 0, kNoIndex);
   for (std::uint32_t i = 0; i < particles.size(); ++i) index_of_tag[particles.tag[i]] = i;
   std::vector<WallContact> kept;
-  kept.reserve(wall_contacts.size());
-  for (auto& c : wall_contacts) {
+  kept.reserve(wall_contacts_.size());
+  for (auto& c : wall_contacts_) {
     if (c.particle < index_of_tag.size() && index_of_tag[c.particle] != kNoIndex) {
       c.particle = index_of_tag[c.particle];
       kept.push_back(c);
@@ -145,7 +182,7 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   }
   std::stable_sort(kept.begin(), kept.end(),
                    [](const WallContact& a, const WallContact& b) { return a.particle < b.particle; });
-  wall_contacts.swap(kept);
+  wall_contacts_.swap(kept);
 
   // 6. Reference state for the staleness test; the near list.
   refresh_near(particles);
@@ -176,11 +213,11 @@ void NeighbourList::sort_particles(Particles& particles) {
 
 void NeighbourList::build_pairs(const Particles& p) {
   const std::size_t n = p.size();
-  pair_start.assign(n + 1, 0);
-  pair_partner.clear();
-  const double skin = skin_m_;
+  pair_start_.assign(n + 1, 0);
+  pair_partner_.clear();
+  const double reach = skin_m_ + pair_range_m_;
   for (std::uint32_t i = 0; i < n; ++i) {
-    pair_start[i] = static_cast<std::uint32_t>(pair_partner.size());
+    pair_start_[i] = static_cast<std::uint32_t>(pair_partner_.size());
     const std::uint32_t c = particle_cell_[i];
     const int cx = static_cast<int>(c % nx_);
     const int cy = static_cast<int>((c / nx_) % ny_);
@@ -198,32 +235,32 @@ void NeighbourList::build_pairs(const Particles& p) {
         const std::uint32_t end = cell_start_[row + x_hi + 1];
         for (std::uint32_t j = begin; j < end; ++j) {
           const double dx = p.x[i] - p.x[j], dyv = p.y[i] - p.y[j], dzv = p.z[i] - p.z[j];
-          const double cut = p.radius[i] + p.radius[j] + skin;
-          if (dx * dx + dyv * dyv + dzv * dzv < cut * cut) pair_partner.push_back(j);
+          const double cut = p.radius[i] + p.radius[j] + reach;
+          if (dx * dx + dyv * dyv + dzv * dzv < cut * cut) pair_partner_.push_back(j);
         }
       }
     }
   }
-  pair_start[n] = static_cast<std::uint32_t>(pair_partner.size());
-  pair_slot.assign(pair_partner.size(), 0);
+  pair_start_[n] = static_cast<std::uint32_t>(pair_partner_.size());
+  pair_slot_.assign(pair_partner_.size(), 0);
 }
 
 void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<TriangleMesh>& meshes) {
-  triangles.clear();
-  mesh_key_offset.clear();
+  triangles_.clear();
+  mesh_key_offset_.clear();
   std::uint32_t key_offset = 0;
   for (std::uint32_t m = 0; m < meshes.size(); ++m) {
     const auto& mesh = meshes[m];
-    mesh_key_offset.push_back(key_offset);
+    mesh_key_offset_.push_back(key_offset);
     key_offset += mesh.key_count();
     for (std::uint32_t t = 0; t < mesh.triangle_count(); ++t) {
       const auto& idx = mesh.triangle(t);
-      triangles.push_back({mesh.vertex(idx[0]), mesh.vertex(idx[1]), mesh.vertex(idx[2]), mesh.triangle_normal(t), m, t,
-                           mesh_key_offset[m] + mesh.plane_of(t)});
+      triangles_.push_back({mesh.vertex(idx[0]), mesh.vertex(idx[1]), mesh.vertex(idx[2]), mesh.triangle_normal(t), m, t,
+                           mesh_key_offset_[m] + mesh.plane_of(t)});
     }
   }
-  // Bin triangles into every cell their inflated bounding box touches.
-  const double wall_reach = p.max_radius() + skin_m_;
+  // Bin triangles_ into every cell their inflated bounding box touches.
+  const double wall_reach = p.max_radius() + (skin_m_ + wall_range_m_);
   const std::size_t n_cells = static_cast<std::size_t>(nx_) * ny_ * nz_;
   // Cell range of [v_lo, v_hi] along one axis; false if it misses the grid.
   auto range = [&](double v_lo, double v_hi, double o, int n, int& a, int& b) {
@@ -242,8 +279,8 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
       bins.resize(bin_start[n_cells]);
       fill.assign(bin_start.begin(), bin_start.end() - 1);
     }
-    for (std::uint32_t t = 0; t < triangles.size(); ++t) {
-      const auto& tri = triangles[t];
+    for (std::uint32_t t = 0; t < triangles_.size(); ++t) {
+      const auto& tri = triangles_[t];
       const Vec3 d = meshes[tri.mesh].displacement();
       const Vec3 a = grid_order(tri.a + d), b = grid_order(tri.b + d), c = grid_order(tri.c + d);
       int x0, x1, y0, y1, z0, z1;
@@ -266,8 +303,8 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
           }
     }
   }
-  wall_start.assign(p.size() + 1, 0);
-  wall_candidate.clear();
+  wall_start_.assign(p.size() + 1, 0);
+  wall_candidate_.clear();
   struct Candidate {
     std::uint32_t plane;
     double distance2;
@@ -275,12 +312,12 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
   };
   std::vector<Candidate> near;
   for (std::uint32_t i = 0; i < p.size(); ++i) {
-    wall_start[i] = static_cast<std::uint32_t>(wall_candidate.size());
+    wall_start_[i] = static_cast<std::uint32_t>(wall_candidate_.size());
     const std::uint32_t c = particle_cell_[i];
-    const double r_cut = p.radius[i] + skin_m_;
+    const double r_cut = p.radius[i] + (skin_m_ + wall_range_m_);
     near.clear();
     for (std::uint32_t k = bin_start[c]; k < bin_start[c + 1]; ++k) {
-      const auto& tri = triangles[bins[k]];
+      const auto& tri = triangles_[bins[k]];
       const Vec3 pos = p.position(i) - meshes[tri.mesh].displacement();
       const double plane_distance = dot(pos - tri.a, tri.normal);
       if (std::abs(plane_distance) >= r_cut) continue;
@@ -291,9 +328,9 @@ void NeighbourList::build_wall_candidates(const Particles& p, const std::vector<
     std::sort(near.begin(), near.end(), [](const Candidate& a, const Candidate& b) {
       return a.plane != b.plane ? a.plane < b.plane : a.distance2 < b.distance2;
     });
-    for (const auto& n : near) wall_candidate.push_back(n.triangle);
+    for (const auto& n : near) wall_candidate_.push_back(n.triangle);
   }
-  wall_start[p.size()] = static_cast<std::uint32_t>(wall_candidate.size());
+  wall_start_[p.size()] = static_cast<std::uint32_t>(wall_candidate_.size());
 }
 
 namespace {
@@ -326,38 +363,29 @@ NeighbourList::Staleness NeighbourList::check(const Particles& p, const std::vec
 
 void NeighbourList::refresh_near(const Particles& p) {
   const std::size_t n = p.size();
-  near_start.assign(n + 1, 0);
-  near_entry.clear();
-  near_partner.clear();
-  near_slot.clear();
-  const double margin = kNearSkinFraction * skin_m_;
+  near_start_.assign(n + 1, 0);
+  near_entry_.clear();
+  near_partner_.clear();
+  near_slot_.clear();
+  const double margin = kNearSkinFraction * skin_m_ + pair_range_m_;
   for (std::uint32_t i = 0; i < n; ++i) {
-    near_start[i] = static_cast<std::uint32_t>(near_entry.size());
-    for (std::uint32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
-      const std::uint32_t j = pair_partner[k];
+    near_start_[i] = static_cast<std::uint32_t>(near_entry_.size());
+    for (std::uint32_t k = pair_start_[i]; k < pair_start_[i + 1]; ++k) {
+      const std::uint32_t j = pair_partner_[k];
       const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
       const double cut = p.radius[i] + p.radius[j] + margin;
       if (dx * dx + dy * dy + dz * dz < cut * cut) {
-        near_entry.push_back(k);
-        near_partner.push_back(j);
-        near_slot.push_back(pair_slot[k]);
+        near_entry_.push_back(k);
+        near_partner_.push_back(j);
+        near_slot_.push_back(pair_slot_[k]);
       }
     }
   }
-  near_start[n] = static_cast<std::uint32_t>(near_entry.size());
+  near_start_[n] = static_cast<std::uint32_t>(near_entry_.size());
   nx0_ = p.x;
   ny0_ = p.y;
   nz0_ = p.z;
 }
 
-std::size_t NeighbourList::memory_bytes() const {
-  return pair_start.capacity() * 4 + pair_partner.capacity() * 4 + pair_slot.capacity() * 4 +
-         contacts.capacity() * sizeof(PairContact) + wall_start.capacity() * 4 + wall_candidate.capacity() * 4 +
-         triangles.capacity() * sizeof(WallTriangle) +
-         (wall_contacts.capacity() + wall_contacts_next.capacity()) * sizeof(WallContact) + cell_start_.capacity() * 4 +
-         particle_cell_.capacity() * 4 + (x0_.capacity() + y0_.capacity() + z0_.capacity()) * 8 +
-         (near_start.capacity() + near_entry.capacity() + near_partner.capacity() + near_slot.capacity()) * 4 +
-         (nx0_.capacity() + ny0_.capacity() + nz0_.capacity()) * 8;
-}
 
 }  // namespace cofsweep::dem

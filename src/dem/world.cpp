@@ -4,10 +4,31 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+
+#include "dem/contact/compose.h"
 
 namespace cofsweep::dem {
 
-World::World(const WorldSettings& settings) : settings_(settings), neighbours_(std::make_unique<NeighbourList>()) {}
+World::World(const WorldSettings& settings) : settings_(settings), neighbours_(std::make_unique<NeighbourList>()) {
+  cohesion_model_ = model_index<CohesionModels>(settings.cohesion_model);
+  rolling_model_ = model_index<RollingModels>(settings.rolling_model);
+  if (cohesion_model_ == CohesionModels::size) {
+    throw std::invalid_argument("unknown cohesion model '" + settings.cohesion_model + "'");
+  }
+  if (rolling_model_ == RollingModels::size) {
+    throw std::invalid_argument("unknown rolling model '" + settings.rolling_model + "'");
+  }
+  with_contact_model(cohesion_model_, rolling_model_, [&]<class Model>() { configure_contact_model<Model>(); });
+}
+
+// The history layout and the reach beyond touching of the chosen composition.
+template <class Model>
+void World::configure_contact_model() {
+  constexpr auto signs = Model::history_swap_sign();
+  neighbours_->configure(Model::history_size, signs.data(), Model::range_m(settings_.particle_particle),
+                         Model::range_m(settings_.particle_wall));
+}
 
 World::~World() = default;
 
@@ -16,8 +37,6 @@ std::size_t World::add_mesh(TriangleMesh mesh) {
   neighbours_valid_ = false;
   return meshes_.size() - 1;
 }
-
-std::size_t World::wall_contact_count() const { return neighbours_->wall_contacts.size(); }
 
 void World::update_neighbours() {
   if (!neighbours_valid_) {
@@ -85,26 +104,8 @@ void World::half_kick(double half_dt) {
 
 void World::compute_forces() {
   update_neighbours();
-  using R = RollingModel;
-  using C = CohesionModel;
-  const R rolling = settings_.rolling;
-  const C cohesion = settings_.cohesion;
   // The runtime choice picks one of the compile-time compositions.
-  if (cohesion == C::None) {
-    if (rolling == R::None)
-      compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, NoRolling>>();
-    if (rolling == R::Epsd2)
-      compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, RollingEpsd2>>();
-    if (rolling == R::Cdt)
-      compute_contact_forces<ContactModel<HertzNormal, NoCohesion, TangentialHistory, RollingCdt>>();
-  } else {
-    if (rolling == R::None)
-      compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, NoRolling>>();
-    if (rolling == R::Epsd2)
-      compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, RollingEpsd2>>();
-    if (rolling == R::Cdt)
-      compute_contact_forces<ContactModel<HertzNormal, SjkrCohesion, TangentialHistory, RollingCdt>>();
-  }
+  with_contact_model(cohesion_model_, rolling_model_, [&]<class Model>() { compute_contact_forces<Model>(); });
 }
 
 namespace {
@@ -173,7 +174,7 @@ struct ContactBatch {
   double ri[kDoubles], rj[kDoubles], r_eff[kDoubles], m_eff[kDoubles];
   double vx[kDoubles], vy[kDoubles], vz[kDoubles];  // v_i - v_partner
   double wix[kDoubles], wiy[kDoubles], wiz[kDoubles], wjx[kDoubles], wjy[kDoubles], wjz[kDoubles];
-  double htx[kDoubles], hty[kDoubles], htz[kDoubles], hrx[kDoubles], hry[kDoubles], hrz[kDoubles];
+  double history[kMaxHistorySize][kDoubles];        // the contact model's memory, slot by slot
   double fx[kDoubles], fy[kDoubles], fz[kDoubles];
   double tix[kDoubles], tiy[kDoubles], tiz[kDoubles], tjx[kDoubles], tjy[kDoubles], tjz[kDoubles];
   double overlap[kDoubles];
@@ -209,8 +210,10 @@ COFSWEEP_WIDE_SIMD void evaluate_batch(ContactBatch& b, std::uint32_t n, const P
     c.w_j = {b.wjx[a], b.wjy[a], b.wjz[a]};
     c.dt_s = dt;
     c.wall = Wall;
-    ContactHistory h{{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}};
-    Model::evaluate(pp, c, h);
+    constexpr int kHistory = Model::history_size;
+    std::array<double, kHistory> h;
+    for_each_slot<kHistory>([&](auto s) { h[s] = b.history[s][a]; });
+    Model::evaluate(pp, c, h.data());
     b.fx[a] = c.force.x;
     b.fy[a] = c.force.y;
     b.fz[a] = c.force.z;
@@ -220,12 +223,7 @@ COFSWEEP_WIDE_SIMD void evaluate_batch(ContactBatch& b, std::uint32_t n, const P
     b.tjx[a] = c.torque_j.x;
     b.tjy[a] = c.torque_j.y;
     b.tjz[a] = c.torque_j.z;
-    b.htx[a] = h.tangential_m.x;
-    b.hty[a] = h.tangential_m.y;
-    b.htz[a] = h.tangential_m.z;
-    b.hrx[a] = h.rolling_nm.x;
-    b.hry[a] = h.rolling_nm.y;
-    b.hrz[a] = h.rolling_nm.z;
+    for_each_slot<kHistory>([&](auto s) { b.history[s][a] = h[s]; });
     b.overlap[a] = c.overlap_m;
   }
 }
@@ -241,18 +239,23 @@ void World::compute_pair_forces() {
   ContactBatch& b = *batch_;
   double max_overlap = stats_.max_overlap_m;
   std::uint64_t n_pair_contacts = 0;
+  // The pool's slots: the model's history, then the stamp (PairHistoryPool).
+  constexpr int kHistory = Model::history_size;
+  constexpr std::uint32_t kStride = kHistory + 1;
+  PairHistoryPool& pool = nl.histories();
   // Raw pointers, taken once: stores through them cannot be mistaken by the compiler
   // for changes of the vectors themselves, so nothing is reloaded inside the loops.
   const double* __restrict x = p.x.data();
   const double* __restrict y = p.y.data();
   const double* __restrict z = p.z.data();
   const double* __restrict radius = p.radius.data();
-  const std::uint32_t* __restrict near_start = nl.near_start.data();
-  const std::uint32_t* __restrict near_partner = nl.near_partner.data();
-  std::uint32_t* __restrict near_slot = nl.near_slot.data();
-  NeighbourList::PairContact* contacts = nl.contacts.data();  // moves when a slot is opened
-  const std::uint64_t previous = nl.evaluation;               // contacts of the last evaluation carry their history
-  const std::uint64_t current = nl.evaluation + 1;
+  const std::uint32_t* __restrict near_start = nl.near_start().data();
+  const std::uint32_t* __restrict near_partner = nl.near_partner().data();
+  const std::uint32_t* __restrict near_slot = nl.near_slot().data();
+  double* histories = pool.data();  // moves when a slot is opened
+  // Contacts of the last evaluation carry their history.
+  const double previous = static_cast<double>(nl.evaluation());
+  const double current = static_cast<double>(nl.evaluation() + 1);
   double* __restrict fx = p.fx.data();
   double* __restrict fy = p.fy.data();
   double* __restrict fz = p.fz.data();
@@ -262,6 +265,14 @@ void World::compute_pair_forces() {
   const double uniform_radius = Uniform && n ? radius[0] : 0.0;
   const double uniform_r_eff = Uniform && n ? 0.5 * radius[0] : 0.0;
   const double uniform_m_eff = Uniform && n ? 0.5 * p.mass[0] : 0.0;
+  // A model with a range also evaluates pairs up to that gap (liquid bridges).
+  const double range = Model::has_range ? Model::range_m(pp) : 0.0;
+
+  auto store_history = [&](std::uint32_t slot, std::uint32_t a) {
+    double* h = histories + std::size_t{slot} * kStride;
+    for_each_slot<kHistory>([&](auto s) { h[s] = b.history[s][a]; });
+    h[kHistory] = current;
+  };
 
   auto flush = [&](std::uint32_t count) {
     for (std::uint32_t a = 0; a < count; ++a) {  // gather (dx, dy, dz came with the search)
@@ -286,15 +297,9 @@ void World::compute_pair_forces() {
       b.wjy[a] = p.wy[j];
       b.wjz[a] = p.wz[j];
       // A new contact (not touching at the last evaluation) starts from zero history.
-      const NeighbourList::PairContact& c = contacts[b.slot[a]];
-      const double keep = c.stamp == previous ? 1.0 : 0.0;
-      const ContactHistory& h = c.history;
-      b.htx[a] = keep * h.tangential_m.x;
-      b.hty[a] = keep * h.tangential_m.y;
-      b.htz[a] = keep * h.tangential_m.z;
-      b.hrx[a] = keep * h.rolling_nm.x;
-      b.hry[a] = keep * h.rolling_nm.y;
-      b.hrz[a] = keep * h.rolling_nm.z;
+      const double* h = histories + std::size_t{b.slot[a]} * kStride;
+      const double keep = h[kHistory] == previous ? 1.0 : 0.0;
+      for_each_slot<kHistory>([&](auto s) { b.history[s][a] = keep * h[s]; });
     }
     evaluate_batch<Model, false>(b, count, pp, dt);
     // Scatter. Contacts come grouped by i (the search runs i by i): i's sums stay in
@@ -325,21 +330,21 @@ void World::compute_pair_forces() {
       tx[j] += b.tjx[a];
       ty[j] += b.tjy[a];
       tz[j] += b.tjz[a];
-      // Without a slot (s = 0) this writes the sentinel, restored below, and the pair is
-      // queued for a slot: no branch, no call in this loop.
-      contacts[s] = {{{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}}, current};
+      // Without a slot (s = 0) this writes the never-touching slot, restored below, and
+      // the pair is queued for a slot: no branch, no call in this loop.
+      store_history(s, a);
       b.fresh[n_fresh] = a;
       n_fresh += s == 0;
       max_overlap = std::max(max_overlap, b.overlap[a]);
     }
     if (count) flush_i();
-    contacts[0] = NeighbourList::PairContact{};
+    for_each_slot<kHistory>([&](auto s) { histories[s] = 0.0; });
+    histories[kHistory] = NeighbourList::kNever;
     for (std::uint32_t f = 0; f < n_fresh; ++f) {  // pairs that started to touch since the build
-      const std::uint32_t a = b.fresh[f], e = b.k[a];
-      const std::uint32_t s = nl.open_slot(nl.near_entry[e]);
-      contacts = nl.contacts.data();
-      near_slot[e] = s;
-      contacts[s] = {{{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}}, current};
+      const std::uint32_t a = b.fresh[f];
+      const std::uint32_t s = nl.open_near_slot(b.k[a]);
+      histories = pool.data();
+      store_history(s, a);
     }
     n_pair_contacts += count;
   };
@@ -355,7 +360,8 @@ void World::compute_pair_forces() {
     for (std::uint32_t e = begin; e < end; ++e) {
       const std::uint32_t j = near_partner[e];
       const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
-      const double sum = Uniform ? 2.0 * uniform_radius : ri + radius[j];
+      double sum = Uniform ? 2.0 * uniform_radius : ri + radius[j];
+      if constexpr (Model::has_range) sum += range;
       const bool in_contact = dx * dx + dy * dy + dz * dz < sum * sum;
       b.i[count] = i;
       b.j[count] = j;
@@ -364,7 +370,7 @@ void World::compute_pair_forces() {
       // The history is read only when the batch is flushed, up to kSize contacts later:
       // fetching it now hides the miss on it (in a cell larger than the cache, the
       // stamp's load was the step's slowest instruction).
-      __builtin_prefetch(&contacts[near_slot[e]]);
+      __builtin_prefetch(histories + std::size_t{near_slot[e]} * kStride);
       b.dx[count] = dx;
       b.dy[count] = dy;
       b.dz[count] = dz;
@@ -372,7 +378,7 @@ void World::compute_pair_forces() {
     }
   }
   flush(count);
-  nl.evaluation = current;
+  nl.advance_evaluation();
 
   stats_.pair_contacts = n_pair_contacts;
   stats_.max_overlap_m = max_overlap;
@@ -388,10 +394,12 @@ void World::compute_wall_forces() {
   if (!batch_) batch_ = std::make_unique<ContactBatch>();
   ContactBatch& b = *batch_;
   double max_overlap = stats_.max_overlap_m;
+  constexpr int kHistory = Model::history_size;
+  // A model with a range also acts on walls up to that gap.
+  const double range = Model::has_range ? Model::range_m(pw) : 0.0;
 
-  auto& old_contacts = nl.wall_contacts;
-  auto& new_contacts = nl.wall_contacts_next;
-  new_contacts.clear();
+  const std::vector<WallContact>& old_contacts = nl.wall_contacts();
+  std::vector<WallContact>& new_contacts = nl.begin_wall_contacts();
   std::uint32_t count = 0;
   auto flush = [&] {
     evaluate_batch<Model, true>(b, count, pw, dt);
@@ -409,8 +417,8 @@ void World::compute_wall_forces() {
       const Vec3 point{b.px[a], b.py[a], b.pz[a]};
       mesh.torque_nm += cross(point - mesh.torque_reference, -force);
       max_overlap = std::max(max_overlap, b.overlap[a]);
-      new_contacts.push_back(
-          {i, b.k[a], b.j[a], point, {{b.htx[a], b.hty[a], b.htz[a]}, {b.hrx[a], b.hry[a], b.hrz[a]}}});
+      WallContact& contact = new_contacts.emplace_back(WallContact{i, b.k[a], b.j[a], point, {}});
+      for_each_slot<kHistory>([&](auto s) { contact.history[s] = b.history[s][a]; });
     }
     count = 0;
   };
@@ -419,7 +427,7 @@ void World::compute_wall_forces() {
   std::array<WallHit, 32> hits;
   std::array<char, 32> old_used;
   for (std::uint32_t i = 0; i < n; ++i) {
-    const std::uint32_t cand_begin = nl.wall_start[i], cand_end = nl.wall_start[i + 1];
+    const std::uint32_t cand_begin = nl.wall_start()[i], cand_end = nl.wall_start()[i + 1];
     while (cursor < old_contacts.size() && old_contacts[cursor].particle < i) ++cursor;
     if (cand_begin == cand_end) continue;
     const std::size_t old_begin = cursor;
@@ -428,24 +436,26 @@ void World::compute_wall_forces() {
 
     const Vec3 pos = p.position(i);
     const double ri = p.radius[i];
+    double reach = ri;  // the radius, plus the range of a model that acts across a gap
+    if constexpr (Model::has_range) reach += range;
     std::size_t n_hits = 0;
     // A face contact is the only contact a sphere can have with that flat face: the
     // face's remaining candidates (coplanar triangles, listed after it) are skipped.
     std::uint32_t face_plane = std::numeric_limits<std::uint32_t>::max();
     for (std::uint32_t k = cand_begin; k < cand_end; ++k) {
-      const std::uint32_t t = nl.wall_candidate[k];
-      const WallTriangle& tri = nl.triangles[t];
+      const std::uint32_t t = nl.wall_candidate()[k];
+      const WallTriangle& tri = nl.triangles()[t];
       if (tri.plane == face_plane) continue;
       const TriangleMesh& mesh = meshes_[tri.mesh];
       const Vec3 local = pos - mesh.displacement();
-      if (std::abs(dot(local - tri.a, tri.normal)) >= ri) continue;
+      if (std::abs(dot(local - tri.a, tri.normal)) >= reach) continue;
       const TrianglePoint tp = closest_point_on_triangle(local, tri.a, tri.b, tri.c);
       const double d2 = norm2(local - tp.point);
-      if (d2 >= ri * ri) continue;
+      if (d2 >= reach * reach) continue;
       if (!mesh.is_local_minimum(tri.local, tp, local)) continue;
       bool duplicate = false;
       for (std::size_t h = 0; h < n_hits && !duplicate; ++h) {
-        duplicate = nl.triangles[hits[h].triangle].mesh == tri.mesh &&
+        duplicate = nl.triangles()[hits[h].triangle].mesh == tri.mesh &&
                     norm2(hits[h].point.point - tp.point) < (kSamePointTolerance * ri) * (kSamePointTolerance * ri);
       }
       if (duplicate || n_hits == hits.size()) continue;
@@ -458,12 +468,12 @@ void World::compute_wall_forces() {
     std::fill(old_used.begin(), old_used.end(), 0);
     for (std::size_t h = 0; h < n_hits; ++h) {
       const WallHit& hit = hits[h];
-      const WallTriangle& tri = nl.triangles[hit.triangle];
+      const WallTriangle& tri = nl.triangles()[hit.triangle];
       const TriangleMesh& mesh = meshes_[tri.mesh];
-      const std::uint32_t key = nl.mesh_key_offset[tri.mesh] + mesh.feature_key(tri.local, hit.point);
+      const std::uint32_t key = nl.mesh_key_offset(tri.mesh) + mesh.feature_key(tri.local, hit.point);
       // History: the same feature as last step, else the nearest unclaimed contact on the
       // same mesh (the contact moved onto a neighbouring feature), else a new contact.
-      ContactHistory history{};
+      const double* history = nullptr;  // none: a new contact
       std::size_t match = old_end;
       for (std::size_t o = old_begin; o < old_end; ++o) {
         if (!old_used[o - old_begin] && old_contacts[o].key == key) {
@@ -484,7 +494,7 @@ void World::compute_wall_forces() {
       }
       if (match != old_end && match - old_begin < old_used.size()) {
         old_used[match - old_begin] = 1;
-        history = old_contacts[match].history;
+        history = old_contacts[match].history.data();
       }
 
       // A centre exactly on the surface has no direction to the wall: use the facet normal.
@@ -508,20 +518,15 @@ void World::compute_wall_forces() {
       b.wiy[a] = p.wy[i];
       b.wiz[a] = p.wz[i];
       b.wjx[a] = b.wjy[a] = b.wjz[a] = 0.0;
-      b.htx[a] = history.tangential_m.x;
-      b.hty[a] = history.tangential_m.y;
-      b.htz[a] = history.tangential_m.z;
-      b.hrx[a] = history.rolling_nm.x;
-      b.hry[a] = history.rolling_nm.y;
-      b.hrz[a] = history.rolling_nm.z;
+      for_each_slot<kHistory>([&](auto s) { b.history[s][a] = history ? history[s] : 0.0; });
       b.px[a] = hit.point.point.x;
       b.py[a] = hit.point.point.y;
       b.pz[a] = hit.point.point.z;
     }
   }
   flush();
-  old_contacts.swap(new_contacts);
-  stats_.wall_contacts = old_contacts.size();
+  nl.commit_wall_contacts();
+  stats_.wall_contacts = nl.wall_contacts().size();
   stats_.max_overlap_m = max_overlap;
 }
 

@@ -9,9 +9,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
-#include "dem/contact_model.h"
+#include "dem/contact/pair_constants.h"
 #include "dem/mesh.h"
 #include "dem/neighbour_list.h"
 #include "dem/particles.h"
@@ -24,8 +25,10 @@ struct WorldSettings {
   double time_step_s = 2e-6;
   Vec3 gravity_m_s2{0.0, 0.0, -9.81};
   double skin_m = 1.5e-4;  // Verlet skin; lists are rebuilt when anything moved skin/2
-  RollingModel rolling = RollingModel::Epsd2;
-  CohesionModel cohesion = CohesionModel::None;
+  // The contact sub-models, by name (dem/contact/models.h): "none", "epsd2", "cdt";
+  // "none", "sjkr", ...
+  std::string rolling_model = "epsd2";
+  std::string cohesion_model = "none";
   PairConstants particle_particle;
   PairConstants particle_wall;
   // Particles that leave this box are removed (and counted): a sheared cell loses
@@ -74,10 +77,10 @@ class World {
   void compute_forces();
   // Marks the neighbour lists stale (after particles were added or moved by hand).
   void invalidate_neighbours() { neighbours_valid_ = false; }
-  // Contact history of the wall contacts of particle index i (tests, diagnostics).
-  [[nodiscard]] std::size_t wall_contact_count() const;
 
  private:
+  template <class Model>
+  void configure_contact_model();
   template <class Model>
   void compute_contact_forces();
   template <class Model>
@@ -94,6 +97,7 @@ class World {
   WorldSettings settings_;
   Particles particles_;
   std::vector<TriangleMesh> meshes_;
+  std::size_t cohesion_model_ = 0, rolling_model_ = 0;  // indices in the sub-model lists
   std::unique_ptr<NeighbourList> neighbours_;
   bool neighbours_valid_ = false;
   bool uniform_particles_ = false;        // all radii and masses equal: R*, m* constant

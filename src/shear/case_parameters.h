@@ -5,11 +5,13 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <string>
 
-#include "dem/contact_model.h"
+#include "dem/contact/pair_constants.h"
+#include "dem/contact/registry.h"
 #include "dem/material.h"
 #include "dem/mesh.h"
 #include "shear/cell_geometry.h"
@@ -18,7 +20,6 @@ namespace cofsweep::shear {
 
 using dem::ElasticMaterial;
 using dem::PairProperties;
-using dem::RollingModel;
 using dem::TriangleSoup;
 
 struct CaseParameters {
@@ -26,25 +27,30 @@ struct CaseParameters {
   double particle_diameter_m = 5e-4;
   double diameter_spread = 0.0;  // relative half-width of a uniform size distribution
   double particle_density_kg_m3 = 2500;
-  ElasticMaterial particle_material{5e6, 0.45};
-  PairProperties particle_particle{0.9, 0.2, 0.06, 0.0};
+  ElasticMaterial particle_material{.youngs_modulus_pa = 5e6, .poisson_ratio = 0.45};
+  // Particle-particle contacts; the sub-models' coefficients (mu_r, k_c, ...) default
+  // to the values their headers in dem/contact/ declare.
+  PairProperties particle_particle{.restitution = 0.9, .sliding_friction = 0.2, .sub_models = {}};
+  // The contact sub-models, by name (dem/contact/models.h).
+  std::string rolling_model = "epsd2";
+  std::string cohesion_model = "none";
   // Walls: their own material and particle-wall pair properties; a value that is not set
   // is the particle one (the LIGGGHTS reference cell has walls of the particle material).
   struct WallValues {
-    std::optional<double> youngs_modulus_pa, poisson_ratio, restitution, sliding_friction, rolling_friction,
-        cohesion_energy_density_j_m3;
+    std::optional<double> youngs_modulus_pa, poisson_ratio, restitution, sliding_friction;
+    std::map<std::string, double> sub_models;  // sub-model coefficient name -> wall value
   } wall;
-  RollingModel rolling_model = RollingModel::Epsd2;
 
   [[nodiscard]] ElasticMaterial wall_material() const {
-    return {wall.youngs_modulus_pa.value_or(particle_material.youngs_modulus_pa),
-            wall.poisson_ratio.value_or(particle_material.poisson_ratio)};
+    return {.youngs_modulus_pa = wall.youngs_modulus_pa.value_or(particle_material.youngs_modulus_pa),
+            .poisson_ratio = wall.poisson_ratio.value_or(particle_material.poisson_ratio)};
   }
   [[nodiscard]] PairProperties particle_wall() const {
-    return {wall.restitution.value_or(particle_particle.restitution),
-            wall.sliding_friction.value_or(particle_particle.sliding_friction),
-            wall.rolling_friction.value_or(particle_particle.rolling_friction),
-            wall.cohesion_energy_density_j_m3.value_or(particle_particle.cohesion_energy_density_j_m3)};
+    PairProperties w = particle_particle;
+    w.restitution = wall.restitution.value_or(particle_particle.restitution);
+    w.sliding_friction = wall.sliding_friction.value_or(particle_particle.sliding_friction);
+    for (const auto& [name, value] : wall.sub_models) dem::set_sub_model_parameter(w.sub_models, name, value);
+    return w;
   }
 
   // Geometry: the generated standard cell, or the user's meshes: STL paths (read by io

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <sstream>
+#include <tuple>
 
 #include "dem/packing.h"
 #include "dem/world.h"
@@ -12,7 +13,6 @@
 
 namespace cofsweep::shear {
 
-using dem::CohesionModel;
 using dem::CylinderRegion;
 using dem::PackedSphere;
 using dem::TriangleMesh;
@@ -172,7 +172,44 @@ void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p) {
   }
 }
 
+namespace {
+
+std::string quoted_list(const std::vector<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "\"" : ", \"") + n + "\"";
+  return s;
+}
+
+// The sub-models exist, and no cohesion coefficient is set for a cohesion model that is
+// not chosen: before the choice was explicit, k_c > 0 switched SJKR on, and such a
+// config must not now run without cohesion unnoticed.
+void validate_contact_models(const CaseParameters& p) {
+  for (auto [kind, key, name] : {std::tuple{dem::SubModelKind::Rolling, "contact.rolling_model", &p.rolling_model},
+                                 std::tuple{dem::SubModelKind::Cohesion, "contact.cohesion_model", &p.cohesion_model}}) {
+    const auto names = dem::model_names(kind);
+    if (std::find(names.begin(), names.end(), *name) == names.end()) {
+      throw InvalidCase(std::string(key) + " = \"" + *name + "\" is not one of " + quoted_list(names));
+    }
+  }
+  const PairProperties wall = p.particle_wall();
+  for (const auto& info : dem::sub_model_parameters()) {
+    if (info.kind != dem::SubModelKind::Cohesion) continue;
+    if (std::find(info.models.begin(), info.models.end(), p.cohesion_model) != info.models.end()) continue;
+    for (auto [table, pair] : {std::pair{"contact.", &p.particle_particle}, std::pair{"wall.", &wall}}) {
+      const double value = dem::get_sub_model_parameter(pair->sub_models, info.name);
+      if (value != info.default_value) {
+        throw InvalidCase(table + info.name + " = " + format(value) + " is a coefficient of the cohesion model " +
+                          quoted_list(info.models) + ", but contact.cohesion_model is \"" + p.cohesion_model +
+                          "\": set contact.cohesion_model = \"" + info.models.front() + "\"");
+      }
+    }
+  }
+}
+
+}  // namespace
+
 void validate(const CaseParameters& p) {
+  validate_contact_models(p);
   const double dp = p.particle_diameter_m;
   const double r_min = 0.5 * dp * (1.0 - p.diameter_spread);
   const double t_rayleigh = case_rayleigh_time_s(p);
@@ -239,10 +276,8 @@ ShearCell build_shear_cell(const CaseParameters& p) {
   ws.time_step_s = dt;
   ws.gravity_m_s2 = {0.0, 0.0, -p.gravity_m_s2};
   ws.skin_m = p.skin_in_diameters * dp;
-  ws.rolling = p.rolling_model;
-  ws.cohesion = (p.particle_particle.cohesion_energy_density_j_m3 > 0 || p.particle_wall().cohesion_energy_density_j_m3 > 0)
-                    ? CohesionModel::Sjkr
-                    : CohesionModel::None;
+  ws.rolling_model = p.rolling_model;
+  ws.cohesion_model = p.cohesion_model;
   ws.particle_particle = derive_pair_constants(p.particle_material, p.particle_material, p.particle_particle);
   ws.particle_wall = derive_pair_constants(p.particle_material, p.wall_material(), p.particle_wall());
 

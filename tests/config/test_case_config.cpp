@@ -43,7 +43,7 @@ TEST_F(ConfigTest, ReadsValuesAndKeepsDefaultsElsewhere) {
                                         "[servo]\nsigma_pre_pa = 1500\n[fill]\nparticle_count = 1000\n"),
                                   {});
   EXPECT_EQ(c.parameters.particle_particle.sliding_friction, 0.35);
-  EXPECT_EQ(c.parameters.rolling_model, dem::RollingModel::Cdt);
+  EXPECT_EQ(c.parameters.rolling_model, "cdt");
   EXPECT_EQ(c.parameters.sigma_pre_pa, 1500.0);  // an integer is accepted for a real key
   EXPECT_EQ(c.parameters.particle_count, 1000u);
   EXPECT_EQ(c.parameters.particle_diameter_m, shear::CaseParameters{}.particle_diameter_m);
@@ -93,7 +93,7 @@ TEST_F(ConfigTest, SetOverridesByKeyOrShortName) {
   EXPECT_EQ(c.parameters.particle_particle.sliding_friction, 0.1);
   EXPECT_EQ(c.parameters.sigma_pre_pa, 1000.0);
   EXPECT_EQ(c.parameters.seed, 7u);
-  EXPECT_EQ(c.parameters.rolling_model, dem::RollingModel::None);
+  EXPECT_EQ(c.parameters.rolling_model, "none");
   EXPECT_NE(error_of("", {"mu=abc"}).find("'abc' is not a number"), std::string::npos);
   EXPECT_NE(error_of("", {"mu"}).find("not of the form key=value"), std::string::npos);
   EXPECT_NE(error_of("", {"muu=0.1"}).find("did you mean 'mu'"), std::string::npos);

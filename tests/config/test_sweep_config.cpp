@@ -66,7 +66,7 @@ TEST_F(SweepConfigTest, ExplicitCaseList) {
   ASSERT_EQ(cases.size(), 2u);
   EXPECT_EQ(cases[0].parameters.particle_particle.sliding_friction, 0.15);
   EXPECT_EQ(cases[0].parameters.seed, 7u);
-  EXPECT_EQ(cases[1].parameters.particle_particle.rolling_friction, 0.1);
+  EXPECT_EQ(dem::get_sub_model_parameter(cases[1].parameters.particle_particle.sub_models, "rolling_friction"), 0.1);
 }
 
 TEST_F(SweepConfigTest, ErrorsNameTheLine) {

@@ -79,7 +79,7 @@ TEST(Restitution, WallCollisionGivesE) {
 // Oblique collision of spinning spheres with friction and rolling resistance: linear
 // and angular momentum (orbital + spin) are conserved to round-off.
 TEST(Conservation, MomentumInObliqueFrictionalCollision) {
-  World w(test::settings(0.7, 0.5, 0.1, RollingModel::Epsd2));
+  World w(test::settings(0.7, 0.5, 0.1, "epsd2"));
   auto& p = w.particles();
   p.add({0, 0, 0}, kRadius, kDensity);
   p.add({2.2 * kRadius, 0.9 * kRadius, 0.3 * kRadius}, 1.3 * kRadius, kDensity);

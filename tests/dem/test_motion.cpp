@@ -22,7 +22,7 @@ struct InclineRun {
 // A 2 x 2 block of spheres on a plane tilted by theta about y. Rolling resistance is
 // high (mu_r = 2 > mu), so the spheres can only slide.
 InclineRun run_incline(double mu, double theta) {
-  WorldSettings s = test::settings(0.5, mu, 2.0, RollingModel::Epsd2);
+  WorldSettings s = test::settings(0.5, mu, 2.0, "epsd2");
   s.gravity_m_s2 = {0, 0, -g};
   s.time_step_s = 2e-6;
   s.domain_lo = {-0.2, -0.2, -0.2};
@@ -71,7 +71,7 @@ TEST(Incline, BlockSlidesAboveTheFrictionAngleWithCoulombAcceleration) {
 // A sphere rolling without slip on a floor, resisted by a constant torque
 // M = mu_r F_n R, decelerates at a = M / (m R (1 + I/(m R^2))) = mu_r g / 1.4
 // and stops after s = v0^2 / (2 a).
-double rolling_distance(RollingModel model, double mu_r, double v0) {
+double rolling_distance(const char* model, double mu_r, double v0) {
   WorldSettings s = test::settings(0.5, 1.0, mu_r, model);
   s.gravity_m_s2 = {0, 0, -g};
   s.time_step_s = 2e-6;
@@ -92,18 +92,18 @@ double rolling_distance(RollingModel model, double mu_r, double v0) {
 
 TEST(RollingFriction, StopsARollingSphereAtThePredictedDistance) {
   const double v0 = 0.05;
-  for (RollingModel model : {RollingModel::Epsd2, RollingModel::Cdt}) {
+  for (const char* model : {"epsd2", "cdt"}) {
     for (double mu_r : {0.05, 0.2}) {
       const double expected = v0 * v0 / (2 * mu_r * g / 1.4);
       EXPECT_NEAR(rolling_distance(model, mu_r, v0), expected, 0.03 * expected)
-          << (model == RollingModel::Cdt ? "cdt" : "epsd2") << " mu_r " << mu_r;
+          << model << " mu_r " << mu_r;
     }
   }
 }
 
 TEST(RollingFriction, WithoutRollingResistanceTheSphereKeepsRolling) {
   const double v0 = 0.05;
-  WorldSettings s = test::settings(0.5, 1.0, 0.0, RollingModel::None);
+  WorldSettings s = test::settings(0.5, 1.0, 0.0, "none");
   s.gravity_m_s2 = {0, 0, -g};
   s.time_step_s = 2e-6;
   World w(s);

@@ -30,8 +30,8 @@ Particles random_cloud(std::size_t n, std::uint64_t seed, double box) {
 void expect_exact_half_list(const Particles& p, const NeighbourList& nl, double skin) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> listed;
   for (std::uint32_t i = 0; i < p.size(); ++i)
-    for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
-      const std::uint32_t j = nl.pair_partner[k];
+    for (std::uint32_t k = nl.pair_start()[i]; k < nl.pair_start()[i + 1]; ++k) {
+      const std::uint32_t j = nl.pair_partner()[k];
       ASSERT_GT(j, i) << "half list";
       listed.insert({p.tag[i], p.tag[j]});
     }
@@ -76,10 +76,10 @@ TEST(NeighbourList, WideFlatBedInHeightFirstCellOrderIsComplete) {
   expect_exact_half_list(p, nl, skin);
   std::size_t near_floor = 0;
   for (std::uint32_t i = 0; i < p.size(); ++i) {
-    const std::set<std::uint32_t> listed(nl.wall_candidate.begin() + nl.wall_start[i],
-                                         nl.wall_candidate.begin() + nl.wall_start[i + 1]);
-    for (std::uint32_t t = 0; t < nl.triangles.size(); ++t) {
-      const WallTriangle& tri = nl.triangles[t];
+    const std::set<std::uint32_t> listed(nl.wall_candidate().begin() + nl.wall_start()[i],
+                                         nl.wall_candidate().begin() + nl.wall_start()[i + 1]);
+    for (std::uint32_t t = 0; t < nl.triangles().size(); ++t) {
+      const WallTriangle& tri = nl.triangles()[t];
       const TrianglePoint tp = closest_point_on_triangle(p.position(i), tri.a, tri.b, tri.c);
       const double r_cut = p.radius[i] + skin;
       if (norm2(p.position(i) - tp.point) < r_cut * r_cut) {
@@ -113,18 +113,23 @@ TEST(NeighbourList, StaleAfterHalfASkinOfMotion) {
 TEST(NeighbourList, RebuildKeepsHistoriesAcrossTheReorder) {
   Particles p = random_cloud(400, 5, 0.003);
   NeighbourList nl;
+  // The history of the default composition: tangential spring and epsd2 rolling torque,
+  // both vectors of i relative to j.
+  const std::array<double, 6> swap_sign{-1, -1, -1, -1, -1, -1};
+  nl.configure(6, swap_sign.data(), 0.0, 0.0);
   const double skin = 1e-4;
   const Vec3 lo{-0.004, -0.004, -0.004}, hi{0.004, 0.004, 0.004};
   nl.build(p, {}, skin, lo, hi);
   std::map<std::pair<std::uint32_t, std::uint32_t>, Vec3> stored;  // oriented from .first
   for (std::uint32_t i = 0; i < p.size(); ++i)
-    for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
-      const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner[k]];
+    for (std::uint32_t k = nl.pair_start()[i]; k < nl.pair_start()[i + 1]; ++k) {
+      const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner()[k]];
       const Vec3 h{ti * 1e-3 + tj * 1e-7, 1.0 * ti, -1.0 * tj};
-      auto& c = nl.contacts[nl.open_slot(k)];
-      c.stamp = nl.evaluation;  // in contact at the last evaluation
-      c.history.tangential_m = h;
-      c.history.rolling_nm = h * 2.0;
+      const std::uint32_t slot = nl.open_slot(k);
+      nl.histories().set_stamp(slot, static_cast<double>(nl.evaluation()));  // in contact at the last evaluation
+      double* c = nl.histories().history(slot);  // tangential spring, rolling torque
+      c[0] = h.x, c[1] = h.y, c[2] = h.z;
+      c[3] = 2.0 * h.x, c[4] = 2.0 * h.y, c[5] = 2.0 * h.z;
       stored[{ti, tj}] = h;
     }
   ASSERT_GT(stored.size(), 500u);
@@ -140,15 +145,15 @@ TEST(NeighbourList, RebuildKeepsHistoriesAcrossTheReorder) {
   ASSERT_NE(p.tag, tags_before) << "the rebuild must have reordered the particles";
   std::size_t checked = 0;
   for (std::uint32_t i = 0; i < p.size(); ++i)
-    for (std::uint32_t k = nl.pair_start[i]; k < nl.pair_start[i + 1]; ++k) {
-      const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner[k]];
+    for (std::uint32_t k = nl.pair_start()[i]; k < nl.pair_start()[i + 1]; ++k) {
+      const std::uint32_t ti = p.tag[i], tj = p.tag[nl.pair_partner()[k]];
       const auto* c = nl.touching(k);
       ASSERT_NE(c, nullptr);
       const auto same = stored.find({ti, tj});
       const Vec3 expected = same != stored.end() ? same->second : -stored.at({tj, ti});
-      EXPECT_EQ(c->history.tangential_m.x, expected.x);
-      EXPECT_EQ(c->history.tangential_m.y, expected.y);
-      EXPECT_EQ(c->history.rolling_nm.z, 2.0 * expected.z);
+      EXPECT_EQ(c[0], expected.x);
+      EXPECT_EQ(c[1], expected.y);
+      EXPECT_EQ(c[5], 2.0 * expected.z);
       ++checked;
     }
   EXPECT_EQ(checked, stored.size());

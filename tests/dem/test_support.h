@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "dem/contact/registry.h"
 #include "dem/packing.h"
 #include "dem/world.h"
 
@@ -14,14 +15,15 @@ inline constexpr double kDensity = 2500;   // kg/m^3
 
 inline double sphere_mass(double r = kRadius) { return kDensity * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
-inline WorldSettings settings(double restitution, double mu, double mu_r = 0.0, RollingModel rolling = RollingModel::None,
+inline WorldSettings settings(double restitution, double mu, double mu_r = 0.0, const char* rolling_model = "none",
                               double youngs = 5e6, double poisson = 0.45) {
   WorldSettings s;
   const ElasticMaterial m{youngs, poisson};
-  const PairProperties pair{restitution, mu, mu_r, 0.0};
+  PairProperties pair{.restitution = restitution, .sliding_friction = mu, .sub_models = {}};
+  set_sub_model_parameter(pair.sub_models, "rolling_friction", mu_r);
   s.particle_particle = derive_pair_constants(m, m, pair);
   s.particle_wall = derive_pair_constants(m, m, pair);
-  s.rolling = rolling;
+  s.rolling_model = rolling_model;
   s.gravity_m_s2 = {0, 0, 0};
   s.time_step_s = 1e-7;
   s.skin_m = 5e-5;
