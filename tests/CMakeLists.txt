@@ -19,7 +19,7 @@ function(cofsweep_test name)
 endfunction()
 
 cofsweep_test(test_dem
-  SOURCES dem/test_contact.cpp dem/test_mesh.cpp dem/test_motion.cpp dem/test_neighbours.cpp
+  SOURCES dem/test_contact.cpp dem/test_cohesion.cpp dem/test_mesh.cpp dem/test_motion.cpp dem/test_neighbours.cpp
   LIBS cofsweep_dem LABELS unit)
 cofsweep_test(test_servo SOURCES servo/test_pid.cpp LIBS cofsweep_servo LABELS unit)
 # observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.

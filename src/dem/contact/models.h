@@ -10,6 +10,7 @@
 #include <tuple>
 #include <type_traits>
 
+#include "dem/contact/cohesion_capillary.h"
 #include "dem/contact/cohesion_none.h"
 #include "dem/contact/cohesion_sjkr.h"
 #include "dem/contact/rolling_cdt.h"
@@ -19,7 +20,7 @@
 
 namespace cofsweep::dem {
 
-using CohesionModels = ModelList<NoCohesion, SjkrCohesion>;
+using CohesionModels = ModelList<NoCohesion, SjkrCohesion, CapillaryCohesion>;
 using RollingModels = ModelList<NoRolling, RollingEpsd2, RollingCdt>;
 
 // --- Generated from the lists: nothing below needs editing for a new model. ---
