@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "config/case_config.h"
+#include "dem/contact/registry.h"
 #include "common/input_error.h"
 #include "config/schema.h"
 
@@ -49,6 +50,27 @@ TEST_F(ConfigTest, ReadsValuesAndKeepsDefaultsElsewhere) {
   EXPECT_EQ(c.parameters.particle_diameter_m, shear::CaseParameters{}.particle_diameter_m);
   // Walls follow the particle friction unless set.
   EXPECT_EQ(c.parameters.particle_wall().sliding_friction, 0.35);
+}
+
+// The cohesion model is chosen by name; a cohesion coefficient without its model would
+// be ignored, so it is refused with the key to set (before the choice was explicit,
+// k_c > 0 alone switched SJKR on).
+TEST_F(ConfigTest, CohesionModelIsChosenByNameAndItsCoefficientsNeedIt) {
+  const auto c = load_case_config(write("[contact]\ncohesion_model = \"sjkr\"\ncohesion_energy_density_j_m3 = 2e4\n"
+                                        "[wall]\ncohesion_energy_density_j_m3 = 1e4\n"),
+                                  {});
+  EXPECT_EQ(c.parameters.cohesion_model, "sjkr");
+  EXPECT_EQ(dem::get_sub_model_parameter(c.parameters.particle_particle.sub_models, "cohesion_energy_density_j_m3"), 2e4);
+  EXPECT_EQ(dem::get_sub_model_parameter(c.parameters.particle_wall().sub_models, "cohesion_energy_density_j_m3"), 1e4);
+  const std::string e = error_of("[contact]\ncohesion_energy_density_j_m3 = 2e4\n");
+  EXPECT_NE(e.find("contact.cohesion_energy_density_j_m3 = 2e+04 is a coefficient of the cohesion model \"sjkr\""),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find("set contact.cohesion_model = \"sjkr\""), std::string::npos) << e;
+  EXPECT_NE(error_of("", {"k_c_wall=5"}).find("wall.cohesion_energy_density_j_m3 = 5"), std::string::npos);
+  EXPECT_NE(error_of("[contact]\ncohesion_model = \"glue\"\n").find("must be one of \"none\" \"sjkr\" \"capillary\""),
+            std::string::npos);
+  EXPECT_EQ(error_of("[contact]\ncohesion_model = \"capillary\"\nsurface_tension_n_m = 0.03\n"), "");
 }
 
 TEST_F(ConfigTest, UnknownKeyNamesFileLineAndSuggestion) {
