@@ -5,12 +5,14 @@
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <numeric>
 
 #include "app/commands.h"
 #include "store/archive.h"
 #include "common/input_error.h"
+#include "observe/grouping.h"
 #include "observe/measured_csv.h"
+#include "observe/shear_curve.h"
+#include "observe/statistics.h"
 #include "plot/svg_plot.h"
 
 namespace cofsweep::app {
@@ -32,12 +34,6 @@ struct Curve {
   std::string parameters;  // " mu=0.2 ..." of the swept columns
   std::vector<double> displacement_mm, ratio, sigma_pa, lid_rise_mm;
 };
-
-std::vector<double> ratio_of(const std::vector<double>& tau, const std::vector<double>& sigma) {
-  std::vector<double> r(tau.size());
-  for (std::size_t k = 0; k < tau.size(); ++k) r[k] = sigma[k] != 0 ? tau[k] / sigma[k] : NAN;
-  return r;
-}
 
 // Sample-by-sample mean of curves of equal length (cases of one config sample at the
 // same displacements).
@@ -75,22 +71,15 @@ int run_plot(const PlotOptions& o) {
   for (const auto& path : o.archives) {
     const store::ArchiveReader reader(path);
     const auto& columns = reader.layout().parameter_columns;
-    std::vector<std::size_t> varying;
-    for (std::size_t c = 0; c < columns.size(); ++c) {
-      if (columns[c] == "seed") continue;
-      for (const auto& r : reader.rows()) {
-        if (r.parameters[c] != reader.rows().front().parameters[c]) {
-          varying.push_back(c);
-          break;
-        }
-      }
-    }
+    std::vector<std::vector<double>> values;
+    for (const auto& r : reader.rows()) values.push_back(r.parameters);
+    const std::vector<std::size_t> varying = observe::varying_columns(columns, values);
     std::map<std::vector<double>, std::vector<Curve>> groups;
     for (const auto& row : reader.rows()) {
       if (row.status != store::CaseStatus::Done) continue;
       for (std::size_t c = 0; c < columns.size(); ++c) {
         if (columns[c] != "seed" && row.sigma_steady_pa != 0) {
-          steady[columns[c]][row.parameters[c]].push_back(row.tau_steady_pa / row.sigma_steady_pa);
+          steady[columns[c]][row.parameters[c]].push_back(observe::stress_ratio(row.tau_steady_pa, row.sigma_steady_pa));
         }
       }
       if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
@@ -106,7 +95,7 @@ int run_plot(const PlotOptions& o) {
       const std::string prefix = o.archives.size() > 1 ? path + ": " : "";
       c.label = prefix + row.case_id + c.parameters;
       for (double d : *s.find("displacement_m")) c.displacement_mm.push_back(1e3 * d);
-      c.ratio = ratio_of(*s.find("shear_stress_pa"), *s.find("normal_stress_pa"));
+      c.ratio = observe::stress_ratios(*s.find("shear_stress_pa"), *s.find("normal_stress_pa"));
       c.sigma_pa = *s.find("normal_stress_pa");
       const auto& lid_position = *s.find("lid_position_m");
       for (double z : lid_position) c.lid_rise_mm.push_back(1e3 * (z - lid_position.front()));
@@ -134,7 +123,7 @@ int run_plot(const PlotOptions& o) {
       for (const auto& s : test.samples) {
         const double x = std::isfinite(s.displacement_m) ? 1e3 * s.displacement_m : static_cast<double>(s.point);
         c.displacement_mm.push_back(x);
-        c.ratio.push_back(s.normal_stress_pa != 0 ? s.shear_stress_pa / s.normal_stress_pa : NAN);
+        c.ratio.push_back(observe::stress_ratio(s.shear_stress_pa, s.normal_stress_pa));
         c.sigma_pa.push_back(s.normal_stress_pa);
       }
       measured.push_back(std::move(c));
@@ -161,12 +150,10 @@ int run_plot(const PlotOptions& o) {
   if (!axis.empty()) {
     plot::PlotSeries s{"mean +- sd over seeds", {}, {}, {}, "", false, true, true};
     for (const auto& [value, ratios] : steady[axis]) {
-      const double m = std::accumulate(ratios.begin(), ratios.end(), 0.0) / ratios.size();
-      double var = 0;
-      for (double r : ratios) var += (r - m) * (r - m);
+      const observe::SampleStatistics stats = observe::sample_statistics(ratios);
       s.x.push_back(value);
-      s.y.push_back(m);
-      s.y_error.push_back(ratios.size() > 1 ? std::sqrt(var / (ratios.size() - 1)) : 0.0);
+      s.y.push_back(stats.mean);
+      s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
     }
     panels.push_back({"steady tau/sigma (second half of the shear)", axis, "tau / sigma", {s}});
   }

@@ -1,5 +1,7 @@
 #include "app/report.h"
 
+#include "observe/shear_curve.h"
+
 #include <cstdio>
 #include <iostream>
 #include <sys/resource.h>
@@ -32,7 +34,7 @@ void print_case_report(std::ostream& out, const std::string& case_id, const shea
                 case_id.c_str(), static_cast<unsigned long long>(r.n_particles),
                 static_cast<unsigned long long>(r.steps), r.time_step_s, r.time_step_s / r.rayleigh_time_s, r.wall_s,
                 r.tau_peak_pa, r.tau_steady_pa, r.sigma_steady_pa,
-                r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0, r.force_ratio_steady,
+                observe::stress_ratio(r.tau_steady_pa, r.sigma_steady_pa), r.force_ratio_steady,
                 r.settle_timing.ns_per_particle_step(), r.consolidation_timing.ns_per_particle_step(),
                 r.shear_timing.ns_per_particle_step());
   out << buf;

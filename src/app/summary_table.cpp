@@ -3,9 +3,11 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <numeric>
 #include <sstream>
 
+#include "observe/grouping.h"
+#include "observe/shear_curve.h"
+#include "observe/statistics.h"
 #include "store/archive.h"
 #include "store/sweep_archive.h"
 
@@ -13,7 +15,13 @@ namespace cofsweep::app {
 
 namespace {
 
-double ratio(const store::CaseRow& r) { return r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0; }
+double ratio(const store::CaseRow& r) { return observe::stress_ratio(r.tau_steady_pa, r.sigma_steady_pa); }
+
+std::vector<std::vector<double>> parameter_rows(const std::vector<store::CaseRow>& rows) {
+  std::vector<std::vector<double>> values;
+  for (const auto& r : rows) values.push_back(r.parameters);
+  return values;
+}
 
 std::string fmt(const char* f, double v) {
   char buf[64];
@@ -45,19 +53,11 @@ void print_summary_table(std::ostream& out, const std::string& path) {
   const auto& columns = reader.layout().parameter_columns;
   const auto& rows = reader.rows();
   // The swept axes are the columns that vary; the seed is listed but not grouped on.
-  std::vector<std::size_t> varying;
+  const std::vector<std::vector<double>> values = parameter_rows(rows);
+  const std::vector<std::size_t> varying = observe::varying_columns(columns, values);
   std::size_t seed_column = columns.size();
   for (std::size_t c = 0; c < columns.size(); ++c) {
-    if (columns[c] == "seed") {
-      seed_column = c;
-      continue;
-    }
-    for (const auto& r : rows) {
-      if (r.parameters[c] != rows.front().parameters[c]) {
-        varying.push_back(c);
-        break;
-      }
-    }
+    if (columns[c] == "seed") seed_column = c;
   }
   std::size_t done = 0, failed = 0, running = 0;
   for (const auto& r : rows) {
@@ -73,13 +73,6 @@ void print_summary_table(std::ostream& out, const std::string& path) {
     for (std::size_t c : varying) out << " " << columns[c];
     out << "\n";
   }
-  // Groups: same values of the swept axes.
-  std::map<std::vector<double>, std::vector<const store::CaseRow*>> groups;
-  for (const auto& r : rows) {
-    std::vector<double> key;
-    for (std::size_t c : varying) key.push_back(r.parameters[c]);
-    groups[key].push_back(&r);
-  }
   char line[512];
   std::snprintf(line, sizeof line, "%-8s %-8s", "case", "status");
   out << line;
@@ -90,9 +83,10 @@ void print_summary_table(std::ostream& out, const std::string& path) {
   std::snprintf(line, sizeof line, " %10s %9s %10s %10s %8s %8s %8s\n", "seed", "particles", "tau_peak", "tau_steady",
                 "sigma", "tau/sig", "wall_s");
   out << line;
-  for (const auto& [key, members] : groups) {
+  for (const observe::Group& group : observe::group_rows(values, varying)) {
     std::vector<double> ratios;
-    for (const store::CaseRow* r : members) {
+    for (const std::size_t member : group.members) {
+      const store::CaseRow* r = &rows[member];
       std::snprintf(line, sizeof line, "%-8s %-8s", r->case_id.c_str(), store::status_name(r->status));
       out << line;
       for (std::size_t c : varying) {
@@ -111,12 +105,9 @@ void print_summary_table(std::ostream& out, const std::string& path) {
       out << line;
     }
     if (ratios.size() > 1) {
-      const double mean = std::accumulate(ratios.begin(), ratios.end(), 0.0) / ratios.size();
-      double var = 0;
-      for (double v : ratios) var += (v - mean) * (v - mean);
-      const double sd = std::sqrt(var / (ratios.size() - 1));
-      out << "         mean tau/sigma over " << ratios.size() << " seeds: " << fmt("%.4f", mean) << " +- "
-          << fmt("%.4f", sd) << "\n";
+      const observe::SampleStatistics s = observe::sample_statistics(ratios);
+      out << "         mean tau/sigma over " << ratios.size() << " seeds: " << fmt("%.4f", s.mean) << " +- "
+          << fmt("%.4f", s.sd) << "\n";
     }
   }
   for (const auto& r : rows) {

@@ -9,6 +9,7 @@
 
 #include "dem/packing.h"
 #include "dem/world.h"
+#include "observe/shear_curve.h"
 #include "servo/servo_wall.h"
 
 namespace cofsweep::shear {
@@ -119,11 +120,6 @@ class FailureWatch {
   Clock::time_point start_;
 };
 
-double mean_of(const std::vector<double>& v, std::size_t from) {
-  double sum = 0;
-  for (std::size_t k = from; k < v.size(); ++k) sum += v[k];
-  return v.size() > from ? sum / static_cast<double>(v.size() - from) : 0.0;
-}
 
 }  // namespace
 
@@ -442,17 +438,19 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   watch.check(world, "shear");
   if (phase_end) phase_end(world, "shear");
 
-  // Scalars.
+  // Scalars (the steady window and its means: observe/shear_curve.h).
   const PhaseSeries& s = result.shear;
-  const double half = 0.5 * s.displacement_m.back();
-  std::size_t from = 0;
-  while (from < s.size() && s.displacement_m[from] < half) ++from;
-  result.tau_peak_pa = *std::max_element(s.shear_stress_pa.begin(), s.shear_stress_pa.end());
-  result.tau_steady_pa = mean_of(s.shear_stress_pa, from);
-  result.sigma_steady_pa = mean_of(s.normal_stress_pa, from);
-  const double f_normal = mean_of(s.normal_force_n, from);
-  result.force_ratio_steady = f_normal != 0 ? mean_of(s.shear_force_n, from) / f_normal : 0.0;
-  result.lid_rise_m = s.lid_position_m.back() - s.lid_position_m.front();
+  const observe::SteadyState steady = observe::steady_state({.displacement_m = s.displacement_m,
+                                                             .shear_stress_pa = s.shear_stress_pa,
+                                                             .normal_stress_pa = s.normal_stress_pa,
+                                                             .shear_force_n = s.shear_force_n,
+                                                             .normal_force_n = s.normal_force_n,
+                                                             .lid_position_m = s.lid_position_m});
+  result.tau_peak_pa = steady.tau_peak_pa;
+  result.tau_steady_pa = steady.tau_steady_pa;
+  result.sigma_steady_pa = steady.sigma_steady_pa;
+  result.force_ratio_steady = steady.force_ratio_steady;
+  result.lid_rise_m = steady.lid_rise_m;
   result.steps = world.step_count();
   result.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   return result;

@@ -32,6 +32,8 @@
 #include "store/archive.h"
 #include "config/case_config.h"
 #include "observe/measured_csv.h"
+#include "observe/shear_curve.h"
+#include "observe/statistics.h"
 #include "config/schema.h"
 
 namespace cofsweep {
@@ -50,14 +52,14 @@ struct Metrics {
 Metrics metrics_of(const std::vector<double>& displacement, const std::vector<double>& tau,
                    const std::vector<double>& sigma) {
   Metrics m;
-  const double half = 0.5 * displacement.back();
+  const std::size_t steady_from = observe::steady_window_start(displacement);  // the second half
   double f_shear = 0, f_normal = 0, t = 0, s = 0;
   std::array<double, kBins> bt{}, bs{};
   for (std::size_t k = 0; k < displacement.size(); ++k) {
     const int bin = std::min(kBins - 1, static_cast<int>(displacement[k] / 5e-4));
     bt[bin] += tau[k];
     bs[bin] += sigma[k];
-    if (displacement[k] < half) continue;
+    if (k < steady_from) continue;
     f_shear += tau[k] * shear::sheared_area_m2(kRadius, displacement[k]);
     f_normal += sigma[k] * std::numbers::pi * kRadius * kRadius;
     t += tau[k];
@@ -132,13 +134,11 @@ OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
   return out;
 }
 
-double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
+using observe::mean;
 
 double sample_variance(const std::vector<double>& v) {
-  const double m = mean(v);
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return s / (v.size() - 1);
+  const double sd = observe::sample_statistics(v).sd;
+  return sd * sd;
 }
 
 template <class F>
@@ -150,15 +150,9 @@ std::vector<double> pick(const std::vector<Metrics>& runs, F f) {
 
 // Single-run scatter of the force ratio, pooled over groups (the mu values of one speed).
 double pooled_scatter(const std::vector<std::vector<Metrics>>& groups) {
-  double ss = 0;
-  int dof = 0;
-  for (const auto& runs : groups) {
-    if (runs.size() < 2) continue;
-    const auto v = pick(runs, [](const Metrics& m) { return m.force_ratio; });
-    ss += sample_variance(v) * (v.size() - 1);
-    dof += static_cast<int>(v.size()) - 1;
-  }
-  return std::sqrt(ss / dof);
+  std::vector<std::vector<double>> ratios;
+  for (const auto& runs : groups) ratios.push_back(pick(runs, [](const Metrics& m) { return m.force_ratio; }));
+  return observe::pooled_sd(ratios);
 }
 
 std::map<double, std::vector<Metrics>> liggghts_runs_v01() {

@@ -1,0 +1,81 @@
+// The derived observables: hand-computed values for the steady window, the statistics
+// of replicates and the grouping by swept axes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "observe/grouping.h"
+#include "observe/shear_curve.h"
+#include "observe/statistics.h"
+
+namespace cofsweep::observe {
+namespace {
+
+TEST(SteadyWindow, IsTheSecondHalfOfTheDisplacement) {
+  const std::vector<double> d{0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0};
+  EXPECT_EQ(steady_window_start(d), 3u);  // 1.5 = half of 3.0 belongs to the window
+  const std::vector<double> uneven{0.0, 0.2, 1.4, 1.6, 3.0};
+  EXPECT_EQ(steady_window_start(uneven), 3u);
+  EXPECT_EQ(steady_window_start(std::vector<double>{}), 0u);
+}
+
+TEST(SteadyState, MeansOverTheWindowPeakOverTheCurveForceRatioOfMeans) {
+  const std::vector<double> d{0, 1, 2, 3, 4}, tau{10, 30, 20, 22, 24}, sigma{100, 100, 100, 110, 90};
+  const std::vector<double> fs{1, 3, 2, 2, 4}, fn{10, 10, 10, 10, 30}, lid{5.0, 5.1, 5.2, 5.3, 5.5};
+  const SteadyState s = steady_state(
+      {.displacement_m = d, .shear_stress_pa = tau, .normal_stress_pa = sigma, .shear_force_n = fs, .normal_force_n = fn,
+       .lid_position_m = lid});
+  EXPECT_EQ(s.tau_peak_pa, 30.0);
+  EXPECT_DOUBLE_EQ(s.tau_steady_pa, 22.0);  // samples 2, 3, 4
+  EXPECT_DOUBLE_EQ(s.sigma_steady_pa, 100.0);
+  EXPECT_DOUBLE_EQ(s.force_ratio_steady, (8.0 / 3) / (50.0 / 3));  // ratio of the means, not mean of ratios
+  EXPECT_DOUBLE_EQ(s.lid_rise_m, 0.5);
+}
+
+TEST(StressRatio, IsUndefinedWithoutLoad) {
+  EXPECT_EQ(stress_ratio(50, 100), 0.5);
+  EXPECT_TRUE(std::isnan(stress_ratio(50, 0)));
+  const std::vector<double> tau{1, 2, 3}, sigma{2, 0, 6};
+  const auto r = stress_ratios(tau, sigma);
+  EXPECT_EQ(r[0], 0.5);
+  EXPECT_TRUE(std::isnan(r[1]));
+  EXPECT_EQ(r[2], 0.5);
+  const std::vector<double> x{0, 1, 2, 3};
+  EXPECT_DOUBLE_EQ(window_ratio(x, tau, std::vector<double>{2, 2, 6, 1}, 1, 3), 5.0 / 8.0);
+  EXPECT_TRUE(std::isnan(window_ratio(x, tau, sigma, 5, 6)));
+}
+
+TEST(SampleStatistics, MeanStandardDeviationAndErrorOfTheMean) {
+  const std::vector<double> v{2, 4, 4, 4, 5, 5, 7, 9};
+  const SampleStatistics s = sample_statistics(v);
+  EXPECT_EQ(s.n, 8u);
+  EXPECT_DOUBLE_EQ(s.mean, 5.0);
+  EXPECT_DOUBLE_EQ(s.sd, std::sqrt(32.0 / 7.0));
+  EXPECT_DOUBLE_EQ(s.sem, std::sqrt(32.0 / 7.0) / std::sqrt(8.0));
+  EXPECT_TRUE(std::isnan(sample_statistics(std::vector<double>{1.0}).sd));
+  EXPECT_TRUE(std::isnan(mean(std::vector<double>{})));
+}
+
+TEST(SampleStatistics, PooledStandardDeviationWeighsGroupsByTheirDegreesOfFreedom) {
+  // Group sums of squares 2 (dof 1) and 8 (dof 2); a single run adds nothing.
+  EXPECT_DOUBLE_EQ(pooled_sd({{1, 3}, {0, 2, 4}, {7}}), std::sqrt(10.0 / 3.0));
+  EXPECT_TRUE(std::isnan(pooled_sd({{1}, {2}})));
+}
+
+TEST(Grouping, SweptAxesAreTheVaryingColumnsButNotTheSeed) {
+  const std::vector<std::string> names{"mu", "sigma_pre_pa", "seed", "d_p"};
+  const std::vector<std::vector<double>> rows{
+      {0.1, 1000, 1, 5e-4}, {0.1, 1000, 2, 5e-4}, {0.2, 1000, 1, 5e-4}, {0.1, 2000, 1, 5e-4}, {0.2, 2000, 2, 5e-4}};
+  const auto varying = varying_columns(names, rows);
+  EXPECT_EQ(varying, (std::vector<std::size_t>{0, 1}));
+  const auto groups = group_rows(rows, varying);
+  ASSERT_EQ(groups.size(), 4u);  // never two stresses in one group
+  EXPECT_EQ(groups[0].key, (std::vector<double>{0.1, 1000}));
+  EXPECT_EQ(groups[0].members, (std::vector<std::size_t>{0, 1}));
+  EXPECT_EQ(groups[3].key, (std::vector<double>{0.2, 2000}));
+  EXPECT_EQ(groups[3].members, (std::vector<std::size_t>{4}));
+}
+
+}  // namespace
+}  // namespace cofsweep::observe
