@@ -11,21 +11,27 @@
 #include <fstream>
 #include <map>
 #include <optional>
+#include <stdexcept>
 #include <string_view>
 #include <system_error>
 #include <utility>
 #include <vector>
+
+#include <unistd.h>
 
 #include "common/input_error.h"
 
 namespace cofsweep::observe {
 namespace {
 
-// Keys the project knows (FORMATS.md section 1 and apparatus/material notes); others are reported as unknown.
-constexpr std::array<std::string_view, 15> kKnownMetadataKeys = {
+// Keys the project knows (docs/formats.md and apparatus/material notes), in the order the
+// writer puts them; others are reported as unknown.
+constexpr std::array<std::string_view, 17> kKnownMetadataKeys = {
     "cofsweep-measured",
     "name",
     "source",
+    "project",
+    "phase_source",
     "particle_diameter_m",
     "particle_density_kg_m3",
     "youngs_modulus_pa",
@@ -39,6 +45,14 @@ constexpr std::array<std::string_view, 15> kKnownMetadataKeys = {
     "instrument",
     "note",
 };
+
+// `instrument_level_<test>`: the instrument's own evaluation of a preshear level, as `cofsweep import` keeps it.
+constexpr std::string_view kInstrumentLevelPrefix = "instrument_level_";
+
+bool is_known_metadata_key(std::string_view key) {
+  if (key.starts_with(kInstrumentLevelPrefix) && key.size() > kInstrumentLevelPrefix.size()) return true;
+  return std::find(kKnownMetadataKeys.begin(), kKnownMetadataKeys.end(), key) != kKnownMetadataKeys.end();
+}
 
 constexpr std::size_t kMaxShownChars = 60;  // long garbage fields are cut in messages
 
@@ -163,6 +177,10 @@ std::string run_label(const std::string& id, const std::string& phase) {
   return phase.empty() ? "test '" + id + "'" : "test '" + id + "' phase '" + phase + "'";
 }
 
+std::string run_label(const std::string& id, const std::string& phase, long interval) {
+  return interval < 0 ? run_label(id, phase) : "test '" + id + "' interval " + std::to_string(interval);
+}
+
 class MeasuredCsvParser {
  public:
   explicit MeasuredCsvParser(const std::string& path) : path_(path) { data_.path = path; }
@@ -217,9 +235,11 @@ class MeasuredCsvParser {
     }
     metadata_line_.emplace(key, line);
     if (key == "cofsweep-measured") {
-      if (value != "1") {
-        fail(line, "unsupported cofsweep-measured version '" + shown(value) + "': only version 1 is supported");
+      if (value != "1" && value != "2") {
+        fail(line,
+             "unsupported cofsweep-measured version '" + shown(value) + "': only versions 1 and 2 are supported");
       }
+      data_.version = value == "1" ? 1 : 2;
     } else if (key == "particle_diameter_m") {
       double d = 0.0;
       const NumberStatus status = parse_double(value, d);
@@ -229,16 +249,15 @@ class MeasuredCsvParser {
       }
       data_.particle_diameter_m = d;
     }
-    bool known = false;
-    for (const std::string_view k : kKnownMetadataKeys) known = known || k == key;
-    if (!known) data_.unknown_metadata_keys.push_back(key);
+    if (!is_known_metadata_key(key)) data_.unknown_metadata_keys.push_back(key);
     data_.metadata.emplace(key, value);
   }
 
   void check_required_metadata(bool empty_file) const {
     if (!metadata_line_.contains("cofsweep-measured")) {
       fail(1, std::string(empty_file ? "empty file: " : "") +
-                  "missing the metadata line '# cofsweep-measured: 1' that marks a cofsweep-measured CSV file");
+                  "missing the metadata line '# cofsweep-measured: 2' (or '# cofsweep-measured: 1') that marks a "
+                  "cofsweep-measured CSV file");
     }
     if (!metadata_line_.contains("particle_diameter_m")) {
       fail(1, "missing required metadata '# particle_diameter_m: <metres>' before the header");
@@ -273,6 +292,10 @@ class MeasuredCsvParser {
     displacement_col_ = take("displacement_m");
     point_col_ = take("point");
     lid_height_col_ = take("lid_height_m");
+    if (data_.version >= 2) {  // in version 1 these are extra columns, as they were read then
+      interval_col_ = take("interval");
+      gap_col_ = take("gap_m");
+    }
 
     std::string missing;
     int missing_count = 0;
@@ -352,15 +375,19 @@ class MeasuredCsvParser {
     if (displacement_col_) sample.displacement_m = number(*displacement_col_, "displacement_m", line_number);
     if (lid_height_col_) sample.lid_height_m = number(*lid_height_col_, "lid_height_m", line_number);
     if (point_col_) sample.point = integer(*point_col_, "point", line_number);
+    // The instrument leaves the gap empty where it did not record it.
+    if (gap_col_ && !fields_[*gap_col_].empty()) sample.gap_m = number(*gap_col_, "gap_m", line_number);
+    const long interval = interval_col_ ? integer(*interval_col_, "interval", line_number) : -1;
 
     auto& tests = data_.tests;
-    if (tests.empty() || tests.back().id != id || tests.back().phase != phase) {
-      start_run(id, std::string(phase), line_number);
+    if (tests.empty() || tests.back().id != id || tests.back().phase != phase || tests.back().interval != interval) {
+      start_run(id, std::string(phase), interval, line_number);
     } else if (time_col_) {
       const MeasuredSample& previous = tests.back().samples.back();
       if (sample.time_s < previous.time_s) {
-        fail(line_number, "column 'time_s': time goes backwards within " + run_label(id, tests.back().phase) + " (" +
-                              shown(fields_[*time_col_]) + " after " + format_number(previous.time_s) + " on line " +
+        fail(line_number, "column 'time_s': time goes backwards within " +
+                              run_label(id, tests.back().phase, interval) + " (" + shown(fields_[*time_col_]) +
+                              " after " + format_number(previous.time_s) + " on line " +
                               std::to_string(previous.line) + ")");
       }
     }
@@ -368,10 +395,13 @@ class MeasuredCsvParser {
     for (const auto& [col, values] : extra_cols_) values->push_back(fields_[col]);
   }
 
-  void start_run(const std::string& id, std::string phase, long line_number) {
+  // A run is known by its test and phase, or by its test and interval where intervals are
+  // given (a test then holds several preshear and shear runs).
+  void start_run(const std::string& id, std::string phase, long interval, long line_number) {
     auto& tests = data_.tests;
-    if (const auto seen = run_first_line_.find({id, phase}); seen != run_first_line_.end()) {
-      fail(line_number, run_label(id, phase) +
+    const std::pair<std::string, std::string> key{id, interval < 0 ? phase : std::to_string(interval)};
+    if (const auto seen = run_first_line_.find(key); seen != run_first_line_.end()) {
+      fail(line_number, run_label(id, phase, interval) +
                             " appears again; the rows of one run must be contiguous (it began on line " +
                             std::to_string(seen->second) + ")");
     }
@@ -382,9 +412,9 @@ class MeasuredCsvParser {
                               std::to_string(seen->second) + ")");
       }
     }
-    run_first_line_.emplace(std::pair{id, phase}, line_number);
+    run_first_line_.emplace(key, line_number);
     test_first_line_.emplace(id, line_number);
-    tests.push_back(MeasuredTest{id, std::move(phase), {}});
+    tests.push_back(MeasuredTest{id, std::move(phase), interval, {}});
   }
 
   static std::string format_number(double v) {
@@ -398,10 +428,10 @@ class MeasuredCsvParser {
   std::map<std::string, long> metadata_line_;
   std::size_t column_count_ = 0;
   std::optional<std::size_t> test_col_, normal_col_, shear_col_, phase_col_, time_col_, displacement_col_, point_col_,
-      lid_height_col_;
+      lid_height_col_, interval_col_, gap_col_;
   std::vector<std::pair<std::size_t, std::vector<std::string>*>> extra_cols_;
   std::vector<std::string> fields_;  // reused for every row
-  std::map<std::pair<std::string, std::string>, long> run_first_line_;
+  std::map<std::pair<std::string, std::string>, long> run_first_line_;  // (test, phase or interval) -> line
   std::map<std::string, long> test_first_line_;
 };
 
@@ -410,6 +440,193 @@ class MeasuredCsvParser {
 MeasuredData read_measured_csv(const std::string& path) {
   const std::string bytes = read_whole_file(path);
   return MeasuredCsvParser(path).parse(bytes);
+}
+
+namespace {
+
+// Shortest text that reads back as the same double.
+void append_number(std::string& out, double v) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general);
+  out.append(buf, ec == std::errc() ? end : buf);
+}
+
+// A field as the reader splits it back: quoted when it holds a comma, a quote or
+// surrounding blanks.
+void append_field(std::string& out, std::string_view field) {
+  const bool quote = field.find_first_of(",\"") != std::string_view::npos ||
+                     (!field.empty() && (field.front() == ' ' || field.back() == ' ' || field.front() == '\t' ||
+                                         field.back() == '\t'));
+  if (!quote) {
+    out.append(field);
+    return;
+  }
+  out += '"';
+  for (const char c : field) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  out += '"';
+}
+
+void check_single_line(std::string_view what, std::string_view text) {
+  if (text.find_first_of("\r\n") != std::string_view::npos) {
+    throw std::invalid_argument(std::string(what) + " holds a line break, which the format cannot hold");
+  }
+}
+
+std::string measured_csv_text(const MeasuredData& data) {
+  std::string out = "# cofsweep-measured: 2\n";
+  auto put_metadata = [&out](const std::string& key, const std::string& value) {
+    check_single_line("metadata '" + key + "'", value);
+    out.append("# ").append(key).append(": ").append(value).append("\n");
+  };
+  std::map<std::string, std::string> rest = data.metadata;
+  rest.erase("cofsweep-measured");
+  if (!(data.particle_diameter_m > 0.0) || !std::isfinite(data.particle_diameter_m)) {
+    throw std::invalid_argument("particle_diameter_m must be a positive finite number");
+  }
+  std::string diameter;
+  append_number(diameter, data.particle_diameter_m);
+  rest["particle_diameter_m"] = diameter;
+  for (const std::string_view key : kKnownMetadataKeys) {
+    if (const auto it = rest.find(std::string(key)); it != rest.end()) {
+      put_metadata(it->first, it->second);
+      rest.erase(it);
+    }
+  }
+  // The instrument's levels in their natural order (level 2 before level 10).
+  std::vector<std::string> levels;
+  for (const auto& entry : rest) {
+    if (entry.first.starts_with(kInstrumentLevelPrefix)) levels.push_back(entry.first);
+  }
+  std::sort(levels.begin(), levels.end(), [](const std::string& a, const std::string& b) {
+    return a.size() != b.size() ? a.size() < b.size() : a < b;
+  });
+  for (const std::string& key : levels) {
+    put_metadata(key, rest.at(key));
+    rest.erase(key);
+  }
+  for (const std::string& key : data.unknown_metadata_keys) {
+    if (const auto it = rest.find(key); it != rest.end()) {
+      put_metadata(it->first, it->second);
+      rest.erase(it);
+    }
+  }
+  for (const auto& [key, value] : rest) {
+    if (key.empty() || key.find(':') != std::string::npos || key.front() == '#') {
+      throw std::invalid_argument("metadata key '" + key + "' cannot be written as '# key: value'");
+    }
+    check_single_line("metadata key", key);
+    put_metadata(key, value);
+  }
+
+  bool has_phase = false, has_interval = !data.tests.empty();
+  bool has_point = true, has_time = true, has_displacement = true, has_lid = true, has_gap = false;
+  std::size_t rows = 0;
+  std::map<std::string, std::size_t> first_run_of_test;
+  for (std::size_t r = 0; r < data.tests.size(); ++r) {
+    const MeasuredTest& t = data.tests[r];
+    if (t.id.empty()) throw std::invalid_argument("a test has an empty id");
+    check_single_line("test id", t.id);
+    // The reader wants the rows of a test together.
+    if (!first_run_of_test.emplace(t.id, r).second && data.tests[r - 1].id != t.id) {
+      throw std::invalid_argument("test '" + t.id + "' is split by another test");
+    }
+    if (!t.phase.empty() && t.phase != "preshear" && t.phase != "shear") {
+      throw std::invalid_argument("unknown phase '" + t.phase + "'");
+    }
+    has_phase = has_phase || !t.phase.empty();
+    has_interval = has_interval && t.interval >= 0;
+    for (const MeasuredSample& m : t.samples) {
+      if (!std::isfinite(m.normal_stress_pa) || !std::isfinite(m.shear_stress_pa) || m.normal_stress_pa < 0.0) {
+        throw std::invalid_argument("test '" + t.id + "': stresses must be finite, the normal stress not negative");
+      }
+      has_point = has_point && m.point >= 0;
+      has_time = has_time && std::isfinite(m.time_s);
+      has_displacement = has_displacement && std::isfinite(m.displacement_m);
+      has_lid = has_lid && std::isfinite(m.lid_height_m);
+      has_gap = has_gap || std::isfinite(m.gap_m);
+      ++rows;
+    }
+  }
+  if (rows == 0) throw std::invalid_argument("no samples to write (the format needs at least one data row)");
+  for (const std::string& column : data.extra_columns) {
+    const auto it = data.extra_values.find(column);
+    if (it == data.extra_values.end() || it->second.size() != rows) {
+      throw std::invalid_argument("extra column '" + column + "' does not have one value per row");
+    }
+  }
+  if (has_phase) {
+    for (const MeasuredTest& t : data.tests) {
+      if (t.phase.empty()) throw std::invalid_argument("test '" + t.id + "' has no phase where others have one");
+    }
+  }
+
+  out += "test";
+  if (has_phase) out += ",phase";
+  if (has_interval) out += ",interval";
+  if (has_point) out += ",point";
+  if (has_time) out += ",time_s";
+  if (has_displacement) out += ",displacement_m";
+  out += ",normal_stress_pa,shear_stress_pa";
+  if (has_lid) out += ",lid_height_m";
+  if (has_gap) out += ",gap_m";
+  for (const std::string& column : data.extra_columns) {
+    out += ',';
+    append_field(out, column);
+  }
+  out += '\n';
+  std::size_t row = 0;
+  for (const MeasuredTest& t : data.tests) {
+    for (const MeasuredSample& m : t.samples) {
+      append_field(out, t.id);
+      if (has_phase) out.append(",").append(t.phase);
+      if (has_interval) out.append(",").append(std::to_string(t.interval));
+      if (has_point) out.append(",").append(std::to_string(m.point));
+      if (has_time) append_number(out += ',', m.time_s);
+      if (has_displacement) append_number(out += ',', m.displacement_m);
+      append_number(out += ',', m.normal_stress_pa);
+      append_number(out += ',', m.shear_stress_pa);
+      if (has_lid) append_number(out += ',', m.lid_height_m);
+      if (has_gap) {
+        out += ',';
+        if (std::isfinite(m.gap_m)) append_number(out, m.gap_m);
+      }
+      for (const std::string& column : data.extra_columns) {
+        out += ',';
+        append_field(out, data.extra_values.at(column)[row]);
+      }
+      out += '\n';
+      ++row;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+void write_measured_csv(const std::string& path, const MeasuredData& data) {
+  const std::string text = measured_csv_text(data);
+  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.close();
+    if (!out) {
+      const int err = errno;
+      std::error_code ignored;
+      std::filesystem::remove(temporary, ignored);
+      throw std::runtime_error(path + ": cannot write: " + (err != 0 ? std::strerror(err) : "unknown error"));
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(temporary, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(temporary, ignored);
+    throw std::runtime_error(path + ": cannot write: " + ec.message());
+  }
 }
 
 }  // namespace cofsweep::observe

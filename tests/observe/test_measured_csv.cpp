@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <iterator>
+#include <limits>
 #include <random>
 #include <string>
 #include <string_view>
@@ -216,6 +218,119 @@ TEST_F(MeasuredCsvTest, ReadsTheGlassBeadFile) {
   EXPECT_EQ(interval.back(), "28");
 }
 
+// Version 2: a test is a preshear level that holds several preshear and shear runs, one
+// per instrument interval; the gap may be empty where the instrument did not record it.
+TEST_F(MeasuredCsvTest, VersionTwoHasOneRunPerIntervalAndAnOptionalGap) {
+  const std::string path = write("v2.csv",
+                                 "# cofsweep-measured: 2\n# particle_diameter_m: 0.0005\n# project: PowderShear\n"
+                                 "# phase_source: interval pattern\n# instrument_level_1: c_pa=0\n"
+                                 "test,phase,interval,point,normal_stress_pa,shear_stress_pa,gap_m\n"
+                                 "1,preshear,2,1,9000,100,0.0121\n"
+                                 "1,preshear,2,2,9000,2900,\n"
+                                 "1,shear,4,1,3700,1700,0.012\n"
+                                 "1,preshear,6,1,9000,3000,0.012\n"
+                                 "1,shear,8,1,4200,2000,0.012\n"
+                                 "2,preshear,10,1,2000,700,0.0125\n");
+  const MeasuredData data = read_measured_csv(path);
+  EXPECT_EQ(data.version, 2);
+  EXPECT_TRUE(data.unknown_metadata_keys.empty());
+  EXPECT_TRUE(data.extra_columns.empty());
+  ASSERT_EQ(data.tests.size(), 5U);
+  const std::vector<long> intervals = {2, 4, 6, 8, 10};
+  for (std::size_t r = 0; r < data.tests.size(); ++r) EXPECT_EQ(data.tests[r].interval, intervals[r]);
+  EXPECT_EQ(data.tests[3].id, "1");
+  EXPECT_EQ(data.tests[3].phase, "shear");
+  EXPECT_EQ(data.tests[4].id, "2");
+  ASSERT_EQ(data.tests[0].samples.size(), 2U);
+  EXPECT_EQ(data.tests[0].samples[0].gap_m, 0.0121);
+  EXPECT_TRUE(std::isnan(data.tests[0].samples[1].gap_m));
+}
+
+TEST_F(MeasuredCsvTest, VersionOneReadsIntervalAndGapAsExtraColumns) {
+  const MeasuredData data = read_measured_csv(
+      write("v1.csv", kHead + "test,phase,interval,gap_m,normal_stress_pa,shear_stress_pa\n1,shear,4,,100,5\n1,shear,8,,100,6\n"));
+  EXPECT_EQ(data.version, 1);
+  EXPECT_EQ(data.extra_columns, (std::vector<std::string>{"interval", "gap_m"}));
+  ASSERT_EQ(data.tests.size(), 1U);
+  EXPECT_EQ(data.tests[0].interval, -1);
+}
+
+TEST_F(MeasuredCsvTest, VersionTwoRejectsBadIntervalsAndGaps) {
+  const std::string head = "# cofsweep-measured: 2\n# particle_diameter_m: 0.0005\n";
+  const std::string header = "test,phase,interval,normal_stress_pa,shear_stress_pa,gap_m\n";
+  int n = 0;
+  auto expect = [&](const std::string& body, long line, std::initializer_list<std::string_view> words) {
+    SCOPED_TRACE(body);
+    expect_error(write("v2-" + std::to_string(n++) + ".csv", head + header + body), line, words);
+  };
+  expect("1,shear,4.5,100,5,0.01\n", 4, {"column 'interval': '4.5' is not an integer"});
+  expect("1,shear,,100,5,0.01\n", 4, {"column 'interval': empty value"});
+  expect("1,shear,4,100,5,1 mm\n", 4, {"column 'gap_m': '1 mm' is not a number"});
+  expect("1,shear,4,100,5,\n1,shear,8,100,5,\n1,shear,4,100,5,\n", 6,
+         {"test '1' interval 4 appears again", "began on line 4"});
+  expect("1,preshear,2,100,5,\n1,shear,2,100,5,\n", 5, {"test '1' interval 2 appears again"});
+}
+
+TEST_F(MeasuredCsvTest, WriterWritesVersionTwoThatReadsBackTheSame) {
+  MeasuredData data;
+  data.particle_diameter_m = 0.0005;
+  data.metadata = {{"name", "beads, \"wet\""}, {"source", "x.txt"}, {"zeta", "last"}, {"instrument_level_1", "c_pa=1"}};
+  data.unknown_metadata_keys = {"zeta"};
+  cofsweep::observe::MeasuredSample a;
+  a.normal_stress_pa = 8978.123456789;
+  a.shear_stress_pa = -0.1;
+  a.point = 1;
+  a.gap_m = 0.0123;
+  cofsweep::observe::MeasuredSample b = a;
+  b.point = 2;
+  b.gap_m = std::numeric_limits<double>::quiet_NaN();
+  data.tests = {{"1", "preshear", 2, {a, b}}, {"1", "shear", 4, {b}}, {"level 2", "shear", 8, {a}}};
+  const std::string path = (dir_ / "out.csv").string();
+  cofsweep::observe::write_measured_csv(path, data);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 1) << "a temporary file is left";
+  const MeasuredData back = read_measured_csv(path);
+  EXPECT_EQ(back.version, 2);
+  EXPECT_EQ(back.metadata.at("name"), "beads, \"wet\"");
+  EXPECT_EQ(back.metadata.at("instrument_level_1"), "c_pa=1");
+  EXPECT_EQ(back.unknown_metadata_keys, std::vector<std::string>{"zeta"});
+  EXPECT_EQ(back.particle_diameter_m, 0.0005);
+  ASSERT_EQ(back.tests.size(), 3U);
+  for (std::size_t r = 0; r < 3; ++r) {
+    EXPECT_EQ(back.tests[r].id, data.tests[r].id);
+    EXPECT_EQ(back.tests[r].phase, data.tests[r].phase);
+    EXPECT_EQ(back.tests[r].interval, data.tests[r].interval);
+    ASSERT_EQ(back.tests[r].samples.size(), data.tests[r].samples.size());
+  }
+  EXPECT_EQ(back.tests[0].samples[0].normal_stress_pa, 8978.123456789);  // full precision
+  EXPECT_EQ(back.tests[0].samples[0].shear_stress_pa, -0.1);
+  EXPECT_EQ(back.tests[0].samples[0].gap_m, 0.0123);
+  EXPECT_TRUE(std::isnan(back.tests[0].samples[1].gap_m));
+  EXPECT_EQ(back.tests[0].samples[1].point, 2);
+  EXPECT_TRUE(std::isnan(back.tests[0].samples[0].time_s));  // no time column written
+  const std::string text = [&] {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  EXPECT_EQ(text.rfind("# cofsweep-measured: 2\n# name: beads, \"wet\"\n# source: x.txt\n# particle_diameter_m: 0.0005\n", 0), 0U)
+      << text;
+  EXPECT_NE(text.find("test,phase,interval,point,normal_stress_pa,shear_stress_pa,gap_m\n"), std::string::npos) << text;
+}
+
+TEST_F(MeasuredCsvTest, WriterLeavesNothingWhenItCannotWrite) {
+  MeasuredData data;
+  data.particle_diameter_m = 0.0005;
+  data.tests = {{"1", "shear", 4, {cofsweep::observe::MeasuredSample{}}}};
+  const std::string path = (dir_ / "no-such-dir" / "out.csv").string();
+  EXPECT_THROW(cofsweep::observe::write_measured_csv(path, data), std::runtime_error);
+  EXPECT_FALSE(fs::exists(path));
+  data.tests.push_back({"2", "shear", 8, {cofsweep::observe::MeasuredSample{}}});
+  data.tests.push_back({"1", "shear", 12, {cofsweep::observe::MeasuredSample{}}});
+  EXPECT_THROW(cofsweep::observe::write_measured_csv((dir_ / "split.csv").string(), data), std::invalid_argument);
+  data.tests.clear();
+  EXPECT_THROW(cofsweep::observe::write_measured_csv((dir_ / "empty.csv").string(), data), std::invalid_argument);
+  EXPECT_TRUE(fs::is_empty(dir_));
+}
+
 TEST_F(MeasuredCsvTest, RejectsUnreadableFiles) {
   expect_error((dir_ / "no-such.csv").string(), 0, {"cannot open file"});
   expect_error(dir_.string(), 0, {"is a directory"});
@@ -230,15 +345,15 @@ TEST_F(MeasuredCsvTest, RefusesFilesLargerThanOneGibibyteBeforeReading) {
 }
 
 TEST_F(MeasuredCsvTest, RequiresTheVersionLine) {
-  expect_error(write("empty.csv", ""), 1, {"empty file", "'# cofsweep-measured: 1'"});
+  expect_error(write("empty.csv", ""), 1, {"empty file", "'# cofsweep-measured: 2'", "'# cofsweep-measured: 1'"});
   expect_error(write("no-version.csv", "# particle_diameter_m: 0.0005\ntest,normal_stress_pa,shear_stress_pa\n1,1,1\n"),
                1, {"missing", "'# cofsweep-measured: 1'"});
   expect_error(write("no-metadata.csv", "test,normal_stress_pa,shear_stress_pa\n1,1,1\n"), 1,
                {"'# cofsweep-measured: 1'"});
-  expect_error(write("v2.csv",
-                     "# name: x\n# cofsweep-measured: 2\n# particle_diameter_m: 0.0005\n"
+  expect_error(write("v3.csv",
+                     "# name: x\n# cofsweep-measured: 3\n# particle_diameter_m: 0.0005\n"
                      "test,normal_stress_pa,shear_stress_pa\n1,1,1\n"),
-               2, {"version '2'", "only version 1 is supported"});
+               2, {"version '3'", "only versions 1 and 2 are supported"});
 }
 
 TEST_F(MeasuredCsvTest, RequiresAPositiveFiniteParticleDiameter) {
