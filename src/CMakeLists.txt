@@ -20,7 +20,7 @@ add_library(cofsweep_servo servo/pid.cpp servo/servo_wall.cpp)
 target_link_libraries(cofsweep_servo PUBLIC cofsweep_dem)
 
 # observe: measured data and every derived observable (no engine, no HDF5, no MPI).
-add_library(cofsweep_observe observe/measured_csv.cpp observe/yield_locus.cpp)
+add_library(cofsweep_observe observe/measured_csv.cpp observe/yield_locus.cpp observe/rheocompass.cpp)
 target_link_libraries(cofsweep_observe PUBLIC cofsweep_common)
 
 # shear: the shear cell and its test protocol, on top of the engine and the servo.

@@ -141,13 +141,15 @@ class LineReader {
   long number_ = 0;
 };
 
-std::string read_whole_file(const std::string& path) {
+}  // namespace
+
+std::string read_input_bytes(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path, 0, "is a directory, not a CSV file");
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path, 0, "is a directory, not a data file");
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (!ec && size > kMaxMeasuredCsvBytes) {
     throw InputError(path, 0,
-                     "file is " + std::to_string(size) + " bytes; measured-data files larger than 1 GiB (" +
+                     "file is " + std::to_string(size) + " bytes; data files larger than 1 GiB (" +
                          std::to_string(kMaxMeasuredCsvBytes) + " bytes) are refused");
   }
   std::ifstream in(path, std::ios::binary);
@@ -172,6 +174,8 @@ std::string read_whole_file(const std::string& path) {
   if (in.bad()) throw InputError(path, 0, "read error");
   return bytes;
 }
+
+namespace {
 
 std::string run_label(const std::string& id, const std::string& phase) {
   return phase.empty() ? "test '" + id + "'" : "test '" + id + "' phase '" + phase + "'";
@@ -438,7 +442,7 @@ class MeasuredCsvParser {
 }  // namespace
 
 MeasuredData read_measured_csv(const std::string& path) {
-  const std::string bytes = read_whole_file(path);
+  const std::string bytes = read_input_bytes(path);
   return MeasuredCsvParser(path).parse(bytes);
 }
 

@@ -48,6 +48,10 @@ inline constexpr unsigned long long kMaxMeasuredCsvBytes = 1ULL << 30;
 
 MeasuredData read_measured_csv(const std::string& path);
 
+// The bytes of an input file, refused (InputError) when it is a directory, cannot be read
+// or is larger than kMaxMeasuredCsvBytes.
+std::string read_input_bytes(const std::string& path);
+
 // Writes `data` as version 2: the metadata (version first, then the known keys in the
 // order of docs/formats.md, then the others in their order), and the columns the data
 // has (`interval` when every run has one, `point`, `time_s`, `displacement_m` and

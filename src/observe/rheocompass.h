@@ -1,0 +1,76 @@
+// Anton Paar RheoCompass exports of a powder shear cell, read into the measured-data
+// model (docs/measured-data.md): the interval export (tab-separated blocks that start
+// `Interval and data points:`) and the "Yield locus function" analysis text. Anything
+// not understood throws InputError naming the file and line.
+#pragma once
+
+#include <limits>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "observe/measured_csv.h"
+#include "observe/yield_locus.h"
+
+namespace cofsweep::observe {
+
+// The text of an export as UTF-8: UTF-8 (with or without a BOM), UTF-16 LE or BE (with a
+// BOM, or without one when every other byte of the start is NUL). Bytes that are not
+// UTF-8 are read as Latin-1 (RheoCompass writes "°" that way in ANSI exports).
+std::string decode_export_text(const std::string& path, const std::string& bytes);
+
+struct ExportSample {
+  long line = 0;
+  long point = -1;
+  double normal_stress_pa = std::numeric_limits<double>::quiet_NaN();  // NaN: empty cell
+  double shear_stress_pa = std::numeric_limits<double>::quiet_NaN();
+  double time_s = std::numeric_limits<double>::quiet_NaN();
+  double gap_m = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct ExportInterval {
+  long number = 0;
+  long line = 0;                      // of its `Interval and data points:` line
+  std::vector<ExportSample> samples;  // the rows with both a normal and a shear stress
+  long rows_without_stress = 0;       // rows with an empty normal or shear stress, left out
+  long invalid_rows = 0;              // rows whose point number the instrument marked "(invalid)"
+};
+
+struct IntervalExport {
+  std::string path, project, test, result;
+  std::vector<ExportInterval> intervals;  // in file order
+};
+
+IntervalExport parse_interval_export(const std::string& path, std::string_view text);
+
+// One level of the analysis as the instrument reports it.
+struct ReportLevel {
+  long line = 0;  // of its `Preshear` heading
+  StressPoint preshear;
+  std::vector<StressPoint> points;
+  std::optional<double> cohesion_pa, tensile_strength_pa, sigma_c_pa, sigma_1_pa, ff_c, phi_sf_deg, phi_e_deg,
+      phi_lin_deg;  // ff_c empty: "infinite"
+};
+
+struct YieldLocusReport {
+  std::string path, project, input_data;
+  std::vector<long> preshear_intervals, shear_intervals;  // the "Found ... interval nos."
+  long preshear_list_line = 0, shear_list_line = 0;
+  std::vector<ReportLevel> levels;
+};
+
+YieldLocusReport parse_yield_locus_report(const std::string& path, std::string_view text);
+
+struct ImportOptions {
+  double particle_diameter_m = 0.0;  // the export does not hold it
+  std::string name;                  // empty: the export's test name
+};
+
+// Reads interval exports and analysis texts into one measured data set, one test per
+// preshear level (docs/measured-data.md says how levels and phases are found). An
+// analysis goes with the export whose test it names (or the only export); without any
+// export its own points are the data.
+MeasuredData import_rheocompass(const std::vector<std::string>& paths, const ImportOptions& options);
+
+}  // namespace cofsweep::observe
