@@ -32,6 +32,9 @@ cofsweep_test(test_store SOURCES store/test_archive.cpp LIBS cofsweep_store LABE
 cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)
+# import and locus end to end: seconds, no DEM.
+cofsweep_test(test_cli_observe SOURCES app/test_cli_observe.cpp LABELS integration)
+add_dependencies(test_cli_observe cofsweep)
 
 # Against LIGGGHTS 3.8 on the reference cell: ~20 full reference cases, a few minutes.
 cofsweep_test(test_validation SOURCES validation/test_liggghts.cpp LIBS cofsweep_store cofsweep_config cofsweep_observe

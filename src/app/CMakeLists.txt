@@ -1,5 +1,5 @@
 add_executable(cofsweep main.cpp cmd_run.cpp cmd_case.cpp cmd_params.cpp cmd_summary.cpp cmd_export_mesh.cpp cmd_merge.cpp
-  cmd_plot.cpp cmd_inspect.cpp report.cpp summary_table.cpp)
+  cmd_plot.cpp cmd_inspect.cpp cmd_import.cpp cmd_locus.cpp report.cpp summary_table.cpp)
 target_include_directories(cofsweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(cofsweep PRIVATE cofsweep_ensemble cofsweep_store cofsweep_config cofsweep_observe cofsweep_plot
                                        cofsweep_shear CLI11::CLI11)

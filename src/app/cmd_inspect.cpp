@@ -22,7 +22,8 @@ Runner add_measured_command(CLI::App& app) {
   c->add_option("csv", *path, "measured data (CSV)")->required();
   return [path] {
     const observe::MeasuredData d = observe::read_measured_csv(*path);
-    std::cout << *path << ": " << d.tests.size() << " runs, particle diameter " << d.particle_diameter_m << " m\n";
+    std::cout << *path << ": cofsweep-measured version " << d.version << ", " << d.tests.size()
+              << " runs, particle diameter " << d.particle_diameter_m << " m\n";
     for (const auto& [key, value] : d.metadata) std::cout << "  " << key << ": " << value << "\n";
     for (const auto& key : d.unknown_metadata_keys) std::cout << "  note: metadata key '" << key << "' is not a known one (kept)\n";
     for (const auto& column : d.extra_columns) std::cout << "  note: extra column '" << column << "' (kept)\n";
@@ -33,8 +34,9 @@ Runner add_measured_command(CLI::App& app) {
         s_hi = std::max(s_hi, s.normal_stress_pa);
         t_max = std::max(t_max, s.shear_stress_pa);
       }
-      std::printf("  test %s%s%s: %zu samples, sigma %.1f .. %.1f Pa, max tau %.1f Pa\n", t.id.c_str(),
-                  t.phase.empty() ? "" : " ", t.phase.c_str(), t.samples.size(), s_lo, s_hi, t_max);
+      const std::string interval = t.interval < 0 ? "" : " interval " + std::to_string(t.interval);
+      std::printf("  test %s%s%s%s: %zu samples, sigma %.1f .. %.1f Pa, max tau %.1f Pa\n", t.id.c_str(),
+                  t.phase.empty() ? "" : " ", t.phase.c_str(), interval.c_str(), t.samples.size(), s_lo, s_hi, t_max);
     }
     return 0;
   };

@@ -22,5 +22,7 @@ Runner add_merge_command(CLI::App& app);
 Runner add_plot_command(CLI::App& app);
 Runner add_measured_command(CLI::App& app);
 Runner add_mesh_command(CLI::App& app);
+Runner add_import_command(CLI::App& app);
+Runner add_locus_command(CLI::App& app);
 
 }  // namespace cofsweep::app

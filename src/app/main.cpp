@@ -23,14 +23,17 @@ int main(int argc, char** argv) {
       "  cofsweep merge -o all.h5 shard*.h5         combine the archives of a job array\n"
       "  cofsweep plot archive.h5 [--measured x.csv] -o plot.svg   stress curves and steady values\n"
       "  cofsweep export-mesh [CONFIG.toml] -o DIR  the generated cell as STL files\n"
-      "  cofsweep measured data.csv / mesh cup.stl   check an input file and show what it holds\n",
+      "  cofsweep measured data.csv / mesh cup.stl   check an input file and show what it holds\n"
+      "  cofsweep import EXPORT... -o measured.csv --particle-diameter D   RheoCompass exports as measured CSV\n"
+      "  cofsweep locus measured.csv [--json FILE]  the yield locus of each preshear level\n",
       "cofsweep"};
   app.set_version_flag("--version", std::string("cofsweep ") + COFSWEEP_VERSION);
   app.require_subcommand(1);
   std::map<CLI::App*, app::Runner> runners;
   for (auto add : {app::add_run_command, app::add_case_command, app::add_summary_command, app::add_merge_command,
                    app::add_plot_command, app::add_params_command, app::add_export_mesh_command,
-                   app::add_measured_command, app::add_mesh_command}) {
+                   app::add_measured_command, app::add_mesh_command, app::add_import_command,
+                   app::add_locus_command}) {
     app::Runner r = add(app);
     runners[app.get_subcommands({}).back()] = std::move(r);
   }

@@ -610,8 +610,7 @@ std::string measured_csv_text(const MeasuredData& data) {
 
 }  // namespace
 
-void write_measured_csv(const std::string& path, const MeasuredData& data) {
-  const std::string text = measured_csv_text(data);
+void write_text_atomically(const std::string& path, const std::string& text) {
   const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
   {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
@@ -631,6 +630,10 @@ void write_measured_csv(const std::string& path, const MeasuredData& data) {
     std::filesystem::remove(temporary, ignored);
     throw std::runtime_error(path + ": cannot write: " + ec.message());
   }
+}
+
+void write_measured_csv(const std::string& path, const MeasuredData& data) {
+  write_text_atomically(path, measured_csv_text(data));
 }
 
 }  // namespace cofsweep::observe

@@ -1,0 +1,161 @@
+// `cofsweep locus`: the yield locus of each preshear level of a measured file, as a table
+// and as JSON (docs/formats.md, docs/measured-data.md).
+#include <CLI/CLI.hpp>
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <optional>
+
+#include "app/commands.h"
+#include "observe/measured_csv.h"
+#include "observe/yield_locus.h"
+
+namespace cofsweep::app {
+namespace {
+
+// Shortest text that reads back as the same double; null for undefined.
+std::string json_number(std::optional<double> v) {
+  if (!v || !std::isfinite(*v)) return "null";
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, *v);
+  return ec == std::errc() ? std::string(buf, end) : "null";
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+std::string loci_json(const std::vector<observe::LevelLocus>& loci) {
+  std::string out = "{\"levels\": [";
+  for (std::size_t k = 0; k < loci.size(); ++k) {
+    const observe::YieldLocus& l = loci[k].locus;
+    const auto pre = l.preshear;
+    out += k == 0 ? "\n" : ",\n";
+    out += "  {\"test\": " + json_string(loci[k].test);
+    out += ", \"sigma_pre_pa\": " + json_number(pre ? std::optional(pre->sigma_pa) : std::nullopt);
+    out += ", \"tau_pre_pa\": " + json_number(pre ? std::optional(pre->tau_pa) : std::nullopt);
+    out += ", \"points\": [";
+    for (std::size_t i = 0; i < l.points.size(); ++i) {
+      out += (i == 0 ? "[" : ", [") + json_number(l.points[i].sigma_pa) + ", " + json_number(l.points[i].tau_pa) + "]";
+    }
+    out += "], \"phi_lin_deg\": " + json_number(l.phi_lin_deg);
+    out += ", \"cohesion_pa\": " + json_number(l.cohesion_pa);
+    out += ", \"tensile_strength_pa\": " + json_number(l.tensile_strength_pa);
+    out += ", \"sigma_c_pa\": " + json_number(l.sigma_c_pa);
+    out += ", \"sigma_1_pa\": " + json_number(l.sigma_1_pa);
+    out += ", \"ff_c\": " + json_number(l.ff_c);
+    out += ", \"phi_e_deg\": " + json_number(l.phi_e_deg);
+    out += ", \"phi_sf_deg\": " + json_number(l.phi_sf_deg);
+    out += std::string(", \"intercept_clamped\": ") + (l.intercept_clamped ? "true" : "false");
+    out += std::string(", \"circle_at_preshear_sigma\": ") + (l.circle_at_preshear_sigma ? "true" : "false") + "}";
+  }
+  return out + "\n]}\n";
+}
+
+// "sigma_p_pa=8978 tau_p_pa=2921 ..." as `cofsweep import` keeps the instrument's results.
+std::map<std::string, std::string> instrument_values(const observe::MeasuredData& data, const std::string& test) {
+  std::map<std::string, std::string> values;
+  const auto it = data.metadata.find("instrument_level_" + test);
+  if (it == data.metadata.end()) return values;
+  std::size_t pos = 0;
+  const std::string& s = it->second;
+  while (pos < s.size()) {
+    const std::size_t space = std::min(s.find(' ', pos), s.size());
+    const std::string item = s.substr(pos, space - pos);
+    if (const std::size_t eq = item.find('='); eq != std::string::npos) values[item.substr(0, eq)] = item.substr(eq + 1);
+    pos = space + 1;
+  }
+  return values;
+}
+
+std::string shown(std::optional<double> v, const char* format, const char* undefined = "-") {
+  if (!v) return undefined;
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, *v);
+  return buf;
+}
+
+void print_table(const std::string& path, const observe::MeasuredData& data,
+                 const std::vector<observe::LevelLocus>& loci) {
+  std::cout << path << ": " << loci.size() << " preshear level" << (loci.size() == 1 ? "" : "s") << "\n";
+  for (std::size_t k = 0; k < loci.size(); ++k) {
+    const observe::YieldLocus& l = loci[k].locus;
+    const auto instrument = instrument_values(data, loci[k].test);
+    const bool compare = !instrument.empty();
+    std::cout << "\nlevel " << k + 1 << " (test " << loci[k].test << ")\n";
+    std::printf("  %-22s %14s%s\n", "", "cofsweep", compare ? "      instrument" : "");
+    auto row = [&](const char* label, const std::string& ours, const char* key) {
+      std::string theirs;
+      if (compare) {
+        const auto it = instrument.find(key);
+        theirs = it == instrument.end() ? "-" : it->second;
+      }
+      std::printf("  %-22s %14s%s%s\n", label, ours.c_str(), compare ? "  " : "",
+                  compare ? (std::string(14 - std::min<std::size_t>(14, theirs.size()), ' ') + theirs).c_str() : "");
+    };
+    const auto pre = l.preshear;
+    row("sigma_pre (Pa)", shown(pre ? std::optional(pre->sigma_pa) : std::nullopt, "%.1f", "no preshear"), "sigma_p_pa");
+    row("tau_pre (Pa)", shown(pre ? std::optional(pre->tau_pa) : std::nullopt, "%.1f", "no preshear"), "tau_p_pa");
+    row("phi_lin (deg)", shown(l.phi_lin_deg, "%.2f"), "phi_lin_deg");
+    row(l.intercept_clamped ? "c (Pa, fit < 0)" : "c (Pa)", shown(l.cohesion_pa, "%.1f"), "c_pa");
+    row("sigma_t (Pa)", shown(l.tensile_strength_pa, "%.1f"), "sigma_t_pa");
+    row("sigma_c (Pa)", shown(l.sigma_c_pa, "%.1f"), "sigma_c_pa");
+    row(l.circle_at_preshear_sigma ? "sigma_1 (Pa, tangent)" : "sigma_1 (Pa)", shown(l.sigma_1_pa, "%.1f"),
+        "sigma_1_pa");
+    row("ff_c", l.ff_c ? shown(l.ff_c, "%.2f") : (l.cohesion_pa && *l.cohesion_pa == 0.0 ? "infinite" : "-"), "ff_c");
+    row("phi_e (deg)", shown(l.phi_e_deg, "%.2f"), "phi_e_deg");
+    row("phi_sf (deg)", shown(l.phi_sf_deg, "%.2f"), "phi_sf_deg");
+    std::cout << "  shear-to-failure points (sigma_S, tau_y in Pa):";
+    for (std::size_t i = 0; i < l.points.size(); ++i) {
+      std::printf("%s(%.1f, %.1f)", i % 4 == 0 ? "\n    " : "  ", l.points[i].sigma_pa, l.points[i].tau_pa);
+    }
+    std::cout << (l.points.empty() ? " none\n" : "\n");
+  }
+}
+
+}  // namespace
+
+Runner add_locus_command(CLI::App& app) {
+  struct Options {
+    std::string measured;
+    std::string json;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* c = app.add_subcommand(
+      "locus",
+      "The yield locus of each preshear level (each test) of a measured CSV, as shear testers evaluate it\n"
+      "(Schulze; ASTM D6773) with the conventions that reproduce the RheoCompass 'Yield locus function':\n"
+      "preshear point (mean of the preshear intervals' steady ends), failure points (largest shear stress of\n"
+      "each shear-to-failure interval), least-squares locus phi_lin and c, sigma_t, sigma_c, the Mohr circle of\n"
+      "steady flow (sigma_1, phi_e), ff_c and phi_sf. The instrument's own numbers, where the import kept them,\n"
+      "are shown beside. '-' (JSON null): undefined.\n"
+      "  Example: cofsweep locus beads-measured.csv --json beads-locus.json   (docs/measured-data.md)");
+  c->add_option("measured", o->measured, "measured data (CSV, cofsweep-measured version 1 or 2)")->required();
+  c->add_option("--json", o->json, "also write the levels as JSON to this file (null where undefined)");
+  return [o] {
+    const observe::MeasuredData data = observe::read_measured_csv(o->measured);
+    const std::vector<observe::LevelLocus> loci = observe::yield_loci(data);
+    if (!o->json.empty()) observe::write_text_atomically(o->json, loci_json(loci));
+    print_table(o->measured, data, loci);
+    if (!o->json.empty()) std::cout << "\nwritten " << o->json << "\n";
+    return 0;
+  };
+}
+
+}  // namespace cofsweep::app
