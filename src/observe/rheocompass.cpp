@@ -216,7 +216,8 @@ class ExportParser {
       const long line = static_cast<long>(i) + 1;
       const std::vector<std::string_view> cells = split_tabs(lines_[i]);
       if (all_empty(cells)) {
-        in_data_ = false;  // a blank line ends a block's rows
+        // A blank line ends a block's rows; between the heading and the units it is padding.
+        if (rows_ > 0) in_data_ = false;
         continue;
       }
       const std::string_view first = cells[0];

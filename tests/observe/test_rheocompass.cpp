@@ -167,6 +167,16 @@ TEST_F(RheoCompass, ParsesBlocksWithEmptyCellsUnitsAndInvalidPoints) {
   EXPECT_EQ(i.samples[2].line, 19);
 }
 
+TEST_F(RheoCompass, AcceptsAnEmptyLineOfTabsBetweenHeadingAndUnits) {
+  const std::string text = kHead +
+                           "Interval and data points:\t4\t2\r\nInterval data:\tPoint No.\tNormal Stress\tShear Stress\r\n"
+                           "\t\t\t\r\n\t\t[kPa]\t[kPa]\r\n\t1\t3.7\t1.5\r\n\t2\t3.7\t1.7\r\n";
+  const IntervalExport e = parse_interval_export("x.txt", text);
+  ASSERT_EQ(e.intervals.size(), 1U);
+  ASSERT_EQ(e.intervals[0].samples.size(), 2U);
+  EXPECT_EQ(e.intervals[0].samples[1].shear_stress_pa, 1700.0);
+}
+
 TEST_F(RheoCompass, RejectsExportsItDoesNotUnderstandNamingTheLine) {
   const std::string good = block(2, ramp(9000, 100, 3000));
   auto expect = [&](const std::string& text, long line, std::initializer_list<std::string_view> words) {
