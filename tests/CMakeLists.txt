@@ -23,7 +23,10 @@ cofsweep_test(test_dem
   LIBS cofsweep_dem LABELS unit)
 cofsweep_test(test_servo SOURCES servo/test_pid.cpp LIBS cofsweep_servo LABELS unit)
 # observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.
-cofsweep_test(test_observe SOURCES observe/test_measured_csv.cpp observe/test_observables.cpp LIBS cofsweep_observe LABELS unit)
+cofsweep_test(test_observe
+  SOURCES observe/test_measured_csv.cpp observe/test_rheocompass.cpp observe/test_yield_locus.cpp
+          observe/test_observables.cpp
+  LIBS cofsweep_observe LABELS unit)
 cofsweep_test(test_config
   SOURCES config/test_stl.cpp config/test_case_config.cpp config/test_sweep_config.cpp
   LIBS cofsweep_config LABELS unit)
@@ -32,6 +35,9 @@ cofsweep_test(test_store SOURCES store/test_archive.cpp LIBS cofsweep_store LABE
 cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)
+# import and locus end to end: seconds, no DEM.
+cofsweep_test(test_cli_observe SOURCES app/test_cli_observe.cpp LABELS integration)
+add_dependencies(test_cli_observe cofsweep)
 
 # Against LIGGGHTS 3.8 on the reference cell: ~20 full reference cases, a few minutes.
 cofsweep_test(test_validation SOURCES validation/test_liggghts.cpp LIBS cofsweep_store cofsweep_config cofsweep_observe
