@@ -25,6 +25,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND COFSWEEP_MARCH)
   string(APPEND CMAKE_CXX_FLAGS_RELEASE " -march=${COFSWEEP_MARCH} -mtune=generic")
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
+# Parameter structs are initialised with designated initialisers that name only what
+# differs from the defaults; -Wextra's missing-field-initializers would flag each omitted
+# member (GCC 12 does so even for designated initialisers).
+add_compile_options(-Wno-missing-field-initializers)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   # GCC 12 reports false -Wrestrict positives inside std::string operator+ (GCC bug 105329).
   add_compile_options(-Wno-restrict)

@@ -7,3 +7,4 @@ target_link_libraries(bench_micro PRIVATE cofsweep_dem cofsweep_shear benchmark:
 
 add_executable(bench_master bench_master.cpp)
 target_link_libraries(bench_master PRIVATE cofsweep_ensemble cofsweep_store)
+target_include_directories(bench_master PRIVATE ${CMAKE_SOURCE_DIR}/tests)

@@ -20,6 +20,7 @@
 #include <string>
 
 #include "ensemble/case_execution.h"
+#include "support/synthetic_result.h"
 #include "config/sweep_config.h"
 #include "store/archive.h"
 #include "store/serialization.h"
@@ -38,7 +39,6 @@ int main(int argc, char** argv) {
   const double samples = argc > 2 ? std::strtod(argv[2], nullptr) : 151;
   const double commit_interval_s = argc > 3 ? std::strtod(argv[3], nullptr) : 2.0;
   const std::size_t commit_every = argc > 4 ? std::strtoul(argv[4], nullptr, 10) : 0;
-  setenv("COFSWEEP_SYNTHETIC_RESULTS", "1", 1);
 
   shear::CaseParameters p;
   p.shear_displacement_m = (samples - 1) * p.sample_interval_m;  // the synthetic series has this many samples
@@ -62,7 +62,9 @@ int main(int argc, char** argv) {
     // One message, made once: what a worker sends.
     std::string message;
     {
-      const ensemble::CaseOutcome outcome = ensemble::execute_case(0, rows[0].case_id, p);
+      ensemble::CaseOutcome outcome;
+      outcome.ok = true;
+      outcome.result = test::synthetic_result(p);
       std::ostringstream out;
       boost::archive::binary_oarchive oa(out);
       oa << outcome;

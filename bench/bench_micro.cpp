@@ -28,7 +28,7 @@ constexpr double kRadius = 2.5e-4;
 WorldSettings settings(const std::string& rolling_model) {
   WorldSettings s;
   const ElasticMaterial m{.youngs_modulus_pa = 5e6, .poisson_ratio = 0.45};
-  PairProperties pair{.restitution = 0.9, .sliding_friction = 0.2, .sub_models = {}};
+  PairProperties pair{.restitution = 0.9, .sliding_friction = 0.2};
   set_sub_model_parameter(pair.sub_models, "rolling_friction", 0.06);
   s.particle_particle = derive_pair_constants(m, m, pair);
   s.particle_wall = s.particle_particle;

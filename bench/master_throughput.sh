@@ -1,6 +1,7 @@
 #!/bin/bash
 # How many results per second the master takes (receive + journal + HDF5 commit), with
-# workers that make results up instantly (COFSWEEP_SYNTHETIC_RESULTS): 4000 cases of 151
+# workers that make results up instantly (COFSWEEP_SYNTHETIC_RESULTS of the test build with
+# hooks, build/tests/cofsweep-test-hooks): 4000 cases of 151
 # samples per phase, the size of a 3 mm shear sampled every 20 um.
 #   bench/master_throughput.sh [BUILD_DIR] [RANKS]
 set -euo pipefail
@@ -19,7 +20,7 @@ mu = { from = 0.1, to = 0.595, step = 0.005 }
 TOML
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 COFSWEEP_SYNTHETIC_RESULTS=1
 start=$(date +%s.%N)
-mpirun -n "$ranks" --oversubscribe "$build/src/app/cofsweep" run "$work/many.toml" -q -o "$work/many.h5"
+mpirun -n "$ranks" --oversubscribe "$build/tests/cofsweep-test-hooks" run "$work/many.toml" -q -o "$work/many.h5"
 end=$(date +%s.%N)
 cases=$("$build/src/app/cofsweep" summary --csv "$work/many.h5" | grep -c ',done,')
 size=$(du -m "$work/many.h5" | cut -f1)

@@ -4,7 +4,7 @@
 # particles and physics, one after the other on one core each (taskset). Prints ns per
 # particle-step per phase (settle, consolidate, shear), the ratios, and the steady force
 # ratio of both runs.
-#   bench/vs_liggghts.sh [BUILD_DIR] [MU] [V_RING]      needs ../shared and `liggghts`
+#   bench/vs_liggghts.sh [BUILD_DIR] [MU] [V_RING]      needs `liggghts` (installed if missing)
 # REPEAT=N: N pairs of runs, LIGGGHTS then cofsweep, and the fastest of each code.
 # CELL_DP=40: the same physics in a 40 d_p cell (20 mm; the reference input with R, the
 # box and the insertion cylinder scaled, ~12,000 particles; cofsweep gets as many
@@ -14,7 +14,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
 mu=${2:-0.2}
 vring=${3:-0.1}
-shared=${SHARED:-$root/../shared}
+reference=${LIGGGHTS_REFERENCE:-$root/bench/liggghts}  # run.sh, in.shear, make_cell_stl.py
 if ! command -v liggghts >/dev/null; then
   echo "vs_liggghts: installing liggghts (Debian package)"
   apt-get install -y -qq liggghts python3 >/dev/null
@@ -35,14 +35,14 @@ one_pair() {
   local cofsweep_sets=()
   echo "LIGGGHTS 3.8 ($cell_dp d_p cell) ..."
   if [ "$cell_dp" = 20 ]; then
-    taskset -c "$core" bash "$shared/reference/liggghts/run.sh" "$work/liggghts" ref -var mu "$mu" -var vring "$vring" -var nout "$nout" >/dev/null
+    taskset -c "$core" bash "$reference/run.sh" "$work/liggghts" ref -var mu "$mu" -var vring "$vring" -var nout "$nout" >/dev/null
   else
     mkdir -p "$work/liggghts"
     sed -e 's/^variable R     equal 0.005/variable R     equal 0.010/' \
         -e 's/^region reg block .*/region reg block -0.0165 0.0165 -0.0135 0.0135 -0.001 0.017 units box/' \
         -e 's/^region ins cylinder .*/region ins cylinder z 0 0 0.0097 0.0003 0.0092 units box/' \
-        "$shared/reference/liggghts/in.shear" > "$work/liggghts/in.shear40"
-    (cd "$work/liggghts" && python3 "$shared/reference/liggghts/make_cell_stl.py" 0.0005 40 5 0.016 0.0115 128 &&
+        "$reference/in.shear" > "$work/liggghts/in.shear40"
+    (cd "$work/liggghts" && python3 "$reference/make_cell_stl.py" 0.0005 40 5 0.016 0.0115 128 &&
      OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 taskset -c "$core" liggghts -in in.shear40 -var tag ref \
        -var mu "$mu" -var vring "$vring" -var nout "$nout" > log.ref 2>&1)
     local inserted

@@ -5,13 +5,20 @@ set(COFSWEEP_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 # One executable per module keeps failures easy to place; gtest_discover_tests makes
 # every TEST a ctest entry, so `ctest -R Hertz` runs just those.
+# The command line with test hooks switched on from the environment (fault injection,
+# synthetic results, a kill inside a commit): tests/support/cofsweep_with_test_hooks.cpp.
+add_executable(cofsweep-test-hooks support/cofsweep_with_test_hooks.cpp)
+target_include_directories(cofsweep-test-hooks PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cofsweep-test-hooks PRIVATE cofsweep_cli)
+
 function(cofsweep_test name)
   cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE COFSWEEP_TEST_DATA_DIR="${COFSWEEP_TEST_DATA_DIR}"
-                                             COFSWEEP_BINARY="$<TARGET_FILE:cofsweep>")
+                                             COFSWEEP_BINARY="$<TARGET_FILE:cofsweep>"
+                                             COFSWEEP_TEST_HOOKS_BINARY="$<TARGET_FILE:cofsweep-test-hooks>")
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
@@ -47,7 +54,7 @@ target_compile_definitions(test_validation PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_
 # mpirun with up to 4 ranks on 2 cores (--oversubscribe); the tests run one at a time
 # because each takes the whole machine.
 cofsweep_test(test_mpi_sweep SOURCES ensemble/test_mpi_sweep.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
-add_dependencies(test_mpi_sweep cofsweep)
+add_dependencies(test_mpi_sweep cofsweep cofsweep-test-hooks)
 
 # The bad-input corpus (tests/corpus/MANIFEST).
 cofsweep_test(test_corpus SOURCES corpus/test_corpus.cpp LIBS cofsweep_store LABELS integration TIMEOUT 600)
@@ -61,4 +68,4 @@ set_tests_properties(slurm_batch_scripts PROPERTIES TIMEOUT 900 LABELS slurm RUN
 
 # Kills at random moments and resume (docs/reliability.md): about 4 minutes.
 cofsweep_test(test_kill SOURCES ensemble/test_kill.cpp LIBS cofsweep_store LABELS reliability TIMEOUT 1500)
-add_dependencies(test_kill cofsweep)
+add_dependencies(test_kill cofsweep cofsweep-test-hooks)

@@ -61,9 +61,11 @@ Curve mean_curve(const std::vector<Curve>& curves, const std::string& label) {
 int run_plot(const PlotOptions& o) {
   std::vector<plot::PlotSeries> ratio, sigma, lid;
   auto add = [&](const Curve& c, bool dashed, const std::string& color) {
-    ratio.push_back({c.label, c.displacement_mm, c.ratio, {}, color, dashed});
-    sigma.push_back({"", c.displacement_mm, c.sigma_pa, {}, color, dashed});
-    if (!c.lid_rise_mm.empty()) lid.push_back({"", c.displacement_mm, c.lid_rise_mm, {}, color, dashed});
+    ratio.push_back({.label = c.label, .x = c.displacement_mm, .y = c.ratio, .color = color, .dashed = dashed});
+    sigma.push_back({.x = c.displacement_mm, .y = c.sigma_pa, .color = color, .dashed = dashed});
+    if (!c.lid_rise_mm.empty()) {
+      lid.push_back({.x = c.displacement_mm, .y = c.lid_rise_mm, .color = color, .dashed = dashed});
+    }
   };
   // Steady tau/sigma against the parameter that varies most, over all archives.
   std::map<std::string, std::map<double, std::vector<double>>> steady;  // column -> value -> ratios
@@ -138,9 +140,14 @@ int run_plot(const PlotOptions& o) {
   if (ratio.empty()) throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
 
   std::vector<plot::PlotPanel> panels;
-  panels.push_back({"shear / normal stress", "displacement (mm)", "tau / sigma", ratio});
-  panels.push_back({"normal stress (servo lid)", "displacement (mm)", "sigma (Pa)", sigma});
-  if (!lid.empty()) panels.push_back({"lid rise (dilation)", "displacement (mm)", "lid rise (mm)", lid});
+  panels.push_back(
+      {.title = "shear / normal stress", .x_label = "displacement (mm)", .y_label = "tau / sigma", .series = ratio});
+  panels.push_back(
+      {.title = "normal stress (servo lid)", .x_label = "displacement (mm)", .y_label = "sigma (Pa)", .series = sigma});
+  if (!lid.empty()) {
+    panels.push_back(
+        {.title = "lid rise (dilation)", .x_label = "displacement (mm)", .y_label = "lid rise (mm)", .series = lid});
+  }
   // The swept parameter with the most values, if any.
   std::string axis;
   std::size_t most = 1;
@@ -148,14 +155,15 @@ int run_plot(const PlotOptions& o) {
     if (values.size() > most) most = values.size(), axis = column;
   }
   if (!axis.empty()) {
-    plot::PlotSeries s{"mean +- sd over seeds", {}, {}, {}, "", false, true, true};
+    plot::PlotSeries s{.label = "mean +- sd over seeds", .markers = true};
     for (const auto& [value, ratios] : steady[axis]) {
       const observe::SampleStatistics stats = observe::sample_statistics(ratios);
       s.x.push_back(value);
       s.y.push_back(stats.mean);
       s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
     }
-    panels.push_back({"steady tau/sigma (second half of the shear)", axis, "tau / sigma", {s}});
+    panels.push_back(
+        {.title = "steady tau/sigma (second half of the shear)", .x_label = axis, .y_label = "tau / sigma", .series = {s}});
   }
   std::ofstream(o.output) << plot::render_svg(panels, 2);
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";

@@ -27,9 +27,11 @@ struct RunCommandOptions {
   bool quiet = false;
 };
 
-int run_command(const RunCommandOptions& o, const boost::mpi::communicator& world) {
+int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::mpi::communicator& world) {
   const bool root = world.rank() == 0;
   ensemble::RunOptions options;
+  options.execute = hooks.execute;
+  options.commit_written = hooks.commit_written;
   options.resume = o.resume;
   options.force = o.force;
   options.quiet = o.quiet;
@@ -74,7 +76,7 @@ int run_command(const RunCommandOptions& o, const boost::mpi::communicator& worl
 
 }  // namespace
 
-Runner add_run_command(CLI::App& app) {
+Runner add_run_command(CLI::App& app, const RunHooks& hooks) {
   auto o = std::make_shared<RunCommandOptions>();
   CLI::App* c = app.add_subcommand(
       "run",
@@ -92,13 +94,13 @@ Runner add_run_command(CLI::App& app) {
   c->add_option("--shard", o->shard, "run only the cases with index % N == K (job arrays; combine with merge)")
       ->type_name("K/N");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr, no table at the end");
-  return [o] {
+  return [o, hooks] {
     boost::mpi::environment env;
     boost::mpi::communicator world;
     // Errors end here, inside the MPI environment: an exception leaving it would make
     // Boost.MPI abort the job before the message is printed.
     try {
-      return run_command(*o, world);
+      return run_command(*o, hooks, world);
     } catch (const InputError& e) {
       if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
       return 2;

@@ -13,8 +13,8 @@ using shear::CaseParameters;
 
 namespace {
 
-constexpr Range positive{0, 1e308, true, false};
-constexpr Range non_negative{0, 1e308, false, false};
+constexpr Range positive{.lo = 0, .hi = 1e308, .lo_open = true};
+constexpr Range non_negative{.lo = 0, .hi = 1e308};
 
 std::string format_real(double v) {
   std::ostringstream s;
@@ -127,7 +127,7 @@ void add_sub_model_entries(std::vector<ParamSpec>& s) {
     spec.alias = info.alias;
     spec.unit = info.unit;
     spec.type = ParamType::Real;
-    spec.range = {info.lo, info.hi, info.lo_open, info.hi_open};
+    spec.range = {.lo = info.lo, .hi = info.hi, .lo_open = info.lo_open, .hi_open = info.hi_open};
     spec.help = info.help + " of particle-particle contacts (" + used_by(info) + ")";
     spec.get = [name = info.name](const P& p) -> ParamValue {
       return dem::get_sub_model_parameter(p.particle_particle.sub_models, name);
@@ -153,7 +153,7 @@ void add_sub_model_wall_entries(std::vector<ParamSpec>& s) {
     spec.alias = info.alias.empty() ? "" : info.alias + "_wall";
     spec.unit = info.unit;
     spec.type = ParamType::Real;
-    spec.range = {info.lo, info.hi, info.lo_open, info.hi_open};
+    spec.range = {.lo = info.lo, .hi = info.hi, .lo_open = info.lo_open, .hi_open = info.hi_open};
     spec.inherits = "contact." + info.name;
     spec.help = info.help + " of particle-wall contacts (default: the value of " + spec.inherits + ")";
     spec.get = [name = info.name](const P& p) -> ParamValue {
@@ -171,43 +171,43 @@ std::vector<ParamSpec> build_schema() {
   using P = CaseParameters;
   std::vector<ParamSpec> s;
   // [particles]
-  s.push_back(real("particles.diameter_m", "d_p", "m", {0, 0.1, true, false}, "mean particle diameter",
+  s.push_back(real("particles.diameter_m", "d_p", "m", {.lo = 0, .hi = 0.1, .lo_open = true}, "mean particle diameter",
                    [](P& p) -> double& { return p.particle_diameter_m; }));
-  s.push_back(real("particles.diameter_spread", "", "1", {0, 0.5, false, true},
+  s.push_back(real("particles.diameter_spread", "", "1", {.lo = 0, .hi = 0.5, .hi_open = true},
                    "relative half-width of a uniform diameter distribution (0: monodisperse)",
                    [](P& p) -> double& { return p.diameter_spread; }));
-  s.push_back(real("particles.density_kg_m3", "rho", "kg/m^3", {0, 1e5, true, false}, "particle density",
+  s.push_back(real("particles.density_kg_m3", "rho", "kg/m^3", {.lo = 0, .hi = 1e5, .lo_open = true}, "particle density",
                    [](P& p) -> double& { return p.particle_density_kg_m3; }));
-  s.push_back(real("particles.youngs_modulus_pa", "youngs_modulus_pa", "Pa", {0, 1e13, true, false},
+  s.push_back(real("particles.youngs_modulus_pa", "youngs_modulus_pa", "Pa", {.lo = 0, .hi = 1e13, .lo_open = true},
                    "Young's modulus of the particles (reduced values make the case cheaper; keep overlaps < 1 % of d_p)",
                    [](P& p) -> double& { return p.particle_material.youngs_modulus_pa; }));
-  s.push_back(real("particles.poisson_ratio", "nu", "1", {-1, 0.5, true, true}, "Poisson's ratio of the particles",
+  s.push_back(real("particles.poisson_ratio", "nu", "1", {.lo = -1, .hi = 0.5, .lo_open = true, .hi_open = true}, "Poisson's ratio of the particles",
                    [](P& p) -> double& { return p.particle_material.poisson_ratio; }));
   // [contact] particle-particle
-  s.push_back(real("contact.restitution", "e", "1", {0, 1, true, false},
+  s.push_back(real("contact.restitution", "e", "1", {.lo = 0, .hi = 1, .lo_open = true},
                    "coefficient of restitution of particle-particle contacts",
                    [](P& p) -> double& { return p.particle_particle.restitution; }));
-  s.push_back(real("contact.sliding_friction", "mu", "1", {0, 10, false, false},
+  s.push_back(real("contact.sliding_friction", "mu", "1", {.lo = 0, .hi = 10},
                    "sliding friction coefficient mu of particle-particle contacts (the quantity calibrated)",
                    [](P& p) -> double& { return p.particle_particle.sliding_friction; }));
   add_sub_model_entries(s);
   // [wall] particle-wall
-  s.push_back(inheriting("wall.youngs_modulus_pa", "", "Pa", {0, 1e13, true, false}, "particles.youngs_modulus_pa",
+  s.push_back(inheriting("wall.youngs_modulus_pa", "", "Pa", {.lo = 0, .hi = 1e13, .lo_open = true}, "particles.youngs_modulus_pa",
                          "Young's modulus of the walls", [](P& p) -> auto& { return p.wall.youngs_modulus_pa; },
                          [](P& p) { return p.particle_material.youngs_modulus_pa; }));
-  s.push_back(inheriting("wall.poisson_ratio", "", "1", {-1, 0.5, true, true}, "particles.poisson_ratio",
+  s.push_back(inheriting("wall.poisson_ratio", "", "1", {.lo = -1, .hi = 0.5, .lo_open = true, .hi_open = true}, "particles.poisson_ratio",
                          "Poisson's ratio of the walls", [](P& p) -> auto& { return p.wall.poisson_ratio; },
                          [](P& p) { return p.particle_material.poisson_ratio; }));
-  s.push_back(inheriting("wall.restitution", "", "1", {0, 1, true, false}, "contact.restitution",
+  s.push_back(inheriting("wall.restitution", "", "1", {.lo = 0, .hi = 1, .lo_open = true}, "contact.restitution",
                          "restitution of particle-wall contacts", [](P& p) -> auto& { return p.wall.restitution; },
                          [](P& p) { return p.particle_particle.restitution; }));
-  s.push_back(inheriting("wall.sliding_friction", "mu_wall", "1", {0, 10, false, false}, "contact.sliding_friction",
+  s.push_back(inheriting("wall.sliding_friction", "mu_wall", "1", {.lo = 0, .hi = 10}, "contact.sliding_friction",
                          "sliding friction of particle-wall contacts",
                          [](P& p) -> auto& { return p.wall.sliding_friction; },
                          [](P& p) { return p.particle_particle.sliding_friction; }));
   add_sub_model_wall_entries(s);
   // [cell]
-  s.push_back(real("cell.diameter_m", "cell_diameter_m", "m", {0, 10, true, false},
+  s.push_back(real("cell.diameter_m", "cell_diameter_m", "m", {.lo = 0, .hi = 10, .lo_open = true},
                    "inner diameter of the rings (also the radius of the area correction for user meshes)",
                    [](P& p) -> double& { return p.cell.cell_diameter_m; }));
   s.push_back(real("cell.ring_height_m", "ring_height_m", "m", positive,
@@ -222,7 +222,7 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.cell.lid_clearance_m; }));
   s.push_back(real("cell.lid_start_height_m", "", "m", positive, "height of the lid while the bed settles",
                    [](P& p) -> double& { return p.cell.lid_start_height_m; }));
-  s.push_back(integer("cell.segments", "", "1", {8, 4096}, "facets around the circumference of the generated meshes",
+  s.push_back(integer("cell.segments", "", "1", {.lo = 8, .hi = 4096}, "facets around the circumference of the generated meshes",
                       [](P& p) -> int& { return p.cell.segments; }));
   s.push_back(path("cell.bottom_stl", "STL file of the bottom ring (cup); with top_stl and lid_stl replaces the generated cell",
                    [](P& p) -> std::string& { return p.bottom_stl; }));
@@ -230,7 +230,7 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(path("cell.lid_stl", "STL file of the lid (moved along z by the servo)",
                    [](P& p) -> std::string& { return p.lid_stl; }));
   // [fill]
-  s.push_back(integer("fill.particle_count", "n_particles", "1", {0, 1e8},
+  s.push_back(integer("fill.particle_count", "n_particles", "1", {.lo = 0, .hi = 1e8},
                       "number of particles (0: as many as give fill.bed_height_m at packing fraction 0.6)",
                       [](P& p) -> std::uint64_t& { return p.particle_count; }));
   s.push_back(real("fill.bed_height_m", "bed_height_m", "m", non_negative,
@@ -243,7 +243,7 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.fill_region_bottom_m; }));
   s.push_back(real("fill.region_top_m", "", "m", non_negative, "top of the fill cylinder (0: lid start height - d_p)",
                    [](P& p) -> double& { return p.fill_region_top_m; }));
-  s.push_back(integer("fill.seed", "seed", "1", {0, 9.0e18}, "seed of the random packing (replicas differ only here)",
+  s.push_back(integer("fill.seed", "seed", "1", {.lo = 0, .hi = 9.0e18}, "seed of the random packing (replicas differ only here)",
                       [](P& p) -> std::uint64_t& { return p.seed; }));
   // [settle]
   s.push_back(real("settle.energy_ratio", "", "1", positive,
@@ -254,7 +254,7 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("settle.max_time_s", "", "s", positive, "settle at most this long",
                    [](P& p) -> double& { return p.settle_max_time_s; }));
   // [servo] (consolidation and the lid during shear)
-  s.push_back(real("servo.sigma_pre_pa", "sigma_pre_pa", "Pa", {0, 1e9, true, false},
+  s.push_back(real("servo.sigma_pre_pa", "sigma_pre_pa", "Pa", {.lo = 0, .hi = 1e9, .lo_open = true},
                    "normal stress the servo lid holds (consolidation and shear)",
                    [](P& p) -> double& { return p.sigma_pre_pa; }));
   s.push_back(real("servo.max_speed_m_s", "", "m/s", positive,
@@ -276,7 +276,7 @@ std::vector<ParamSpec> build_schema() {
                    "consolidated when |sigma - sigma_pre| / sigma_pre over the last 1 ms is below this",
                    [](P& p) -> double& { return p.consolidate_tolerance; }));
   // [shear]
-  s.push_back(real("shear.v_ring_m_s", "v_ring_m_s", "m/s", {0, 100, true, false}, "speed of the bottom ring",
+  s.push_back(real("shear.v_ring_m_s", "v_ring_m_s", "m/s", {.lo = 0, .hi = 100, .lo_open = true}, "speed of the bottom ring",
                    [](P& p) -> double& { return p.v_ring_m_s; }));
   s.push_back(real("shear.displacement_m", "shear_displacement_m", "m", positive, "total ring displacement",
                    [](P& p) -> double& { return p.shear_displacement_m; }));
@@ -289,13 +289,13 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("numerics.time_step_s", "dt", "s", non_negative,
                    "time step (0: numerics.rayleigh_fraction of the Rayleigh time of the smallest particle)",
                    [](P& p) -> double& { return p.time_step_s; }));
-  s.push_back(real("numerics.rayleigh_fraction", "", "1", {0, 1, true, false},
+  s.push_back(real("numerics.rayleigh_fraction", "", "1", {.lo = 0, .hi = 1, .lo_open = true},
                    "the automatic time step as a fraction of the Rayleigh time (0.1 to 0.2 is usual)",
                    [](P& p) -> double& { return p.rayleigh_fraction; }));
-  s.push_back(real("numerics.max_rayleigh_fraction", "", "1", {0, 1, true, false},
+  s.push_back(real("numerics.max_rayleigh_fraction", "", "1", {.lo = 0, .hi = 1, .lo_open = true},
                    "largest allowed time step as a fraction of the Rayleigh time",
                    [](P& p) -> double& { return p.max_rayleigh_fraction; }));
-  s.push_back(real("numerics.skin_in_diameters", "", "1", {0, 5, true, false}, "Verlet skin in particle diameters",
+  s.push_back(real("numerics.skin_in_diameters", "", "1", {.lo = 0, .hi = 5, .lo_open = true}, "Verlet skin in particle diameters",
                    [](P& p) -> double& { return p.skin_in_diameters; }));
   s.push_back(real("numerics.gravity_m_s2", "", "m/s^2", non_negative, "gravitational acceleration (along -z)",
                    [](P& p) -> double& { return p.gravity_m_s2; }));
@@ -303,7 +303,7 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("limits.max_overlap_fraction", "", "1", positive,
                    "largest overlap / d_p before a case counts as diverged",
                    [](P& p) -> double& { return p.max_overlap_fraction; }));
-  s.push_back(real("limits.max_escaped_fraction", "", "1", {0, 1, false, false},
+  s.push_back(real("limits.max_escaped_fraction", "", "1", {.lo = 0, .hi = 1},
                    "fraction of particles that may leave the cell before a case fails",
                    [](P& p) -> double& { return p.max_escaped_fraction; }));
   s.push_back(real("limits.max_rms_speed_m_s", "", "m/s", positive,

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "shear/protocol.h"
@@ -29,10 +30,16 @@ struct CaseOutcome {
 std::atomic<bool>& interrupt_flag();
 void install_interrupt_handlers();
 
-// Runs the case. For tests, COFSWEEP_INJECT_FAULT="<case_id>:<throw|nan|hang>" makes
-// that case fail in the given way (a case that throws, one whose series turn NaN, one
-// that overruns its wall-time limit); for the master benchmark,
-// COFSWEEP_SYNTHETIC_RESULTS=1 returns made-up results of the case's size at once.
+// Runs the case.
 CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& p);
+
+// What runs one case on a worker: execute_case, or (tests, benchmarks) a stand-in that
+// fails in a chosen way or makes a result up at once.
+using CaseExecutor =
+    std::function<CaseOutcome(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& p)>;
+
+// Turns a finished run's result into an outcome: a CaseFailure if any series is not
+// finite (shared by execute_case and its stand-ins).
+void check_result_finite(const shear::CaseResult& r);
 
 }  // namespace cofsweep::ensemble

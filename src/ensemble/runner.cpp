@@ -90,6 +90,7 @@ class Master {
       archive_.emplace(store::SweepArchive::create(options.output, spec.config_text, layout, rows, options.force,
                                                 spec.commit_interval_s));
     }
+    if (options.commit_written) archive_->set_commit_observer(options.commit_written);
     // The longest cases first, so that the last ones to finish are short.
     std::vector<std::size_t> order;
     for (std::size_t k = 0; k < cases_.size(); ++k) {
@@ -187,6 +188,9 @@ class Master {
   }
 
   void add_own_case_cpu(double s) { own_case_cpu_s_ += s; }
+  [[nodiscard]] CaseOutcome execute(std::uint64_t index, const std::string& id, const shear::CaseParameters& p) const {
+    return options_.execute(index, id, p);
+  }
 
   // SIGTERM/SIGINT: the cases still running go back to pending and the archive is
   // committed at once, so it is complete even if the job is killed while the workers
@@ -221,7 +225,7 @@ RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
       const std::size_t k = master.take();
       const auto& c = master.case_at(k);
       const double cpu0 = cpu_seconds();
-      const CaseOutcome outcome = execute_case(c.index, c.case_id, c.parameters);
+      const CaseOutcome outcome = master.execute(c.index, c.case_id, c.parameters);
       master.add_own_case_cpu(cpu_seconds() - cpu0);
       master.finish(k, outcome);
       master.tick();
@@ -295,7 +299,7 @@ void wait_for_message(const boost::mpi::communicator& world, int source, int tag
   }
 }
 
-void run_worker(const boost::mpi::communicator& world) {
+void run_worker(const boost::mpi::communicator& world, const CaseExecutor& execute) {
   WorkerReport report;  // the first report only says "ready"
   while (true) {
     world.send(0, kFromWorker, report);
@@ -304,7 +308,7 @@ void run_worker(const boost::mpi::communicator& world) {
     world.recv(0, kToWorker, task);
     if (task.stop) return;
     report.has_outcome = true;
-    report.outcome = execute_case(task.index, task.case_id, task.parameters);
+    report.outcome = execute(task.index, task.case_id, task.parameters);
   }
 }
 
@@ -328,7 +332,7 @@ RunSummary run_sweep(const boost::mpi::communicator& world, const config::SweepS
   if (failure) std::rethrow_exception(failure);
   if (!ready) return {};
   if (world.rank() == 0) return run_master(world, *master);
-  run_worker(world);
+  run_worker(world, options.execute);
   return {};
 }
 

@@ -9,9 +9,12 @@
 
 #include <boost/mpi/communicator.hpp>
 
+#include <cstddef>
+#include <functional>
 #include <string>
 
 #include "config/sweep_config.h"
+#include "ensemble/case_execution.h"
 
 namespace cofsweep::ensemble {
 
@@ -22,6 +25,10 @@ struct RunOptions {
   bool quiet = false;   // no progress on stderr
   int shard_index = 0;  // run only the cases with index % shard_count == shard_index
   int shard_count = 1;
+  // What runs a case (every rank uses its own copy); tests and benchmarks substitute it.
+  CaseExecutor execute = execute_case;
+  // Called by the master in every commit that writes cases (SweepArchive::set_commit_observer).
+  std::function<void(std::size_t commit)> commit_written;
 };
 
 struct RunSummary {

@@ -1,4 +1,4 @@
-// PID controller of the servo wall (PHYSICS.md section 4).
+// PID controller of the servo wall (docs/physics.md section 4, docs/servo.md).
 //
 //   e = setpoint - measurement
 //   I += e dt                       (only while it does not drive the output further into saturation)

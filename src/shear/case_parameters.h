@@ -30,7 +30,7 @@ struct CaseParameters {
   ElasticMaterial particle_material{.youngs_modulus_pa = 5e6, .poisson_ratio = 0.45};
   // Particle-particle contacts; the sub-models' coefficients (mu_r, k_c, ...) default
   // to the values their headers in dem/contact/ declare.
-  PairProperties particle_particle{.restitution = 0.9, .sliding_friction = 0.2, .sub_models = {}};
+  PairProperties particle_particle{.restitution = 0.9, .sliding_friction = 0.2};
   // The contact sub-models, by name (dem/contact/models.h).
   std::string rolling_model = "epsd2";
   std::string cohesion_model = "none";
@@ -74,7 +74,7 @@ struct CaseParameters {
   double settle_min_time_s = 0.02;
   double settle_max_time_s = 0.5;
 
-  // Consolidation and servo lid (PID on the lid force, PHYSICS.md section 4).
+  // Consolidation and servo lid (PID on the lid force, docs/physics.md section 4).
   double sigma_pre_pa = 2000;
   double servo_max_speed_m_s = 0.2;
   double servo_kp = 5.0;
@@ -110,7 +110,7 @@ class InvalidCase : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-// Rayleigh time of the smallest particle (PHYSICS.md section 3) and the time step in use.
+// Rayleigh time of the smallest particle (docs/physics.md section 3) and the time step in use.
 double case_rayleigh_time_s(const CaseParameters& p);
 double resolved_time_step_s(const CaseParameters& p);
 

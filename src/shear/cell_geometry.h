@@ -1,5 +1,5 @@
-// Geometry of the simplified Jenike shear cell (PHYSICS.md section 1), generated as
-// triangle meshes in the layout of the LIGGGHTS reference (make_cell_stl.py):
+// Geometry of the simplified Jenike shear cell (docs/physics.md section 1), generated as
+// triangle meshes in the layout of the LIGGGHTS reference (bench/liggghts/make_cell_stl.py):
 //   bottom: cup = side wall 0..h + floor disk at z = 0 + flange annulus at z = h
 //   top:    ring = side wall h..top + flange annulus at z = h
 //   lid:    disk of radius r - lid_clearance at z = lid_z
@@ -33,7 +33,7 @@ TriangleSoup bottom_ring_triangles(const ShearCellGeometry& g);
 TriangleSoup top_ring_triangles(const ShearCellGeometry& g);
 TriangleSoup lid_triangles(const ShearCellGeometry& g);  // at z = 0: place it with translate()
 
-// Overlap area of two circles of radius r displaced by delta (PHYSICS.md section 1):
+// Overlap area of two circles of radius r displaced by delta (docs/physics.md section 1):
 // h = r - delta/2, alpha = 2 acos(1 - h/r), A = r^2 (alpha - sin alpha); A(0) = pi r^2.
 double sheared_area_m2(double radius_m, double displacement_m);
 

@@ -1,5 +1,5 @@
 // The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 1
-// (FORMATS.md section 2), readable with h5py, pandas and h5dump without project code.
+// (docs/formats.md, "Ensemble archive"), readable with h5py, pandas and h5dump without project code.
 //
 //   /                 attrs format, format_version, creator, created_utc, config
 //   /cases            compound table, one row per case (parameters, status, scalars)

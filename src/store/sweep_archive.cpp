@@ -4,7 +4,6 @@
 #include <boost/archive/binary_oarchive.hpp>
 
 #include <fcntl.h>
-#include <signal.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -13,6 +12,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -93,16 +93,6 @@ std::size_t read_journal(const std::string& path, F&& apply) {
   return n;
 }
 
-// For the kill tests: COFSWEEP_INJECT_KILL_IN_COMMIT=N makes the process SIGKILL itself
-// in the middle of its N-th commit that writes a case, after the writes into the spare
-// and before HDF5 has flushed and closed it (the spare is then torn on disk).
-int kill_in_commit() {
-  static const int n = [] {
-    const char* v = std::getenv("COFSWEEP_INJECT_KILL_IN_COMMIT");
-    return v ? std::atoi(v) : 0;
-  }();
-  return n;
-}
 
 // One writer per archive: ARCHIVE.lock, flock()ed for the whole run. Two masters on one
 // archive (a --resume started while the ranks of a killed mpirun still live for the
@@ -190,7 +180,8 @@ struct SweepArchive::State {
   Clock::time_point last_commit = Clock::now();
   std::size_t journaled = 0;  // records since the last commit
   int journal_fd = -1;
-  int case_commits = 0;  // commits that wrote a case (for COFSWEEP_INJECT_KILL_IN_COMMIT)
+  std::size_t case_commits = 0;  // commits that wrote a case
+  std::function<void(std::size_t)> commit_written;  // see set_commit_observer
   WriterLock lock;
 
   void open_journal() {
@@ -235,7 +226,10 @@ struct SweepArchive::State {
         wrote_case = wrote_case || r.has_result;
       });
       writer.write_rows(rows);
-      if (wrote_case && kill_in_commit() > 0 && ++case_commits == kill_in_commit()) ::raise(SIGKILL);
+      if (wrote_case) {
+        ++case_commits;
+        if (commit_written) commit_written(case_commits);
+      }
       writer.close();
     }
     fsync_path(spare);
@@ -412,6 +406,10 @@ void SweepArchive::record_failed(std::size_t index, const CaseRow& row) {
   state_->append(record);
   state_->rows[index] = record.row;
   state_->rows_changed = true;
+}
+
+void SweepArchive::set_commit_observer(std::function<void(std::size_t)> observer) {
+  state_->commit_written = std::move(observer);
 }
 
 bool SweepArchive::commit_due() const {

@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -48,6 +49,11 @@ class SweepArchive {
   // Results: journaled at once, in the archive from the next commit on.
   void record_done(std::size_t index, const CaseRow& row, const shear::CaseParameters& p, const shear::CaseResult& r);
   void record_failed(std::size_t index, const CaseRow& row);
+
+  // Called in every commit that writes cases (with its number, 1, 2, ...), after the
+  // writes into the spare and before HDF5 has flushed and closed it: the kill tests end
+  // the process there, leaving a torn spare.
+  void set_commit_observer(std::function<void(std::size_t commit)> observer);
 
   [[nodiscard]] bool commit_due() const;
   void commit();

@@ -17,32 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 using cofsweep::test::slurp;
 
-struct CommandResult {
-  int exit_code;
-  std::string out, err;
-};
-
-class Cli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("cofsweep_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  CommandResult run(const std::string& args) {
-    const std::string out = (dir_ / "stdout").string(), err = (dir_ / "stderr").string();
-    const std::string command = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' " + args + " >'" + out + "' 2>'" + err + "'";
-    const int status = std::system(command.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-  }
-  std::string write(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name) << text;
-    return (dir_ / name).string();
-  }
-  fs::path dir_;
-};
+using cofsweep::test::CommandResult;
+class Cli : public cofsweep::test::CommandTest {};
 
 const std::string kSmallCase = std::string(COFSWEEP_TEST_DATA_DIR) + "/small-case.toml";
 

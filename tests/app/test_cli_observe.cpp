@@ -17,39 +17,13 @@ namespace {
 namespace fs = std::filesystem;
 using cofsweep::test::slurp;
 
-struct CommandResult {
-  int exit_code;
-  std::string out, err;
-};
-
 const std::string kData = COFSWEEP_TEST_DATA_DIR;
 const std::string kExport = kData + "/rheocompass/glass-beads-0.5mm-mineral-oil.cut.txt";
 const std::string kOilAnalysis = kData + "/measured/glass-beads-0.5mm-mineral-oil.rheocompass-summary.txt";
 const std::string kWaterAnalysis = kData + "/measured/glass-beads-0.5mm-water.rheocompass-summary.txt";
 
-class CliObserve : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cofsweep_cli_observe_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  CommandResult run(const std::string& args) {
-    const std::string out = (dir_ / "stdout").string(), err = (dir_ / "stderr").string();
-    const std::string command =
-        "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' " + args + " >'" + out + "' 2>'" + err + "'";
-    const int status = std::system(command.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-  }
-  std::string write(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name, std::ios::binary) << text;
-    return (dir_ / name).string();
-  }
-  fs::path dir_;
-};
+using cofsweep::test::CommandResult;
+class CliObserve : public cofsweep::test::CommandTest {};
 
 TEST_F(CliObserve, ImportsTheMeasurementAndTheLocusReproducesTheInstrument) {
   CommandResult r = run("import '" + kExport + "' '" + kOilAnalysis + "' --particle-diameter 0.0005 -o m.csv");
@@ -73,7 +47,7 @@ TEST_F(CliObserve, ImportsTheMeasurementAndTheLocusReproducesTheInstrument) {
   EXPECT_NE(json.find("\"points\": [[3706.1, 1704], [4266.6, 2004.1], "), std::string::npos) << json;
   EXPECT_NE(json.find("\"ff_c\": null"), std::string::npos) << json;
   EXPECT_NE(json.find("\"cohesion_pa\": 0,"), std::string::npos) << json;
-  for (const auto& entry : fs::directory_iterator(dir_)) {
+  for (const auto& entry : fs::directory_iterator(dir_.path())) {
     EXPECT_EQ(entry.path().string().find(".tmp-"), std::string::npos) << entry.path();
   }
 }

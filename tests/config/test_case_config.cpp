@@ -7,6 +7,7 @@
 
 #include "config/case_config.h"
 #include "dem/contact/registry.h"
+#include "test_files.h"
 #include "common/input_error.h"
 #include "config/schema.h"
 
@@ -15,18 +16,7 @@ namespace {
 
 class ConfigTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("cofsweep_config_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::string write(const std::string& text) {
-    const auto path = (dir_ / "case.toml").string();
-    std::ofstream(path) << text;
-    return path;
-  }
+  std::string write(const std::string& text) { return dir_.write("case.toml", text); }
   // Loads and returns the error message ("" if it loaded).
   std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
     try {
@@ -36,7 +26,7 @@ class ConfigTest : public ::testing::Test {
     }
     return "";
   }
-  std::filesystem::path dir_;
+  test::TempDir dir_;
 };
 
 TEST_F(ConfigTest, ReadsValuesAndKeepsDefaultsElsewhere) {

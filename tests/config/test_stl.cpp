@@ -1,4 +1,5 @@
 #include "config/stl.h"
+#include "test_files.h"
 
 #include <gtest/gtest.h>
 
@@ -38,25 +39,8 @@ std::size_t open_edges(const TriangleSoup& triangles, double weld_tolerance_m) {
 
 class StlTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const std::string test_name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    std::random_device random;
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    dir_ = fs::temp_directory_path() /
-           ("cofsweep-test-stl-" + test_name + "-" + std::to_string(random()) + "-" + std::to_string(stamp));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
 
-  std::string write(const std::string& name, const std::string& bytes) const {
-    const std::string path = (dir_ / name).string();
-    std::ofstream out(path, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    return path;
-  }
+  std::string write(const std::string& name, const std::string& bytes) const { return dir_.write(name, bytes); }
 
   // Reads `path` expecting an InputError on `line` whose message names the file and
   // line and contains every one of `words`.
@@ -76,7 +60,7 @@ class StlTest : public ::testing::Test {
     }
   }
 
-  fs::path dir_;
+  cofsweep::test::TempDir dir_;
 };
 
 void append_u32(std::string& out, std::uint32_t v) {

@@ -4,23 +4,17 @@
 #include <filesystem>
 #include <fstream>
 
-#include "config/case_config.h"
 #include "common/input_error.h"
+#include "config/case_config.h"
 #include "config/sweep_config.h"
+#include "test_files.h"
 
 namespace cofsweep::config {
 namespace {
 
 class SweepConfigTest : public ::testing::Test {
  protected:
-  std::string write(const std::string& text) {
-    path_ = (std::filesystem::temp_directory_path() /
-             ("cofsweep_sweep_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".toml"))
-                .string();
-    std::ofstream(path_) << text;
-    return path_;
-  }
-  void TearDown() override { std::filesystem::remove(path_); }
+  std::string write(const std::string& text) { return dir_.write("sweep.toml", text); }
   std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
     try {
       load_sweep_config(write(text), overrides);
@@ -29,7 +23,7 @@ class SweepConfigTest : public ::testing::Test {
     }
     return "";
   }
-  std::string path_;
+  test::TempDir dir_;
 };
 
 TEST_F(SweepConfigTest, GridIsTheProductOfTheAxesWithSeedsInnermost) {

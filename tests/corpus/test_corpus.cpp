@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include "store/archive.h"
@@ -60,12 +61,12 @@ using cofsweep::test::slurp;
 class Corpus : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / "cofsweep_corpus";
-    fs::remove_all(dir_);
+    folder_ = std::make_unique<cofsweep::test::TempDir>("corpus");
+    dir_ = folder_->path();
     fs::create_directories(dir_ / "generated");
     make_generated_inputs();
   }
-  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static void TearDownTestSuite() { folder_.reset(); }
 
   static int run(const std::string& args) {
     const std::string cmd = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' " + args + " >stdout 2>stderr";
@@ -118,12 +119,17 @@ class Corpus : public ::testing::Test {
   }
 
   static fs::path dir_;
+  static std::unique_ptr<cofsweep::test::TempDir> folder_;
+
+ public:
+  static const fs::path& folder() { return dir_; }
 };
 
 fs::path Corpus::dir_;
+std::unique_ptr<cofsweep::test::TempDir> Corpus::folder_;
 
 std::string input_path(const std::string& file) {
-  return file.rfind("generated/", 0) == 0 ? (fs::temp_directory_path() / "cofsweep_corpus" / file).string()
+  return file.rfind("generated/", 0) == 0 ? (Corpus::folder() / file).string()
                                           : (kCorpus / file).string();
 }
 

@@ -1,4 +1,4 @@
-// Contact physics against analytic values and conservation laws (PHYSICS.md section 2).
+// Contact physics against analytic values and conservation laws (docs/physics.md section 2).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -18,8 +18,8 @@ inline double sphere_mass(double r = kRadius) { return kDensity * 4.0 / 3.0 * st
 inline WorldSettings settings(double restitution, double mu, double mu_r = 0.0, const char* rolling_model = "none",
                               double youngs = 5e6, double poisson = 0.45) {
   WorldSettings s;
-  const ElasticMaterial m{youngs, poisson};
-  PairProperties pair{.restitution = restitution, .sliding_friction = mu, .sub_models = {}};
+  const ElasticMaterial m{.youngs_modulus_pa = youngs, .poisson_ratio = poisson};
+  PairProperties pair{.restitution = restitution, .sliding_friction = mu};
   set_sub_model_parameter(pair.sub_models, "rolling_friction", mu_r);
   s.particle_particle = derive_pair_constants(m, m, pair);
   s.particle_wall = derive_pair_constants(m, m, pair);

@@ -31,17 +31,12 @@ inline const std::string kTinySweep = std::string(COFSWEEP_TEST_DATA_DIR) + "/ti
 
 class MpiSweep : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("cofsweep_mpi_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  // "mpirun -n N cofsweep run ARGS", run to the end; returns the exit code.
+  // "mpirun -n N cofsweep run ARGS", run to the end; returns the exit code. With test
+  // hooks in `env` (COFSWEEP_INJECT_...), the build with hooks runs instead.
   std::string command(int ranks, const std::string& args, const std::string& env = "") const {
+    const std::string binary = env.empty() ? COFSWEEP_BINARY : COFSWEEP_TEST_HOOKS_BINARY;
     return "cd '" + dir_.string() + "' && exec env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 " + env +
-           " mpirun -n " + std::to_string(ranks) + " --oversubscribe '" COFSWEEP_BINARY "' run " + args +
+           " mpirun -n " + std::to_string(ranks) + " --oversubscribe '" + binary + "' run " + args +
            " >stdout 2>stderr";
   }
   int run(int ranks, const std::string& args, const std::string& env = "") const {
@@ -103,7 +98,7 @@ class MpiSweep : public ::testing::Test {
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
   std::string err() const { return slurp(dir_ / "stderr"); }
   std::string out() const { return slurp(dir_ / "stdout"); }
-  fs::path dir_;
+  TempDir dir_;
 };
 
 // Every done case of `a` has exactly the series of the same case in `b`.

@@ -1,4 +1,5 @@
 #include "observe/measured_csv.h"
+#include "test_files.h"
 
 #include <gtest/gtest.h>
 
@@ -32,25 +33,8 @@ const std::string kHead = "# cofsweep-measured: 1\n# particle_diameter_m: 0.0005
 
 class MeasuredCsvTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const std::string test_name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    std::random_device random;
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    dir_ = fs::temp_directory_path() /
-           ("cofsweep-test-csv-" + test_name + "-" + std::to_string(random()) + "-" + std::to_string(stamp));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
 
-  std::string write(const std::string& name, const std::string& text) const {
-    const std::string path = (dir_ / name).string();
-    std::ofstream out(path, std::ios::binary);
-    out << text;
-    return path;
-  }
+  std::string write(const std::string& name, const std::string& bytes) const { return dir_.write(name, bytes); }
 
   // Reads `path` expecting an InputError on `line` whose message starts with
   // "path:line: " and contains every one of `words`.
@@ -76,7 +60,7 @@ class MeasuredCsvTest : public ::testing::Test {
     expect_error(write("case-" + std::to_string(case_counter_++) + ".csv", kHead + body), line, words);
   }
 
-  fs::path dir_;
+  cofsweep::test::TempDir dir_;
   int case_counter_ = 0;
 };
 
@@ -287,7 +271,7 @@ TEST_F(MeasuredCsvTest, WriterWritesVersionTwoThatReadsBackTheSame) {
   data.tests = {{"1", "preshear", 2, {a, b}}, {"1", "shear", 4, {b}}, {"level 2", "shear", 8, {a}}};
   const std::string path = (dir_ / "out.csv").string();
   cofsweep::observe::write_measured_csv(path, data);
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 1) << "a temporary file is left";
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_.path()), fs::directory_iterator()), 1) << "a temporary file is left";
   const MeasuredData back = read_measured_csv(path);
   EXPECT_EQ(back.version, 2);
   EXPECT_EQ(back.metadata.at("name"), "beads, \"wet\"");
@@ -328,7 +312,7 @@ TEST_F(MeasuredCsvTest, WriterLeavesNothingWhenItCannotWrite) {
   EXPECT_THROW(cofsweep::observe::write_measured_csv((dir_ / "split.csv").string(), data), std::invalid_argument);
   data.tests.clear();
   EXPECT_THROW(cofsweep::observe::write_measured_csv((dir_ / "empty.csv").string(), data), std::invalid_argument);
-  EXPECT_TRUE(fs::is_empty(dir_));
+  EXPECT_TRUE(fs::is_empty(dir_.path()));
 }
 
 TEST_F(MeasuredCsvTest, RejectsUnreadableFiles) {

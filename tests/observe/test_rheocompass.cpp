@@ -2,6 +2,7 @@
 // "Yield locus function" analysis with its headings, bad input with its line, and the
 // instrument's own numbers reproduced level by level.
 #include "observe/rheocompass.h"
+#include "test_files.h"
 
 #include <gtest/gtest.h>
 
@@ -75,22 +76,7 @@ const std::string kHead = "Project:\tPowderShear\r\nTest:\tbeads\r\nResult:\tbea
 
 class RheoCompass : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::random_device random;
-    dir_ = fs::temp_directory_path() / ("cofsweep-test-rheocompass-" +
-                                        std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-                                        "-" + std::to_string(random()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string write(const std::string& name, const std::string& bytes) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path, std::ios::binary) << bytes;
-    return path;
-  }
+  std::string write(const std::string& name, const std::string& bytes) const { return dir_.write(name, bytes); }
   static MeasuredData import(const std::vector<std::string>& paths) {
     return import_rheocompass(paths, ImportOptions{0.0005, ""});
   }
@@ -108,7 +94,7 @@ class RheoCompass : public ::testing::Test {
       }
     }
   }
-  fs::path dir_;
+  cofsweep::test::TempDir dir_;
 };
 
 TEST_F(RheoCompass, DecodesUtf8AndUtf16WithAndWithoutByteOrderMark) {

@@ -1,6 +1,6 @@
 // The servo controller on a model plant: a wall pressing on an elastic bed, force
 // F = k * (penetration), so dF/dt = k u for wall speed u along the axis (0 until the
-// wall reaches the bed). Requirements (PHYSICS.md section 4): the step response
+// wall reaches the bed). Requirements (docs/physics.md section 4): the step response
 // settles, saturation holds the limit, no overshoot from windup after a long
 // saturation, and all of it for both signs of the set point.
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 #!/bin/bash
 # Real Slurm tests of slurm/sweep.sbatch, slurm/sweep-array.sbatch and slurm/merge.sbatch
-# (recipe: docs in /work/shared/docs/SLURM.md): a private Slurm cluster on loopback,
+# (slurm-wlm and munge from Debian): a private Slurm cluster on loopback,
 # controller and node daemons started here, jobs submitted with sbatch.
 #
 #   bash tests/slurm/run_slurm_tests.sh COFSWEEP_BINARY REPO_ROOT

@@ -1,4 +1,4 @@
-// The archive contract of FORMATS.md section 2: written, read back, refused when it is
+// The archive contract of docs/formats.md ("Ensemble archive"): written, read back, refused when it is
 // not ours, another version or truncated; the sweep archive's spare kept a byte-for-byte
 // copy of the archive by the ranges each commit wrote.
 #include <gtest/gtest.h>
@@ -12,12 +12,15 @@
 #include "store/archive.h"
 #include "common/input_error.h"
 #include "store/sweep_archive.h"
+#include "test_files.h"
 
 namespace cofsweep::store {
 namespace {
 
+// One folder for the archives of this test program, removed when it ends.
 std::filesystem::path temp_path(const std::string& name) {
-  return std::filesystem::temp_directory_path() / ("cofsweep_archive_" + name + ".h5");
+  static const test::TempDir folder("archive-tests");
+  return folder / (name + ".h5");
 }
 
 shear::CaseResult fake_result(int n) {

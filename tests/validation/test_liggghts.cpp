@@ -1,5 +1,5 @@
 // Validation against LIGGGHTS 3.8 on the reference cell (configs/liggghts-reference.toml
-// = ../shared/reference/liggghts): steady tau/sigma over the second half of the shear,
+// = bench/liggghts): steady tau/sigma over the second half of the shear,
 // averaged over seeds, compared with the LIGGGHTS runs in tests/data/liggghts.
 //
 // Quantities: the force ratio F_shear / F_normal (means over the second half; this is

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Converts a LIGGGHTS reference output (shear_TAG.dat of ../shared/reference/liggghts/run.sh:
+"""Converts a LIGGGHTS reference output (shear_TAG.dat of bench/liggghts/run.sh:
 time, Fx on top ring + lid, Fz on the lid, Fx on the bottom ring) into the cofsweep-measured
 CSV format, the way the reference files of this folder are written:
 time from the first sample, displacement = v_ring * time, sigma = |Fz| / (pi r^2),
@@ -25,7 +25,7 @@ def area(d):
 print("# cofsweep-measured: 1")
 print(f"# name: reference cell, mu {mu:g}, v_ring {vring:g} m/s, sigma 2 kPa, insert/pack seed {seed}")
 print("# source: synthetic, LIGGGHTS 3.8 (Debian package liggghts) simulation of the small reference cell, "
-      f"run here with ../shared/reference/liggghts/run.sh -var mu {mu:g} -var vring {vring:g} -var seed {seed}")
+      f"run here with bench/liggghts/run.sh -var mu {mu:g} -var vring {vring:g} -var seed {seed}")
 for line in ("particle_diameter_m: 0.0005", "particle_density_kg_m3: 2500", "youngs_modulus_pa: 5e6",
              "poisson_ratio: 0.45", "restitution: 0.9", "cell_diameter_m: 0.01", "ring_height_m: 0.0025",
              "flange_width_m: 0.002", f"shear_velocity_m_s: {vring:g}"):
