@@ -81,9 +81,7 @@ bool setup(KernelRun& r, const std::string& config, const std::vector<std::strin
     });
     if (!load(checkpoint, w, r.cell->lid)) return false;
   }
-  r.servo = std::make_unique<servo::ServoWall>(
-      r.cell->lid, dem::Vec3{0, 0, -1}, p.sigma_pre_pa * 3.141592653589793 * p.cell.radius_m() * p.cell.radius_m(),
-      p.servo_max_speed_m_s, p.servo_kp, p.servo_ki_per_s, p.servo_kd_s);
+  r.servo = std::make_unique<servo::ServoWall>(r.cell->lid, dem::Vec3{0, 0, -1}, shear::lid_servo_settings(p));
   w.mesh(r.cell->bottom).velocity = {p.v_ring_m_s, 0, 0};
   for (int k = 0; k < 300; ++k) {  // warm-up: histories and lists rebuilt
     w.step();

@@ -21,7 +21,7 @@ endfunction()
 cofsweep_test(test_dem
   SOURCES dem/test_contact.cpp dem/test_mesh.cpp dem/test_motion.cpp dem/test_neighbours.cpp
   LIBS cofsweep_dem LABELS unit)
-cofsweep_test(test_servo SOURCES servo/test_pid.cpp LIBS cofsweep_servo LABELS unit)
+cofsweep_test(test_servo SOURCES servo/test_pid.cpp servo/test_servo_wall.cpp LIBS cofsweep_servo LABELS unit)
 # observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.
 cofsweep_test(test_observe SOURCES observe/test_measured_csv.cpp LIBS cofsweep_observe LABELS unit)
 cofsweep_test(test_config

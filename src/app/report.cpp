@@ -28,11 +28,13 @@ void print_case_report(std::ostream& out, const std::string& case_id, const shea
   std::snprintf(buf, sizeof buf,
                 "case %s: %llu particles, %llu steps (dt %.3g s = %.2f of the Rayleigh time), %.1f s wall\n"
                 "  tau_peak %.1f Pa  tau_steady %.1f Pa  sigma_steady %.1f Pa  tau/sigma %.4f  force ratio %.4f\n"
+                "  lid force jitter %.2f %% of the set point (largest step-to-step change, steady half)\n"
                 "  speed: settle %.1f  consolidate %.1f  shear %.1f ns per particle-step\n",
                 case_id.c_str(), static_cast<unsigned long long>(r.n_particles),
                 static_cast<unsigned long long>(r.steps), r.time_step_s, r.time_step_s / r.rayleigh_time_s, r.wall_s,
                 r.tau_peak_pa, r.tau_steady_pa, r.sigma_steady_pa,
                 r.sigma_steady_pa != 0 ? r.tau_steady_pa / r.sigma_steady_pa : 0.0, r.force_ratio_steady,
+                100.0 * r.lid_force_jitter,
                 r.settle_timing.ns_per_particle_step(), r.consolidation_timing.ns_per_particle_step(),
                 r.shear_timing.ns_per_particle_step());
   out << buf;
@@ -43,7 +45,6 @@ void print_case_report(std::ostream& out, const std::string& case_id, const shea
                 r.n_particles ? peak_mb * 1048576.0 / static_cast<double>(r.n_particles) : 0.0);
   out << buf;
   if (!r.settled) out << "  note: the bed did not reach the settle energy criterion within settle.max_time_s\n";
-  if (!r.consolidated) out << "  note: sigma was not within consolidate.tolerance at consolidate.max_time_s\n";
 }
 
 }  // namespace cofsweep::app

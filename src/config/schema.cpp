@@ -215,13 +215,36 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("servo.sigma_pre_pa", "sigma_pre_pa", "Pa", {0, 1e9, true, false},
                    "normal stress the servo lid holds (consolidation and shear)",
                    [](P& p) -> double& { return p.sigma_pre_pa; }));
+  {
+    ParamSpec c;
+    c.key = "servo.mode";
+    c.alias = "servo_mode";
+    c.unit = "";
+    c.type = ParamType::Choice;
+    c.choices = {"adaptive", "liggghts"};
+    c.help = "lid controller: adaptive (gain from the stiffness and damping of the lid's contacts, stable at any "
+             "stress and stiffness; docs/servo.md) or liggghts (gain kp max_speed / target force, as LIGGGHTS 3.8; "
+             "oscillates at low stress or with stiff particles)";
+    c.get = [](const P& p) -> ParamValue {
+      return std::string(p.servo_mode == servo::ServoMode::Liggghts ? "liggghts" : "adaptive");
+    };
+    c.set = [](P& p, const ParamValue& v) {
+      p.servo_mode = std::get<std::string>(v) == "liggghts" ? servo::ServoMode::Liggghts : servo::ServoMode::Adaptive;
+    };
+    s.push_back(c);
+  }
+  s.push_back(real("servo.loop_gain", "", "1", {0, 1, true, true},
+                   "adaptive mode: fraction of the force error the lid removes per time step (below 1: no "
+                   "step-to-step oscillation; docs/servo.md)",
+                   [](P& p) -> double& { return p.servo_loop_gain; }));
   s.push_back(real("servo.max_speed_m_s", "", "m/s", positive,
                    "output limit of the lid controller (must move less than skin/2 per step)",
                    [](P& p) -> double& { return p.servo_max_speed_m_s; }));
-  s.push_back(real("servo.kp", "kp", "1", non_negative, "proportional gain (dimensionless: scaled by max speed / target force)",
+  s.push_back(real("servo.kp", "kp", "1", non_negative, "proportional gain of servo.mode = \"liggghts\" (dimensionless: scaled by max speed / target force)",
                    [](P& p) -> double& { return p.servo_kp; }));
   s.push_back(real("servo.ki_per_s", "ki", "1/s", non_negative,
-                   "integral gain (0: pure P-controller as in the LIGGGHTS reference)",
+                   "integral gain: the rate at which the integral of the force error acts (adaptive mode: u = g (e + "
+                   "ki int e dt); 0: a pure P-controller as in the LIGGGHTS reference)",
                    [](P& p) -> double& { return p.servo_ki_per_s; }));
   s.push_back(real("servo.kd_s", "kd", "s", non_negative, "derivative gain (on the measurement)",
                    [](P& p) -> double& { return p.servo_kd_s; }));
@@ -267,6 +290,10 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("limits.max_rms_speed_m_s", "", "m/s", positive,
                    "energy blow-up limit: sqrt(2 E_kin / total mass) above it fails a case",
                    [](P& p) -> double& { return p.max_rms_speed_m_s; }));
+  s.push_back(real("limits.max_lid_force_alternation", "", "1", positive,
+                   "a lid force that alternates step to step by more than this fraction of the set point for 20 "
+                   "steps in a row (a limit cycle of the servo) fails a case",
+                   [](P& p) -> double& { return p.max_lid_force_alternation; }));
   s.push_back(real("limits.wall_time_s", "wall_time_limit_s", "s", non_negative,
                    "wall-clock limit of one case (0: none)", [](P& p) -> double& { return p.wall_time_limit_s; }));
   return s;

@@ -69,6 +69,12 @@ class TriangleMesh {
   Vec3 force_n;
   Vec3 torque_nm;          // about torque_reference, a point fixed to the mesh
   Vec3 torque_reference;   // mesh frame
+  // How that load answers a move of the mesh within one step, while the particles have
+  // no time to follow: sum over its contacts of S_n n n^T and gamma_n n n^T, with the
+  // Hertz tangent stiffness S_n = dF_n/d(overlap) = 2 Y* sqrt(R* d) and the normal
+  // damping gamma_n (contact_model.h); the servo scales its gain by them (docs/servo.md).
+  SymmetricTensor contact_stiffness_n_m;
+  SymmetricTensor contact_damping_n_s_m;
 
   // True if the closest point `tp` of triangle t to a sphere centre p (mesh frame)
   // is a local minimum of the distance to the whole mesh.

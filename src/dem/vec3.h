@@ -48,4 +48,23 @@ constexpr double norm2(const Vec3& a) { return dot(a, a); }
 inline double norm(const Vec3& a) { return std::sqrt(norm2(a)); }
 inline Vec3 normalized(const Vec3& a) { return a / norm(a); }
 
+// A symmetric 3x3 tensor built from sums of w n n^T (e.g. the stiffness of the contacts
+// on a wall, each along its normal n).
+struct SymmetricTensor {
+  double xx = 0.0, yy = 0.0, zz = 0.0, xy = 0.0, xz = 0.0, yz = 0.0;
+
+  constexpr void add_outer(const Vec3& n, double w) {
+    xx += w * n.x * n.x;
+    yy += w * n.y * n.y;
+    zz += w * n.z * n.z;
+    xy += w * n.x * n.y;
+    xz += w * n.x * n.z;
+    yz += w * n.y * n.z;
+  }
+  // a^T T a: the component along a unit vector a.
+  [[nodiscard]] constexpr double along(const Vec3& a) const {
+    return xx * a.x * a.x + yy * a.y * a.y + zz * a.z * a.z + 2.0 * (xy * a.x * a.y + xz * a.x * a.z + yz * a.y * a.z);
+  }
+};
+
 }  // namespace cofsweep::dem

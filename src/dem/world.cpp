@@ -137,6 +137,8 @@ void World::compute_contact_forces() {
   for (auto& m : meshes_) {
     m.force_n = {};
     m.torque_nm = {};
+    m.contact_stiffness_n_m = {};
+    m.contact_damping_n_s_m = {};
   }
 
   stats_.max_overlap_m = 0.0;
@@ -406,6 +408,11 @@ void World::compute_wall_forces() {
       p.ty[i] += b.tiy[a];
       p.tz[i] += b.tiz[a];
       mesh.force_n -= force;
+      const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};
+      const Vec3 normal = d * (1.0 / std::sqrt(norm2(d)));
+      const double sqrt_rd = std::sqrt(b.r_eff[a] * b.overlap[a]);  // as in HertzNormal
+      mesh.contact_stiffness_n_m.add_outer(normal, 2.0 * pw.youngs_modulus_eff_pa * sqrt_rd);
+      mesh.contact_damping_n_s_m.add_outer(normal, pw.damping_normal * std::sqrt(sqrt_rd * b.m_eff[a]));
       const Vec3 point{b.px[a], b.py[a], b.pz[a]};
       mesh.torque_nm += cross(point - mesh.torque_reference, -force);
       max_overlap = std::max(max_overlap, b.overlap[a]);

@@ -1,11 +1,12 @@
-// PID controller of the servo wall (PHYSICS.md section 4).
+// PID controller of the servo wall (docs/servo.md).
 //
 //   e = setpoint - measurement
 //   I += e dt                       (only while it does not drive the output further into saturation)
 //   D = -(measurement - previous)/dt   (derivative on measurement: no kick when the set point changes)
 //   u = scale (kp e + ki I + kd D), limited to |u| <= output_limit
 //
-// With scale = v_max / |f_SP| the gains are dimensionless, as in LIGGGHTS' servo wall.
+// With scale = v_max / |f_SP| the gains are dimensionless, as in LIGGGHTS' servo wall;
+// the servo wall's adaptive mode sets the scale every step instead (docs/servo.md).
 // Anti-windup works on signed quantities, so it is right for either sign of the set
 // point and of the error (LIGGGHTS' back-calculation is only right for one sign).
 #pragma once
@@ -33,6 +34,8 @@ class PidController {
   // New output for a measurement taken dt after the previous one.
   double update(double setpoint, double measurement, double dt);
   void reset();
+  // A new scale for the next updates (the integral is kept: it is in measurement units).
+  void set_scale(double scale) { settings_.scale = scale; }
 
   [[nodiscard]] double integral() const { return integral_; }
   [[nodiscard]] double output() const { return output_; }

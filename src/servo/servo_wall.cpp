@@ -1,5 +1,6 @@
 #include "servo/servo_wall.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -7,38 +8,79 @@ namespace cofsweep::servo {
 
 namespace {
 
-PidSettings make_settings(double target_force_n, double max_speed_m_s, double kp, double ki, double kd,
-                          AntiWindup anti_windup) {
-  if (!(target_force_n != 0.0)) throw std::invalid_argument("servo wall target force must not be zero");
-  PidSettings s;
-  s.kp = kp;
-  s.ki = ki;
-  s.kd = kd;
-  s.scale = max_speed_m_s / std::abs(target_force_n);
-  s.output_limit = max_speed_m_s;
-  s.anti_windup = anti_windup;
-  return s;
+PidSettings make_settings(const ServoSettings& s) {
+  if (!(s.target_force_n != 0.0)) throw std::invalid_argument("servo wall target force must not be zero");
+  if (!(s.max_speed_m_s > 0.0)) throw std::invalid_argument("servo wall speed limit must be positive");
+  if (s.mode == ServoMode::Adaptive && !(s.loop_gain > 0.0 && s.loop_gain < 1.0)) {
+    throw std::invalid_argument("servo wall loop gain must lie in (0, 1)");
+  }
+  PidSettings p;
+  p.kp = s.mode == ServoMode::Liggghts ? s.kp : 1.0;
+  p.ki = s.ki_per_s;
+  p.kd = s.kd_s;
+  // Adaptive: replaced before every update.
+  p.scale = s.max_speed_m_s / std::abs(s.target_force_n);
+  p.output_limit = s.max_speed_m_s;
+  p.anti_windup = s.anti_windup;
+  return p;
 }
 
 }  // namespace
 
-ServoWall::ServoWall(std::size_t mesh_index, const dem::Vec3& axis, double target_force_n, double max_speed_m_s,
-                     double kp, double ki_per_s, double kd_s, AntiWindup anti_windup)
+void StepChangeMonitor::add(double force_n) {
+  if (has_previous_) {
+    const double change = force_n - previous_force_n_;
+    const bool flips = std::abs(change) > threshold_n_ && std::abs(last_change_n_) > threshold_n_ &&
+                       (change > 0) != (last_change_n_ > 0);
+    alternating_steps_ = flips ? alternating_steps_ + 1 : 0;
+    max_change_n_ = std::max(max_change_n_, std::abs(change));
+    last_change_n_ = change;
+  }
+  previous_force_n_ = force_n;
+  has_previous_ = true;
+}
+
+double adaptive_scale_m_s_n(double loop_gain, double step_response_n_s_m, double max_speed_m_s, double target_force_n) {
+  const double max_scale = max_speed_m_s / (1e-3 * std::abs(target_force_n));
+  return step_response_n_s_m * max_scale > loop_gain ? loop_gain / step_response_n_s_m : max_scale;
+}
+
+ServoWall::ServoWall(std::size_t mesh_index, const dem::Vec3& axis, const ServoSettings& settings)
     : mesh_index_(mesh_index),
       axis_(dem::normalized(axis)),
-      target_force_n_(target_force_n),
-      max_speed_m_s_(max_speed_m_s),
-      controller_(make_settings(target_force_n, max_speed_m_s, kp, ki_per_s, kd_s, anti_windup)) {}
+      settings_(settings),
+      controller_(make_settings(settings)),
+      steps_(settings.alternation_fraction * std::abs(settings.target_force_n)) {}
 
 double ServoWall::process_value(const dem::World& world) const {
   return -dot(world.mesh(mesh_index_).force_n, axis_);
 }
 
+double ServoWall::step_response_n_s_m(const dem::World& world, double dt_s) const {
+  const dem::TriangleMesh& mesh = world.mesh(mesh_index_);
+  return dt_s * mesh.contact_stiffness_n_m.along(axis_) + 2.0 * mesh.contact_damping_n_s_m.along(axis_);
+}
+
 void ServoWall::update(dem::World& world, double dt_s) {
-  const double speed = controller_.update(target_force_n_, process_value(world), dt_s);
+  const double force = process_value(world);
+  steps_.add(force);
+  if (settings_.mode == ServoMode::Adaptive) {
+    controller_.set_scale(adaptive_scale_m_s_n(settings_.loop_gain, step_response_n_s_m(world, dt_s),
+                                               settings_.max_speed_m_s, settings_.target_force_n));
+  }
+  const double speed = controller_.update(settings_.target_force_n, force, dt_s);
   world.mesh(mesh_index_).velocity = axis_ * speed;
 }
 
 void ServoWall::stop(dem::World& world) { world.mesh(mesh_index_).velocity = {}; }
+
+void ServoWall::set_target_force(double target_force_n) {
+  ServoSettings s = settings_;
+  s.target_force_n = target_force_n;
+  const PidSettings p = make_settings(s);  // checks the new target
+  settings_ = s;
+  if (s.mode == ServoMode::Liggghts) controller_.set_scale(p.scale);
+  steps_.set_threshold(s.alternation_fraction * std::abs(target_force_n));
+}
 
 }  // namespace cofsweep::servo

@@ -12,6 +12,7 @@
 #include "dem/contact_model.h"
 #include "dem/material.h"
 #include "dem/mesh.h"
+#include "servo/servo_wall.h"
 #include "shear/cell_geometry.h"
 
 namespace cofsweep::shear {
@@ -68,11 +69,13 @@ struct CaseParameters {
   double settle_min_time_s = 0.02;
   double settle_max_time_s = 0.5;
 
-  // Consolidation and servo lid (PID on the lid force, PHYSICS.md section 4).
+  // Consolidation and servo lid (PID on the lid force, docs/servo.md).
   double sigma_pre_pa = 2000;
+  servo::ServoMode servo_mode = servo::ServoMode::Adaptive;
+  double servo_loop_gain = 0.5;   // adaptive mode: force error removed per step
   double servo_max_speed_m_s = 0.2;
-  double servo_kp = 5.0;
-  double servo_ki_per_s = 20.0;
+  double servo_kp = 5.0;          // liggghts mode only
+  double servo_ki_per_s = 5000.0;  // integral rate: follows the bed's dilation within ~0.2 ms
   double servo_kd_s = 0.0;
   double consolidate_min_time_s = 0.02;
   double consolidate_max_time_s = 0.2;
@@ -95,6 +98,7 @@ struct CaseParameters {
   double max_overlap_fraction = 0.2;    // largest overlap / d_p before the case counts as diverged
   double max_escaped_fraction = 0.01;   // particles lost over the flanges / N
   double max_rms_speed_m_s = 5.0;       // sqrt(2 E_kin / M) above which the energy has blown up
+  double max_lid_force_alternation = 0.05;  // step-to-step lid force change / F_set of a limit cycle
   double wall_time_limit_s = 0.0;       // 0: none
 };
 

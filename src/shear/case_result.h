@@ -48,6 +48,9 @@ struct CaseResult {
   double sigma_steady_pa = 0;
   double force_ratio_steady = 0;  // mean shear force / mean normal force (no area correction)
   double lid_rise_m = 0;          // lid position at the end of shear - at its start
+  // Largest step-to-step change of the lid force over the steady half, / F_set (the
+  // servo's jitter; a period-2 limit cycle shows as tens of %).
+  double lid_force_jitter = 0;
 };
 
 // A case that cannot go on (diverged, particles lost, time limit); the message says what

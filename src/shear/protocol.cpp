@@ -43,28 +43,54 @@ CylinderRegion fill_region(const CaseParameters& p) {
   return r;
 }
 
-// The observables of one sample.
-struct Observer {
-  const World& world;
-  std::size_t bottom, top, lid;
-  double radius_m;
-  double lid_z0;
+// The observables of one sample. Forces and stresses are means over the time steps
+// since the previous sample, as a load cell or LIGGGHTS' time-averaged output reads
+// them, so that a force oscillating faster than the sampling cannot alias into the
+// series; positions, energy and particle count are those at the sample's time.
+class Observer {
+ public:
+  Observer(const World& world, std::size_t top, std::size_t lid, double radius_m, double lid_z0)
+      : world_(world), top_(top), lid_(lid), radius_m_(radius_m), lid_z0_(lid_z0) {}
 
-  void record(PhaseSeries& s, double t, double displacement) const {
-    const double f_shear = world.mesh(top).force_n.x + world.mesh(lid).force_n.x;
-    const double f_normal = world.mesh(lid).force_n.z;
-    const double area = sheared_area_m2(radius_m, displacement);
+  // After every time step.
+  void accumulate() {
+    shear_force_sum_n_ += world_.mesh(top_).force_n.x + world_.mesh(lid_).force_n.x;
+    normal_force_sum_n_ += world_.mesh(lid_).force_n.z;
+    ++steps_;
+  }
+  // Starts a new interval without a sample, at the start of a phase (a sample with no
+  // step since is the state at that instant).
+  void restart() {
+    shear_force_sum_n_ = 0;
+    normal_force_sum_n_ = 0;
+    steps_ = 0;
+  }
+
+  void record(PhaseSeries& s, double t, double displacement) {
+    if (steps_ == 0) accumulate();
+    const double f_shear = shear_force_sum_n_ / static_cast<double>(steps_);
+    const double f_normal = normal_force_sum_n_ / static_cast<double>(steps_);
+    restart();
+    const double area = sheared_area_m2(radius_m_, displacement);
     s.time_s.push_back(t);
     s.displacement_m.push_back(displacement);
     s.shear_force_n.push_back(f_shear);
     s.contact_area_m2.push_back(area);
     s.shear_stress_pa.push_back(f_shear / area);
     s.normal_force_n.push_back(f_normal);
-    s.normal_stress_pa.push_back(f_normal / (std::numbers::pi * radius_m * radius_m));
-    s.lid_position_m.push_back(lid_z0 + world.mesh(lid).displacement().z);
-    s.kinetic_energy_j.push_back(world.particles().kinetic_energy_j());
-    s.particle_count.push_back(static_cast<double>(world.particles().size()));
+    s.normal_stress_pa.push_back(f_normal / (std::numbers::pi * radius_m_ * radius_m_));
+    s.lid_position_m.push_back(lid_z0_ + world_.mesh(lid_).displacement().z);
+    s.kinetic_energy_j.push_back(world_.particles().kinetic_energy_j());
+    s.particle_count.push_back(static_cast<double>(world_.particles().size()));
   }
+
+ private:
+  const World& world_;
+  std::size_t top_, lid_;
+  double radius_m_;
+  double lid_z0_;
+  double shear_force_sum_n_ = 0, normal_force_sum_n_ = 0;
+  std::uint64_t steps_ = 0;
 };
 
 class FailureWatch {
@@ -111,6 +137,20 @@ class FailureWatch {
                           " phase");
       }
     }
+  }
+
+  // Every step while the servo runs: a lid force that flips step to step is a limit
+  // cycle, whose samples would catch one phase of it (a stress off by tens of %).
+  void check_servo(const servo::ServoWall& servo, const World& w, const char* phase) const {
+    if (!servo.in_limit_cycle()) return;
+    const bool adaptive = p_.servo_mode == servo::ServoMode::Adaptive;
+    throw CaseFailure(std::string("the servo lid oscillates step to step in the ") + phase + " phase at t = " +
+                      format(w.time_s()) + " s: its force alternated by more than " +
+                      format(100.0 * p_.max_lid_force_alternation) + " % of the set point for " +
+                      std::to_string(servo.steps().alternating_steps()) + " steps in a row (last change " +
+                      format(100.0 * std::abs(servo.steps().last_change_n() / servo.target_force_n())) +
+                      " %), a period-2 limit cycle; " +
+                      (adaptive ? "lower servo.loop_gain" : "use servo.mode = \"adaptive\" or lower servo.kp"));
   }
 
  private:
@@ -292,6 +332,20 @@ ShearCell build_shear_cell(const CaseParameters& p) {
   return cell;
 }
 
+servo::ServoSettings lid_servo_settings(const CaseParameters& p) {
+  const double r_cell = p.cell.radius_m();
+  servo::ServoSettings s;
+  s.mode = p.servo_mode;
+  s.target_force_n = p.sigma_pre_pa * std::numbers::pi * r_cell * r_cell;
+  s.max_speed_m_s = p.servo_max_speed_m_s;
+  s.loop_gain = p.servo_loop_gain;
+  s.kp = p.servo_kp;
+  s.ki_per_s = p.servo_ki_per_s;
+  s.kd_s = p.servo_kd_s;
+  s.alternation_fraction = p.max_lid_force_alternation;
+  return s;
+}
+
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end) {
   validate(p);
   const auto start = Clock::now();
@@ -309,7 +363,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   result.time_step_s = dt;
   result.rayleigh_time_s = case_rayleigh_time_s(p);
   // The generated lid is built at z = 0 and translated, so its displacement is its height.
-  const Observer observe{world, i_bottom, i_top, i_lid, r_cell, lid_z0};
+  Observer observe(world, i_top, i_lid, r_cell, lid_z0);
   const FailureWatch watch(p, n_target, start);
   const double mean_mass = p.particle_density_kg_m3 * particle_volume_m3(dp);
   const double energy_scale = static_cast<double>(n_target) * mean_mass * p.gravity_m_s2 * dp;
@@ -322,6 +376,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     double particle_steps = 0;
     for (std::uint64_t k = 0;; ++k) {
       world.step();
+      observe.accumulate();
       particle_steps += static_cast<double>(world.particles().size());
       if (!body(k)) break;
     }
@@ -350,13 +405,13 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   if (phase_end) phase_end(world, "settle");
 
   // Phase 2: consolidate with the servo lid.
-  const double lid_area = std::numbers::pi * r_cell * r_cell;
-  servo::ServoWall servo(i_lid, {0.0, 0.0, -1.0}, p.sigma_pre_pa * lid_area, p.servo_max_speed_m_s, p.servo_kp,
-                         p.servo_ki_per_s, p.servo_kd_s);
+  servo::ServoWall servo(i_lid, {0.0, 0.0, -1.0}, lid_servo_settings(p));
   const auto consolidate_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(2.5e-4 / dt)));
   const double t_cons0 = world.time_s();
+  observe.restart();
   run_phase(result.consolidation_timing, [&](std::uint64_t k) {
     servo.update(world, dt);
+    watch.check_servo(servo, world, "consolidation");
     const double t = world.time_s() - t_cons0;
     if (k % check_every == 0) watch.check(world, "consolidation");
     if ((k + 1) % consolidate_sample != 0) return t < p.consolidate_max_time_s;
@@ -376,6 +431,17 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     return t < p.consolidate_max_time_s;
   });
 
+  if (!result.consolidated) {
+    const auto& sigma = result.consolidation.normal_stress_pa;
+    const std::size_t n = std::min<std::size_t>(4, sigma.size());
+    double reached = 0;
+    for (std::size_t k = sigma.size() - n; k < sigma.size(); ++k) reached += sigma[k] / static_cast<double>(n);
+    throw CaseFailure("consolidation did not reach the set point: sigma = " + format(reached) +
+                      " Pa (mean of the last 1 ms) against servo.sigma_pre_pa = " + format(p.sigma_pre_pa) +
+                      " Pa (consolidate.tolerance " + format(100.0 * p.consolidate_tolerance) +
+                      " %) after consolidate.max_time_s = " + format(p.consolidate_max_time_s) +
+                      " s; raise consolidate.max_time_s (the lid must travel to the bed and compress it)");
+  }
   if (phase_end) phase_end(world, "consolidation");
 
   // Phase 3: shear. The ring speed ramps up linearly over shear_ramp_time_s.
@@ -383,15 +449,23 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   TriangleMesh& ring = world.mesh(i_bottom);
   const double x0 = ring.displacement().x;
   const double t_shear0 = world.time_s();
+  observe.restart();
   observe.record(result.shear, 0.0, 0.0);
   double next_sample = p.sample_interval_m;
+  // The lid's jitter is taken over the steady half, as the steady means are.
+  bool steady = false;
   run_phase(result.shear_timing, [&](std::uint64_t k) {
     servo.update(world, dt);
+    watch.check_servo(servo, world, "shear");
     const double t = world.time_s() - t_shear0;
     const double ramp = p.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt) / p.shear_ramp_time_s) : 1.0;
     ring.velocity = {p.v_ring_m_s * ramp, 0.0, 0.0};
     if (k % check_every == 0) watch.check(world, "shear");
     const double displacement = ring.displacement().x - x0;
+    if (!steady && displacement >= 0.5 * p.shear_displacement_m) {
+      steady = true;
+      servo.steps().reset_maximum();
+    }
     const bool done = displacement >= p.shear_displacement_m * (1.0 - 1e-9);
     if (displacement >= next_sample * (1.0 - 1e-9) || done) {
       observe.record(result.shear, t, displacement);
@@ -418,6 +492,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   const double f_normal = mean_of(s.normal_force_n, from);
   result.force_ratio_steady = f_normal != 0 ? mean_of(s.shear_force_n, from) / f_normal : 0.0;
   result.lid_rise_m = s.lid_position_m.back() - s.lid_position_m.front();
+  result.lid_force_jitter = servo.steps().max_change_n() / servo.target_force_n();
   result.steps = world.step_count();
   result.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   return result;

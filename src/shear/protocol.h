@@ -54,6 +54,9 @@ void validate(const CaseParameters& p);
 void check_cup_mesh(const TriangleSoup& soup, const CaseParameters& p);
 void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p);
 
+// The lid's servo of a case: sigma_pre on the cell's area, the servo.* settings.
+servo::ServoSettings lid_servo_settings(const CaseParameters& p);
+
 // Runs the three phases. Throws InvalidCase or CaseFailure.
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {},
                           const PhaseHook& phase_end = {});

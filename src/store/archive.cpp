@@ -507,6 +507,7 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
     a.number<std::int64_t>(group, "settled", result.settled);
     a.number<std::int64_t>(group, "consolidated", result.consolidated);
     a.number(group, "lid_rise_m", result.lid_rise_m);
+    a.number(group, "lid_force_jitter", result.lid_force_jitter);
     for (const auto& [name, timing] : {std::pair{"settle", &result.settle_timing},
                                        std::pair{"consolidation", &result.consolidation_timing},
                                        std::pair{"shear", &result.shear_timing}}) {

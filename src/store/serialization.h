@@ -34,6 +34,7 @@ void serialize(Archive& ar, cofsweep::shear::CaseResult& r, unsigned /*version*/
   ar & r.settle & r.consolidation & r.shear & r.settle_timing & r.consolidation_timing & r.shear_timing;
   ar & r.n_particles & r.steps & r.wall_s & r.time_step_s & r.rayleigh_time_s & r.settled & r.consolidated;
   ar & r.tau_peak_pa & r.tau_steady_pa & r.sigma_steady_pa & r.force_ratio_steady & r.lid_rise_m;
+  ar & r.lid_force_jitter;
 }
 
 template <class Archive>

@@ -4,9 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <string>
 #include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "dem/packing.h"
 #include "dem/world.h"
@@ -59,8 +62,8 @@ TEST(ShearTest, ServoHoldsSigmaAndTheAreaCorrectionIsApplied) {
   EXPECT_TRUE(r.consolidated);
   EXPECT_EQ(r.n_particles, p.particle_count);
   // The integral term removes the offset a P-controller leaves when the bed dilates:
-  // mean sigma over the steady half within 3 % of sigma_pre.
-  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.03 * p.sigma_pre_pa);
+  // mean sigma over the steady half within 2 % of sigma_pre.
+  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.02 * p.sigma_pre_pa);
   const double radius = 0.5 * p.cell.cell_diameter_m;
   for (std::size_t k = 0; k < r.shear.size(); ++k) {
     const double area = sheared_area_m2(radius, r.shear.displacement_m[k]);
@@ -105,6 +108,40 @@ TEST(ShearTest, SettledBedIsCarriedByTheWalls) {
   EXPECT_NEAR(-carried, weight, 0.01 * weight);
 }
 
+// The servo across the stresses of a yield locus, soft and stiff grains (docs/servo.md):
+// sigma within 2 % of sigma_pre (mean over the steady half) and the lid force's
+// step-to-step change below 5 % of the set point there. The stiff grains (Y 0.5 GPa)
+// run at 0.13 of their Rayleigh time.
+struct ServoCase {
+  double sigma_pa;
+  double youngs_pa;
+  double time_step_s;
+};
+
+class ServoAcrossStresses : public ::testing::TestWithParam<ServoCase> {};
+
+TEST_P(ServoAcrossStresses, HoldsSigmaWithoutJitter) {
+  CaseParameters p = small_case();
+  p.sigma_pre_pa = GetParam().sigma_pa;
+  p.particle_material.youngs_modulus_pa = GetParam().youngs_pa;
+  p.time_step_s = GetParam().time_step_s;
+  const CaseResult r = run_shear_test(p);
+  std::printf("sigma_pre %5.0f Pa  Y %.0e Pa: sigma_steady / sigma_pre %.4f, lid force jitter %.3f %%\n", p.sigma_pre_pa,
+              p.particle_material.youngs_modulus_pa, r.sigma_steady_pa / p.sigma_pre_pa, 100 * r.lid_force_jitter);
+  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.02 * p.sigma_pre_pa);
+  EXPECT_LT(r.lid_force_jitter, 0.05);
+}
+
+std::vector<ServoCase> servo_cases() {
+  std::vector<ServoCase> cases;
+  for (const auto& [youngs, dt] : {std::pair{5e6, 2e-6}, std::pair{5e8, 4e-7}}) {
+    for (double sigma : {250.0, 500.0, 1000.0, 2000.0, 4000.0, 8000.0}) cases.push_back({sigma, youngs, dt});
+  }
+  return cases;
+}
+
+INSTANTIATE_TEST_SUITE_P(SoftAndStiff, ServoAcrossStresses, ::testing::ValuesIn(servo_cases()));
+
 // The message of the error E that running the case must end with ("" and a test
 // failure if it ends otherwise).
 template <class E>
@@ -141,6 +178,50 @@ TEST(ShearTest, DivergenceAndTimeLimitAreReportedAsFailures) {
   p.wall_time_limit_s = 0.05;
   e = error_of<CaseFailure>(p);
   EXPECT_NE(e.find("wall-time limit"), std::string::npos) << e;
+}
+
+// LIGGGHTS' servo (P only, kp 5 on v_max / F_set: the seed's gain) at 1 kPa.
+CaseParameters liggghts_servo_at_1kpa() {
+  CaseParameters p = small_case();
+  p.servo_mode = servo::ServoMode::Liggghts;
+  p.servo_kp = 5;
+  p.servo_ki_per_s = 0;
+  p.sigma_pre_pa = 1000;
+  return p;
+}
+
+// The lid falls into the period-2 limit cycle, and the watch fails the case saying what
+// to change.
+TEST(ShearTest, LiggghtsServoLimitCycleAtLowStressFailsTheCase) {
+  const CaseParameters p = liggghts_servo_at_1kpa();
+  const std::string e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("the servo lid oscillates step to step"), std::string::npos) << e;
+  EXPECT_NE(e.find("period-2 limit cycle"), std::string::npos) << e;
+  EXPECT_NE(e.find("servo.mode = \"adaptive\""), std::string::npos) << e;
+}
+
+// The samples are means over their interval: with the watch off, the same limit cycle
+// (the force alternating by about 40 % of the set point every step, symmetric about
+// it) still records the set point within 3 %, where samples of single steps catch one
+// phase of it (the reference cell: 0.78 to 1.2 of it).
+TEST(ShearTest, SamplesAreIntervalMeansSoALimitCycleDoesNotAlias) {
+  CaseParameters p = liggghts_servo_at_1kpa();
+  p.max_lid_force_alternation = 100;  // the watch never fires
+  const CaseResult r = run_shear_test(p);
+  EXPECT_GT(r.lid_force_jitter, 0.2) << "the lid must be in the limit cycle for this test to mean anything";
+  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.03 * p.sigma_pre_pa);
+}
+
+// A consolidation that does not reach sigma_pre in time is a failed case with sigma
+// reached and the set point, not a result at the wrong stress.
+TEST(ShearTest, ConsolidationThatMissesTheSetPointFailsTheCase) {
+  CaseParameters p = small_case();
+  p.consolidate_max_time_s = 0.006;  // the lid is still on its way to the bed
+  p.consolidate_min_time_s = 0.005;
+  const std::string e = error_of<CaseFailure>(p);
+  EXPECT_NE(e.find("consolidation did not reach the set point: sigma = "), std::string::npos) << e;
+  EXPECT_NE(e.find("against servo.sigma_pre_pa = 2e+03 Pa"), std::string::npos) << e;
+  EXPECT_NE(e.find("raise consolidate.max_time_s"), std::string::npos) << e;
 }
 
 // Particles escaping, for real: 4 mm of shear in a 5 mm cell with 1 mm flanges opens a
