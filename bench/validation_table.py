@@ -18,9 +18,10 @@ def area(d):
     return r * r * (a - math.sin(a))
 
 
-def liggghts(mu, v):
+def liggghts(mu, v, sigma="2000"):
     out = []
-    for f in sorted(glob.glob(os.path.join(repo, "tests", "data", "liggghts", f"*-v{v}-sigma2000-mu{mu}*.csv"))):
+    pattern = f"*-v{v}-sigma{sigma}-mu{mu}-*.csv" if sigma != "2000" else f"*-v{v}-sigma2000-mu{mu}*.csv"
+    for f in sorted(glob.glob(os.path.join(repo, "tests", "data", "liggghts", pattern))):
         rows = [l.strip().split(",") for l in open(f) if not l.startswith("#")][1:]
         d = [(float(x[2]), float(x[3]), float(x[4])) for x in rows]
         half = d[-1][0] / 2
@@ -31,9 +32,10 @@ def liggghts(mu, v):
     return out
 
 
-def ours(mu, v):
+def ours(mu, v, sigma="2000"):
     # ctest runs the test in BUILD/tests; by hand it may have run in BUILD.
-    candidates = [os.path.join(build, d, f"validation-v{v}-mu{mu}.h5") for d in ("tests", ".")]
+    name = f"validation-v{v}-mu{mu}.h5" if sigma == "2000" else f"validation-v{v}-mu{mu}-sigma{sigma}.h5"
+    candidates = [os.path.join(build, d, name) for d in ("tests", ".")]
     found = [c for c in candidates if os.path.exists(c)]
     if not found:
         return []
@@ -59,3 +61,16 @@ for v in ("0.1", "0.7"):
         ta, _ = stats([x[1] for x in a])
         tb, _ = stats([x[1] for x in b])
         print(f"| {v} | {mu} | {fa:.3f} +- {sa:.3f} ({len(a)}) | {fb:.3f} +- {sb:.3f} ({len(b)}) | {100 * (fa - fb) / fb:+.1f} % | {ta:.3f} | {tb:.3f} |")
+
+print()
+print("| sigma_pre (kPa) | cofsweep F_s/F_n (seeds) | LIGGGHTS F_s/F_n (seeds) | difference | cofsweep tau/sigma | LIGGGHTS tau/sigma |")
+print("|---|---|---|---|---|---|")
+for sigma in ("1000", "2000", "4000"):
+    a, b = ours("0.2", "0.1", sigma), liggghts("0.2", "0.1", sigma)
+    if not a or not b:
+        continue
+    fa, sa = stats([x[0] for x in a])
+    fb, sb = stats([x[0] for x in b])
+    ta, _ = stats([x[1] for x in a])
+    tb, _ = stats([x[1] for x in b])
+    print(f"| {int(sigma) / 1000:g} | {fa:.3f} +- {sa:.3f} ({len(a)}) | {fb:.3f} +- {sb:.3f} ({len(b)}) | {100 * (fa - fb) / fb:+.1f} % | {ta:.3f} | {tb:.3f} |")

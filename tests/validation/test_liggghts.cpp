@@ -94,14 +94,15 @@ struct OurRuns {
 
 // Runs the reference config for the given seeds (two at a time: the machine has two
 // cores) and writes them to an archive.
-OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
+OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds, double sigma_pa = 2000) {
   std::vector<std::future<std::pair<shear::CaseParameters, shear::CaseResult>>> futures;
   std::vector<std::pair<shear::CaseParameters, shear::CaseResult>> results;
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     futures.push_back(std::async(std::launch::async, [=] {
       const auto config = config::load_case_config(std::string(COFSWEEP_CONFIG_DIR) + "/liggghts-reference.toml",
                                                {"mu=" + std::to_string(mu), "v_ring_m_s=" + std::to_string(v_ring),
-                                                "seed=" + std::to_string(seeds[k])});
+                                                "seed=" + std::to_string(seeds[k]),
+                                                "sigma_pre_pa=" + std::to_string(sigma_pa)});
       return std::pair{config.parameters, shear::run_shear_test(config.parameters)};
     }));
     if (futures.size() == 2 || k + 1 == seeds.size()) {
@@ -110,7 +111,11 @@ OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
     }
   }
   char name[96];
-  std::snprintf(name, sizeof name, "validation-v%.1f-mu%.1f.h5", v_ring, mu);
+  if (sigma_pa == 2000) {
+    std::snprintf(name, sizeof name, "validation-v%.1f-mu%.1f.h5", v_ring, mu);
+  } else {
+    std::snprintf(name, sizeof name, "validation-v%.1f-mu%.1f-sigma%.0f.h5", v_ring, mu, sigma_pa);
+  }
   const store::ArchiveLayout layout = store::standard_layout();
   std::vector<store::CaseRow> rows(results.size());
   for (std::size_t k = 0; k < rows.size(); ++k) {
@@ -125,9 +130,10 @@ OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds) {
     store::set_result_scalars(row, r);
     writer.write_case(k, row, results[k].first, r);
     out.runs.push_back(metrics_of(r.shear.displacement_m, r.shear.shear_stress_pa, r.shear.normal_stress_pa));
-    std::printf("ours  mu %.1f v %.1f seed %d: force ratio %.4f  tau/sigma %.4f  (%llu particles, %.1f s)\n", mu, v_ring,
-                seeds[k], out.runs.back().force_ratio, out.runs.back().tau_over_sigma,
-                static_cast<unsigned long long>(r.n_particles), r.wall_s);
+    std::printf("ours  mu %.1f v %.1f sigma %.0f seed %d: force ratio %.4f  tau/sigma %.4f  sigma_steady %.1f Pa  "
+                "(%llu particles, %.1f s)\n", mu, v_ring, sigma_pa, seeds[k], out.runs.back().force_ratio,
+                out.runs.back().tau_over_sigma, r.sigma_steady_pa, static_cast<unsigned long long>(r.n_particles),
+                r.wall_s);
   }
   return out;
 }
@@ -262,6 +268,32 @@ TEST(Validation, FastRingWithinTheCombinedSeedScatter) {
       {0.2, {liggghts("ref-v0.7-sigma2000-mu0.2.csv"), liggghts("run-v0.7-sigma2000-mu0.2-seed32452867.csv")}},
       {0.3, {liggghts("ref-v0.7-sigma2000-mu0.3.csv"), liggghts("run-v0.7-sigma2000-mu0.3-seed32452867.csv")}}};
   compare_within_scatter(0.7, reference, {0.1, 0.2, 0.3}, {1, 2, 3, 4, 5});
+}
+
+// Below and above the validated 2 kPa (mu 0.2, 0.1 m/s, three seeds each): LIGGGHTS run
+// with servo gain kp 2, at which it holds 1 kPa (with kp 5 it falls into a period-2
+// limit cycle there, docs/servo.md); within the combined seed scatter, each code's
+// single-run scatter pooled over the two stresses.
+TEST(Validation, OneAndFourKilopascalWithinTheCombinedSeedScatter) {
+  const std::vector<int> seeds = {1, 2, 3};
+  std::map<double, std::vector<Metrics>> reference;
+  std::map<double, OurRuns> our;
+  for (double sigma : {1000.0, 4000.0}) {
+    for (const char* seed : {"49979687", "32452867", "15485867"}) {
+      char file[96];
+      std::snprintf(file, sizeof file, "run-v0.1-sigma%.0f-mu0.2-kp2-seed%s.csv", sigma, seed);
+      reference[sigma].push_back(liggghts(file));
+    }
+    our[sigma] = ours(0.2, 0.1, seeds, sigma);
+  }
+  const double s_ref = pooled_scatter({reference[1000], reference[4000]});
+  const double s_ours = pooled_scatter({our[1000].runs, our[4000].runs});
+  std::printf("sigma 1 and 4 kPa: pooled single-run scatter of F_s/F_n: ours %.4f, LIGGGHTS %.4f\n", s_ours, s_ref);
+  for (double sigma : {1000.0, 4000.0}) {
+    const double tol = 2 * std::sqrt(s_ours * s_ours / seeds.size() + s_ref * s_ref / reference[sigma].size());
+    std::printf("sigma %.0f Pa:\n", sigma);
+    compare(0.2, 0.1, reference[sigma], our[sigma], tol, "combined seed scatter");
+  }
 }
 
 }  // namespace

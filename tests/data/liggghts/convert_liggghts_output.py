@@ -5,12 +5,16 @@ CSV format, the way the reference files of this folder are written:
 time from the first sample, displacement = v_ring * time, sigma = |Fz| / (pi r^2),
 tau = |Fx| / A_cell(displacement) with the circle-overlap area.
 
-usage: convert_liggghts_output.py shear_TAG.dat MU VRING SEED > out.csv
+usage: convert_liggghts_output.py shear_TAG.dat MU VRING SEED [SIGMA_PA KP] > out.csv
+(SIGMA_PA and KP: the run's -var sig and -var kp, when not the defaults 2000 and 5)
 """
 import math
 import sys
 
 path, mu, vring, seed = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
+sigma = float(sys.argv[5]) if len(sys.argv) > 5 else 2000.0
+kp = float(sys.argv[6]) if len(sys.argv) > 6 else 5.0
+extra = "" if len(sys.argv) <= 5 else f" -var sig {sigma:g} -var kp {kp:g}"
 r = 0.005
 rows = [list(map(float, l.split())) for l in open(path) if l.strip() and not l.startswith("#")]
 t0 = rows[0][0]
@@ -23,9 +27,9 @@ def area(d):
 
 
 print("# cofsweep-measured: 1")
-print(f"# name: reference cell, mu {mu:g}, v_ring {vring:g} m/s, sigma 2 kPa, insert/pack seed {seed}")
+print(f"# name: reference cell, mu {mu:g}, v_ring {vring:g} m/s, sigma {sigma / 1000:g} kPa, insert/pack seed {seed}")
 print("# source: synthetic, LIGGGHTS 3.8 (Debian package liggghts) simulation of the small reference cell, "
-      f"run here with ../shared/reference/liggghts/run.sh -var mu {mu:g} -var vring {vring:g} -var seed {seed}")
+      f"run here with ../shared/reference/liggghts/run.sh -var mu {mu:g} -var vring {vring:g} -var seed {seed}{extra}")
 for line in ("particle_diameter_m: 0.0005", "particle_density_kg_m3: 2500", "youngs_modulus_pa: 5e6",
              "poisson_ratio: 0.45", "restitution: 0.9", "cell_diameter_m: 0.01", "ring_height_m: 0.0025",
              "flange_width_m: 0.002", f"shear_velocity_m_s: {vring:g}"):
