@@ -41,7 +41,7 @@ struct CaseResult {
   double time_step_s = 0;
   double rayleigh_time_s = 0;
   bool settled = false;       // kinetic-energy criterion met (else stopped at settle_max_time_s)
-  bool consolidated = false;  // sigma within tolerance (else stopped at consolidate_max_time_s)
+  bool consolidated = false;  // sigma within tolerance (a case that misses it fails: always true here)
   // Scalars of the shear phase; "steady" = mean over the second half of the displacement.
   double tau_peak_pa = 0;
   double tau_steady_pa = 0;

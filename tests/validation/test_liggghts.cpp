@@ -270,27 +270,31 @@ TEST(Validation, FastRingWithinTheCombinedSeedScatter) {
   compare_within_scatter(0.7, reference, {0.1, 0.2, 0.3}, {1, 2, 3, 4, 5});
 }
 
-// Below and above the validated 2 kPa (mu 0.2, 0.1 m/s, three seeds each): LIGGGHTS run
-// with servo gain kp 2, at which it holds 1 kPa (with kp 5 it falls into a period-2
-// limit cycle there, docs/servo.md); within the combined seed scatter, each code's
-// single-run scatter pooled over the two stresses.
+// Below and above the validated 2 kPa (mu 0.2, 0.1 m/s): LIGGGHTS run with servo gain
+// kp 2, at which it holds 1 kPa (with kp 5 it falls into a period-2 limit cycle there,
+// docs/servo.md). Within the combined seed scatter, each code's single-run scatter
+// pooled over the two stresses; five seeds at 1 kPa, where single runs scatter more
+// (three seeds each left a 2.2-standard-error gap that five seeds each did not confirm).
 TEST(Validation, OneAndFourKilopascalWithinTheCombinedSeedScatter) {
-  const std::vector<int> seeds = {1, 2, 3};
+  const std::map<double, std::vector<int>> seeds = {{1000, {1, 2, 3, 4, 5}}, {4000, {1, 2, 3}}};
+  const std::map<double, std::vector<const char*>> liggghts_seeds = {
+      {1000, {"49979687", "32452867", "15485867", "86028121", "67867967"}},
+      {4000, {"49979687", "32452867", "15485867"}}};
   std::map<double, std::vector<Metrics>> reference;
   std::map<double, OurRuns> our;
-  for (double sigma : {1000.0, 4000.0}) {
-    for (const char* seed : {"49979687", "32452867", "15485867"}) {
+  for (const auto& [sigma, list] : liggghts_seeds) {
+    for (const char* seed : list) {
       char file[96];
       std::snprintf(file, sizeof file, "run-v0.1-sigma%.0f-mu0.2-kp2-seed%s.csv", sigma, seed);
       reference[sigma].push_back(liggghts(file));
     }
-    our[sigma] = ours(0.2, 0.1, seeds, sigma);
+    our[sigma] = ours(0.2, 0.1, seeds.at(sigma), sigma);
   }
   const double s_ref = pooled_scatter({reference[1000], reference[4000]});
   const double s_ours = pooled_scatter({our[1000].runs, our[4000].runs});
   std::printf("sigma 1 and 4 kPa: pooled single-run scatter of F_s/F_n: ours %.4f, LIGGGHTS %.4f\n", s_ours, s_ref);
-  for (double sigma : {1000.0, 4000.0}) {
-    const double tol = 2 * std::sqrt(s_ours * s_ours / seeds.size() + s_ref * s_ref / reference[sigma].size());
+  for (const auto& [sigma, list] : seeds) {
+    const double tol = 2 * std::sqrt(s_ours * s_ours / list.size() + s_ref * s_ref / reference[sigma].size());
     std::printf("sigma %.0f Pa:\n", sigma);
     compare(0.2, 0.1, reference[sigma], our[sigma], tol, "combined seed scatter");
   }
