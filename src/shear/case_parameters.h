@@ -75,7 +75,7 @@ struct CaseParameters {
   double servo_loop_gain = 0.5;   // adaptive mode: force error removed per step
   double servo_max_speed_m_s = 0.2;
   double servo_kp = 5.0;          // liggghts mode only
-  double servo_ki_per_s = 5000.0;  // integral rate: follows the bed's dilation within ~0.2 ms
+  double servo_ki_per_s = 20000.0;  // integral rate: follows the bed's dilation within ~0.05 ms
   double servo_kd_s = 0.0;
   double consolidate_min_time_s = 0.02;
   double consolidate_max_time_s = 0.2;

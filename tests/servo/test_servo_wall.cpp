@@ -155,7 +155,7 @@ struct ContactCell {
     s.mode = mode;
     s.target_force_n = target_force_n;
     s.max_speed_m_s = 0.2;
-    s.ki_per_s = 20;
+    s.ki_per_s = 20000;  // the case default (CaseParameters)
     return s;
   }
 };
