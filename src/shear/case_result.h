@@ -41,13 +41,16 @@ struct CaseResult {
   double time_step_s = 0;
   double rayleigh_time_s = 0;
   bool settled = false;       // kinetic-energy criterion met (else stopped at settle_max_time_s)
-  bool consolidated = false;  // sigma within tolerance (else stopped at consolidate_max_time_s)
+  bool consolidated = false;  // sigma within tolerance (a case that misses it fails: always true here)
   // Scalars of the shear phase; "steady" = mean over the second half of the displacement.
   double tau_peak_pa = 0;
   double tau_steady_pa = 0;
   double sigma_steady_pa = 0;
   double force_ratio_steady = 0;  // mean shear force / mean normal force (no area correction)
   double lid_rise_m = 0;          // lid position at the end of shear - at its start
+  // Largest step-to-step change of the lid force over the steady half, / F_set (the
+  // servo's jitter; a period-2 limit cycle shows as tens of %).
+  double lid_force_jitter = 0;
 };
 
 // A case that cannot go on (diverged, particles lost, time limit); the message says what
