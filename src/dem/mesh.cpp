@@ -246,4 +246,34 @@ std::uint32_t TriangleMesh::feature_key(std::uint32_t t, const TrianglePoint& tp
   return vertex_key_[triangles_[t][tp.local_index]];
 }
 
+void TriangleMesh::save_motion(StateWriter& out) const {
+  out.put_tag("MESH");
+  out.put(static_cast<std::uint64_t>(vertices_.size()));
+  out.put(static_cast<std::uint64_t>(triangles_.size()));
+  out.put(displacement_);
+  out.put(velocity);
+  out.put(force_n);
+  out.put(torque_nm);
+  out.put(torque_reference);
+  out.put(contact_stiffness_n_m);
+  out.put(contact_damping_n_s_m);
+}
+
+void TriangleMesh::load_motion(StateReader& in) {
+  in.expect_tag("MESH");
+  std::uint64_t vertices = 0, triangles = 0;
+  in.get(vertices);
+  in.get(triangles);
+  if (vertices != vertices_.size() || triangles != triangles_.size()) {
+    throw std::runtime_error("simulation state: mesh '" + name_ + "' is not the mesh the state was saved with");
+  }
+  in.get(displacement_);
+  in.get(velocity);
+  in.get(force_n);
+  in.get(torque_nm);
+  in.get(torque_reference);
+  in.get(contact_stiffness_n_m);
+  in.get(contact_damping_n_s_m);
+}
+
 }  // namespace cofsweep::dem

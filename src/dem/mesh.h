@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/state_io.h"
 #include "dem/vec3.h"
 
 namespace cofsweep::dem {
@@ -75,6 +76,11 @@ class TriangleMesh {
   // damping gamma_n (contact_model.h); the servo scales its gain by them (docs/servo.md).
   SymmetricTensor contact_stiffness_n_m;
   SymmetricTensor contact_damping_n_s_m;
+
+  // The mesh's motion and load (not its geometry, which its config rebuilds), for
+  // checkpoints; loading checks that the geometry is the same.
+  void save_motion(StateWriter& out) const;
+  void load_motion(StateReader& in);
 
   // True if the closest point `tp` of triangle t to a sphere centre p (mesh frame)
   // is a local minimum of the distance to the whole mesh.

@@ -388,4 +388,53 @@ void NeighbourList::refresh_near(const Particles& p) {
 }
 
 
+void PairHistoryPool::save(StateWriter& out) const {
+  out.put(size_);
+  out.put(swap_sign_);
+  out.put(data_);
+}
+
+void PairHistoryPool::load(StateReader& in) {
+  in.get(size_);
+  in.get(swap_sign_);
+  in.get(data_);
+}
+
+void NeighbourList::save(StateWriter& out) const {
+  out.put_tag("NBRS");
+  for (double v : {skin_m_, pair_range_m_, wall_range_m_, cell_size_m_}) out.put(v);
+  out.put(axis_);
+  out.put(origin_);
+  for (int v : {nx_, ny_, nz_}) out.put(v);
+  for (const auto* v : {&cell_start_, &particle_cell_, &pair_start_, &pair_partner_, &pair_slot_, &near_start_,
+                        &near_entry_, &near_partner_, &near_slot_, &wall_start_, &wall_candidate_, &mesh_key_offset_}) {
+    out.put(*v);
+  }
+  for (const auto* v : {&x0_, &y0_, &z0_, &nx0_, &ny0_, &nz0_}) out.put(*v);
+  out.put(mesh_displacement0_);
+  pool_.save(out);
+  out.put(evaluation_);
+  out.put(triangles_);
+  out.put(wall_contacts_);
+}
+
+void NeighbourList::load(StateReader& in) {
+  in.expect_tag("NBRS");
+  for (double* v : {&skin_m_, &pair_range_m_, &wall_range_m_, &cell_size_m_}) in.get(*v);
+  in.get(axis_);
+  in.get(origin_);
+  for (int* v : {&nx_, &ny_, &nz_}) in.get(*v);
+  for (auto* v : {&cell_start_, &particle_cell_, &pair_start_, &pair_partner_, &pair_slot_, &near_start_, &near_entry_,
+                  &near_partner_, &near_slot_, &wall_start_, &wall_candidate_, &mesh_key_offset_}) {
+    in.get(*v);
+  }
+  for (auto* v : {&x0_, &y0_, &z0_, &nx0_, &ny0_, &nz0_}) in.get(*v);
+  in.get(mesh_displacement0_);
+  pool_.load(in);
+  in.get(evaluation_);
+  in.get(triangles_);
+  in.get(wall_contacts_);
+  wall_contacts_next_.clear();
+}
+
 }  // namespace cofsweep::dem

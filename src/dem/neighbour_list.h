@@ -15,6 +15,7 @@
 #include "dem/contact/models.h"
 #include "dem/mesh.h"
 #include "dem/particles.h"
+#include "dem/state_io.h"
 
 namespace cofsweep::dem {
 
@@ -59,6 +60,8 @@ class PairHistoryPool {
 
   // Empties the pool but for slot 0, keeping room for `expected` slots.
   void reset(std::size_t expected);
+  void save(StateWriter& out) const;
+  void load(StateReader& in);
   std::uint32_t add();  // a new slot, zero history, never touched; may move data()
 
  private:
@@ -145,6 +148,10 @@ class NeighbourList {
     return wall_contacts_next_;
   }
   void commit_wall_contacts() { wall_contacts_.swap(wall_contacts_next_); }
+
+  // Everything, for checkpoints: a restored list continues exactly as the saved one.
+  void save(StateWriter& out) const;
+  void load(StateReader& in);
 
   // The grid axis that varies fastest in the cell order, then the next (0 x, 1 y, 2 z).
   [[nodiscard]] const std::array<int, 3>& grid_axes() const { return axis_; }

@@ -48,6 +48,16 @@ void Particles::add(const Vec3& position, double radius_m, double density_kg_m3)
   tag.push_back(static_cast<std::uint32_t>(tag.size()));
 }
 
+void Particles::save(StateWriter& out) const {
+  out.put_tag("PART");
+  for_each_array(const_cast<Particles&>(*this), [&](const auto& a) { out.put(a); });
+}
+
+void Particles::load(StateReader& in) {
+  in.expect_tag("PART");
+  for_each_array(*this, [&](auto& a) { in.get(a); });
+}
+
 void Particles::clear() {
   for_each_array(*this, [](auto& a) { a.clear(); });
 }

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "dem/state_io.h"
 #include "dem/vec3.h"
 
 namespace cofsweep::dem {
@@ -45,6 +46,9 @@ struct Particles {
   std::size_t remove_if_flagged(const std::vector<char>& flagged);
 
   [[nodiscard]] double kinetic_energy_j() const;  // translational + rotational
+  // Every array, for checkpoints (StateWriter / StateReader).
+  void save(StateWriter& out) const;
+  void load(StateReader& in);
   [[nodiscard]] double max_radius() const;
   [[nodiscard]] double min_radius() const;
 };

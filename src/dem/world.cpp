@@ -32,6 +32,52 @@ void World::configure_contact_model() {
 
 World::~World() = default;
 
+namespace {
+constexpr std::uint32_t kStateVersion = 1;
+}  // namespace
+
+std::string World::save_state() const {
+  StateWriter out;
+  out.put_tag("CSWS");  // cofsweep world state
+  out.put(kStateVersion);
+  out.put(static_cast<std::uint64_t>(cohesion_model_));
+  out.put(static_cast<std::uint64_t>(rolling_model_));
+  out.put(static_cast<std::uint64_t>(meshes_.size()));
+  particles_.save(out);
+  for (const auto& m : meshes_) m.save_motion(out);
+  neighbours_->save(out);
+  out.put(neighbours_valid_);
+  out.put(uniform_particles_);
+  out.put(time_s_);
+  out.put(steps_);
+  out.put(stats_);
+  return out.take();
+}
+
+void World::load_state(const std::string& state) {
+  StateReader in(state);
+  in.expect_tag("CSWS");
+  std::uint32_t version = 0;
+  in.get(version);
+  if (version != kStateVersion) throw std::runtime_error("simulation state: version " + std::to_string(version));
+  std::uint64_t cohesion = 0, rolling = 0, meshes = 0;
+  in.get(cohesion);
+  in.get(rolling);
+  in.get(meshes);
+  if (cohesion != cohesion_model_ || rolling != rolling_model_ || meshes != meshes_.size()) {
+    throw std::runtime_error("simulation state: saved with another contact model or other meshes");
+  }
+  particles_.load(in);
+  for (auto& m : meshes_) m.load_motion(in);
+  neighbours_->load(in);
+  in.get(neighbours_valid_);
+  in.get(uniform_particles_);
+  in.get(time_s_);
+  in.get(steps_);
+  in.get(stats_);
+  if (!in.at_end()) throw std::runtime_error("simulation state: trailing bytes");
+}
+
 std::size_t World::add_mesh(TriangleMesh mesh) {
   meshes_.push_back(std::move(mesh));
   neighbours_valid_ = false;

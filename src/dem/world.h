@@ -75,6 +75,13 @@ class World {
   // Forces for the current positions and velocities, without moving anything
   // (also called by step()). Tests use it to read contact forces directly.
   void compute_forces();
+  // The whole dynamic state (particles, mesh motions and loads, neighbour lists with
+  // every contact history, clock, counters), for checkpoints and for branching several
+  // runs from one state. load_state needs a world built with the same settings and
+  // meshes; a run continued from a loaded state is bit for bit the run that was saved.
+  [[nodiscard]] std::string save_state() const;
+  void load_state(const std::string& state);
+
   // Marks the neighbour lists stale (after particles were added or moved by hand).
   void invalidate_neighbours() { neighbours_valid_ = false; }
 
