@@ -53,6 +53,17 @@ ParamValue value_from_node(const ParamSpec& spec, const toml::node& node, const 
     case ParamType::Choice:
       if (auto v = node.as_string()) return v->get();
       throw wrong_type(type_of(node));
+    case ParamType::RealList:
+      if (const auto* array = node.as_array()) {
+        std::vector<double> list;
+        for (const auto& element : *array) {
+          if (auto v = element.as_floating_point()) list.push_back(v->get());
+          else if (auto i = element.as_integer()) list.push_back(static_cast<double>(i->get()));
+          else throw wrong_type(type_of(element));
+        }
+        return list;
+      }
+      throw wrong_type(type_of(node));
   }
   throw wrong_type(type_of(node));
 }
@@ -119,6 +130,27 @@ ParamValue parse_value_text(const ParamSpec& spec, std::string_view text, const 
       std::string t(text);
       if (t.size() >= 2 && t.front() == '"' && t.back() == '"') t = t.substr(1, t.size() - 2);
       return t;
+    }
+    case ParamType::RealList: {
+      // "1000,2000" or "[1000, 2000]"; "[]" or "" for none.
+      std::string_view body = text;
+      if (body.size() >= 2 && body.front() == '[' && body.back() == ']') body = body.substr(1, body.size() - 2);
+      std::vector<double> list;
+      while (!body.empty()) {
+        const auto comma = body.find(',');
+        std::string_view item = body.substr(0, comma);
+        while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
+        while (!item.empty() && item.back() == ' ') item.remove_suffix(1);
+        double v = 0;
+        auto [ptr, ec] = std::from_chars(item.data(), item.data() + item.size(), v);
+        if (ec != std::errc() || ptr != item.data() + item.size() || item.empty()) {
+          throw fail("'" + std::string(item) + "' is not a number (a list is written 1000,2000 or [1000, 2000])");
+        }
+        list.push_back(v);
+        if (comma == std::string_view::npos) break;
+        body.remove_prefix(comma + 1);
+      }
+      return list;
     }
   }
   throw fail("cannot be parsed");

@@ -308,6 +308,31 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.shear_ramp_time_s; }));
   s.push_back(real("shear.sample_interval_m", "", "m", positive, "ring displacement between two samples",
                    [](P& p) -> double& { return p.sample_interval_m; }));
+  // [failure] shear to failure (the yield-locus protocol)
+  {
+    ParamSpec f;
+    f.key = "failure.normal_stresses_pa";
+    f.alias = "failure_sigma_pa";
+    f.unit = "Pa";
+    f.type = ParamType::RealList;
+    f.range = {.lo = 0, .hi = 1e9, .lo_open = true};
+    f.help = "normal stresses of the shear-to-failure stages after the preshear, each from the preshear's end state "
+             "(a yield locus; empty: the preshear only)";
+    f.get = [](const P& p) -> ParamValue { return p.failure_normal_stresses_pa; };
+    f.set = [](P& p, const ParamValue& v) { p.failure_normal_stresses_pa = std::get<std::vector<double>>(v); };
+    s.push_back(f);
+  }
+  s.push_back(real("failure.max_displacement_m", "", "m", positive, "a shear-to-failure stage shears at most this far",
+                   [](P& p) -> double& { return p.failure_max_displacement_m; }));
+  s.push_back(real("failure.peak_drop", "", "1", {.lo = 0, .hi = 1, .lo_open = true, .hi_open = true},
+                   "a stage has passed its peak when tau has fallen this fraction below its maximum",
+                   [](P& p) -> double& { return p.failure_peak_drop; }));
+  s.push_back(real("failure.unload_min_time_s", "", "s", non_negative,
+                   "the lid settles at a stage's lower set point at least this long before the ring moves",
+                   [](P& p) -> double& { return p.failure_unload_min_time_s; }));
+  s.push_back(real("failure.unload_max_time_s", "", "s", positive,
+                   "... and at most this long (a stage whose lid does not settle fails)",
+                   [](P& p) -> double& { return p.failure_unload_max_time_s; }));
   // [numerics]
   s.push_back(real("numerics.time_step_s", "dt", "s", non_negative,
                    "time step (0: numerics.rayleigh_fraction of the Rayleigh time of the smallest particle)",
@@ -375,6 +400,7 @@ std::string ParamSpec::type_name() const {
     case ParamType::Integer: return "integer";
     case ParamType::Boolean: return "boolean";
     case ParamType::Text: return "string";
+    case ParamType::RealList: return "list of numbers";
     case ParamType::Choice: break;
   }
   std::string t = "one of";
@@ -427,6 +453,11 @@ std::string format_value(const ParamValue& v) {
     std::string operator()(double d) const { return format_real(d); }
     std::string operator()(std::int64_t i) const { return std::to_string(i); }
     std::string operator()(bool b) const { return b ? "true" : "false"; }
+    std::string operator()(const std::vector<double>& list) const {
+      std::string s = "[";
+      for (std::size_t k = 0; k < list.size(); ++k) s += (k ? ", " : "") + format_real(list[k]);
+      return s + "]";
+    }
     std::string operator()(const std::string& t) const {
       std::string q = "\"";
       for (char c : t) {
@@ -455,6 +486,15 @@ std::string check_value(const ParamSpec& spec, const ParamValue& v) {
     case ParamType::Choice: {
       const auto& t = std::get<std::string>(v);
       if (std::find(spec.choices.begin(), spec.choices.end(), t) == spec.choices.end()) return "must be " + spec.type_name();
+      return {};
+    }
+    case ParamType::RealList: {
+      for (const double d : std::get<std::vector<double>>(v)) {
+        if (!std::isfinite(d)) return "must hold finite numbers";
+        if (!spec.range.contains(d)) {
+          return "must hold numbers in " + spec.range.describe() + (spec.unit.empty() || spec.unit == "1" ? "" : " " + spec.unit);
+        }
+      }
       return {};
     }
     case ParamType::Boolean:

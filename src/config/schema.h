@@ -15,9 +15,10 @@
 
 namespace cofsweep::config {
 
-enum class ParamType { Real, Integer, Boolean, Text, Choice };
+enum class ParamType { Real, Integer, Boolean, Text, Choice, RealList };
 
-using ParamValue = std::variant<double, std::int64_t, bool, std::string>;
+// RealList: a list of numbers (TOML array), each in the parameter's range.
+using ParamValue = std::variant<double, std::int64_t, bool, std::string, std::vector<double>>;
 
 struct Range {
   double lo = -1e308;

@@ -34,6 +34,8 @@ ParamValue node_value(const ParamSpec& spec, const toml::node& node, const std::
     case ParamType::Choice:
       if (auto v = node.as_string()) return v->get();
       break;
+    case ParamType::RealList:
+      throw InputError(path, line, "'" + spec.key + "' is a list of numbers; set it in the base case, not per case");
   }
   throw InputError(path, line, "a value of '" + spec.key + "' must be " + spec.type_name());
 }

@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "dem/contact/pair_constants.h"
 #include "dem/contact/registry.h"
@@ -92,6 +93,16 @@ struct CaseParameters {
   double shear_displacement_m = 0.003;
   double shear_ramp_time_s = 0.0;  // linear ramp of the ring speed from 0 (0: start at full speed)
   double sample_interval_m = 2e-5;  // shear displacement between samples
+
+  // Shear to failure, the tester's yield-locus protocol (docs/physics.md section 5.2):
+  // after the preshear, from its end state, for each of these normal stresses: stop the
+  // ring, lower the lid's set point and let it settle, then shear until tau has passed
+  // its peak. Empty: the preshear only.
+  std::vector<double> failure_normal_stresses_pa;
+  double failure_max_displacement_m = 1.5e-3;  // each stage shears at most this far
+  double failure_peak_drop = 0.05;             // past the peak: tau this fraction below its maximum
+  double failure_unload_min_time_s = 0.005;    // the lid settles at the lower set point at least this long
+  double failure_unload_max_time_s = 0.1;      // ... and at most this long
 
   // Numerics.
   double time_step_s = 2e-6;           // 0: rayleigh_fraction of the Rayleigh time

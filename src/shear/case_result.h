@@ -32,8 +32,24 @@ struct PhaseTiming {
   }
 };
 
+// The yield point of one shear-to-failure stage: the sample of largest tau (as shear
+// testers evaluate an interval) with its normal stress.
+struct YieldPoint {
+  double sigma_set_pa = 0;  // the stage's set point
+  double sigma_pa = 0;      // sigma of the peak sample
+  double tau_pa = 0;        // the largest tau of the stage
+  double force_ratio = 0;   // F_s / F_n of that sample (no area correction)
+  double displacement_m = 0;  // ring displacement of the peak since the stage started
+  bool peak_passed = true;  // false: the stage ended at its displacement limit still rising
+};
+
 struct CaseResult {
   PhaseSeries settle, consolidation, shear;
+  // Shear to failure: one series per stage (the shearing part, after the lid settled at
+  // the lower set point) and its yield point; empty without failure stages.
+  std::vector<PhaseSeries> failure;
+  std::vector<YieldPoint> yield_points;
+  PhaseTiming failure_timing;
   PhaseTiming settle_timing, consolidation_timing, shear_timing;
   std::uint64_t n_particles = 0;  // at the start of the shear
   std::uint64_t steps = 0;        // all phases

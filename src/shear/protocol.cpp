@@ -412,9 +412,10 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
       particle_steps += static_cast<double>(world.particles().size());
       if (!body(k)) break;
     }
-    timing.steps = world.step_count() - s0;
-    timing.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
-    timing.particle_steps = particle_steps;
+    // Added up: the shear-to-failure stages run one phase body after the other.
+    timing.steps += world.step_count() - s0;
+    timing.wall_s += std::chrono::duration<double>(Clock::now() - t0).count();
+    timing.particle_steps += particle_steps;
   };
 
   // Phase 1: settle with the lid parked above the fill.
@@ -534,7 +535,97 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   result.force_ratio_steady = steady.force_ratio_steady;
   result.lid_rise_m = steady.lid_rise_m;
   result.lid_force_jitter = servo.steps().max_change_n() / servo.target_force_n();
-  result.steps = world.step_count();
+
+  // Shear to failure (docs/physics.md section 5.2): each stage from the preshear's end
+  // state, as the tester repeats the preshear before every point.
+  if (!p.failure_normal_stresses_pa.empty()) {
+    const std::string preshear_state = world.save_state();
+    const servo::ServoWall preshear_servo = servo;
+    const double lid_area = std::numbers::pi * r_cell * r_cell;
+    const auto unload_sample = consolidate_sample;
+    for (std::size_t stage = 0; stage < p.failure_normal_stresses_pa.size(); ++stage) {
+      if (stage > 0) {
+        world.load_state(preshear_state);
+        servo = preshear_servo;
+      }
+      const double sigma_set = p.failure_normal_stresses_pa[stage];
+      const std::string phase = "shear to failure at " + format(sigma_set) + " Pa";
+      servo.set_target_force(sigma_set * lid_area);
+      ring.velocity = {};
+      // Unload: the ring stands while the lid settles at the lower set point.
+      PhaseSeries unload;
+      const double t_unload0 = world.time_s();
+      bool settled_at_set_point = false;
+      observe.restart();
+      run_phase(result.failure_timing, [&](std::uint64_t k) {
+        servo.update(world, dt);
+        watch.check_servo(servo, world, phase.c_str());
+        const double t = world.time_s() - t_unload0;
+        if (k % check_every == 0) watch.check(world, phase.c_str());
+        if ((k + 1) % unload_sample != 0) return t < p.failure_unload_max_time_s;
+        observe.record(unload, t, ring.displacement().x - x0);
+        const auto& sigma = unload.normal_stress_pa;
+        if (t >= p.failure_unload_min_time_s && sigma.size() >= 4) {
+          const double window = (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] +
+                                 sigma[sigma.size() - 4]) / 4.0;
+          settled_at_set_point = std::abs(window - sigma_set) < p.consolidate_tolerance * sigma_set;
+        }
+        return !settled_at_set_point && t < p.failure_unload_max_time_s;
+      });
+      if (!settled_at_set_point) {
+        throw CaseFailure("the lid did not settle at the " + phase + " within failure.unload_max_time_s = " +
+                          format(p.failure_unload_max_time_s) + " s (sigma " + format(unload.normal_stress_pa.back()) +
+                          " Pa); raise failure.unload_max_time_s");
+      }
+      // Shear until tau has passed its peak (or the stage's displacement limit).
+      PhaseSeries& s_stage = result.failure.emplace_back();
+      const double x_stage0 = ring.displacement().x;
+      const double t_stage0 = world.time_s();
+      observe.restart();
+      observe.record(s_stage, 0.0, x_stage0 - x0);
+      double next = p.sample_interval_m;
+      std::size_t peak = 0, below = 0;
+      bool passed = false;
+      run_phase(result.failure_timing, [&](std::uint64_t k) {
+        servo.update(world, dt);
+        watch.check_servo(servo, world, phase.c_str());
+        const double t = world.time_s() - t_stage0;
+        const double ramp = p.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt) / p.shear_ramp_time_s) : 1.0;
+        ring.velocity = {p.v_ring_m_s * ramp, 0.0, 0.0};
+        if (k % check_every == 0) watch.check(world, phase.c_str());
+        const double d = ring.displacement().x - x_stage0;
+        const bool at_limit = d >= p.failure_max_displacement_m * (1.0 - 1e-9);
+        if (d >= next * (1.0 - 1e-9) || at_limit) {
+          observe.record(s_stage, t, ring.displacement().x - x0);
+          next += p.sample_interval_m;
+          const auto& tau = s_stage.shear_stress_pa;
+          if (tau.back() > tau[peak]) peak = tau.size() - 1;
+          // Past the peak: three samples in a row this far below the largest tau.
+          below = tau.back() < (1.0 - p.failure_peak_drop) * tau[peak] ? below + 1 : 0;
+          passed = below >= 3;
+        }
+        return !passed && !at_limit;
+      });
+      ring.velocity = {};
+      watch.check(world, phase.c_str());
+      result.yield_points.push_back({.sigma_set_pa = sigma_set,
+                                     .sigma_pa = s_stage.normal_stress_pa[peak],
+                                     .tau_pa = s_stage.shear_stress_pa[peak],
+                                     .force_ratio = s_stage.shear_force_n[peak] / s_stage.normal_force_n[peak],
+                                     .displacement_m = s_stage.displacement_m[peak] - s_stage.displacement_m.front(),
+                                     .peak_passed = passed});
+      if (progress) {
+        progress({.phase = "failure",
+                  .phase_fraction = static_cast<double>(stage + 1) / static_cast<double>(p.failure_normal_stresses_pa.size()),
+                  .time_s = world.time_s(),
+                  .sigma_pa = result.yield_points.back().sigma_pa,
+                  .tau_pa = result.yield_points.back().tau_pa});
+      }
+    }
+    if (phase_end) phase_end(world, "failure");
+  }
+  result.steps = result.settle_timing.steps + result.consolidation_timing.steps + result.shear_timing.steps +
+                 result.failure_timing.steps;
   result.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   return result;
 }

@@ -24,6 +24,7 @@ using config::case_schema;
 using config::find_param;
 using config::ParamSpec;
 using config::ParamValue;
+using config::format_value;
 
 namespace {
 
@@ -292,6 +293,7 @@ void write_parameter_attributes(hid_t group, const shear::CaseParameters& p, con
     if (const auto* d = std::get_if<double>(&v)) a.number(group, spec.key.c_str(), *d);
     else if (const auto* i = std::get_if<std::int64_t>(&v)) a.number(group, spec.key.c_str(), *i);
     else if (const auto* b = std::get_if<bool>(&v)) a.number<std::int64_t>(group, spec.key.c_str(), *b);
+    else if (std::holds_alternative<std::vector<double>>(v)) a.string(group, spec.key.c_str(), format_value(v));
     else a.string(group, spec.key.c_str(), std::get<std::string>(v));
   }
 }

@@ -30,9 +30,15 @@ void serialize(Archive& ar, cofsweep::shear::PhaseTiming& t, unsigned /*version*
 }
 
 template <class Archive>
+void serialize(Archive& ar, cofsweep::shear::YieldPoint& y, unsigned /*version*/) {
+  ar & y.sigma_set_pa & y.sigma_pa & y.tau_pa & y.force_ratio & y.displacement_m & y.peak_passed;
+}
+
+template <class Archive>
 void serialize(Archive& ar, cofsweep::shear::CaseResult& r, unsigned /*version*/) {
   ar & r.settle & r.consolidation & r.shear & r.settle_timing & r.consolidation_timing & r.shear_timing;
   ar & r.n_particles & r.steps & r.wall_s & r.time_step_s & r.rayleigh_time_s & r.settled & r.consolidated;
+  ar & r.failure & r.yield_points & r.failure_timing;
   ar & r.tau_peak_pa & r.tau_steady_pa & r.sigma_steady_pa & r.force_ratio_steady & r.lid_rise_m;
   ar & r.lid_force_jitter;
 }
@@ -73,6 +79,7 @@ void save(Archive& ar, const cofsweep::shear::CaseParameters& p, unsigned /*vers
   std::vector<int> kinds;
   std::vector<double> reals;
   std::vector<std::int64_t> integers;
+  std::vector<std::vector<double>> lists;
   for (const auto& spec : case_schema()) {
     if (spec.is_set && !spec.is_set(p)) continue;
     const ParamValue v = spec.get(p);
@@ -81,9 +88,10 @@ void save(Archive& ar, const cofsweep::shear::CaseParameters& p, unsigned /*vers
     if (const auto* d = std::get_if<double>(&v)) reals.push_back(*d);
     else if (const auto* i = std::get_if<std::int64_t>(&v)) integers.push_back(*i);
     else if (const auto* b = std::get_if<bool>(&v)) integers.push_back(*b);
+    else if (const auto* l = std::get_if<std::vector<double>>(&v)) lists.push_back(*l);
     else texts.push_back(std::get<std::string>(v));
   }
-  ar & keys & kinds & reals & integers & texts;
+  ar & keys & kinds & reals & integers & texts & lists;
   for (const auto* soup : {&p.bottom_mesh, &p.top_mesh, &p.lid_mesh}) {
     const bool present = soup->has_value();
     std::vector<double> flat = detail::flatten(*soup);
@@ -98,8 +106,9 @@ void load(Archive& ar, cofsweep::shear::CaseParameters& p, unsigned /*version*/)
   std::vector<int> kinds;
   std::vector<double> reals;
   std::vector<std::int64_t> integers;
-  ar & keys & kinds & reals & integers & texts;
-  std::size_t r = 0, i = 0, t = 0;
+  std::vector<std::vector<double>> lists;
+  ar & keys & kinds & reals & integers & texts & lists;
+  std::size_t r = 0, i = 0, t = 0, l = 0;
   for (std::size_t k = 0; k < keys.size(); ++k) {
     const ParamSpec* spec = find_param(keys[k]);
     ParamValue v;
@@ -107,6 +116,7 @@ void load(Archive& ar, cofsweep::shear::CaseParameters& p, unsigned /*version*/)
       case 0: v = reals.at(r++); break;
       case 1: v = integers.at(i++); break;
       case 2: v = integers.at(i++) != 0; break;
+      case 4: v = lists.at(l++); break;
       default: v = texts.at(t++); break;
     }
     if (spec) spec->set(p, v);

@@ -236,3 +236,39 @@ TEST(ShearTest, ParticlesEscapingThroughTheOpenedGapFailTheCase) {
 
 }  // namespace
 }  // namespace cofsweep::shear
+
+namespace cofsweep::shear {
+namespace {
+
+// The tester's yield-locus protocol: preshear at sigma_pre, then from that state shear to
+// failure at lower normal stresses. Each stage's peak lies at its set point, past the
+// peak tau falls, and the yield shear stress grows with the normal stress; an
+// overconsolidated sample (lower sigma) is stronger relative to its load than the
+// preshear (the locus lies above the line through the origin and the preshear point,
+// as measured loci of free-flowing powders do).
+TEST(ShearToFailure, YieldPointsLieAtTheirSetPointsAndRiseWithTheNormalStress) {
+  CaseParameters p = small_case();
+  p.failure_normal_stresses_pa = {700.0, 1300.0};
+  p.failure_max_displacement_m = 6e-4;
+  const CaseResult r = run_shear_test(p);
+  ASSERT_EQ(r.failure.size(), 2u);
+  ASSERT_EQ(r.yield_points.size(), 2u);
+  for (const auto& y : r.yield_points) {
+    std::printf("sigma_set %.0f: sigma %.1f tau %.1f (F ratio %.3f) at %.3f mm, peak passed %d\n", y.sigma_set_pa,
+                y.sigma_pa, y.tau_pa, y.force_ratio, 1e3 * y.displacement_m, y.peak_passed);
+    EXPECT_NEAR(y.sigma_pa, y.sigma_set_pa, 0.05 * y.sigma_set_pa) << "the servo holds the stage's set point";
+  }
+  std::printf("preshear: sigma %.1f tau %.1f (F ratio %.3f)\n", r.sigma_steady_pa, r.tau_steady_pa, r.force_ratio_steady);
+  EXPECT_LT(r.yield_points[0].tau_pa, r.yield_points[1].tau_pa);
+  EXPECT_LT(r.yield_points[1].tau_pa, r.tau_steady_pa * 1.1);
+  EXPECT_GT(r.yield_points[0].force_ratio, 0.9 * r.force_ratio_steady);
+  EXPECT_EQ(r.steps, r.settle_timing.steps + r.consolidation_timing.steps + r.shear_timing.steps + r.failure_timing.steps);
+  // Without stages the same case is the plain shear test, bit for bit.
+  CaseParameters plain = small_case();
+  const CaseResult q = run_shear_test(plain);
+  EXPECT_EQ(q.shear.shear_force_n, r.shear.shear_force_n);
+  EXPECT_TRUE(q.failure.empty());
+}
+
+}  // namespace
+}  // namespace cofsweep::shear
