@@ -1,6 +1,7 @@
 #include "observe/shear_curve.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 namespace cofsweep::observe {
@@ -31,6 +32,48 @@ SteadyState steady_state(const ShearCurve& c) {
   s.force_ratio_steady = f_normal != 0 ? mean_from(c.shear_force_n, from) / f_normal : 0.0;
   if (!c.lid_position_m.empty()) s.lid_rise_m = c.lid_position_m.back() - c.lid_position_m.front();
   return s;
+}
+
+double fitted_slope(std::span<const double> x, std::span<const double> y) {
+  const std::size_t n = std::min(x.size(), y.size());
+  if (n < 2) return 0.0;
+  double mx = 0, my = 0;
+  for (std::size_t k = 0; k < n; ++k) mx += x[k], my += y[k];
+  mx /= static_cast<double>(n);
+  my /= static_cast<double>(n);
+  double sxy = 0, sxx = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    sxy += (x[k] - mx) * (y[k] - my);
+    sxx += (x[k] - mx) * (x[k] - mx);
+  }
+  return sxx > 0 ? sxy / sxx : 0.0;
+}
+
+SteadyCheck check_steady(const ShearCurve& c, double particle_diameter_m) {
+  SteadyCheck s;
+  const std::size_t from = steady_window_start(c.displacement_m);
+  const std::size_t n = c.displacement_m.size();
+  if (n < from + 2) return s;
+  const auto x = c.displacement_m.subspan(from);
+  const double width = x.back() - x.front();
+  std::vector<double> ratio;
+  for (std::size_t k = from; k < n; ++k) ratio.push_back(stress_ratio(c.shear_force_n[k], c.normal_force_n[k]));
+  double mean_ratio = 0;
+  for (double r : ratio) mean_ratio += r;
+  mean_ratio /= static_cast<double>(ratio.size());
+  s.force_ratio_drift = mean_ratio != 0 ? fitted_slope(x, ratio) * width / mean_ratio : 0.0;
+  if (!c.lid_position_m.empty()) s.lid_drift_dp = fitted_slope(x, c.lid_position_m.subspan(from)) * width / particle_diameter_m;
+  if (!c.shear_stress_pa.empty()) {
+    const auto peak = std::max_element(c.shear_stress_pa.begin(), c.shear_stress_pa.end()) - c.shear_stress_pa.begin();
+    s.peak_at_end = c.displacement_m[static_cast<std::size_t>(peak)] >= 0.95 * c.displacement_m.back();
+  }
+  s.steady = std::abs(s.force_ratio_drift) < kSteadyRatioDrift && std::abs(s.lid_drift_dp) < kSteadyLidDriftDp;
+  return s;
+}
+
+double inertial_number(double shear_rate_1_s, double particle_diameter_m, double normal_stress_pa,
+                       double density_kg_m3) {
+  return shear_rate_1_s * particle_diameter_m / std::sqrt(normal_stress_pa / density_kg_m3);
 }
 
 double stress_ratio(double tau_pa, double sigma_pa) {

@@ -33,6 +33,28 @@ struct SteadyState {
 };
 SteadyState steady_state(const ShearCurve& curve);
 
+// Is the steady window steady? A line fitted (least squares) over the window to the
+// per-sample force ratio F_s/F_n and to the lid position; their changes across the
+// window: the ratio's relative to its mean, the lid's in particle diameters. Steady when
+// both stay within the thresholds (docs/physics.md section 5.3 says why these).
+struct SteadyCheck {
+  double force_ratio_drift = 0;  // (fitted change across the window) / mean ratio
+  double lid_drift_dp = 0;       // fitted lid rise across the window / d_p
+  bool peak_at_end = false;      // the largest tau lies in the last 5 % of the displacement
+  bool steady = false;
+};
+inline constexpr double kSteadyRatioDrift = 0.05;  // |force_ratio_drift| below this ...
+inline constexpr double kSteadyLidDriftDp = 0.1;   // ... and |lid_drift_dp| below this: steady
+SteadyCheck check_steady(const ShearCurve& curve, double particle_diameter_m);
+
+// The inertial number I = gamma_dot d / sqrt(sigma / rho) (GDR MiDi 2004): below ~1e-3
+// the flow is quasi-static, as in a lab tester; the DEM shears far faster.
+double inertial_number(double shear_rate_1_s, double particle_diameter_m, double normal_stress_pa,
+                       double density_kg_m3);
+
+// The slope of the least-squares line through (x, y); 0 for fewer than two points.
+double fitted_slope(std::span<const double> x, std::span<const double> y);
+
 // tau / sigma; NaN where sigma is 0 (no load: no ratio).
 double stress_ratio(double tau_pa, double sigma_pa);
 std::vector<double> stress_ratios(std::span<const double> tau_pa, std::span<const double> sigma_pa);

@@ -67,7 +67,20 @@ struct CaseResult {
   // Largest step-to-step change of the lid force over the steady half, / F_set (the
   // servo's jitter; a period-2 limit cycle shows as tens of %).
   double lid_force_jitter = 0;
+  // Is the steady window steady (observe::check_steady)? The drifts across it, and a peak
+  // at the very end (still rising when the shear stopped).
+  bool steady = false;
+  double force_ratio_drift = 0;
+  double lid_drift_dp = 0;
+  bool peak_at_end = false;
+  // Inertial number of the shear, with the shear rate v_ring / (kShearBandWidthDp d_p).
+  double inertial_number = 0;
 };
+
+// The shear band's width in particle diameters, for the shear rate of the inertial
+// number (about ten diameters in a Jenike cell: GDR MiDi 2004; the figure is a convention,
+// the inertial number is an order of magnitude).
+inline constexpr double kShearBandWidthDp = 10.0;
 
 // A case that cannot go on (diverged, particles lost, time limit); the message says what
 // to change.

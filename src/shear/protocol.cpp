@@ -535,6 +535,19 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   result.force_ratio_steady = steady.force_ratio_steady;
   result.lid_rise_m = steady.lid_rise_m;
   result.lid_force_jitter = servo.steps().max_change_n() / servo.target_force_n();
+  const observe::SteadyCheck steadiness = observe::check_steady({.displacement_m = s.displacement_m,
+                                                                 .shear_stress_pa = s.shear_stress_pa,
+                                                                 .normal_stress_pa = s.normal_stress_pa,
+                                                                 .shear_force_n = s.shear_force_n,
+                                                                 .normal_force_n = s.normal_force_n,
+                                                                 .lid_position_m = s.lid_position_m},
+                                                                dp);
+  result.steady = steadiness.steady;
+  result.force_ratio_drift = steadiness.force_ratio_drift;
+  result.lid_drift_dp = steadiness.lid_drift_dp;
+  result.peak_at_end = steadiness.peak_at_end;
+  result.inertial_number = observe::inertial_number(p.v_ring_m_s / (kShearBandWidthDp * dp), dp,
+                                                    std::max(result.sigma_steady_pa, 1e-9), p.particle_density_kg_m3);
 
   // Shear to failure (docs/physics.md section 5.2): each stage from the preshear's end
   // state, as the tester repeats the preshear before every point.

@@ -40,7 +40,7 @@ void serialize(Archive& ar, cofsweep::shear::CaseResult& r, unsigned /*version*/
   ar & r.n_particles & r.steps & r.wall_s & r.time_step_s & r.rayleigh_time_s & r.settled & r.consolidated;
   ar & r.failure & r.yield_points & r.failure_timing;
   ar & r.tau_peak_pa & r.tau_steady_pa & r.sigma_steady_pa & r.force_ratio_steady & r.lid_rise_m;
-  ar & r.lid_force_jitter;
+  ar & r.lid_force_jitter & r.steady & r.force_ratio_drift & r.lid_drift_dp & r.peak_at_end & r.inertial_number;
 }
 
 template <class Archive>

@@ -79,3 +79,48 @@ TEST(Grouping, SweptAxesAreTheVaryingColumnsButNotTheSeed) {
 
 }  // namespace
 }  // namespace cofsweep::observe
+
+namespace cofsweep::observe {
+namespace {
+
+// A steady curve (a flat ratio with noise, a lid that stays put) and two that are not:
+// a ratio rising 10 % across the window, a lid still rising 0.3 d_p; a peak at the end.
+TEST(SteadyCheck, DriftsOfTheForceRatioAndTheLidAcrossTheWindow) {
+  const double dp = 5e-4;
+  std::vector<double> d, fs, fn, lid_flat, lid_rising, fs_rising, tau;
+  for (int k = 0; k <= 100; ++k) {
+    d.push_back(1e-5 * k);
+    fn.push_back(1.0);
+    fs.push_back(0.5 + 0.01 * ((k * 37) % 7 - 3));  // +-0.03 noise around 0.5
+    fs_rising.push_back(0.5 * (1 + 0.2 * k / 100.0));
+    lid_flat.push_back(0.004 + 1e-6 * ((k * 13) % 5 - 2));
+    lid_rising.push_back(0.004 + 0.6 * dp * k / 100.0);
+    tau.push_back(100.0 + k);
+  }
+  ShearCurve c{.displacement_m = d, .shear_stress_pa = fs, .shear_force_n = fs, .normal_force_n = fn,
+               .lid_position_m = lid_flat};
+  const SteadyCheck flat = check_steady(c, dp);
+  EXPECT_TRUE(flat.steady);
+  EXPECT_LT(std::abs(flat.force_ratio_drift), 0.02);
+  EXPECT_FALSE(flat.peak_at_end);
+  c.shear_force_n = fs_rising;
+  const SteadyCheck rising = check_steady(c, dp);
+  EXPECT_FALSE(rising.steady);
+  EXPECT_NEAR(rising.force_ratio_drift, 0.1 / 1.15, 1e-3);  // +10 % of 0.5 over a window whose mean is 0.575
+  c.shear_force_n = fs;
+  c.lid_position_m = lid_rising;
+  const SteadyCheck dilating = check_steady(c, dp);
+  EXPECT_FALSE(dilating.steady);
+  EXPECT_NEAR(dilating.lid_drift_dp, 0.3, 1e-9);
+  c.shear_stress_pa = tau;
+  EXPECT_TRUE(check_steady(c, dp).peak_at_end);
+  EXPECT_NEAR(fitted_slope(std::vector<double>{0, 1, 2}, std::vector<double>{1, 3, 5}), 2.0, 1e-12);
+}
+
+TEST(InertialNumber, IsShearRateTimesDiameterOverTheConfinementTime) {
+  // 0.1 m/s over a 5 mm band = 20 /s; d = 0.5 mm; sqrt(2000 / 2500) = 0.894 m/s.
+  EXPECT_NEAR(inertial_number(20.0, 5e-4, 2000.0, 2500.0), 20.0 * 5e-4 / std::sqrt(0.8), 1e-15);
+}
+
+}  // namespace
+}  // namespace cofsweep::observe
