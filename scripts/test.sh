@@ -15,4 +15,4 @@ cmake -S "$root" -B "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCOFSW
       -DCOFSWEEP_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$root/build-asan" -j "$(nproc)" --target test_dem test_servo test_observe test_config test_store test_shear
 cd "$root/build-asan"
-ctest --output-on-failure -j "$(nproc)" -R "^(Hertz|Restitution|Conservation|ClosestPoint|Mesh|Incline|RollingFriction|NeighbourList|AntiWindupModes|Pid|StlTest|MeasuredCsvTest|ConfigTest|Schema|Archive|SweepConfigTest|ShippedConfigs|ShearTest)[./]"
+ctest --output-on-failure -j "$(nproc)" -R "^(Hertz|Restitution|Conservation|ClosestPoint|Mesh|Incline|RollingFriction|NeighbourList|PairHistory|Sjkr|Capillary|SubModels|AntiWindupModes|Pid|StepChangeMonitor|ServoStability|CalibrationRange|LiggghtsServoOnContacts|StlTest|MeasuredCsvTest|RheoCompass|YieldLocus|SteadyWindow|SteadyState|SteadyCheck|StressRatio|SampleStatistics|Grouping|InertialNumber|ConfigTest|Schema|Archive|SweepArchive|SweepConfigTest|ShippedConfigs|ShearTest|Checkpoint)[./]"

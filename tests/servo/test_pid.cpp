@@ -95,7 +95,11 @@ TEST_P(PidBothModes, NoWindupOvershootAfterALongSaturation) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AntiWindupModes, PidBothModes,
-                         ::testing::Values(AntiWindup::ConditionalIntegration, AntiWindup::BackCalculation));
+                         ::testing::Values(AntiWindup::ConditionalIntegration, AntiWindup::BackCalculation),
+                         [](const ::testing::TestParamInfo<AntiWindup>& info) {
+                           return info.param == AntiWindup::ConditionalIntegration ? "ConditionalIntegration"
+                                                                                   : "BackCalculation";
+                         });
 
 TEST(Pid, OutputIsOddInTheSetPointAndMeasurement) {
   PidSettings s;

@@ -214,7 +214,11 @@ INSTANTIATE_TEST_SUITE_P(
     CalibrationRange, AdaptiveServoOnContacts,
     ::testing::Values(StressAndStiffness{200, 5e6}, StressAndStiffness{2000, 5e6}, StressAndStiffness{20000, 5e6},
                       StressAndStiffness{200, 5e8}, StressAndStiffness{2000, 5e8}, StressAndStiffness{20000, 5e8},
-                      StressAndStiffness{200, 65e9}, StressAndStiffness{2000, 65e9}, StressAndStiffness{20000, 65e9}));
+                      StressAndStiffness{200, 65e9}, StressAndStiffness{2000, 65e9}, StressAndStiffness{20000, 65e9}),
+    [](const ::testing::TestParamInfo<StressAndStiffness>& info) {
+      return std::to_string(static_cast<int>(info.param.sigma_pa)) + "Pa_Y" +
+             std::to_string(static_cast<long long>(info.param.youngs_pa / 1e6)) + "MPa";
+    });
 
 // The same cell with LIGGGHTS' law (kp 5): the period-2 cycle at low stress, caught by
 // the monitor; at high stress and soft grains it holds, as LIGGGHTS does at 4 kPa.

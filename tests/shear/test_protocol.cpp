@@ -140,7 +140,11 @@ std::vector<ServoCase> servo_cases() {
   return cases;
 }
 
-INSTANTIATE_TEST_SUITE_P(SoftAndStiff, ServoAcrossStresses, ::testing::ValuesIn(servo_cases()));
+INSTANTIATE_TEST_SUITE_P(SoftAndStiff, ServoAcrossStresses, ::testing::ValuesIn(servo_cases()),
+                         [](const ::testing::TestParamInfo<ServoCase>& info) {
+                           return std::to_string(static_cast<int>(info.param.sigma_pa)) + "Pa_Y" +
+                                  std::to_string(static_cast<long long>(info.param.youngs_pa / 1e6)) + "MPa";
+                         });
 
 // The message of the error E that running the case must end with ("" and a test
 // failure if it ends otherwise).
