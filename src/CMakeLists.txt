@@ -27,7 +27,8 @@ add_library(cofsweep_observe
   observe/yield_locus.cpp
   observe/statistics.cpp
   observe/shear_curve.cpp
-  observe/grouping.cpp)
+  observe/grouping.cpp
+  observe/calibration_targets.cpp)
 target_link_libraries(cofsweep_observe PUBLIC cofsweep_common)
 
 # shear: the shear cell and its test protocol, on top of the engine and the servo.

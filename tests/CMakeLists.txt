@@ -32,7 +32,7 @@ cofsweep_test(test_servo SOURCES servo/test_pid.cpp servo/test_servo_wall.cpp LI
 # observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.
 cofsweep_test(test_observe
   SOURCES observe/test_measured_csv.cpp observe/test_rheocompass.cpp observe/test_yield_locus.cpp
-          observe/test_observables.cpp
+          observe/test_observables.cpp observe/test_calibration_targets.cpp
   LIBS cofsweep_observe LABELS unit)
 cofsweep_test(test_config
   SOURCES config/test_stl.cpp config/test_case_config.cpp config/test_sweep_config.cpp

@@ -1,0 +1,116 @@
+#include "observe/calibration_targets.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "observe/measured_csv.h"
+#include "observe/statistics.h"
+#include "observe/yield_locus.h"
+
+namespace cofsweep::observe {
+
+namespace {
+
+constexpr std::size_t kBatches = 5;
+
+struct Steady {
+  double ratio = 0, sigma = 0, batch_variance = 0;
+};
+
+// The steady part of one preshear interval: its ratio of mean stresses, its mean normal
+// stress, and the variance of that ratio by batch means.
+Steady steady_of(const std::vector<MeasuredSample>& samples) {
+  std::size_t from = samples.size() > kSteadyPreshearSamples ? samples.size() - kSteadyPreshearSamples : 0;
+  if (std::isfinite(samples.front().displacement_m) && std::isfinite(samples.back().displacement_m)) {
+    const double half = 0.5 * samples.back().displacement_m;
+    from = 0;
+    while (from < samples.size() && samples[from].displacement_m < half) ++from;
+  }
+  double tau = 0, sigma = 0;
+  for (std::size_t k = from; k < samples.size(); ++k) tau += samples[k].shear_stress_pa, sigma += samples[k].normal_stress_pa;
+  Steady s;
+  s.ratio = tau / sigma;
+  s.sigma = sigma / static_cast<double>(samples.size() - from);
+  const std::size_t n = samples.size() - from;
+  if (n >= 2 * kBatches) {
+    std::vector<double> batches;
+    for (std::size_t b = 0; b < kBatches; ++b) {
+      double bt = 0, bs = 0;
+      for (std::size_t k = from + b * n / kBatches; k < from + (b + 1) * n / kBatches; ++k) {
+        bt += samples[k].shear_stress_pa;
+        bs += samples[k].normal_stress_pa;
+      }
+      batches.push_back(bt / bs);
+    }
+    const double sd = sample_statistics(batches).sd;
+    s.batch_variance = sd * sd / static_cast<double>(kBatches);
+  }
+  return s;
+}
+
+}  // namespace
+
+std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
+  std::vector<LevelTarget> levels;
+  std::vector<std::vector<Steady>> preshear;
+  std::vector<std::vector<StressPoint>> failures;
+  for (const MeasuredTest& run : data.tests) {
+    if (run.samples.empty()) continue;
+    if (levels.empty() || levels.back().test != run.id) {
+      levels.push_back({.test = run.id});
+      preshear.emplace_back();
+      failures.emplace_back();
+    }
+    if (run.phase == "preshear" || run.phase.empty()) {
+      preshear.back().push_back(steady_of(run.samples));
+    } else {
+      std::vector<StressPoint> points;
+      for (const auto& m : run.samples) points.push_back({m.normal_stress_pa, m.shear_stress_pa});
+      failures.back().push_back(failure_point(points));
+    }
+  }
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    LevelTarget& t = levels[l];
+    if (preshear[l].empty()) {
+      throw std::invalid_argument("test " + t.test + " has no preshear interval: nothing to set sigma_pre from");
+    }
+    std::vector<double> ratios, sigmas;
+    for (const auto& s : preshear[l]) ratios.push_back(s.ratio), sigmas.push_back(s.sigma);
+    t.preshear_intervals = ratios.size();
+    t.preshear_ratio = mean(ratios);
+    t.sigma_pre_pa = mean(sigmas);
+    if (ratios.size() >= 2) {
+      const double sd = sample_statistics(ratios).sd;
+      t.preshear_ratio_variance = sd * sd / static_cast<double>(ratios.size());
+    } else {
+      t.preshear_ratio_variance = preshear[l].front().batch_variance;
+    }
+    const double relative_variance = t.preshear_ratio_variance / (t.preshear_ratio * t.preshear_ratio);
+    const auto& points = failures[l];
+    double residual_variance = -1;
+    if (points.size() >= 3) {
+      // Residuals of the least-squares line tau = a + b sigma, n - 2 degrees of freedom.
+      double ms = 0, mt = 0;
+      for (const auto& p : points) ms += p.sigma_pa, mt += p.tau_pa;
+      ms /= static_cast<double>(points.size());
+      mt /= static_cast<double>(points.size());
+      double sxy = 0, sxx = 0;
+      for (const auto& p : points) sxy += (p.sigma_pa - ms) * (p.tau_pa - mt), sxx += (p.sigma_pa - ms) * (p.sigma_pa - ms);
+      const double b = sxx > 0 ? sxy / sxx : 0.0;
+      double ss = 0;
+      for (const auto& p : points) ss += std::pow(p.tau_pa - (mt + b * (p.sigma_pa - ms)), 2);
+      residual_variance = ss / static_cast<double>(points.size() - 2);
+    }
+    for (const auto& p : points) {
+      const double ratio = p.tau_pa / p.sigma_pa;
+      t.failure_sigma_pa.push_back(p.sigma_pa);
+      t.failure_ratio.push_back(ratio);
+      t.failure_ratio_variance.push_back(residual_variance >= 0 ? residual_variance / (p.sigma_pa * p.sigma_pa)
+                                                                : relative_variance * ratio * ratio);
+    }
+  }
+  return levels;
+}
+
+}  // namespace cofsweep::observe
