@@ -54,6 +54,19 @@ target_compile_definitions(cofsweep_store PUBLIC ${HDF5_C_DEFINITIONS} PRIVATE C
 add_library(cofsweep_plot plot/svg_plot.cpp)
 target_include_directories(cofsweep_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# fit: Bayesian calibration of the contact parameters against measured features, ask/tell
+# (docs/fit.md). Eigen only: no engine, no MPI, no HDF5.
+add_library(cofsweep_fit
+  fit/calibration.cpp
+  fit/design.cpp
+  fit/distributions.cpp
+  fit/gaussian_process.cpp
+  fit/minimize.cpp
+  fit/posterior.cpp
+  fit/seed_scatter.cpp)
+target_include_directories(cofsweep_fit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cofsweep_fit PUBLIC Eigen3::Eigen)
+
 # ensemble: the MPI master/worker runner.
 add_library(cofsweep_ensemble ensemble/case_execution.cpp ensemble/runner.cpp)
 target_link_libraries(cofsweep_ensemble PUBLIC cofsweep_store cofsweep_config cofsweep_shear Boost::mpi
@@ -61,3 +74,4 @@ target_link_libraries(cofsweep_ensemble PUBLIC cofsweep_store cofsweep_config co
 
 # app: the command line.
 add_subdirectory(app)
+
