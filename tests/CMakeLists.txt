@@ -39,11 +39,11 @@ cofsweep_test(test_config
   LIBS cofsweep_config LABELS unit)
 target_compile_definitions(test_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 cofsweep_test(test_store SOURCES store/test_archive.cpp LIBS cofsweep_store LABELS unit)
-# The calibration (src/fit) on synthetic stand-ins of the DEM: links only cofsweep_fit, so it
-# needs neither the engine nor MPI nor HDF5.
+# The calibration (src/fit) on synthetic stand-ins of the DEM: cofsweep_fit (and observe, to
+# check one definition of the pooled sd), neither the engine nor MPI nor HDF5.
 cofsweep_test(test_fit
   SOURCES fit/test_gaussian_process.cpp fit/test_numerics.cpp fit/test_posterior.cpp fit/test_calibration.cpp
-  LIBS cofsweep_fit LABELS unit)
+  LIBS cofsweep_fit cofsweep_observe LABELS unit)
 cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)

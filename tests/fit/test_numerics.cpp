@@ -8,6 +8,7 @@
 #include "fit/minimize.h"
 #include "fit/seed_scatter.h"
 #include "fit/synthetic.h"
+#include "observe/statistics.h"
 
 namespace cofsweep::fit {
 namespace {
@@ -42,6 +43,23 @@ TEST(SeedScatter, PoolsTheWithinGroupCovarianceByDegreesOfFreedom) {
   EXPECT_DOUBLE_EQ(s.shrinkage, lambda);
   EXPECT_NEAR(s.covariance(0, 1), (1 - lambda) * 2.0 / 3, 1e-12);
   EXPECT_EQ(pool_seed_scatter({{Eigen::Vector2d(1, 1)}, {Eigen::Vector2d(2, 2)}}, ScatterModel::constant).dof, 0.0);
+}
+
+// One definition of the seed statistics: per feature, the pooled variance is the square
+// of observe's pooled sd.
+TEST(SeedScatter, DiagonalIsThePooledSdOfObserve) {
+  synthetic::Random random(13);
+  std::vector<std::vector<Eigen::VectorXd>> groups(4);
+  std::vector<std::vector<std::vector<double>>> per_feature(2, std::vector<std::vector<double>>(4));
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    for (std::size_t r = 0; r < g + 1; ++r) {
+      const Eigen::Vector2d y(random.normal(), 3 * random.normal());
+      groups[g].push_back(y);
+      for (int k = 0; k < 2; ++k) per_feature[static_cast<std::size_t>(k)][g].push_back(y(k));
+    }
+  const SeedScatter s = pool_seed_scatter(groups, ScatterModel::constant);
+  for (int k = 0; k < 2; ++k)
+    EXPECT_NEAR(s.covariance(k, k), std::pow(observe::pooled_sd(per_feature[static_cast<std::size_t>(k)]), 2), 1e-12);
 }
 
 TEST(SeedScatter, KeepsStrongCorrelationsAndShrinksChanceOnes) {
