@@ -55,6 +55,8 @@ if(COFSWEEP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(COFSWEEP_BUILD_BENCHMARKS AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+# bench/ builds bench_fit with the tests too (bench/CMakeLists.txt); the rest only with
+# COFSWEEP_BUILD_BENCHMARKS.
+if((COFSWEEP_BUILD_BENCHMARKS OR COFSWEEP_BUILD_TESTS) AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
