@@ -44,7 +44,7 @@ target_link_libraries(cofsweep_config PUBLIC cofsweep_shear cofsweep_common toml
 target_include_directories(cofsweep_config PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/config)
 
 # store: the HDF5 archive, its journal and crash safety, and what crosses processes.
-add_library(cofsweep_store store/archive.cpp store/tracked_file.cpp store/sweep_archive.cpp)
+add_library(cofsweep_store store/archive.cpp store/tracked_file.cpp store/sweep_archive.cpp store/output_path.cpp)
 target_link_libraries(cofsweep_store PUBLIC cofsweep_config cofsweep_shear Boost::serialization ${HDF5_C_LIBRARIES}
                                              ZLIB::ZLIB)
 target_include_directories(cofsweep_store SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
@@ -55,7 +55,7 @@ add_library(cofsweep_plot plot/svg_plot.cpp)
 target_include_directories(cofsweep_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # ensemble: the MPI master/worker runner.
-add_library(cofsweep_ensemble ensemble/case_execution.cpp ensemble/runner.cpp)
+add_library(cofsweep_ensemble ensemble/case_execution.cpp ensemble/launcher.cpp ensemble/runner.cpp)
 target_link_libraries(cofsweep_ensemble PUBLIC cofsweep_store cofsweep_config cofsweep_shear Boost::mpi
                                                 Boost::serialization MPI::MPI_CXX)
 

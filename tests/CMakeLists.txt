@@ -39,6 +39,7 @@ cofsweep_test(test_config
   LIBS cofsweep_config LABELS unit)
 target_compile_definitions(test_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 cofsweep_test(test_store SOURCES store/test_archive.cpp LIBS cofsweep_store LABELS unit)
+target_compile_definitions(test_store PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)

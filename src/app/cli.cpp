@@ -2,8 +2,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <map>
+#include <string_view>
 
 #include "app/commands.h"
 #include "common/input_error.h"
@@ -14,6 +19,70 @@
 #endif
 
 namespace cofsweep::app {
+
+namespace {
+
+constexpr const char* kExitCodes =
+    "Exit codes: 0 done; 1 a case failed, or an output could not be written (disk full, ...);\n"
+    "2 bad input (arguments, config, input files): nothing was run or written; 3 interrupted (SIGTERM, Ctrl-C):\n"
+    "continue with --resume.";
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// The first argument names the subcommand (the top level has flags only). A name that
+// is none of them is refused here, with the nearest one, instead of CLI11's "A
+// subcommand is required".
+std::string unknown_command_message(const CLI::App& app, int argc, char** argv) {
+  if (argc < 2 || argv[1][0] == '-') return {};
+  const std::string given = argv[1];
+  std::vector<std::string> names;
+  for (const CLI::App* sub : app.get_subcommands({})) names.push_back(sub->get_name());
+  if (std::find(names.begin(), names.end(), given) != names.end()) return {};
+  std::string nearest;
+  std::size_t best = given.size() / 2 + 2;  // a near miss, not any word
+  for (const auto& name : names) {
+    const std::size_t d = name.rfind(given, 0) == 0 ? 1 : edit_distance(given, name);  // a prefix counts as near
+    if (d < best) best = d, nearest = name;
+  }
+  std::string list;
+  for (const auto& name : names) list += (list.empty() ? "" : ", ") + name;
+  return "unknown command '" + given + "'" + (nearest.empty() ? "" : "; did you mean '" + nearest + "'?") +
+         " (commands: " + list + ")";
+}
+
+// Everything printed to stdout must have arrived: `summary --csv > /dev/full` or a
+// closed pipe is an error, not a silent success.
+int checked_stdout(int code) {
+  errno = 0;
+  std::cout.flush();
+  const bool failed = std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout;
+  if (!failed) return code;
+  const int err = errno;
+  std::cerr << "cofsweep: error: cannot write to standard output" << (err ? std::string(": ") + std::strerror(err) : "")
+            << "\n";
+  return code == 0 ? 1 : code;
+}
+
+}  // namespace
+
+CLI::Option* add_set_option(CLI::App& command, std::vector<std::string>& overrides, const std::string& help) {
+  // One KEY=VALUE per --set (repeat it for more): a list would swallow the config file
+  // that follows it on the command line.
+  return command.add_option("--set", overrides, help)->type_name("KEY=VALUE")->allow_extra_args(false);
+}
 
 int run_cli(int argc, char** argv, const RunHooks& hooks) {
   CLI::App app{
@@ -30,7 +99,8 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
       "  cofsweep import EXPORT... -o measured.csv --particle-diameter D   RheoCompass exports as measured CSV\n"
       "  cofsweep locus measured.csv [--json FILE]  the yield locus of each preshear level\n",
       "cofsweep"};
-  app.set_version_flag("--version", std::string("cofsweep ") + COFSWEEP_VERSION);
+  app.footer(kExitCodes);
+  app.set_version_flag("-V,--version", std::string("cofsweep ") + COFSWEEP_VERSION);
   app.require_subcommand(1);
   std::map<CLI::App*, Runner> runners;
   auto add_command = [&](Runner r) { runners[app.get_subcommands({}).back()] = std::move(r); };
@@ -41,14 +111,18 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
                    add_locus_command}) {
     add_command(add(app));
   }
+  if (const std::string unknown = unknown_command_message(app, argc, argv); !unknown.empty()) {
+    std::cerr << "cofsweep: error: " << unknown << "\n";
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    return checked_stdout(app.exit(e));
   } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
+    return checked_stdout(app.exit(e));
   } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
+    return checked_stdout(app.exit(e));
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;
@@ -56,7 +130,7 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
   for (auto& [sub, run] : runners) {
     if (!sub->parsed()) continue;
     try {
-      return run();
+      return checked_stdout(run());
     } catch (const InputError& e) {
       std::cerr << "cofsweep: error: " << e.what() << "\n";
       return 2;

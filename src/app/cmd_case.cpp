@@ -11,6 +11,7 @@
 #include "app/report.h"
 #include "config/sweep_config.h"
 #include "store/archive.h"
+#include "store/output_path.h"
 #include "config/case_config.h"
 #include "common/input_error.h"
 
@@ -31,6 +32,7 @@ int run_case(const CaseOptions& o) {
   if (std::filesystem::exists(o.output) && !o.force) {
     throw InputError(o.output, 0, "exists already; use --force to replace it");
   }
+  store::check_output_path(o.output);
   const std::string source = o.config.empty() ? "built-in default" : o.config;
   std::string config_text = "# cofsweep case, from " + source + "\n";
   for (const auto& s : o.overrides) config_text += "# --set " + s + "\n";
@@ -78,8 +80,8 @@ Runner add_case_command(CLI::App& app) {
       "one-case archive. Without CONFIG the built-in default (the LIGGGHTS reference cell) runs.\n"
       "Example: cofsweep case configs/liggghts-reference.toml --set mu=0.1 --set sigma_pre_pa=1000 -o a.h5");
   c->add_option("config", o->config, "case config (TOML); `cofsweep params` lists the keys")->check(CLI::ExistingFile);
-  c->add_option("--set", o->overrides, "override a parameter: key=value (full key or short name such as mu)")
-      ->type_name("KEY=VALUE");
+  add_set_option(*c, o->overrides,
+                 "override a parameter: key=value (full key or short name such as mu); repeat --set for more");
   c->add_option("-o,--output", o->output, "archive to write")->capture_default_str();
   c->add_flag("--force", o->force, "replace an existing output file");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr");

@@ -9,6 +9,7 @@
 #include "common/input_error.h"
 #include "observe/measured_csv.h"
 #include "observe/rheocompass.h"
+#include "store/output_path.h"
 
 namespace cofsweep::app {
 
@@ -43,6 +44,7 @@ Runner add_import_command(CLI::App& app) {
     if (!o->force && std::filesystem::exists(o->output)) {
       throw InputError(o->output, 0, "exists; --force to overwrite it");
     }
+    store::check_output_path(o->output);
     const observe::MeasuredData data =
         observe::import_rheocompass(o->exports, observe::ImportOptions{o->particle_diameter_m, o->name});
     observe::write_measured_csv(o->output, data);

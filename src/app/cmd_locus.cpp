@@ -12,6 +12,7 @@
 #include "app/commands.h"
 #include "observe/measured_csv.h"
 #include "observe/yield_locus.h"
+#include "store/output_path.h"
 
 namespace cofsweep::app {
 namespace {
@@ -149,6 +150,7 @@ Runner add_locus_command(CLI::App& app) {
   c->add_option("measured", o->measured, "measured data (CSV, cofsweep-measured version 1 or 2)")->required();
   c->add_option("--json", o->json, "also write the levels as JSON to this file (null where undefined)");
   return [o] {
+    if (!o->json.empty()) store::check_output_path(o->json);
     const observe::MeasuredData data = observe::read_measured_csv(o->measured);
     const std::vector<observe::LevelLocus> loci = observe::yield_loci(data);
     if (!o->json.empty()) observe::write_text_atomically(o->json, loci_json(loci));

@@ -2,12 +2,12 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
-#include <fstream>
 #include <iostream>
 #include <map>
 
 #include "app/commands.h"
 #include "store/archive.h"
+#include "store/output_path.h"
 #include "common/input_error.h"
 #include "observe/grouping.h"
 #include "observe/measured_csv.h"
@@ -59,6 +59,7 @@ Curve mean_curve(const std::vector<Curve>& curves, const std::string& label) {
 }
 
 int run_plot(const PlotOptions& o) {
+  store::check_output_path(o.output);
   std::vector<plot::PlotSeries> ratio, sigma, lid;
   auto add = [&](const Curve& c, bool dashed, const std::string& color) {
     ratio.push_back({.label = c.label, .x = c.displacement_mm, .y = c.ratio, .color = color, .dashed = dashed});
@@ -165,7 +166,7 @@ int run_plot(const PlotOptions& o) {
     panels.push_back(
         {.title = "steady tau/sigma (second half of the shear)", .x_label = axis, .y_label = "tau / sigma", .series = {s}});
   }
-  std::ofstream(o.output) << plot::render_svg(panels, 2);
+  observe::write_text_atomically(o.output, plot::render_svg(panels, 2));
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
   return 0;
 }

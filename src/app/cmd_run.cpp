@@ -5,13 +5,17 @@
 #include <boost/mpi/environment.hpp>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <map>
 
 #include "app/commands.h"
 #include "app/summary_table.h"
-#include "ensemble/runner.h"
 #include "common/input_error.h"
 #include "config/sweep_config.h"
+#include "ensemble/launcher.h"
+#include "ensemble/runner.h"
+#include "store/archive.h"
 
 namespace cofsweep::app {
 
@@ -25,7 +29,73 @@ struct RunCommandOptions {
   bool resume = false;
   bool force = false;
   bool quiet = false;
+  bool dry_run = false;
 };
+
+struct Shard {
+  int index = 0, count = 1;
+};
+
+Shard parse_shard(const std::string& text) {
+  if (text.empty()) return {};
+  int k = -1, n = 0;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%d/%d%c", &k, &n, &tail) != 2 || n < 1 || k < 0 || k >= n) {
+    throw InputError("--shard", 0, "'" + text + "' is not K/N with 0 <= K < N");
+  }
+  return {k, n};
+}
+
+std::string default_output(const config::SweepSpec& spec, const Shard& shard) {
+  return spec.name + (shard.count > 1 ? "-shard" + std::to_string(shard.index) : "") + ".h5";
+}
+
+// --dry-run: the cases the run would start (this shard's), with their swept values, in
+// the order of the archive; no MPI, nothing written. With --resume, each case's status
+// in the existing archive says what a resume would run.
+int dry_run(const RunCommandOptions& o) {
+  const Shard shard = parse_shard(o.shard);
+  const config::SweepSpec spec = config::load_sweep_config(o.config, o.overrides);
+  const std::string output = o.output.empty() ? default_output(spec, shard) : o.output;
+  store::ArchiveLayout shown{config::swept_columns(spec)};
+  if (spec.seeds > 1) shown.parameter_columns.emplace_back("seed");
+  std::map<std::string, store::CaseStatus> archived;
+  const bool exists = std::filesystem::exists(output);
+  if (o.resume && exists) {
+    const store::ArchiveReader reader(output);
+    for (const auto& row : reader.rows()) archived[row.case_id] = row.status;
+  }
+  std::vector<config::SweepCase> cases;
+  for (auto& c : config::expand_cases(spec)) {
+    if (static_cast<int>(c.index % shard.count) == shard.index) cases.push_back(std::move(c));
+  }
+  std::size_t to_run = 0;
+  std::printf("%-8s", "case");
+  for (const auto& column : shown.parameter_columns) std::printf(" %14s", column.c_str());
+  std::printf(" %10s %14s%s\n", "particles", "particle-steps", o.resume && exists ? "  status" : "");
+  for (const auto& c : cases) {
+    std::printf("%-8s", c.case_id.c_str());
+    for (double v : store::parameter_values(shown, c.parameters)) std::printf(" %14.6g", v);
+    std::printf(" %10llu %14.3g", static_cast<unsigned long long>(shear::resolved_particle_count(c.parameters)),
+                c.expected_cost);
+    const auto status = archived.find(c.case_id);
+    const bool done = status != archived.end() && status->second == store::CaseStatus::Done;
+    to_run += !done;
+    if (o.resume && exists) {
+      std::printf("  %s", status == archived.end() ? "not in the archive" : store::status_name(status->second));
+    }
+    std::printf("\n");
+  }
+  std::printf("sweep %s: %zu case%s%s, archive %s%s; %zu to run; nothing was run (--dry-run)\n", spec.name.c_str(),
+              cases.size(), cases.size() == 1 ? "" : "s", shard.count > 1 ? (" in shard " + o.shard).c_str() : "",
+              output.c_str(),
+              !exists    ? ""
+              : o.resume ? " (exists: resuming)"
+              : o.force  ? " (exists: --force replaces it)"
+                         : " (exists: needs --resume or --force)",
+              to_run);
+  return 0;
+}
 
 int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::mpi::communicator& world) {
   const bool root = world.rank() == 0;
@@ -35,15 +105,9 @@ int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::
   options.resume = o.resume;
   options.force = o.force;
   options.quiet = o.quiet;
-  if (!o.shard.empty()) {
-    int k = -1, n = 0;
-    char tail = 0;
-    if (std::sscanf(o.shard.c_str(), "%d/%d%c", &k, &n, &tail) != 2 || n < 1 || k < 0 || k >= n) {
-      throw InputError("--shard", 0, "'" + o.shard + "' is not K/N with 0 <= K < N");
-    }
-    options.shard_index = k;
-    options.shard_count = n;
-  }
+  const Shard shard = parse_shard(o.shard);
+  options.shard_index = shard.index;
+  options.shard_count = shard.count;
   if (o.resume && o.force) throw InputError("--resume", 0, "--resume and --force exclude each other");
   config::SweepSpec spec;
   try {
@@ -52,7 +116,7 @@ int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::
     if (!root) return 2;  // rank 0 reports it
     throw;
   }
-  options.output = o.output.empty() ? spec.name + (options.shard_count > 1 ? "-shard" + std::to_string(options.shard_index) : "") + ".h5" : o.output;
+  options.output = o.output.empty() ? default_output(spec, shard) : o.output;
   ensemble::RunSummary summary;
   try {
     summary = ensemble::run_sweep(world, spec, options);
@@ -83,18 +147,26 @@ Runner add_run_command(CLI::App& app, const RunHooks& hooks) {
       "Run a sweep: every case of the grid in SWEEP.toml (without it the built-in quick default, a COF sweep that\n"
       "takes about a minute on 2 cores) into one HDF5 archive. Under MPI rank 0 hands out the cases and writes the\n"
       "archive, the other ranks run them:  mpirun -n 3 --oversubscribe cofsweep run configs/cof-sweep.toml\n"
-      "A run that is killed or interrupted (SIGTERM, Ctrl-C) continues with --resume. Exit code 0: all done;\n"
-      "1: some cases failed; 2: bad input; 3: interrupted.");
+      "A run that is killed or interrupted (SIGTERM, Ctrl-C) continues with --resume; --dry-run lists the cases\n"
+      "without running anything. Exit code 0: all done; 1: some cases failed; 2: bad input; 3: interrupted.");
   c->add_option("config", o->config, "sweep config (TOML with a [sweep] table)")->check(CLI::ExistingFile);
   c->add_option("-o,--output", o->output, "archive to write (default: the sweep's name + .h5)");
-  c->add_option("--set", o->overrides, "override a base-case parameter: key=value (also sweep.seeds, sweep.retries)")
-      ->type_name("KEY=VALUE");
+  add_set_option(*c, o->overrides,
+                 "override a base-case parameter: key=value (also sweep.seeds, sweep.retries); repeat --set for more");
   c->add_flag("--resume", o->resume, "continue an existing archive: done cases are kept, the rest is run");
   c->add_flag("--force", o->force, "replace an existing archive");
   c->add_option("--shard", o->shard, "run only the cases with index % N == K (job arrays; combine with merge)")
       ->type_name("K/N");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr, no table at the end");
+  c->add_flag("--dry-run", o->dry_run,
+              "list the cases (this shard's; with --resume their status in the archive) and run nothing; no MPI");
   return [o, hooks] {
+    if (o->dry_run) {
+      if (o->resume && o->force) throw InputError("--resume", 0, "--resume and --force exclude each other");
+      return dry_run(*o);
+    }
+    // Before MPI starts: a rank whose launcher dies (kill -9 of mpirun) ends with it.
+    ensemble::end_with_launcher();
     boost::mpi::environment env;
     boost::mpi::communicator world;
     // Errors end here, inside the MPI environment: an exception leaving it would make

@@ -4,16 +4,22 @@
 #pragma once
 
 #include <functional>
+#include <string>
+#include <vector>
 
 #include "app/cli.h"
 
 namespace CLI {
 class App;
-}
+class Option;
+}  // namespace CLI
 
 namespace cofsweep::app {
 
 using Runner = std::function<int()>;
+
+// `--set KEY=VALUE`, one assignment per occurrence, into `overrides`.
+CLI::Option* add_set_option(CLI::App& command, std::vector<std::string>& overrides, const std::string& help);
 
 Runner add_case_command(CLI::App& app);
 Runner add_params_command(CLI::App& app);

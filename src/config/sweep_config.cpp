@@ -1,9 +1,11 @@
 #include "config/sweep_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
 #include <toml++/toml.h>
+#include <tuple>
 
 #include "store/archive.h"
 #include "config/case_config.h"
@@ -146,6 +148,57 @@ std::string sweep_table_text(const SweepSpec& s) {
   return out.str();
 }
 
+struct ConfigEntry {
+  std::string key;
+  std::string value;  // canonical (toml++'s exact form), for comparing
+  std::string text;   // as written, for messages
+  long line = 0, column = 0;
+};
+
+// The text of a node's source region (TOML positions are 1-based; values of a resolved
+// config are on one line).
+std::string source_text(const std::vector<std::string>& lines, const toml::source_region& r) {
+  if (r.begin.line == 0 || r.begin.line != r.end.line || r.begin.line > lines.size()) return {};
+  const std::string& line = lines[r.begin.line - 1];
+  const std::size_t from = r.begin.column - 1, to = std::min<std::size_t>(r.end.column - 1, line.size());
+  return from < to ? line.substr(from, to - from) : std::string();
+}
+
+// Every value of a parsed config by its dotted key ("servo.sigma_pre_pa",
+// "sweep.case[1].mu").
+void flatten(const toml::node& node, const std::string& key, const std::vector<std::string>& lines,
+             std::vector<ConfigEntry>& out) {
+  if (const auto* table = node.as_table()) {
+    for (const auto& [k, child] : *table) {
+      flatten(child, key.empty() ? std::string(k.str()) : key + "." + std::string(k.str()), lines, out);
+    }
+    return;
+  }
+  if (const auto* array = node.as_array(); array && array->is_array_of_tables()) {
+    for (std::size_t k = 0; k < array->size(); ++k)
+      flatten(*array->get(k), key + "[" + std::to_string(k) + "]", lines, out);
+    return;
+  }
+  std::ostringstream value;
+  node.visit([&](const auto& v) { value << v; });
+  std::string text = source_text(lines, node.source());
+  out.push_back({key, value.str(), text.empty() ? value.str() : text, static_cast<long>(node.source().begin.line),
+                 static_cast<long>(node.source().begin.column)});
+}
+
+// The entries of a config text, in the order of the text.
+std::vector<ConfigEntry> config_entries(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  std::vector<ConfigEntry> entries;
+  flatten(toml::parse(text), "", lines, entries);
+  std::sort(entries.begin(), entries.end(), [](const ConfigEntry& a, const ConfigEntry& b) {
+    return std::tie(a.line, a.column) < std::tie(b.line, b.column);
+  });
+  return entries;
+}
+
 double expected_cost(const shear::CaseParameters& p) {
   const double dt = shear::resolved_time_step_s(p);
   const double steps = (p.settle_min_time_s + p.consolidate_min_time_s) / dt + p.shear_displacement_m / (p.v_ring_m_s * dt);
@@ -280,6 +333,39 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
     }
   }
   return spec;
+}
+
+std::optional<ConfigDifference> first_config_difference(const std::string& first, const std::string& second) {
+  std::vector<ConfigEntry> a, b;
+  try {
+    a = config_entries(first);
+    b = config_entries(second);
+  } catch (const toml::parse_error&) {  // not a config cofsweep wrote: only the same text is the same
+    if (first == second) return std::nullopt;
+    return ConfigDifference{"(config text)", "(not TOML)", "(not TOML)"};
+  }
+  auto value_of = [](const std::vector<ConfigEntry>& entries, const std::string& key) -> const ConfigEntry* {
+    for (const auto& e : entries)
+      if (e.key == key) return &e;
+    return nullptr;
+  };
+  for (const auto& e : a) {
+    const ConfigEntry* other = value_of(b, e.key);
+    if (!other) return ConfigDifference{e.key, e.text, "(not set)"};
+    if (other->value != e.value) return ConfigDifference{e.key, e.text, other->text};
+  }
+  for (const auto& e : b) {
+    if (!value_of(a, e.key)) return ConfigDifference{e.key, "(not set)", e.text};
+  }
+  return std::nullopt;
+}
+
+bool has_sweep_table(const std::string& path) {
+  try {
+    return toml::parse_file(path)["sweep"].is_table();
+  } catch (const toml::parse_error&) {
+    return false;
+  }
 }
 
 std::string case_id(std::size_t index) {

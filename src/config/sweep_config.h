@@ -13,6 +13,7 @@
 //   mu = 0.2
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -55,6 +56,22 @@ struct SweepCase {
 // overrides to the base case. Every case of the grid is validated here, so a bad value
 // anywhere is reported before anything runs. Throws InputError.
 SweepSpec load_sweep_config(const std::string& path, const std::vector<std::string>& overrides);
+
+// A key whose resolved value differs between two resolved configs: its value in each
+// as TOML text, "(not set)" where one of them lacks the key.
+struct ConfigDifference {
+  std::string key, first, second;
+};
+
+// Compares two resolved configs (SweepSpec::config_text) by their parsed values, so that
+// comments (the config file's path, --set notes) and formatting do not count. Returns
+// the first key that differs, in the order of `first`, then keys only `second` has;
+// nullopt if both resolve to the same sweep.
+std::optional<ConfigDifference> first_config_difference(const std::string& first, const std::string& second);
+
+// Whether the TOML file at `path` has a [sweep] table (false too if it does not parse:
+// the case-config reader then reports why).
+bool has_sweep_table(const std::string& path);
 
 // The id of case number `index` of a sweep: zero-padded, "000042".
 std::string case_id(std::size_t index);

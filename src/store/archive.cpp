@@ -9,9 +9,12 @@
 #include <filesystem>
 #include <map>
 #include <stdexcept>
+#include <utility>
 
 #include "common/input_error.h"
 #include "config/schema.h"
+#include "config/sweep_config.h"
+#include "store/output_path.h"
 #include "store/tracked_file.h"
 
 #ifndef COFSWEEP_VERSION
@@ -52,6 +55,8 @@ class Handle {
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
   ~Handle() { reset(); }
+  // Gives up ownership, for a caller that closes the id itself and checks the result.
+  hid_t release() { return std::exchange(id_, -1); }
   void reset() {
     if (id_ >= 0 && closer_) closer_(id_);
     id_ = -1;
@@ -361,18 +366,20 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::C
 }
 
 // File access for writing: metadata allocated in 1 MB blocks (larger or smaller metadata
-// caches than the default measured no faster, docs/performance.md), and with a log the
-// tracking driver that records the byte ranges written.
-Handle writer_access(WriteLog* log = nullptr) {
+// caches than the default measured no faster, docs/performance.md), through the
+// tracking driver, whose log has the byte ranges written and the first write error.
+Handle writer_access(WriteLog* log) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create file access properties");
   check(H5Pset_meta_block_size(fapl, 1u << 20), "set the metadata block size");
-  if (log) tracked_file_access(fapl, log);
+  tracked_file_access(fapl, log);
   return fapl;
 }
 
 struct ArchiveWriter::State {
   std::string path;
   ArchiveLayout layout;
+  WriteLog own_log;          // when the caller gives none
+  WriteLog* log = &own_log;  // the driver's: what was written, and whether a write failed
   Handle file;
   Handle cases;
   Handle case_group;
@@ -381,6 +388,12 @@ struct ArchiveWriter::State {
   bool flush_each_write = true;
   void flush() const {
     if (flush_each_write) check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush");
+    check_written();
+  }
+  // The driver skips the writes after one failed (tracked_file.h): the error is raised
+  // here, after the call that wrote.
+  void check_written() const {
+    if (log->error != 0) throw std::runtime_error(path + ": cannot write: " + std::strerror(log->error));
   }
 };
 
@@ -388,7 +401,10 @@ ArchiveWriter::ArchiveWriter(std::unique_ptr<State> s) : state_(std::move(s)) {}
 ArchiveWriter::ArchiveWriter(ArchiveWriter&&) noexcept = default;
 ArchiveWriter& ArchiveWriter::operator=(ArchiveWriter&&) noexcept = default;
 ArchiveWriter::~ArchiveWriter() {
-  if (state_) close();
+  try {
+    close();
+  } catch (const std::exception&) {  // only on the way out of an error, which is what gets reported
+  }
 }
 
 const std::string& ArchiveWriter::path() const { return state_->path; }
@@ -407,7 +423,7 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   // The default (earliest) file format, on purpose: it keeps attributes in the object
   // headers, which H5Ocopy (merge) handles; HDF5 1.10's copy of the 1.8 format's dense
   // attribute storage crashes on string attributes. Measured no slower here.
-  s->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, writer_access()), H5Fclose,
+  s->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, writer_access(s->log)), H5Fclose,
                    "create the archive file");
   const NewObjects a;  // the file was just created (truncated): no attributes yet
   a.string(s->file, "format", kArchiveFormat);
@@ -431,6 +447,7 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   if (n > 0) check(H5Dwrite(s->cases, s->row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
   s->case_group = Handle(H5Gcreate2(s->file, "case", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create /case");
   check(H5Fflush(s->file, H5F_SCOPE_GLOBAL), "flush");
+  s->check_written();
   return ArchiveWriter(std::move(s));
 }
 
@@ -442,7 +459,8 @@ ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
     s->layout = check_format.layout();
   }  // closed again: HDF5 does not open a file for writing while it is open for reading
   s->path = path;
-  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, writer_access(log)), H5Fclose,
+  if (log) s->log = log;
+  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, writer_access(s->log)), H5Fclose,
                    "open the archive for writing (is another cofsweep process still using it?)");
   s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
   s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");
@@ -519,7 +537,7 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
       write_phase(sub, *series, false, a);
     }
   }
-  if (row_write == RowWrite::Later) return;
+  if (row_write == RowWrite::Later) return s.check_written();
   s.flush();
   write_row(index, row);
 }
@@ -529,6 +547,7 @@ void ArchiveWriter::copy_case_from(const std::string& source_path, const std::st
   Handle source(H5Fopen(source_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open a shard archive");
   if (H5Lexists(s.case_group, id.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(s.case_group, id.c_str(), H5P_DEFAULT), "replace case");
   check(H5Ocopy(source, ("/case/" + id).c_str(), s.case_group, id.c_str(), H5P_DEFAULT, H5P_DEFAULT), "copy a case");
+  s.check_written();
 }
 
 void merge_archives(const std::string& output, const std::vector<std::string>& inputs, bool overwrite) {
@@ -536,6 +555,7 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
   if (std::filesystem::exists(output) && !overwrite) {
     throw InputError(output, 0, "exists already; use --force to replace it");
   }
+  check_output_path(output);
   std::string config;
   ArchiveLayout layout;
   std::map<std::string, std::pair<CaseRow, std::string>> rows;  // case id -> row, file holding its data
@@ -544,8 +564,13 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
     if (&path == &inputs.front()) {
       config = reader.config_text();
       layout = reader.layout();
-    } else if (reader.config_text() != config || reader.layout().parameter_columns != layout.parameter_columns) {
-      throw InputError(path, 0, "is not a shard of the same sweep as " + inputs.front() + " (its config differs)");
+    } else if (const auto d = config::first_config_difference(config, reader.config_text())) {
+      throw InputError(path, 0,
+                       "is not a shard of the same sweep as " + inputs.front() + ": " + d->key + " is " + d->first +
+                           " there, " + d->second + " here");
+    } else if (reader.layout().parameter_columns != layout.parameter_columns) {
+      throw InputError(path, 0,
+                       "is not a shard of the same sweep as " + inputs.front() + " (its table has other columns)");
     }
     for (const auto& row : reader.rows()) {
       auto [it, inserted] = rows.try_emplace(row.case_id, row, path);
@@ -576,12 +601,15 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
 
 void ArchiveWriter::close() {
   if (!state_) return;
-  if (state_->file.get() >= 0) H5Fflush(state_->file, H5F_SCOPE_GLOBAL);
-  state_->row_type.reset();
-  state_->case_group.reset();
-  state_->cases.reset();
-  state_->file.reset();
-  state_.reset();
+  const std::unique_ptr<State> s = std::move(state_);  // closed, whatever happens below
+  s->row_type.reset();
+  s->case_group.reset();
+  s->cases.reset();
+  if (s->file.get() < 0) return;
+  const bool flushed = H5Fflush(s->file, H5F_SCOPE_GLOBAL) >= 0;
+  const bool closed = H5Fclose(s->file.release()) >= 0;
+  s->check_written();
+  if (!flushed || !closed) throw std::runtime_error(s->path + ": cannot write: HDF5 could not close the file");
 }
 
 const std::vector<double>* SeriesData::find(const std::string& name) const {

@@ -10,15 +10,20 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <cstring>
-#include <functional>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <iostream>
 #include <sstream>
+#include <thread>
 #include <utility>
 
 #include "common/input_error.h"
+#include "config/sweep_config.h"
+#include "store/output_path.h"
 #include "store/serialization.h"
 #include "store/tracked_file.h"
 
@@ -93,43 +98,101 @@ std::size_t read_journal(const std::string& path, F&& apply) {
   return n;
 }
 
+// The host name, for the lock file: a pid means something only on its own host (the
+// archive may be on a shared file system).
+std::string host_name() {
+  char name[256] = {};
+  if (::gethostname(name, sizeof name - 1) != 0) return "?";
+  return name;
+}
+
+// Who holds a lock, from what it wrote into the lock file: "PID HOST PARENT_PID".
+struct LockHolder {
+  long pid = 0;
+  std::string host;
+  long parent = 0;  // its parent when it took the lock: mpirun, or the shell
+  std::string text;
+
+  static LockHolder of(int fd) {
+    LockHolder h;
+    std::string content(128, '\0');
+    const ssize_t n = ::pread(fd, content.data(), content.size(), 0);
+    content.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+    std::istringstream in(content);
+    in >> h.pid >> h.host >> h.parent;
+    h.text = h.pid > 0 ? std::to_string(h.pid) + (h.host.empty() ? "" : " on " + h.host) : "?";
+    return h;
+  }
+
+  // A holder on this host that is ending: gone already, a zombie, or orphaned (its
+  // parent, mpirun, was killed: it gets SIGTERM from end_with_launcher, or Open MPI
+  // ends it seconds later).
+  [[nodiscard]] bool going_away() const {
+    if (pid <= 0 || host != host_name()) return false;
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string line;
+    if (!std::getline(stat, line)) return true;
+    const auto close = line.rfind(')');  // the command name may contain spaces
+    if (close == std::string::npos) return false;
+    std::istringstream rest(line.substr(close + 1));
+    char state = 0;
+    long ppid = 0;
+    rest >> state >> ppid;
+    return state == 'Z' || state == 'X' || (parent > 0 && ppid != parent);
+  }
+};
 
 // One writer per archive: ARCHIVE.lock, flock()ed for the whole run. Two masters on one
-// archive (a --resume started while the ranks of a killed mpirun still live for the
-// seconds until they notice) would swap files under each other. The kernel drops the
-// lock when its holder dies, even by SIGKILL, so a stale file never blocks a resume.
+// archive (a --resume started while the ranks of a killed mpirun still end) would swap
+// files under each other. The kernel drops the lock when its holder dies, even by
+// SIGKILL, so a stale file never blocks a resume; a holder that is ending is waited for.
 class WriterLock {
  public:
+  static constexpr auto kWaitForEndingHolder = std::chrono::seconds(10);
+
   WriterLock() = default;
   explicit WriterLock(const std::string& archive) : path_(archive + ".lock") {
-    for (int attempt = 0; attempt < 10; ++attempt) {
+    bool announced = false;
+    const auto give_up = Clock::now() + kWaitForEndingHolder;
+    for (int attempt = 0; attempt < 10;) {
       fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-      if (fd_ < 0) throw InputError(archive, 0, "cannot create the lock file " + path_);
+      if (fd_ < 0) throw InputError(archive, 0, "cannot create the lock file " + path_ + ": " + std::strerror(errno));
       if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-        std::string holder(32, '\0');
-        const ssize_t n = ::pread(fd_, holder.data(), holder.size(), 0);
-        holder.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+        const LockHolder holder = LockHolder::of(fd_);
         ::close(fd_);
         fd_ = -1;
-        throw InputError(archive, 0,
-                         "another cofsweep run is writing this archive (pid " +
-                             (holder.empty() ? std::string("?") : holder) + ", " + path_ +
-                             "); wait until it has ended (after a kill of mpirun its ranks live on for a few "
-                             "seconds) and try again");
+        if (holder.going_away() && Clock::now() < give_up) {
+          if (!announced) {
+            std::cerr << "cofsweep: " << archive << ": waiting for pid " << holder.text
+                      << ", the run of an ended mpirun, to let go of it (up to " << kWaitForEndingHolder.count()
+                      << " s)\n";
+            announced = true;
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          continue;
+        }
+        throw InputError(
+            archive, 0,
+            "another cofsweep run is writing this archive (pid " + holder.text + ", " + path_ + ")" +
+                (holder.going_away() ? " and did not end within " + std::to_string(kWaitForEndingHolder.count()) + " s"
+                                     : "") +
+                "; wait until it has ended and try again");
       }
       // The holder before us may have unlinked the file after we opened it: the lock
       // counts only on the file that the name still names.
       struct stat held {}, named {};
       if (::fstat(fd_, &held) == 0 && ::stat(path_.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
           held.st_dev == named.st_dev) {
-        const std::string pid = std::to_string(::getpid());
-        if (::ftruncate(fd_, 0) == 0 && ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
-          // the pid is only a hint for the message above
+        const std::string owner =
+            std::to_string(::getpid()) + " " + host_name() + " " + std::to_string(::getppid()) + "\n";
+        if (::ftruncate(fd_, 0) == 0 && ::pwrite(fd_, owner.data(), owner.size(), 0) < 0) {
+          // the owner is only a hint for the messages above
         }
         return;
       }
       ::close(fd_);
       fd_ = -1;
+      ++attempt;
     }
     throw InputError(archive, 0, "cannot lock " + path_ + " (it keeps being replaced)");
   }
@@ -217,7 +280,7 @@ struct SweepArchive::State {
     if (journaled == 0 && !rows_changed) return;
     const std::string spare = spare_path(path);
     WriteLog written;
-    {
+    try {
       ArchiveWriter writer = open_spare(&written);
       writer.set_flush_each_write(false);  // the rename below is what makes it count
       bool wrote_case = false;
@@ -231,6 +294,12 @@ struct SweepArchive::State {
         if (commit_written) commit_written(case_commits);
       }
       writer.close();
+    } catch (...) {
+      // A spare that a commit failed to write (disk full) is no copy of anything: the
+      // next commit, or --resume, starts again from the archive.
+      std::error_code ignored;
+      fs::remove(spare, ignored);
+      throw;
     }
     fsync_path(spare);
     // Swap: the spare becomes the archive, the archive the spare. The archive name
@@ -300,6 +369,7 @@ SweepArchive SweepArchive::create(const std::string& path, const std::string& co
     }
   };
   refuse_existing();
+  check_output_path(path);
   WriterLock lock(path);
   refuse_existing();  // again under the lock: another run may have written it meanwhile
   std::error_code ec;
@@ -326,6 +396,7 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
   if (!fs::exists(path) && !fs::exists(path + ".old")) {
     throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
   }
+  check_output_path(path);
   auto s = std::make_unique<State>();
   s->lock = WriterLock(path);
   // A kill between the renames of a commit can leave the spare under its .old name.
@@ -334,21 +405,11 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
   if (!fs::exists(path)) throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
   {
     const ArchiveReader reader(path);
-    if (reader.config_text() != config_text) {
-      // Name the first line that differs: that is what the user changed.
-      std::istringstream a(reader.config_text()), b(config_text);
-      std::string la, lb;
-      int line = 0;
-      while (true) {
-        const bool ga = static_cast<bool>(std::getline(a, la)), gb = static_cast<bool>(std::getline(b, lb));
-        ++line;
-        if (!ga && !gb) break;
-        if (!ga || !gb || la != lb) break;
-      }
+    if (const auto d = config::first_config_difference(reader.config_text(), config_text)) {
       throw InputError(path, 0,
-                       "the archive was written by a different sweep config (resolved line " + std::to_string(line) +
-                           ": archive has '" + la + "', now '" + lb +
-                           "'); resume with the same config and --set values, or use --force to start over");
+                       "the archive was written by a different sweep config: " + d->key + " is " + d->first +
+                           " in the archive, " + d->second +
+                           " now; resume with the same config and --set values, or use --force to start over");
     }
     s->layout = reader.layout();
     s->rows = reader.rows();

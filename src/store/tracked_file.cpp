@@ -1,6 +1,9 @@
 #include "store/tracked_file.h"
 
 #include <H5FDpublic.h>
+#if H5_VERSION_GE(1, 13, 2)
+#include <H5FDdevelop.h>  // the driver struct moved here, with a version field
+#endif
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
@@ -77,17 +80,29 @@ H5FD_t* open_file(const char* name, unsigned flags, hid_t fapl, haddr_t /*maxadd
   return &f->pub;
 }
 
+// Records the first failure of a write, truncation or close (see tracked_file.h);
+// false without a log, where HDF5 is to see the failure itself.
+bool record_failure(TrackedFile* f) {
+  if (!f->log) return false;
+  if (f->log->error == 0) f->log->error = errno != 0 ? errno : EIO;
+  return true;
+}
+
+bool failed_before(const TrackedFile* f) { return f->log && f->log->error != 0; }
+
 herr_t close_file(H5FD_t* file) {
   TrackedFile* f = tracked(file);
   struct stat st {};
   const bool sized = ::fstat(f->fd, &st) == 0;
-  const bool ok = ::close(f->fd) == 0 && sized;
-  if (f->log && ok) {
-    f->log->final_size = static_cast<std::uint64_t>(st.st_size);
+  const bool ok = sized && ::close(f->fd) == 0;
+  if (!sized) ::close(f->fd);
+  const bool recorded = !ok && record_failure(f);
+  if (f->log) {
+    f->log->final_size = sized ? static_cast<std::uint64_t>(st.st_size) : 0;
     f->log->closed = true;
   }
   std::free(f);
-  return ok ? 0 : -1;
+  return ok || recorded ? 0 : -1;
 }
 
 int compare(const H5FD_t* a, const H5FD_t* b) {
@@ -143,6 +158,7 @@ herr_t read_bytes(H5FD_t* file, H5FD_mem_t /*type*/, hid_t /*dxpl*/, haddr_t add
 herr_t write_bytes(H5FD_t* file, H5FD_mem_t /*type*/, hid_t /*dxpl*/, haddr_t addr, size_t size, const void* buffer) {
   TrackedFile* f = tracked(file);
   if (addr == HADDR_UNDEF || addr + size < addr || addr + size > f->eoa) return -1;
+  if (failed_before(f)) return 0;  // the file is lost: let HDF5 finish and close it
   if (f->log) {
     try {
       f->log->ranges.emplace_back(addr, size);
@@ -156,7 +172,10 @@ herr_t write_bytes(H5FD_t* file, H5FD_mem_t /*type*/, hid_t /*dxpl*/, haddr_t ad
   while (left > 0) {
     const ssize_t n = ::pwrite(f->fd, in, left, static_cast<off_t>(at));
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return -1;
+    if (n <= 0) {
+      if (n == 0) errno = ENOSPC;
+      return record_failure(f) ? 0 : -1;
+    }
     in += n;
     at += static_cast<haddr_t>(n);
     left -= static_cast<size_t>(n);
@@ -169,8 +188,9 @@ herr_t flush(H5FD_t* /*file*/, hid_t /*dxpl*/, hbool_t /*closing*/) { return 0; 
 
 herr_t truncate_file(H5FD_t* file, hid_t /*dxpl*/, hbool_t /*closing*/) {
   TrackedFile* f = tracked(file);
+  if (failed_before(f)) return 0;
   if (f->eoa != f->eof) {
-    if (::ftruncate(f->fd, static_cast<off_t>(f->eoa)) != 0) return -1;
+    if (::ftruncate(f->fd, static_cast<off_t>(f->eoa)) != 0) return record_failure(f) ? 0 : -1;
     f->eof = f->eoa;
   }
   return 0;
@@ -183,6 +203,10 @@ herr_t unlock(H5FD_t* file) { return ::flock(tracked(file)->fd, LOCK_UN) == 0 ? 
 
 H5FD_class_t make_class() {
   H5FD_class_t c{};
+#if H5_VERSION_GE(1, 13, 2)
+  c.version = H5FD_CLASS_VERSION;
+  c.value = static_cast<H5FD_class_value_t>(333);  // 256..511: for drivers not registered with The HDF Group
+#endif
   c.name = "cofsweep_tracked";
   c.maxaddr = static_cast<haddr_t>((std::uint64_t{1} << 63) - 1);
   c.fc_degree = H5F_CLOSE_WEAK;

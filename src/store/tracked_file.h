@@ -11,6 +11,14 @@
 // Reads, writes, truncation and locking behave as in HDF5's own sec2 driver (pread,
 // pwrite, ftruncate at close, flock), with the same features, so files are laid out
 // the same way and readable by any HDF5 program: no driver information is stored.
+//
+// A write that fails (disk full, file too large) is recorded in the log, and from then
+// on writes are skipped: HDF5 1.10 cannot close a file whose writes fail (its close
+// fails, and it crashes on that file when the program exits), so the driver lets it
+// close the file, and the owner of the log reports the error and discards the file.
+//
+// Written against the driver struct of HDF5 1.10 (Debian 12); HDF5 1.13.2 and later
+// (1.14: Debian 13) version the struct, and the version fields are set for them.
 #pragma once
 
 #include <hdf5.h>
@@ -26,6 +34,7 @@ struct WriteLog {
   std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;  // (address, size) of every write
   std::uint64_t final_size = 0;                                 // the file's size when the driver closed it
   bool closed = false;  // the driver closed the file (all writes are in `ranges`)
+  int error = 0;        // errno of the first failed write, truncation or close: the file is not usable
 };
 
 // Makes the file access property list use the tracking driver, writes going to `log`

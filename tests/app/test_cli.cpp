@@ -108,3 +108,159 @@ TEST_F(Cli, CaseRunsOnStlMeshesAndBrokenStlIsRefused) {
 }
 
 }  // namespace
+
+namespace {
+
+const std::string kTinySweep = std::string(COFSWEEP_TEST_DATA_DIR) + "/tiny-sweep.toml";
+const std::string kConfigs = std::string(COFSWEEP_TEST_DATA_DIR) + "/../../configs";
+
+// A shell script in the test's folder (for redirections the plain run() cannot do):
+// stdout and stderr captured as with run().
+CommandResult shell(const fs::path& dir, const std::string& script) {
+  return cofsweep::test::run_in(dir, "/bin/sh", "-c '" + script + "'");
+}
+
+// Every output is checked before the work and after each write: a missing folder is
+// bad input (exit 2, nothing run), a write that fails (a full disk, here a file size
+// limit or /dev/full) exits 1 with the reason and leaves no file; never "written".
+TEST_F(Cli, AWriteThatFailsIsAnErrorAndLeavesNoFile) {
+  const std::string bin = "\"" COFSWEEP_BINARY "\"";
+  CommandResult r = run("case '" + kSmallCase + "' -q -o /missing/dir/a.h5");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("/missing/dir/a.h5: cannot write here: the folder '/missing/dir' does not exist"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.out.find("tau_steady"), std::string::npos) << "refused before the case ran";
+
+  ASSERT_EQ(run("case '" + kSmallCase + "' -q -o a.h5").exit_code, 0);
+  r = run("plot a.h5 -o /missing/dir/p.svg");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("written"), std::string::npos) << r.out;
+
+  // A size limit of 8 blocks (4 KB): the SVG and the archives do not fit.
+  const std::string limited = "trap \"\" XFSZ; ulimit -f 8; exec " + bin;
+  r = shell(dir_.path(), limited + " plot a.h5 -o p.svg");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("p.svg: cannot write: File too large"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("written"), std::string::npos) << r.out;
+  r = shell(dir_.path(), limited + " merge a.h5 -o merged.h5");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cannot write: File too large"), std::string::npos) << r.err;
+  r = shell(dir_.path(), limited + " case \"" + kSmallCase + "\" -q -o b.h5");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cannot write: File too large"), std::string::npos) << r.err;
+  for (const auto& entry : fs::directory_iterator(dir_.path())) {
+    const std::string name = entry.path().filename().string();
+    EXPECT_TRUE(name == "a.h5" || name == "stdout" || name == "stderr") << "left behind: " << name;
+  }
+
+  r = shell(dir_.path(), bin + " summary --csv a.h5 >/dev/full");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cannot write to standard output: No space left on device"), std::string::npos) << r.err;
+  r = shell(dir_.path(), bin + " --help >/dev/full");
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+TEST_F(Cli, SetTakesOneValueSoTheConfigAfterItIsTheConfig) {
+  const CommandResult r = run("run --dry-run --set sweep.seeds=1 '" + kTinySweep + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("sweep tiny: 2 cases"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, AMistypedCommandGetsTheNearestOne) {
+  CommandResult r = run("sumary a.h5");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown command 'sumary'; did you mean 'summary'?"), std::string::npos) << r.err;
+  r = run("export-msh x");
+  EXPECT_NE(r.err.find("did you mean 'export-mesh'?"), std::string::npos) << r.err;
+  r = run("frobnicate");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown command 'frobnicate' (commands: run, case, summary"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, VersionWithDashVAndExitCodesInTheHelp) {
+  const CommandResult v = run("-V"), version = run("--version");
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_EQ(v.out, version.out);
+  EXPECT_EQ(v.out.rfind("cofsweep ", 0), 0u) << v.out;
+  const CommandResult help = run("--help");
+  EXPECT_EQ(help.exit_code, 0);
+  for (const char* code :
+       {"Exit codes: 0 done; 1 a case failed, or an output could not be written", "2 bad input", "3 interrupted"}) {
+    EXPECT_NE(help.out.find(code), std::string::npos) << code << "\n" << help.out;
+  }
+}
+
+TEST_F(Cli, DryRunListsTheCasesAndRunsNothing) {
+  CommandResult r = run("run --dry-run '" + kTinySweep + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* id : {"000000", "000005"})
+    EXPECT_NE(r.out.find(std::string("\n") + id + " "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sweep tiny: 6 cases, archive tiny.h5; 6 to run; nothing was run"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir_ / "tiny.h5"));
+  r = run("run --dry-run --shard 1/2 '" + kTinySweep + "'");
+  EXPECT_NE(r.out.find("3 cases in shard 1/2, archive tiny-shard1.h5"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("\n000000 "), std::string::npos) << r.out;
+
+  // With --resume: what an existing archive has done and what a resume would run.
+  ASSERT_EQ(run("run '" + kTinySweep + "' --set sweep.seeds=1 --shard 0/2 -q -o one.h5").exit_code, 0);
+  r = run("run --dry-run '" + kTinySweep + "' --set sweep.seeds=1 --resume -o one.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("not in the archive"), std::string::npos) << r.out;
+  r = run("run --dry-run '" + kTinySweep + "' --set sweep.seeds=1 --shard 0/2 --resume -o one.h5");
+  EXPECT_NE(r.out.find("done\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(exists: resuming); 0 to run"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, ExportMeshTakesASweepConfigAndItsCases) {
+  CommandResult r = run("export-mesh '" + kTinySweep + "' -o tiny");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("(case 000000 of sweep 'tiny')"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(dir_ / "tiny" / "lid.stl"));
+  // The cell-size sweep: the cells of its cases differ, --case picks one.
+  r = run("export-mesh '" + kConfigs + "/cell-size.toml' -o first");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("the cell differs between its cases, --case picks another"), std::string::npos) << r.out;
+  ASSERT_EQ(run("export-mesh '" + kConfigs + "/cell-size.toml' --case 000007 -o last").exit_code, 0);
+  EXPECT_NE(slurp(dir_ / "first" / "bottom.stl"), slurp(dir_ / "last" / "bottom.stl"));
+  r = run("export-mesh '" + kTinySweep + "' --case 000099 -o x");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no case '000099' in sweep 'tiny' (000000 .. 000005)"), std::string::npos) << r.err;
+  r = run("export-mesh '" + kSmallCase + "' --case 000001 -o x");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--case picks a case of a sweep config"), std::string::npos) << r.err;
+}
+
+// --resume and merge compare what the configs resolve to, not their text: the same
+// file named another way is the same sweep; a changed value is refused, naming it.
+TEST_F(Cli, ResumeAndMergeCompareTheResolvedConfigNotItsPath) {
+  fs::copy_file(kTinySweep, dir_ / "tiny.toml");
+  const std::string one_seed = " --set sweep.seeds=1 -q";
+  ASSERT_EQ(run("run tiny.toml --shard 0/2 -o s0.h5" + one_seed).exit_code, 0);
+  CommandResult r = run("run ./tiny.toml --shard 0/2 --resume -o s0.h5" + one_seed);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  r = run("run '" + (dir_ / "tiny.toml").string() + "' --shard 0/2 --resume -o s0.h5" + one_seed);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  r = run("run tiny.toml --shard 0/2 --resume -o s0.h5 --set servo.sigma_pre_pa=1500" + one_seed);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("different sweep config: servo.sigma_pre_pa is 2000.0 in the archive, 1500.0 now"),
+            std::string::npos)
+      << r.err;
+
+  ASSERT_EQ(run("run ./tiny.toml --shard 1/2 -o s1.h5" + one_seed).exit_code, 0);
+  r = run("merge s0.h5 s1.h5 -o all.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cofsweep::store::ArchiveReader all((dir_ / "all.h5").string());
+  ASSERT_EQ(all.rows().size(), 2u);
+  for (const auto& row : all.rows()) EXPECT_EQ(row.status, cofsweep::store::CaseStatus::Done) << row.case_id;
+  ASSERT_EQ(run("run tiny.toml --shard 1/2 -o other.h5 --set sweep.retries=2" + one_seed).exit_code, 0);
+  r = run("merge s0.h5 other.h5 -o bad.h5");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("other.h5: is not a shard of the same sweep as s0.h5: sweep.retries is 0 there, 2 here"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "bad.h5"));
+}
+
+}  // namespace

@@ -77,8 +77,9 @@ TEST_F(MpiSweep, ResumeRefusesAnotherConfigAndRunRefusesToOverwrite) {
   EXPECT_EQ(run(1, "'" + kTinySweep + "' -q -o a.h5"), 2);
   EXPECT_NE(err().find("--resume"), std::string::npos) << err();
   EXPECT_EQ(run(3, "'" + kTinySweep + "' -q --resume --set servo.sigma_pre_pa=1500 -o a.h5"), 2);
-  EXPECT_NE(err().find("different sweep config"), std::string::npos) << err();
-  EXPECT_NE(err().find("sigma_pre_pa = 1500.0"), std::string::npos) << err();
+  EXPECT_NE(err().find("different sweep config: servo.sigma_pre_pa is 2000.0 in the archive, 1500.0 now"),
+            std::string::npos)
+      << err();
   EXPECT_EQ(run(1, "'" + kTinySweep + "' -q --resume -o a.h5"), 0) << "nothing left to do";
 }
 
@@ -118,6 +119,42 @@ TEST_F(MpiSweep, ASecondRunIsRefusedWhileTheArchiveIsBeingWritten) {
   const ArchiveReader r(path("busy.h5"));
   for (const auto& row : r.rows()) EXPECT_EQ(row.status, CaseStatus::Done) << row.case_id;
   EXPECT_FALSE(fs::exists(path("busy.h5.lock"))) << "a run that ended leaves no lock file";
+}
+
+// `kill -9` of mpirun alone (a user's kill, not a scheduler's, which signals every
+// rank): the kernel sends its ranks SIGTERM as their parent dies (PR_SET_PDEATHSIG), so
+// they stop cleanly at once instead of living on for seconds holding the archive; and
+// a --resume typed at once waits for a master that is still ending. The obvious
+// sequence, kill and resume, just works.
+TEST_F(MpiSweep, KillNineOfMpirunThenAnImmediateResumeCompletes) {
+  ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o reference.h5"), 0) << err();
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const std::string archive = "k" + std::to_string(attempt) + ".h5";
+    const pid_t job = start(3, "'" + kTinySweep + "' -q -o " + archive);
+    for (int k = 0; k < 400 && !fs::exists(path(archive)); ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    ASSERT_TRUE(fs::exists(path(archive)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500 + 1500 * attempt));
+    signal_mpirun(job, SIGKILL);
+    waitpid(job, nullptr, 0);
+    if (attempt == 0) {
+      // The ranks end by themselves, cleanly: the master committed and left no journal,
+      // spare or lock (a rank killed by Open MPI when it notices would leave them).
+      const auto t0 = std::chrono::steady_clock::now();
+      while (!session_members(job).empty() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      const double ended_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::printf("the ranks of the killed mpirun ended %.2f s after it\n", ended_s);
+      EXPECT_LT(ended_s, 2.0);
+      for (const char* leftover : {".journal", ".spare", ".lock"}) {
+        EXPECT_FALSE(fs::exists(path(archive + leftover))) << leftover << ": the master did not end cleanly";
+      }
+    }
+    ASSERT_EQ(run(3, "'" + kTinySweep + "' -q --resume -o " + archive), 0) << err();
+    expect_same_results(path("reference.h5"), path(archive));
+    EXPECT_TRUE(session_members(job).empty());
+  }
 }
 
 // Users open the archive with h5py while the sweep runs. Reading it in a loop during a

@@ -4,9 +4,14 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <thread>
 
 #include "config/sweep_config.h"
 #include "store/archive.h"
@@ -236,6 +241,123 @@ TEST(SweepArchive, AfterEveryCommitTheSpareIsTheArchiveByteForByte) {
     EXPECT_EQ(done.rows()[k].tau_steady_pa, 1000.0 + static_cast<double>(k));
     EXPECT_EQ(done.read_series(config::case_id(k)).find("time_s")->size(), 40u + k);
   }
+  std::filesystem::remove(path);
+}
+
+// The resolved config (the archive's root `config`) is compared by its values: the
+// built-in default and configs/quick-default.toml are one sweep although their texts
+// name different sources; a changed value is named with both values, a key that only
+// one of them sets (an inheriting key, set explicitly) too.
+TEST(ResolvedConfig, IsComparedByItsValuesNotItsText) {
+  const config::SweepSpec builtin = config::load_sweep_config("", {});
+  const config::SweepSpec file = config::load_sweep_config(COFSWEEP_CONFIG_DIR "/quick-default.toml", {});
+  EXPECT_NE(builtin.config_text, file.config_text) << "the first line names the source";
+  EXPECT_FALSE(config::first_config_difference(builtin.config_text, file.config_text));
+
+  const auto rolling = config::first_config_difference(
+      builtin.config_text, config::load_sweep_config("", {"mu_r=0.1", "sweep.seeds=3"}).config_text);
+  ASSERT_TRUE(rolling);
+  EXPECT_EQ(rolling->key, "contact.rolling_friction") << "the first in the file's order";
+  EXPECT_EQ(rolling->first, "0.06");
+  EXPECT_EQ(rolling->second, "0.1");
+  const auto wall =
+      config::first_config_difference(builtin.config_text, config::load_sweep_config("", {"mu_wall=0.2"}).config_text);
+  ASSERT_TRUE(wall);
+  EXPECT_EQ(wall->key, "wall.sliding_friction");
+  EXPECT_EQ(wall->first, "(not set)") << "in the default it follows contact.sliding_friction";
+  EXPECT_EQ(wall->second, "0.2");
+  const auto seeds = config::first_config_difference(builtin.config_text,
+                                                     config::load_sweep_config("", {"sweep.seeds=3"}).config_text);
+  ASSERT_TRUE(seeds);
+  EXPECT_EQ(seeds->key, "sweep.seeds");
+}
+
+TEST(SweepArchive, ResumeRefusesAnotherConfigNamingTheFirstKeyThatDiffers) {
+  const auto path = temp_path("other-config").string();
+  const ArchiveLayout layout = standard_layout();
+  std::vector<CaseRow> rows(1);
+  rows[0].case_id = "000000";
+  const std::string written = "# from a.toml\n[servo]\nsigma_pre_pa = 2000.0\n\n[sweep]\nname = \"a\"\n";
+  { SweepArchive a = SweepArchive::create(path, written, layout, rows, true, 1e9); }
+  EXPECT_NO_THROW(SweepArchive::resume(path, "# from ./a.toml\n" + written.substr(written.find('\n') + 1), 1e9));
+  try {
+    SweepArchive::resume(path, "[servo]\nsigma_pre_pa = 1500.0\n\n[sweep]\nname = \"a\"\n", 1e9);
+    FAIL() << "resumed with another sigma_pre_pa";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("servo.sigma_pre_pa is 2000.0 in the archive, 1500.0 now"), std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove(path);
+}
+
+// The lock holder of a killed mpirun: a process whose parent (the launcher) is gone.
+// The holder takes the archive (SweepArchive::resume) and keeps it for `hold`; its
+// parent tells the test (through `ready_fd`) once it does, then exits at once when
+// `orphan`, else waits for the holder. Returns the parent.
+pid_t start_holder(const std::string& path, bool orphan, std::chrono::milliseconds hold, int& ready_fd) {
+  int locked[2], ready[2];
+  if (::pipe(locked) != 0 || ::pipe(ready) != 0) return -1;
+  const pid_t parent = ::fork();
+  if (parent == 0) {
+    ::close(ready[0]);
+    const pid_t holder = ::fork();
+    if (holder == 0) {
+      try {
+        SweepArchive a = SweepArchive::resume(path, "[sweep]\n", 1e9);
+        if (::write(locked[1], "x", 1) != 1) ::_exit(3);
+        std::this_thread::sleep_for(hold);
+      } catch (...) {
+        ::_exit(2);
+      }
+      ::_exit(0);  // the lock goes with the process; no HDF5 or test clean-up in a copy of the test
+    }
+    ::close(locked[1]);
+    char byte = 0;
+    const bool holds = ::read(locked[0], &byte, 1) == 1;
+    if (holds && ::write(ready[1], "x", 1) != 1) ::_exit(3);
+    if (!orphan) ::waitpid(holder, nullptr, 0);
+    ::_exit(0);
+  }
+  ::close(locked[0]);
+  ::close(locked[1]);
+  ::close(ready[1]);
+  ready_fd = ready[0];
+  return parent;
+}
+
+TEST(SweepArchive, ResumeWaitsForAHolderWhoseLauncherIsGoneAndRefusesALiveOne) {
+  const auto path = temp_path("held").string();
+  std::vector<CaseRow> rows(1);
+  rows[0].case_id = "000000";
+  { SweepArchive a = SweepArchive::create(path, "[sweep]\n", standard_layout(), rows, true, 1e9); }
+
+  // Orphaned: its parent is gone, so it is ending; resume waits for it and goes on.
+  int ready = -1;
+  const pid_t parent = start_holder(path, true, std::chrono::milliseconds(1500), ready);
+  char byte = 0;
+  ASSERT_EQ(::read(ready, &byte, 1), 1) << "the holder did not take the archive";
+  ::close(ready);
+  ::waitpid(parent, nullptr, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_NO_THROW(SweepArchive::resume(path, "[sweep]\n", 1e9));
+  const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GT(waited_s, 0.8) << "resumed while the holder still held the lock";
+  EXPECT_LT(waited_s, 8.0);
+
+  // Its parent alive: another run is at work; refused at once.
+  const pid_t live = start_holder(path, false, std::chrono::milliseconds(3000), ready);
+  ASSERT_EQ(::read(ready, &byte, 1), 1);
+  ::close(ready);
+  const auto t1 = std::chrono::steady_clock::now();
+  try {
+    SweepArchive::resume(path, "[sweep]\n", 1e9);
+    ADD_FAILURE() << "resumed an archive that a live run holds";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("another cofsweep run is writing this archive (pid "), std::string::npos)
+        << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 1.0);
+  ::waitpid(live, nullptr, 0);
   std::filesystem::remove(path);
 }
 

@@ -1,0 +1,13 @@
+// Output paths are checked before any work is done, so that a sweep or a case does not
+// run for minutes to find at the end that its output cannot be written.
+#pragma once
+
+#include <string>
+
+namespace cofsweep::store {
+
+// Throws InputError naming `path` if its folder does not exist, is not a folder or is
+// not writable, or if `path` itself is a folder.
+void check_output_path(const std::string& path);
+
+}  // namespace cofsweep::store
