@@ -3,7 +3,8 @@
 # ones; apt-get update first). Run as root, or with sudo available.
 set -euo pipefail
 packages=(build-essential cmake pkg-config libopenmpi-dev openmpi-bin libboost-mpi-dev libboost-serialization-dev
-          libhdf5-dev hdf5-tools zlib1g-dev libeigen3-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev)
+          libhdf5-dev hdf5-tools zlib1g-dev libeigen3-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev
+          python3-h5py python3-pandas)  # the last two: the README snippet test (tests/app/test_cli.cpp)
 packages+=("$@")
 missing=()
 for p in "${packages[@]}"; do

@@ -1,5 +1,6 @@
 #include "app/summary_table.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -29,6 +30,21 @@ std::string fmt(const char* f, double v) {
   return buf;
 }
 
+// Shortest text that reads back as the same double: full precision, and integers (seed,
+// counts) without a fraction.
+std::string csv_number(double v) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return ec == std::errc() ? std::string(buf, end) : "nan";
+}
+
+// A quoted CSV field (RFC 4180): a quote inside is doubled.
+std::string csv_text(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
 }  // namespace
 
 void print_summary_csv(std::ostream& out, const std::string& path) {
@@ -38,13 +54,14 @@ void print_summary_csv(std::ostream& out, const std::string& path) {
   for (const auto& c : columns) out << "," << c;
   out << ",n_particles,steps,tau_peak_pa,tau_steady_pa,sigma_steady_pa,tau_over_sigma,force_ratio_steady,wall_s,message\n";
   for (const auto& r : reader.rows()) {
-    out << r.case_id << "," << store::status_name(r.status);
-    for (double v : r.parameters) out << "," << v;
-    std::string message = r.message;
-    for (auto& ch : message) if (ch == '"') ch = '\'';
-    out << "," << r.n_particles << "," << r.steps << "," << r.tau_peak_pa << "," << r.tau_steady_pa << ","
-        << r.sigma_steady_pa << "," << ratio(r) << "," << r.force_ratio_steady << "," << r.wall_s << ",\"" << message
-        << "\"\n";
+    // The case id quoted: it is text ("000042"), not the number 42.
+    out << csv_text(r.case_id) << "," << store::status_name(r.status);
+    for (double v : r.parameters) out << "," << csv_number(v);
+    out << "," << r.n_particles << "," << r.steps;
+    for (double v : {r.tau_peak_pa, r.tau_steady_pa, r.sigma_steady_pa, ratio(r), r.force_ratio_steady, r.wall_s}) {
+      out << "," << csv_number(v);
+    }
+    out << "," << csv_text(r.message) << "\n";
   }
 }
 

@@ -1,9 +1,12 @@
 #include "store/archive.h"
 
 #include <hdf5.h>
+#include <hdf5_hl.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -29,6 +32,14 @@ using config::ParamSpec;
 using config::ParamValue;
 
 namespace {
+
+// The members of /cases that are not parameters.
+const std::vector<std::string>& result_columns() {
+  static const std::vector<std::string> names = {
+      "case_id",       "status",          "n_particles",        "steps",  "tau_peak_pa",
+      "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady", "wall_s", "message"};
+  return names;
+}
 
 constexpr std::size_t kIdSize = 32;
 constexpr std::size_t kStatusSize = 8;
@@ -118,6 +129,15 @@ class NewObjects {
   Handle string_type_, scalar_, compact_;
 };
 
+// Frees what HDF5 allocated for the variable-length strings of a read.
+void reclaim_strings(hid_t type, hid_t space, void* buffer) {
+#if H5_VERSION_GE(1, 12, 0)
+  H5Treclaim(type, space, H5P_DEFAULT, buffer);
+#else
+  H5Dvlen_reclaim(type, space, H5P_DEFAULT, buffer);
+#endif
+}
+
 std::string read_string_attribute(hid_t object, const char* name) {
   if (H5Aexists(object, name) <= 0) return {};
   Handle attr(H5Aopen(object, name, H5P_DEFAULT), H5Aclose, "open attribute");
@@ -129,7 +149,7 @@ std::string read_string_attribute(hid_t object, const char* name) {
     check(H5Aread(attr, type, &data), "read attribute");
     std::string s = data ? data : "";
     Handle space(H5Aget_space(attr), H5Sclose, "get attribute space");
-    H5Dvlen_reclaim(type, space, H5P_DEFAULT, &data);
+    reclaim_strings(type, space, &data);
     return s;
   }
   std::string s(H5Tget_size(file_type), '\0');
@@ -154,68 +174,92 @@ std::string utc_now() {
   return buf;
 }
 
-// Byte layout of one /cases row.
+// Byte layout of one /cases row in memory. Version 2 (written): text as
+// variable-length UTF-8 strings (char* here), integer and boolean parameters as int64.
+// Version 1 (read only): text as fixed-length null-padded strings, every parameter a
+// double. The reader asks for every parameter as a double (HDF5 converts by member
+// name), so CaseRow is the same for both.
 struct RowLayout {
+  int version = kArchiveFormatVersion;
   std::size_t n_parameters = 0;
+  std::vector<bool> integer;  // per parameter: stored as int64 (version 2 writing)
   std::size_t off_id = 0, off_status = 0, off_params = 0, off_n = 0, off_steps = 0, off_scalars = 0, off_message = 0;
   std::size_t size = 0;
   static constexpr const char* scalar_names[] = {"tau_peak_pa", "tau_steady_pa", "sigma_steady_pa",
                                                   "force_ratio_steady", "wall_s"};
   static constexpr std::size_t n_scalars = 5;
 
-  explicit RowLayout(std::size_t n_params) : n_parameters(n_params) {
+  RowLayout(int format_version, std::size_t n_params, std::vector<bool> integer_columns = {})
+      : version(format_version), n_parameters(n_params), integer(std::move(integer_columns)) {
+    integer.resize(n_parameters, false);
+    const bool fixed = version == 1;
     off_id = 0;
-    off_status = off_id + kIdSize;
-    off_params = off_status + kStatusSize;
+    off_status = off_id + (fixed ? kIdSize : sizeof(char*));
+    off_params = off_status + (fixed ? kStatusSize : sizeof(char*));
     off_n = off_params + 8 * n_parameters;
     off_steps = off_n + 8;
     off_scalars = off_steps + 8;
     off_message = off_scalars + 8 * n_scalars;
-    size = off_message + kMessageSize;
+    size = off_message + (fixed ? kMessageSize : sizeof(char*));
+  }
+
+  [[nodiscard]] Handle text_type(std::size_t fixed_size) const {
+    if (version != 1) return utf8_string_type();
+    Handle t(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
+    check(H5Tset_size(t, fixed_size), "size");
+    return t;
   }
 
   [[nodiscard]] Handle type(const ArchiveLayout& layout) const {
     Handle t(H5Tcreate(H5T_COMPOUND, size), H5Tclose, "create row type");
-    Handle id_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
-    check(H5Tset_size(id_type, kIdSize), "size");
-    Handle status_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
-    check(H5Tset_size(status_type, kStatusSize), "size");
-    Handle message_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
-    check(H5Tset_size(message_type, kMessageSize), "size");
-    check(H5Tinsert(t, "case_id", off_id, id_type), "insert");
-    check(H5Tinsert(t, "status", off_status, status_type), "insert");
+    check(H5Tinsert(t, "case_id", off_id, text_type(kIdSize)), "insert");
+    check(H5Tinsert(t, "status", off_status, text_type(kStatusSize)), "insert");
     for (std::size_t k = 0; k < n_parameters; ++k) {
-      check(H5Tinsert(t, layout.parameter_columns[k].c_str(), off_params + 8 * k, H5T_NATIVE_DOUBLE), "insert");
+      check(H5Tinsert(t, layout.parameter_columns[k].c_str(), off_params + 8 * k,
+                      integer[k] ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE),
+            "insert");
     }
     check(H5Tinsert(t, "n_particles", off_n, H5T_NATIVE_INT64), "insert");
     check(H5Tinsert(t, "steps", off_steps, H5T_NATIVE_INT64), "insert");
     for (std::size_t k = 0; k < n_scalars; ++k) {
       check(H5Tinsert(t, scalar_names[k], off_scalars + 8 * k, H5T_NATIVE_DOUBLE), "insert");
     }
-    check(H5Tinsert(t, "message", off_message, message_type), "insert");
+    check(H5Tinsert(t, "message", off_message, text_type(kMessageSize)), "insert");
     return t;
   }
 
+  // Version 2 only: the strings are pointed to, so `row` must outlive the write.
   void pack(const CaseRow& row, unsigned char* out) const {
     std::memset(out, 0, size);
-    std::memcpy(out + off_id, row.case_id.data(), std::min(row.case_id.size(), kIdSize));
-    const std::string status = status_name(row.status);
-    std::memcpy(out + off_status, status.data(), std::min(status.size(), kStatusSize));
+    const char* texts[] = {row.case_id.c_str(), status_name(row.status), row.message.c_str()};
+    std::memcpy(out + off_id, &texts[0], sizeof(char*));
+    std::memcpy(out + off_status, &texts[1], sizeof(char*));
+    std::memcpy(out + off_message, &texts[2], sizeof(char*));
     for (std::size_t k = 0; k < n_parameters; ++k) {
       const double v = k < row.parameters.size() ? row.parameters[k] : 0.0;
-      std::memcpy(out + off_params + 8 * k, &v, 8);
+      if (integer[k]) {
+        const auto i = static_cast<std::int64_t>(std::llround(v));
+        std::memcpy(out + off_params + 8 * k, &i, 8);
+      } else {
+        std::memcpy(out + off_params + 8 * k, &v, 8);
+      }
     }
     std::memcpy(out + off_n, &row.n_particles, 8);
     std::memcpy(out + off_steps, &row.steps, 8);
     const double scalars[n_scalars] = {row.tau_peak_pa, row.tau_steady_pa, row.sigma_steady_pa, row.force_ratio_steady,
                                        row.wall_s};
     std::memcpy(out + off_scalars, scalars, sizeof scalars);
-    std::memcpy(out + off_message, row.message.data(), std::min(row.message.size(), kMessageSize - 1));
   }
 
+  // Every parameter read as a double (`integer` all false).
   [[nodiscard]] CaseRow unpack(const unsigned char* in) const {
     CaseRow row;
     auto text = [&](std::size_t off, std::size_t n) {
+      if (version != 1) {
+        const char* p = nullptr;
+        std::memcpy(&p, in + off, sizeof p);
+        return std::string(p ? p : "");
+      }
       std::string s(reinterpret_cast<const char*>(in + off), n);
       return s.substr(0, s.find('\0'));
     };
@@ -237,16 +281,26 @@ struct RowLayout {
   }
 };
 
+// A packed buffer of rows, written with one H5Dwrite; it points into `rows`.
+std::vector<unsigned char> packed_rows(const RowLayout& layout, const std::vector<CaseRow>& rows) {
+  std::vector<unsigned char> buffer(layout.size * rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) layout.pack(rows[k], buffer.data() + k * layout.size);
+  return buffer;
+}
+
 struct SeriesColumn {
   const char* name;
   const char* unit;
   const std::vector<double> shear::PhaseSeries::*data;
   bool before_shear;  // also meaningful in the settle and consolidation phases
+  bool integer = false;  // stored as int64 (a count)
 };
+
+constexpr const char* kDisplacement = "displacement_m";  // the dimension scale of the shear series
 
 constexpr SeriesColumn kSeriesColumns[] = {
     {"time_s", "s", &shear::PhaseSeries::time_s, true},
-    {"displacement_m", "m", &shear::PhaseSeries::displacement_m, false},
+    {kDisplacement, "m", &shear::PhaseSeries::displacement_m, false},
     {"shear_stress_pa", "Pa", &shear::PhaseSeries::shear_stress_pa, false},
     {"normal_stress_pa", "Pa", &shear::PhaseSeries::normal_stress_pa, true},
     {"shear_force_n", "N", &shear::PhaseSeries::shear_force_n, false},
@@ -254,7 +308,7 @@ constexpr SeriesColumn kSeriesColumns[] = {
     {"contact_area_m2", "m^2", &shear::PhaseSeries::contact_area_m2, false},
     {"lid_position_m", "m", &shear::PhaseSeries::lid_position_m, true},
     {"kinetic_energy_j", "J", &shear::PhaseSeries::kinetic_energy_j, true},
-    {"particle_count", "1", &shear::PhaseSeries::particle_count, true},
+    {"particle_count", "1", &shear::PhaseSeries::particle_count, true, true},
 };
 
 // Series up to this many samples are stored compact (in the dataset's header: nothing
@@ -262,8 +316,8 @@ constexpr SeriesColumn kSeriesColumns[] = {
 // shuffle + gzip.
 constexpr hsize_t kCompactSamples = 1024;
 
-void write_dataset(hid_t group, const char* name, const char* unit, const std::vector<double>& values,
-                   const NewObjects& objects) {
+Handle write_dataset(hid_t group, const SeriesColumn& column, const std::vector<double>& values,
+                     const NewObjects& objects) {
   const hsize_t n = values.size();
   const bool compact = n <= kCompactSamples;
   const hsize_t max_dims = compact ? n : H5S_UNLIMITED;
@@ -277,18 +331,75 @@ void write_dataset(hid_t group, const char* name, const char* unit, const std::v
     check(H5Pset_deflate(chunked, 4), "set deflate");
   }
   const hid_t props = compact ? objects.compact_dataset() : chunked.get();
-  Handle dataset(H5Dcreate2(group, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
-                 "create dataset");
-  if (n > 0) check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "write dataset");
-  objects.string(dataset, "unit", unit);
+  Handle dataset(H5Dcreate2(group, column.name, column.integer ? H5T_STD_I64LE : H5T_IEEE_F64LE, space, H5P_DEFAULT,
+                            props, H5P_DEFAULT),
+                 H5Dclose, "create dataset");
+  if (n > 0 && column.integer) {
+    // Counts are whole numbers. Converted here: HDF5's conversion path costs more than
+    // the rest of the write of a short series.
+    std::vector<std::int64_t> counts(values.size());
+    std::transform(values.begin(), values.end(), counts.begin(), [](double v) { return std::llround(v); });
+    check(H5Dwrite(dataset, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts.data()), "write dataset");
+  } else if (n > 0) {
+    check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "write dataset");
+  }
+  objects.string(dataset, "unit", column.unit);
+  return dataset;
 }
 
-// The shear phase gets every column; settling and consolidation only those that mean
-// something before the ring moves (no displacement, shear force or sheared area).
-void write_phase(hid_t group, const shear::PhaseSeries& series, bool shear, const NewObjects& objects) {
-  for (const auto& c : kSeriesColumns) {
-    if (shear || c.before_shear) write_dataset(group, c.name, c.unit, series.*(c.data), objects);
+// Makes `scale` the dimension scale of dimension 0 of `datasets`, as H5DSset_scale and
+// H5DSattach_scale do (the attributes of the HDF5 Dimension Scale specification, with
+// object references, as HDF5's own code writes them for native files), in one pass:
+// H5DSattach_scale checks and rewrites the growing REFERENCE_LIST on every call (9
+// calls: 0.34 ms per case, a quarter of the master's cost per result; this: 0.08 ms).
+void attach_scale(hid_t scale, const std::vector<Handle>& datasets) {
+  check(H5DSset_scale(scale, kDisplacement), "make the displacement a dimension scale");
+#ifdef H5_NO_DEPRECATED_SYMBOLS  // an HDF5 built without H5Rcreate: the library's way, slower
+  for (const auto& d : datasets) check(H5DSattach_scale(d, scale, 0), "attach the displacement scale");
+#else
+  hobj_ref_t to_scale{};
+  check(H5Rcreate(&to_scale, scale, ".", H5R_OBJECT, -1), "reference the scale");
+  const hsize_t rank = 1;
+  Handle one_dimension(H5Screate_simple(1, &rank, nullptr), H5Sclose, "create attribute space");
+  Handle dimension_list(H5Tvlen_create(H5T_STD_REF_OBJ), H5Tclose, "create DIMENSION_LIST type");
+  struct Back {  // one REFERENCE_LIST entry, laid out as H5DS's ds_list_t
+    hobj_ref_t dataset;
+    unsigned dimension;
+  };
+  std::vector<Back> back(datasets.size());
+  for (std::size_t k = 0; k < datasets.size(); ++k) {
+    hvl_t entry{1, &to_scale};
+    Handle attr(H5Acreate2(datasets[k], "DIMENSION_LIST", dimension_list, one_dimension, H5P_DEFAULT, H5P_DEFAULT),
+                H5Aclose, "create DIMENSION_LIST");
+    check(H5Awrite(attr, dimension_list, &entry), "write DIMENSION_LIST");
+    check(H5Rcreate(&back[k].dataset, datasets[k], ".", H5R_OBJECT, -1), "reference a series");
+    back[k].dimension = 0;
   }
+  Handle reference_list(H5Tcreate(H5T_COMPOUND, sizeof(Back)), H5Tclose, "create REFERENCE_LIST type");
+  check(H5Tinsert(reference_list, "dataset", offsetof(Back, dataset), H5T_STD_REF_OBJ), "insert");
+  check(H5Tinsert(reference_list, "dimension", offsetof(Back, dimension), H5T_NATIVE_UINT), "insert");
+  const hsize_t n = back.size();
+  Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose, "create attribute space");
+  Handle attr(H5Acreate2(scale, "REFERENCE_LIST", reference_list, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              "create REFERENCE_LIST");
+  check(H5Awrite(attr, reference_list, back.data()), "write REFERENCE_LIST");
+#endif
+}
+
+// The shear phase gets every column, the displacement attached to the others as their
+// dimension scale (h5py: dataset.dims[0][0]); settling and consolidation only those
+// that mean something before the ring moves (no displacement, shear force or area).
+void write_phase(hid_t group, const shear::PhaseSeries& series, bool shear, const NewObjects& objects) {
+  std::vector<Handle> datasets;
+  Handle displacement;
+  for (const auto& c : kSeriesColumns) {
+    if (!shear && !c.before_shear) continue;
+    Handle d = write_dataset(group, c, series.*(c.data), objects);
+    if (std::strcmp(c.name, kDisplacement) == 0) displacement = std::move(d);
+    else datasets.push_back(std::move(d));
+  }
+  if (!shear) return;
+  attach_scale(displacement, datasets);
 }
 
 void write_parameter_attributes(hid_t group, const shear::CaseParameters& p, const NewObjects& a) {
@@ -337,11 +448,20 @@ ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
                               "k_c", "youngs_modulus_pa", "d_p"};
   for (const auto& key : extra_keys) {
     const ParamSpec* spec = find_param(key);
-    const std::string name = spec && !spec->alias.empty() ? spec->alias : key;
+    // The short name, unless it is a result's (fill.particle_count is "n_particles").
+    const bool short_name =
+        spec && !spec->alias.empty() &&
+        std::find(result_columns().begin(), result_columns().end(), spec->alias) == result_columns().end();
+    const std::string name = short_name ? spec->alias : spec ? spec->key : key;
     if (std::find(layout.parameter_columns.begin(), layout.parameter_columns.end(), name) ==
         layout.parameter_columns.end()) {
       layout.parameter_columns.push_back(name);
     }
+  }
+  for (const auto& column : layout.parameter_columns) {
+    const ParamSpec* spec = find_param(column);
+    layout.integer_columns.push_back(
+        spec && (spec->type == config::ParamType::Integer || spec->type == config::ParamType::Boolean));
   }
   return layout;
 }
@@ -359,6 +479,7 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::C
       const ParamValue pv = spec->get(p);
       if (const auto* d = std::get_if<double>(&pv)) v = *d;
       else if (const auto* i = std::get_if<std::int64_t>(&pv)) v = static_cast<double>(*i);
+      else if (const auto* b = std::get_if<bool>(&pv)) v = *b ? 1.0 : 0.0;
     }
     values.push_back(v);
   }
@@ -432,7 +553,8 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   a.string(s->file, "created_utc", utc_now());
   a.string(s->file, "config", config_text);
 
-  s->row_layout = std::make_unique<RowLayout>(layout.parameter_columns.size());
+  s->row_layout =
+      std::make_unique<RowLayout>(kArchiveFormatVersion, layout.parameter_columns.size(), layout.integer_columns);
   s->row_type = s->row_layout->type(layout);
   const hsize_t n = rows.size();
   const hsize_t max_dims = H5S_UNLIMITED;
@@ -442,8 +564,7 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   check(H5Pset_chunk(props, 1, &chunk), "set chunk");
   s->cases = Handle(H5Dcreate2(s->file, "cases", s->row_type, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
                     "create /cases");
-  std::vector<unsigned char> buffer(s->row_layout->size * rows.size());
-  for (std::size_t k = 0; k < rows.size(); ++k) s->row_layout->pack(rows[k], buffer.data() + k * s->row_layout->size);
+  const std::vector<unsigned char> buffer = packed_rows(*s->row_layout, rows);
   if (n > 0) check(H5Dwrite(s->cases, s->row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
   s->case_group = Handle(H5Gcreate2(s->file, "case", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create /case");
   check(H5Fflush(s->file, H5F_SCOPE_GLOBAL), "flush");
@@ -456,6 +577,7 @@ ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
   auto s = std::make_unique<State>();
   {
     const ArchiveReader check_format(path);  // throws InputError for anything that is not our archive
+    check_continuable(check_format);
     s->layout = check_format.layout();
   }  // closed again: HDF5 does not open a file for writing while it is open for reading
   s->path = path;
@@ -464,7 +586,8 @@ ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
                    "open the archive for writing (is another cofsweep process still using it?)");
   s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
   s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");
-  s->row_layout = std::make_unique<RowLayout>(s->layout.parameter_columns.size());
+  s->row_layout =
+      std::make_unique<RowLayout>(kArchiveFormatVersion, s->layout.parameter_columns.size(), s->layout.integer_columns);
   s->row_type = s->row_layout->type(s->layout);
   return ArchiveWriter(std::move(s));
 }
@@ -473,8 +596,7 @@ void ArchiveWriter::write_rows(const std::vector<CaseRow>& rows) {
   State& s = *state_;
   const hsize_t n = rows.size();
   check(H5Dset_extent(s.cases, &n), "size /cases");
-  std::vector<unsigned char> buffer(s.row_layout->size * rows.size());
-  for (std::size_t k = 0; k < rows.size(); ++k) s.row_layout->pack(rows[k], buffer.data() + k * s.row_layout->size);
+  const std::vector<unsigned char> buffer = packed_rows(*s.row_layout, rows);
   if (n > 0) check(H5Dwrite(s.cases, s.row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
   s.flush();
 }
@@ -493,7 +615,7 @@ void ArchiveWriter::write_row(std::size_t index, const CaseRow& row) {
   check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &start, nullptr, &count, nullptr), "select row");
   Handle memory_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "create row space");
   std::vector<unsigned char> buffer(s.row_layout->size);
-  s.row_layout->pack(row, buffer.data());
+  s.row_layout->pack(row, buffer.data());  // points into `row`, which outlives the write
   check(H5Dwrite(s.cases, s.row_type, memory_space, file_space, H5P_DEFAULT, buffer.data()), "write row");
   s.flush();
 }
@@ -547,7 +669,29 @@ void ArchiveWriter::copy_case_from(const std::string& source_path, const std::st
   Handle source(H5Fopen(source_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open a shard archive");
   if (H5Lexists(s.case_group, id.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(s.case_group, id.c_str(), H5P_DEFAULT), "replace case");
   check(H5Ocopy(source, ("/case/" + id).c_str(), s.case_group, id.c_str(), H5P_DEFAULT, H5P_DEFAULT), "copy a case");
+  // The dimension-scale attributes hold object references, which a copy into another
+  // file zeroes (HDF5 1.10's H5O_COPY_EXPAND_REFERENCE_FLAG garbles the ones inside
+  // DIMENSION_LIST's variable-length type): attach the scale again.
+  Handle group(H5Gopen2(s.case_group, id.c_str(), H5P_DEFAULT), H5Gclose, "open the copied case");
+  Handle displacement(H5Dopen2(group, kDisplacement, H5P_DEFAULT), H5Dclose, "open the displacement");
+  if (H5Aexists(displacement, "REFERENCE_LIST") > 0)
+    check(H5Adelete(displacement, "REFERENCE_LIST"), "reset the scale");
+  for (const auto& c : kSeriesColumns) {
+    if (std::strcmp(c.name, kDisplacement) == 0 || H5Lexists(group, c.name, H5P_DEFAULT) <= 0) continue;
+    Handle d(H5Dopen2(group, c.name, H5P_DEFAULT), H5Dclose, "open a copied series");
+    if (H5Aexists(d, "DIMENSION_LIST") > 0) check(H5Adelete(d, "DIMENSION_LIST"), "reset the scale");
+    check(H5DSattach_scale(d, displacement, 0), "attach the displacement scale");
+  }
   s.check_written();
+}
+
+void check_continuable(const ArchiveReader& reader) {
+  if (reader.format_version() == kArchiveFormatVersion) return;
+  throw InputError(reader.path(), 0,
+                   "is an archive of format version " + std::to_string(reader.format_version()) + " (" +
+                       reader.creator() + "): summary and plot read it, but only version " +
+                       std::to_string(kArchiveFormatVersion) +
+                       " archives are continued (--resume) or merged; run the sweep into a new archive");
 }
 
 void merge_archives(const std::string& output, const std::vector<std::string>& inputs, bool overwrite) {
@@ -561,6 +705,7 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
   std::map<std::string, std::pair<CaseRow, std::string>> rows;  // case id -> row, file holding its data
   for (const auto& path : inputs) {
     const ArchiveReader reader(path);
+    check_continuable(reader);
     if (&path == &inputs.front()) {
       config = reader.config_text();
       layout = reader.layout();
@@ -635,12 +780,15 @@ ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
     throw InputError(path, 0, "not a cofsweep archive (root attribute format is '" + format + "')");
   }
   const long long version = read_integer_attribute(file, "format_version", -1);
-  if (version != kArchiveFormatVersion) {
+  if (version != 1 && version != kArchiveFormatVersion) {
     H5Fclose(file);
     file_ = -1;
-    throw InputError(path, 0, "archive format version " + std::to_string(version) + " is not supported (this is version " +
-                                  std::to_string(kArchiveFormatVersion) + ")");
+    throw InputError(path, 0,
+                     "archive format version " + std::to_string(version) +
+                         " is not supported (this cofsweep reads versions 1 and " +
+                         std::to_string(kArchiveFormatVersion) + ")");
   }
+  format_version_ = static_cast<int>(version);
   config_text_ = read_string_attribute(file, "config");
   creator_ = read_string_attribute(file, "creator");
   created_utc_ = read_string_attribute(file, "created_utc");
@@ -652,12 +800,11 @@ ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
       char* name = H5Tget_member_name(type, static_cast<unsigned>(m));
       const std::string member = name;
       H5free_memory(name);
-      static const std::vector<std::string> fixed = {"case_id", "status", "n_particles", "steps", "tau_peak_pa",
-                                                     "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady",
-                                                     "wall_s", "message"};
-      if (std::find(fixed.begin(), fixed.end(), member) == fixed.end()) layout_.parameter_columns.push_back(member);
+      if (std::find(result_columns().begin(), result_columns().end(), member) != result_columns().end()) continue;
+      layout_.parameter_columns.push_back(member);
+      layout_.integer_columns.push_back(H5Tget_member_class(type, static_cast<unsigned>(m)) == H5T_INTEGER);
     }
-    const RowLayout row_layout(layout_.parameter_columns.size());
+    const RowLayout row_layout(format_version_, layout_.parameter_columns.size());  // every parameter as a double
     Handle memory_type = row_layout.type(layout_);
     Handle space(H5Dget_space(cases), H5Sclose, "get /cases space");
     hsize_t n = 0;
@@ -665,6 +812,7 @@ ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
     std::vector<unsigned char> buffer(row_layout.size * n);
     if (n > 0) check(H5Dread(cases, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "read /cases");
     for (hsize_t k = 0; k < n; ++k) rows_.push_back(row_layout.unpack(buffer.data() + k * row_layout.size));
+    if (n > 0 && format_version_ != 1) reclaim_strings(memory_type, space, buffer.data());
   } catch (const std::runtime_error& e) {
     H5Fclose(file);
     file_ = -1;

@@ -1,10 +1,15 @@
-// The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 1
+// The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 2
 // (docs/formats.md, "Ensemble archive"), readable with h5py, pandas and h5dump without project code.
 //
 //   /                 attrs format, format_version, creator, created_utc, config
-//   /cases            compound table, one row per case (parameters, status, scalars)
-//   /case/<case_id>/  attrs (every parameter, status, scalars); shear-phase datasets;
-//                     settle/ and consolidation/ subgroups with the same datasets
+//   /cases            compound table, one row per case (parameters, status, scalars);
+//                     text as variable-length UTF-8, integer parameters as int64
+//   /case/<case_id>/  attrs (every parameter, status, scalars); shear-phase datasets,
+//                     displacement_m their dimension scale; settle/ and consolidation/
+//                     subgroups with the datasets that exist before the shear
+//
+// Version 1 archives (fixed-length strings, every parameter a double, no scale) are
+// read as well; only version 2 is written, continued and merged.
 //
 // The writer adds a case completely (group, datasets, attributes), flushes, and only
 // then marks its row `done`, so a reader never sees a `done` row without its data.
@@ -22,7 +27,7 @@ namespace cofsweep::store {
 struct WriteLog;
 
 inline constexpr const char* kArchiveFormat = "cofsweep-archive";
-inline constexpr int kArchiveFormatVersion = 1;
+inline constexpr int kArchiveFormatVersion = 2;
 
 enum class CaseStatus { Pending, Running, Done, Failed };
 
@@ -49,6 +54,7 @@ void set_result_scalars(CaseRow& row, const shear::CaseResult& r);
 
 struct ArchiveLayout {
   std::vector<std::string> parameter_columns;  // schema aliases or keys ("mu", "cell_diameter_m", ...)
+  std::vector<bool> integer_columns;           // parallel to it: stored as int64 (integer and boolean keys, e.g. seed)
 };
 
 // The parameter columns every archive has, plus the swept keys not among them.
@@ -105,12 +111,14 @@ struct SeriesData {
 class ArchiveReader {
  public:
   // Opens and checks the format; throws InputError for a file that is not a
-  // cofsweep archive, has another format version, or cannot be read.
+  // cofsweep archive, has a format version other than 1 and 2, or cannot be read.
   explicit ArchiveReader(const std::string& path);
   ~ArchiveReader();
   ArchiveReader(const ArchiveReader&) = delete;
   ArchiveReader& operator=(const ArchiveReader&) = delete;
 
+  [[nodiscard]] const std::string& path() const { return path_; }
+  [[nodiscard]] int format_version() const { return format_version_; }
   [[nodiscard]] const std::string& config_text() const { return config_text_; }
   [[nodiscard]] const std::string& creator() const { return creator_; }
   [[nodiscard]] const std::string& created_utc() const { return created_utc_; }
@@ -122,10 +130,15 @@ class ArchiveReader {
  private:
   std::string path_;
   long long file_ = -1;
+  int format_version_ = 0;
   std::string config_text_, creator_, created_utc_;
   ArchiveLayout layout_;
   std::vector<CaseRow> rows_;
 };
+
+// Throws InputError unless the archive has the format version this cofsweep writes:
+// only such an archive is continued (--resume) or merged.
+void check_continuable(const ArchiveReader& reader);
 
 // Combines the archives of the shards of one sweep (same config) into `output`: every
 // row, every case's data. Refuses archives of different sweeps and cases that are done

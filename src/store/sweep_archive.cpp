@@ -405,6 +405,7 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
   if (!fs::exists(path)) throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
   {
     const ArchiveReader reader(path);
+    check_continuable(reader);
     if (const auto d = config::first_config_difference(reader.config_text(), config_text)) {
       throw InputError(path, 0,
                        "the archive was written by a different sweep config: " + d->key + " is " + d->first +

@@ -4,10 +4,13 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "store/archive.h"
 #include "test_files.h"
@@ -59,7 +62,24 @@ TEST_F(Cli, SmallCaseRunsWritesAnArchiveAndRefusesToOverwriteIt) {
   EXPECT_EQ(fs::file_size(dir_ / "out.h5"), size);
   r = run("summary out.h5 --csv");
   EXPECT_EQ(r.exit_code, 0);
-  EXPECT_NE(r.out.find("000000,done,0.3"), std::string::npos) << r.out;
+  // The case id as text, every number with full precision: it reads back exactly.
+  EXPECT_NE(r.out.find("\n\"000000\",done,0.3,"), std::string::npos) << r.out;
+  auto split = [](const std::string& text, char at) {
+    std::vector<std::string> parts;
+    std::istringstream in(text);
+    for (std::string part; std::getline(in, part, at);) parts.push_back(part);
+    return parts;
+  };
+  const std::vector<std::string> lines = split(r.out, '\n');
+  ASSERT_EQ(lines.size(), 2u) << r.out;
+  const std::vector<std::string> names = split(lines[0], ','), fields = split(lines[1], ',');
+  ASSERT_EQ(names.size(), fields.size()) << r.out;
+  const auto field = [&](const std::string& name) {
+    return fields[std::find(names.begin(), names.end(), name) - names.begin()];
+  };
+  EXPECT_EQ(std::stod(field("tau_steady_pa")), archive.rows()[0].tau_steady_pa);
+  EXPECT_EQ(std::stod(field("wall_s")), archive.rows()[0].wall_s);
+  EXPECT_EQ(field("seed"), "1");
 }
 
 TEST_F(Cli, ParamsListsEveryKeyAndItsTomlLoads) {
@@ -261,6 +281,42 @@ TEST_F(Cli, ResumeAndMergeCompareTheResolvedConfigNotItsPath) {
             std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(dir_ / "bad.h5"));
+}
+
+}  // namespace
+
+namespace {
+
+// The first python3 with h5py and pandas ("" if none: the README test is skipped).
+std::string python_with_h5py_and_pandas() {
+  for (const char* python : {"python3", "/usr/bin/python3"}) {
+    const std::string probe = std::string(python) + " -c 'import h5py, pandas' >/dev/null 2>&1";
+    if (std::system(probe.c_str()) == 0) return python;
+  }
+  return {};
+}
+
+// The Python snippet of README.md ("Reading an archive") runs as written on an archive
+// of a sweep and on its `summary --csv`: strings decoded, integers as integers, the
+// displacement found as the shear series' dimension scale, the case id kept as text.
+TEST_F(Cli, TheReadmeSnippetReadsAnArchiveAsWritten) {
+  const std::string python = python_with_h5py_and_pandas();
+  if (python.empty()) GTEST_SKIP() << "no python3 with h5py and pandas (scripts/install-deps.sh installs them)";
+  const std::string readme = slurp(std::string(COFSWEEP_TEST_DATA_DIR) + "/../../README.md");
+  const auto section = readme.find("## Reading an archive");
+  ASSERT_NE(section, std::string::npos);
+  const auto begin = readme.find("```python\n", section), end = readme.find("```\n", begin + 10);
+  ASSERT_NE(begin, std::string::npos);
+  write("snippet.py", readme.substr(begin + 10, end - begin - 10));
+
+  ASSERT_EQ(run("run '" + kTinySweep + "' --set sweep.seeds=1 -q -o cof.h5").exit_code, 0);
+  ASSERT_EQ(shell(dir_.path(), "\"" COFSWEEP_BINARY "\" summary --csv cof.h5 > cof.csv").exit_code, 0);
+  const CommandResult r = cofsweep::test::run_in(dir_.path(), python, "snippet.py");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("0  000000   done  0.1     1"), std::string::npos) << "decoded text, an integer seed\n" << r.out;
+  EXPECT_NE(r.out.find("0.1 Pa against /case/000000/displacement_m"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("0  000000"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("b'"), std::string::npos) << "bytes left undecoded\n" << r.out;
 }
 
 }  // namespace

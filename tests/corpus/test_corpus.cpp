@@ -111,8 +111,8 @@ class Corpus : public ::testing::Test {
     }
     f = H5Fopen((g / "archive-wrong-version.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);
-    const long long two = 2;
-    H5Awrite(attr, H5T_NATIVE_LLONG, &two);
+    const long long three = 3;
+    H5Awrite(attr, H5T_NATIVE_LLONG, &three);
     H5Aclose(attr);
     H5Fclose(f);
     fs::resize_file(g / "archive-truncated.h5", fs::file_size(g / "archive-truncated.h5") / 3);
@@ -144,6 +144,7 @@ TEST_F(Corpus, EveryBadInputIsRefusedWithFileLineAndReasonAndNoOutput) {
     else if (e.command == "measured") args = "measured '" + in + "'";
     else if (e.command == "mesh") args = "mesh '" + in + "'";
     else if (e.command == "summary") args = "summary '" + in + "'";
+    else if (e.command == "merge") args = "merge '" + in + "' -o out.h5";
     else if (e.command == "cup" || e.command == "lid") {
       const std::string cup = e.command == "cup" ? in : "good/bottom.stl";
       const std::string lid = e.command == "lid" ? in : "good/lid.stl";

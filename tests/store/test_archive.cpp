@@ -3,6 +3,7 @@
 // copy of the archive by the ranges each commit wrote.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <hdf5_hl.h>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -147,15 +148,17 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
   { auto w = ArchiveWriter::create(versioned.string(), "", standard_layout(), {}, true); }
   f = H5Fopen(versioned.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);
-  const long long two = 2;
-  H5Awrite(attr, H5T_NATIVE_LLONG, &two);
+  const long long three = 3;
+  H5Awrite(attr, H5T_NATIVE_LLONG, &three);
   H5Aclose(attr);
   H5Fclose(f);
   try {
     ArchiveReader r(versioned.string());
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("version 2 is not supported"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("version 3 is not supported (this cofsweep reads versions 1 and 2)"),
+              std::string::npos)
+        << e.what();
   }
 
   const auto truncated = temp_path("truncated");
@@ -168,6 +171,113 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
   std::filesystem::resize_file(truncated, std::filesystem::file_size(truncated) / 2);
   EXPECT_THROW(ArchiveReader r(truncated.string()), InputError);
   for (const auto& p : {text, foreign, versioned, truncated}) std::filesystem::remove(p);
+}
+
+// What pandas, h5py and h5dump see without cofsweep (docs/formats.md, version 2): text
+// as variable-length UTF-8 (no length limit, no padding), integer parameters and counts
+// as int64, the shear series with the displacement as their dimension scale.
+TEST(Archive, Version2HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
+  const auto path = temp_path("v2");
+  const ArchiveLayout layout = standard_layout({"fill.particle_count"});
+  std::vector<CaseRow> rows(1);
+  rows[0].case_id = "000000";
+  rows[0].parameters = parameter_values(layout, shear::CaseParameters{});
+  const std::string long_message(400, 'x');
+  {
+    auto writer = ArchiveWriter::create(path.string(), "", layout, rows, true);
+    CaseRow row = rows[0];
+    row.message = "µ = 0.2: " + long_message;  // UTF-8, and longer than version 1's 255 bytes
+    writer.write_case(0, row, shear::CaseParameters{}, fake_result(60));
+    writer.close();
+  }
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  long long version = 0;
+  const hid_t version_attr = H5Aopen(file, "format_version", H5P_DEFAULT);
+  H5Aread(version_attr, H5T_NATIVE_LLONG, &version);
+  H5Aclose(version_attr);
+  EXPECT_EQ(version, 2);
+  const hid_t cases = H5Dopen2(file, "cases", H5P_DEFAULT);
+  const hid_t type = H5Dget_type(cases);
+  auto member = [&](const char* name) {
+    return H5Tget_member_type(type, static_cast<unsigned>(H5Tget_member_index(type, name)));
+  };
+  for (const char* text : {"case_id", "status", "message"}) {
+    const hid_t t = member(text);
+    EXPECT_GT(H5Tis_variable_str(t), 0) << text;
+    EXPECT_EQ(H5Tget_cset(t), H5T_CSET_UTF8) << text;
+    H5Tclose(t);
+  }
+  for (const char* integer : {"seed", "fill.particle_count", "n_particles", "steps"}) {
+    const hid_t t = member(integer);
+    EXPECT_EQ(H5Tget_class(t), H5T_INTEGER) << integer;
+    EXPECT_EQ(H5Tget_size(t), 8u) << integer;
+    H5Tclose(t);
+  }
+  const hid_t mu = member("mu");
+  EXPECT_EQ(H5Tget_class(mu), H5T_FLOAT);
+  H5Tclose(mu);
+  H5Tclose(type);
+  H5Dclose(cases);
+  const hid_t scale = H5Dopen2(file, "/case/000000/displacement_m", H5P_DEFAULT);
+  EXPECT_GT(H5DSis_scale(scale), 0);
+  for (const char* series : {"shear_stress_pa", "normal_stress_pa", "time_s", "particle_count"}) {
+    const hid_t d = H5Dopen2(file, ("/case/000000/" + std::string(series)).c_str(), H5P_DEFAULT);
+    EXPECT_GT(H5DSis_attached(d, scale, 0), 0) << series;
+    H5Dclose(d);
+  }
+  H5Dclose(scale);
+  for (const char* counts : {"/case/000000/particle_count", "/case/000000/settle/particle_count"}) {
+    const hid_t d = H5Dopen2(file, counts, H5P_DEFAULT);
+    const hid_t t = H5Dget_type(d);
+    EXPECT_EQ(H5Tget_class(t), H5T_INTEGER) << counts;
+    H5Tclose(t);
+    H5Dclose(d);
+  }
+  H5Fclose(file);
+  // And cofsweep reads it back as it wrote it.
+  const ArchiveReader reader(path.string());
+  EXPECT_EQ(reader.format_version(), 2);
+  EXPECT_EQ(reader.rows()[0].message, "µ = 0.2: " + long_message);
+  EXPECT_EQ(reader.rows()[0].parameters[6], 1.0) << "seed";
+  EXPECT_EQ(reader.layout().integer_columns, layout.integer_columns);
+  EXPECT_EQ(reader.read_series("000000").find("particle_count")->front(), 3342.0);
+  std::filesystem::remove(path);
+}
+
+// A version 1 archive of cofsweep 0.1.0 (tests/corpus/archive-v1.h5, the tiny sweep's
+// first case) reads as before; it is not continued or merged.
+TEST(Archive, Version1IsReadButNotContinuedOrMerged) {
+  const std::string v1 = std::string(COFSWEEP_TEST_DATA_DIR) + "/../corpus/archive-v1.h5";
+  const ArchiveReader reader(v1);
+  EXPECT_EQ(reader.format_version(), 1);
+  EXPECT_EQ(reader.creator(), "cofsweep 0.1.0");
+  ASSERT_EQ(reader.rows().size(), 1u);
+  EXPECT_EQ(reader.rows()[0].case_id, "000000");
+  EXPECT_EQ(reader.rows()[0].status, CaseStatus::Done);
+  EXPECT_EQ(reader.layout().parameter_columns[0], "mu");
+  EXPECT_EQ(reader.rows()[0].parameters[0], 0.1);
+  EXPECT_GT(reader.rows()[0].tau_steady_pa, 0.0);
+  EXPECT_GT(reader.read_series("000000").find("shear_stress_pa")->size(), 10u);
+  EXPECT_NE(reader.config_text().find("[sweep]"), std::string::npos);
+
+  const auto copy = temp_path("v1-copy");
+  std::filesystem::copy_file(v1, copy, std::filesystem::copy_options::overwrite_existing);
+  const std::string refusal = "is an archive of format version 1 (cofsweep 0.1.0): summary and plot read it";
+  try {
+    SweepArchive::resume(copy.string(), reader.config_text(), 1e9);
+    ADD_FAILURE() << "resumed a version 1 archive";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(refusal), std::string::npos) << e.what();
+  }
+  try {
+    merge_archives(temp_path("v1-merged").string(), {copy.string()}, true);
+    ADD_FAILURE() << "merged a version 1 archive";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(refusal), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(temp_path("v1-merged")));
+  std::filesystem::remove(copy);
 }
 
 std::string file_bytes(const std::string& path) {
