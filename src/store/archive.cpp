@@ -576,7 +576,9 @@ ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
   silence_hdf5_errors();
   auto s = std::make_unique<State>();
   {
-    const ArchiveReader check_format(path);  // throws InputError for anything that is not our archive
+    // Throws InputError for anything that is not our archive. The rows are not needed
+    // (their text is stored apart: reading them in every commit is what cost).
+    const ArchiveReader check_format(path, ArchiveReader::Rows::Skip);
     check_continuable(check_format);
     s->layout = check_format.layout();
   }  // closed again: HDF5 does not open a file for writing while it is open for reading
@@ -592,12 +594,22 @@ ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
   return ArchiveWriter(std::move(s));
 }
 
-void ArchiveWriter::write_rows(const std::vector<CaseRow>& rows) {
+void ArchiveWriter::write_rows(const std::vector<CaseRow>& rows, const std::vector<std::size_t>& indices) {
   State& s = *state_;
-  const hsize_t n = rows.size();
+  if (indices.empty()) return s.check_written();
+  std::vector<CaseRow> changed;
+  std::vector<hsize_t> at;
+  for (const std::size_t k : indices) {
+    changed.push_back(rows.at(k));
+    at.push_back(k);
+  }
+  const hsize_t n = rows.size(), count = at.size();
   check(H5Dset_extent(s.cases, &n), "size /cases");
-  const std::vector<unsigned char> buffer = packed_rows(*s.row_layout, rows);
-  if (n > 0) check(H5Dwrite(s.cases, s.row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
+  Handle file_space(H5Dget_space(s.cases), H5Sclose, "get /cases space");
+  check(H5Sselect_elements(file_space, H5S_SELECT_SET, count, at.data()), "select rows");
+  Handle memory_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "create rows space");
+  const std::vector<unsigned char> buffer = packed_rows(*s.row_layout, changed);
+  check(H5Dwrite(s.cases, s.row_type, memory_space, file_space, H5P_DEFAULT, buffer.data()), "write /cases");
   s.flush();
 }
 
@@ -764,7 +776,7 @@ const std::vector<double>* SeriesData::find(const std::string& name) const {
   return nullptr;
 }
 
-ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
+ArchiveReader::ArchiveReader(const std::string& path, Rows rows) : path_(path) {
   silence_hdf5_errors();
   if (!std::filesystem::is_regular_file(path)) throw InputError(path, 0, "no such archive file");
   if (H5Fis_hdf5(path.c_str()) <= 0) {
@@ -804,6 +816,7 @@ ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
       layout_.parameter_columns.push_back(member);
       layout_.integer_columns.push_back(H5Tget_member_class(type, static_cast<unsigned>(m)) == H5T_INTEGER);
     }
+    if (rows == Rows::Skip) return;
     const RowLayout row_layout(format_version_, layout_.parameter_columns.size());  // every parameter as a double
     Handle memory_type = row_layout.type(layout_);
     Handle space(H5Dget_space(cases), H5Sclose, "get /cases space");

@@ -78,14 +78,16 @@ class ArchiveWriter {
 
   // Writes /case/<id> for row `index` (parameters, series, scalars), flushes, then
   // stores the row with status done and flushes again. RowWrite::Later writes the case
-  // only, for a caller that writes the whole table afterwards (write_rows).
+  // only, for a caller that writes the rows afterwards (write_rows).
   enum class RowWrite { Now, Later };
   void write_case(std::size_t index, const CaseRow& row, const shear::CaseParameters& p, const shear::CaseResult& result,
                   RowWrite row_write = RowWrite::Now);
   // Updates only the row (pending, running or failed with a message), then flushes.
   void write_row(std::size_t index, const CaseRow& row);
-  // Writes the whole /cases table at once.
-  void write_rows(const std::vector<CaseRow>& rows);
+  // Writes rows[k] for each k of `indices` (sorted) into the table, which is sized to
+  // rows.size(): only what changed, as text is stored out of the table (a rewrite of
+  // every row in every commit cost 15 ms per commit of a 2000-case sweep).
+  void write_rows(const std::vector<CaseRow>& rows, const std::vector<std::size_t>& indices);
   // Flush after every write_case / write_row (the default). Off for a writer whose file
   // only counts once it is closed and renamed into place (a commit): much faster.
   void set_flush_each_write(bool flush);
@@ -112,7 +114,9 @@ class ArchiveReader {
  public:
   // Opens and checks the format; throws InputError for a file that is not a
   // cofsweep archive, has a format version other than 1 and 2, or cannot be read.
-  explicit ArchiveReader(const std::string& path);
+  // Rows::Skip reads all but the rows (rows() is then empty).
+  enum class Rows { Read, Skip };
+  explicit ArchiveReader(const std::string& path, Rows rows = Rows::Read);
   ~ArchiveReader();
   ArchiveReader(const ArchiveReader&) = delete;
   ArchiveReader& operator=(const ArchiveReader&) = delete;

@@ -17,6 +17,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <set>
 #include <sstream>
 #include <thread>
 #include <utility>
@@ -238,7 +239,7 @@ struct SweepArchive::State {
   std::string path;
   ArchiveLayout layout;
   std::vector<CaseRow> rows;
-  bool rows_changed = false;
+  std::set<std::size_t> changed_rows;  // since the last commit
   double commit_interval_s = 10;
   Clock::time_point last_commit = Clock::now();
   std::size_t journaled = 0;  // records since the last commit
@@ -277,7 +278,7 @@ struct SweepArchive::State {
   }
 
   void commit() {
-    if (journaled == 0 && !rows_changed) return;
+    if (journaled == 0 && changed_rows.empty()) return;
     const std::string spare = spare_path(path);
     WriteLog written;
     try {
@@ -288,7 +289,7 @@ struct SweepArchive::State {
         if (r.has_result) writer.write_case(r.index, r.row, r.parameters, r.result, ArchiveWriter::RowWrite::Later);
         wrote_case = wrote_case || r.has_result;
       });
-      writer.write_rows(rows);
+      writer.write_rows(rows, {changed_rows.begin(), changed_rows.end()});
       if (wrote_case) {
         ++case_commits;
         if (commit_written) commit_written(case_commits);
@@ -316,7 +317,7 @@ struct SweepArchive::State {
     // --resume replaces anyway.
     if (!written.closed || !copy_written_ranges(path, spare, written)) fs::remove(spare);
     if (::ftruncate(journal_fd, 0) != 0) throw std::runtime_error("cannot empty the journal " + journal_path(path));
-    rows_changed = false;
+    changed_rows.clear();
     journaled = 0;
     last_commit = Clock::now();
   }
@@ -424,9 +425,10 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
   s->commit_interval_s = commit_interval_s;
   s->open_journal();
   s->journaled = read_journal(journal_path(path), [&](const JournalRecord& r) {
-    if (r.index < s->rows.size()) s->rows[r.index] = r.row;
+    if (r.index >= s->rows.size()) return;
+    s->rows[r.index] = r.row;
+    s->changed_rows.insert(r.index);
   });
-  s->rows_changed = true;
   s->commit();
   return SweepArchive(std::move(s));
 }
@@ -438,12 +440,12 @@ std::size_t SweepArchive::journaled_since_commit() const { return state_->journa
 
 void SweepArchive::mark_running(std::size_t index) {
   state_->rows[index].status = CaseStatus::Running;
-  state_->rows_changed = true;
+  state_->changed_rows.insert(index);
 }
 
 void SweepArchive::mark_pending(std::size_t index) {
   state_->rows[index].status = CaseStatus::Pending;
-  state_->rows_changed = true;
+  state_->changed_rows.insert(index);
 }
 
 void SweepArchive::record_done(std::size_t index, const CaseRow& row, const shear::CaseParameters& p,
@@ -457,7 +459,7 @@ void SweepArchive::record_done(std::size_t index, const CaseRow& row, const shea
   record.result = r;
   state_->append(record);
   state_->rows[index] = record.row;
-  state_->rows_changed = true;
+  state_->changed_rows.insert(index);
 }
 
 void SweepArchive::record_failed(std::size_t index, const CaseRow& row) {
@@ -467,7 +469,7 @@ void SweepArchive::record_failed(std::size_t index, const CaseRow& row) {
   record.row.status = CaseStatus::Failed;
   state_->append(record);
   state_->rows[index] = record.row;
-  state_->rows_changed = true;
+  state_->changed_rows.insert(index);
 }
 
 void SweepArchive::set_commit_observer(std::function<void(std::size_t)> observer) {
