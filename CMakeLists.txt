@@ -50,7 +50,31 @@ find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Threads REQUIRED)
 
+include(GNUInstallDirs)
 add_subdirectory(src)
+
+# Install: the binary, the man page and the bash completion (src/app), and beside them
+# the ready configs, the Slurm scripts and the documents, in the standard places under
+# the prefix (tests/app/test_install.sh installs into a temporary one and runs it).
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cofsweep/configs FILES_MATCHING PATTERN "*.toml")
+install(PROGRAMS slurm/sweep.sbatch slurm/sweep-array.sbatch slurm/merge.sbatch
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cofsweep/slurm)
+install(FILES slurm/README.md DESTINATION ${CMAKE_INSTALL_DATADIR}/cofsweep/slurm)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# A Debian package of the same files: cpack -G DEB in build/ (dependencies found by
+# dpkg-shlibdeps; mpirun comes from openmpi-bin).
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME cofsweep)
+set(CPACK_PACKAGE_CONTACT "cofsweep developers <cofsweep@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "coefficient of friction of granular materials from DEM sweeps of a shear tester")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "openmpi-bin")
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+include(CPack)
+
 if(COFSWEEP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -61,6 +61,12 @@ add_dependencies(test_mpi_sweep cofsweep cofsweep-test-hooks)
 cofsweep_test(test_corpus SOURCES corpus/test_corpus.cpp LIBS cofsweep_store LABELS integration TIMEOUT 600)
 add_dependencies(test_corpus cofsweep)
 
+# cmake --install into a temporary prefix: the files in their places, the completion,
+# the man page, the .deb, and the installed binary running the quick default under
+# mpirun from an unrelated folder. Runs alone: the quick default takes both cores.
+add_test(NAME install_and_run_quick_default COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/app/test_install.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(install_and_run_quick_default PROPERTIES TIMEOUT 900 LABELS integration RUN_SERIAL TRUE)
+
 # A real Slurm (slurmctld + slurmd on loopback, munge): the batch scripts of slurm/,
 # single node, two nodes, a job array and its merge. Installs slurm-wlm and munge.
 add_test(NAME slurm_batch_scripts

@@ -81,7 +81,9 @@ int checked_stdout(int code) {
 CLI::Option* add_set_option(CLI::App& command, std::vector<std::string>& overrides, const std::string& help) {
   // One KEY=VALUE per --set (repeat it for more): a list would swallow the config file
   // that follows it on the command line.
-  return command.add_option("--set", overrides, help)->type_name("KEY=VALUE")->allow_extra_args(false);
+  return command.add_option("--set", overrides, help)
+      ->allow_extra_args(false)
+      ->option_text("KEY=VALUE");  // without CLI11's "..." of a list
 }
 
 int run_cli(int argc, char** argv, const RunHooks& hooks) {
@@ -99,7 +101,6 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
       "  cofsweep import EXPORT... -o measured.csv --particle-diameter D   RheoCompass exports as measured CSV\n"
       "  cofsweep locus measured.csv [--json FILE]  the yield locus of each preshear level\n",
       "cofsweep"};
-  app.footer(kExitCodes);
   app.set_version_flag("-V,--version", std::string("cofsweep ") + COFSWEEP_VERSION);
   app.require_subcommand(1);
   std::map<CLI::App*, Runner> runners;
@@ -111,6 +112,7 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
                    add_locus_command}) {
     add_command(add(app));
   }
+  app.footer(kExitCodes);  // after the subcommands, which would inherit it
   if (const std::string unknown = unknown_command_message(app, argc, argv); !unknown.empty()) {
     std::cerr << "cofsweep: error: " << unknown << "\n";
     return 2;
