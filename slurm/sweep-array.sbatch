@@ -11,7 +11,9 @@
 # job of its own: mpirun starts SLURM_NTASKS ranks (rank 0 master, the rest workers;
 # ask for cores + 1 with --overcommit to keep every core busy). A shard whose archive
 # exists already is continued with --resume, so requeued tasks, or the whole array
-# submitted again, pick up where they stopped (finished shards exit at once).
+# submitted again, pick up where they stopped (finished shards exit at once). A task
+# that reaches its time limit requeues itself (SIGUSR1 from --signal, 120 s before it:
+# the shard is stopped cleanly, scontrol requeue, and it resumes when it starts again).
 #
 # Environment (sbatch exports the submitting shell's environment by default):
 #   COFSWEEP    the binary; default: cofsweep from PATH, else build/src/app/cofsweep of
@@ -36,6 +38,7 @@
 #SBATCH --output=cofsweep-%A_%a.out
 #SBATCH --open-mode=append
 #SBATCH --requeue
+#SBATCH --signal=B:USR1@120
 set -euo pipefail
 
 export OMPI_ALLOW_RUN_AS_ROOT="${OMPI_ALLOW_RUN_AS_ROOT:-1}"
@@ -107,7 +110,31 @@ if [[ "${DEBUG:-0}" == 1 ]]; then
     cmd=(sh -c 'echo "sweep-array.sbatch: rank ${OMPI_COMM_WORLD_RANK:-?}/${OMPI_COMM_WORLD_SIZE:-?} on node ${SLURMD_NODENAME:-?} (host $(hostname), pid $$)" >&2; exec "$0" "$@"' "$COFSWEEP")
 fi
 
+# In the background, so that the time-limit signal is handled at once (bash runs a trap
+# only after a foreground command has finished).
+time_limit=0
+mpirun_pid=""
+on_time_limit() {
+    time_limit=1
+    log "time limit near (SIGUSR1): stopping the sweep to requeue the job"
+    if [[ -n "$mpirun_pid" ]]; then kill -TERM "$mpirun_pid" 2>/dev/null || true; fi
+}
+trap on_time_limit USR1
 rc=0
-"${MPIRUN:-mpirun}" -n "$ntasks" "${mpirun_args[@]}" "${cmd[@]}" "${args[@]}" || rc=$?
+"${MPIRUN:-mpirun}" -n "$ntasks" "${mpirun_args[@]}" "${cmd[@]}" "${args[@]}" &
+mpirun_pid=$!
+# wait returns early when a trapped signal arrives: wait again while mpirun runs.
+until wait "$mpirun_pid"; do
+    rc=$?
+    kill -0 "$mpirun_pid" 2>/dev/null || break
+    rc=0
+done
 log "cofsweep run --shard $shard exited with $rc"
+if ((time_limit)); then
+    if scontrol requeue "${SLURM_JOB_ID:-}"; then
+        log "requeued job ${SLURM_JOB_ID:-}: it resumes the sweep when it starts again"
+        exit 0
+    fi
+    log "error: scontrol requeue ${SLURM_JOB_ID:-} failed; submit the same command again to resume the sweep"
+fi
 exit "$rc"

@@ -14,6 +14,12 @@
 # so a requeued job (--requeue below; scontrol requeue, preemption, node failure) or the
 # same command submitted again picks up where the last one stopped.
 #
+# A job that reaches its time limit requeues itself: Slurm sends this script SIGUSR1
+# (--signal below: 120 s before the limit, or up to a minute earlier), the script stops
+# the sweep cleanly (SIGTERM to mpirun: done cases committed, running ones back to
+# pending) and calls scontrol requeue; the job starts again and resumes. Cases that
+# were running when it stopped run again from their start.
+#
 # Environment (sbatch exports the submitting shell's environment by default):
 #   COFSWEEP    the binary; default: cofsweep from PATH, else build/src/app/cofsweep of
 #               the repository the job was submitted from (SLURM_SUBMIT_DIR = the repo
@@ -37,6 +43,7 @@
 #SBATCH --output=cofsweep-%j.out
 #SBATCH --open-mode=append
 #SBATCH --requeue
+#SBATCH --signal=B:USR1@120
 set -euo pipefail
 
 # Open MPI refuses to start as root without these (containers, CI); harmless otherwise.
@@ -102,7 +109,31 @@ fi
 
 # mpirun inside an allocation takes the node list and the slots per node from Slurm
 # and starts its daemons on the other nodes with srun.
+# In the background, so that the time-limit signal is handled at once (bash runs a trap
+# only after a foreground command has finished).
+time_limit=0
+mpirun_pid=""
+on_time_limit() {
+    time_limit=1
+    log "time limit near (SIGUSR1): stopping the sweep to requeue the job"
+    if [[ -n "$mpirun_pid" ]]; then kill -TERM "$mpirun_pid" 2>/dev/null || true; fi
+}
+trap on_time_limit USR1
 rc=0
-"${MPIRUN:-mpirun}" -n "$ntasks" "${mpirun_args[@]}" "${cmd[@]}" "${args[@]}" || rc=$?
+"${MPIRUN:-mpirun}" -n "$ntasks" "${mpirun_args[@]}" "${cmd[@]}" "${args[@]}" &
+mpirun_pid=$!
+# wait returns early when a trapped signal arrives: wait again while mpirun runs.
+until wait "$mpirun_pid"; do
+    rc=$?
+    kill -0 "$mpirun_pid" 2>/dev/null || break
+    rc=0
+done
 log "cofsweep run exited with $rc"
+if ((time_limit)); then
+    if scontrol requeue "${SLURM_JOB_ID:-}"; then
+        log "requeued job ${SLURM_JOB_ID:-}: it resumes the sweep when it starts again"
+        exit 0
+    fi
+    log "error: scontrol requeue ${SLURM_JOB_ID:-} failed; submit the same command again to resume the sweep"
+fi
 exit "$rc"

@@ -8,6 +8,8 @@
 #   1. one node with CPUs=$(nproc):
 #      (a) sweep.sbatch, nproc + 1 ranks: 6 done cases of tests/data/tiny-sweep.toml
 #      (r) sweep.sbatch requeued mid-run with scontrol requeue: the restart resumes
+#      (t) sweep.sbatch reaching its time limit (--signal=B:USR1@N): the script stops the
+#          sweep, requeues the job, and the restart resumes and finishes
 #      (c) sweep-array.sbatch --array=0-2, then merge.sbatch --dependency=afterok:<array>:
 #          6 done cases with the same tau_steady as (a)
 #   2. two nodes n1, n2 with CPUs=1 each:
@@ -486,6 +488,46 @@ else
         show_log "$W/r.out"
     fi
     check_done "(r) requeued sweep" "$W/r.h5" 6 && check_same_tau "(r) requeued sweep" "$W/r.h5" "$W/a.h5"
+fi
+
+# (t) a job that reaches its time limit requeues itself and resumes: a 2-minute limit,
+# SIGUSR1 to the batch script 80 s before it (Slurm sends it at its next periodic time
+# check after that point, so 10..40 s into the job), a sweep of 30 cases that takes
+# longer than that with one worker. The script stops the sweep cleanly and calls
+# scontrol requeue; the restart gets a longer limit here, so that it is not stopped
+# again, and must resume (not start over) and finish.
+info "(t) sweep.sbatch at its time limit requeues itself and resumes"
+t=$SECONDS
+tid=$(sbatch --parsable -n 2 --time=2 --signal=B:USR1@80 --chdir "$W" -o "$W/t.out" \
+    --export="$JOBENV,OUTPUT=$W/t.h5,EXTRA_ARGS=--set sweep.seeds=15" "$REPO/slurm/sweep.sbatch") ||
+    die "(t) sbatch failed"
+tid=${tid%%;*}
+for ((i = 0; i < 240; i++)); do
+    grep -q 'requeued job' "$W/t.out" 2>/dev/null && break
+    [[ "$(job_field "$tid" JobState)" =~ ^(PENDING|CONFIGURING|RUNNING|COMPLETING|REQUEUED)$ ]] || break
+    sleep 0.5
+done
+if ! grep -q 'requeued job' "$W/t.out" 2>/dev/null; then
+    fail "(t) job $tid ($(job_field "$tid" JobState)) did not requeue itself within 120 s"
+    show_log "$W/t.out"
+else
+    scontrol update JobId="$tid" TimeLimit=10 || fail "(t) scontrol update TimeLimit of the requeued job $tid failed"
+    job_limit
+    if ! wait_finished "$tid" "$LIMIT"; then
+        fail "(t) requeued job $tid did not finish within $LIMIT s"
+    fi
+    restarts=$(job_field "$tid" Restarts)
+    state=$(job_field "$tid" JobState)
+    code=$(job_field "$tid" ExitCode)
+    resumed=$(grep -Eo 'resuming: [0-9]+ done already' "$W/t.out" | grep -Eo '[0-9]+' || true)
+    if [[ "$state" == COMPLETED && "$code" == 0:0 && "$restarts" == 1 && -n "$resumed" ]] &&
+       ((resumed >= 1 && resumed < 30)) && grep -q 'time limit near (SIGUSR1)' "$W/t.out"; then
+        pass "(t) job $tid stopped at its time limit, requeued itself, resumed with $resumed of 30 cases done, completed in $((SECONDS - t)) s"
+    else
+        fail "(t) job $tid: JobState=$state ExitCode=$code Restarts=$restarts, resumed with '${resumed}' cases done"
+        show_log "$W/t.out"
+    fi
+    check_done "(t) time-limited sweep" "$W/t.h5" 30 || show_log "$W/t.out"
 fi
 
 # (c) job array of 3 shards, then the merge after it (afterok). Two ranks per shard,
