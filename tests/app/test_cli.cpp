@@ -151,6 +151,12 @@ TEST_F(Cli, AWriteThatFailsIsAnErrorAndLeavesNoFile) {
             std::string::npos)
       << r.err;
   EXPECT_EQ(r.out.find("tau_steady"), std::string::npos) << "refused before the case ran";
+  r = run("run '" + kTinySweep + "' -q -o /missing/dir/t.h5");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("/missing/dir/t.h5: cannot write here"), std::string::npos) << r.err;
+  r = run("export-mesh '" + kSmallCase + "' -o /proc/meshes");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("/proc/meshes: cannot create the folder"), std::string::npos) << r.err;
 
   ASSERT_EQ(run("case '" + kSmallCase + "' -q -o a.h5").exit_code, 0);
   r = run("plot a.h5 -o /missing/dir/p.svg");
