@@ -1,17 +1,23 @@
 #include "store/archive.h"
 
 #include <hdf5.h>
+#include <hdf5_hl.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <map>
 #include <stdexcept>
+#include <utility>
 
 #include "common/input_error.h"
 #include "config/schema.h"
+#include "config/sweep_config.h"
+#include "store/output_path.h"
 #include "store/tracked_file.h"
 
 #ifndef COFSWEEP_VERSION
@@ -27,6 +33,14 @@ using config::ParamValue;
 using config::format_value;
 
 namespace {
+
+// The members of /cases that are not parameters.
+const std::vector<std::string>& result_columns() {
+  static const std::vector<std::string> names = {
+      "case_id",       "status",          "n_particles",        "steps",  "tau_peak_pa",
+      "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady", "wall_s", "message"};
+  return names;
+}
 
 constexpr std::size_t kIdSize = 32;
 constexpr std::size_t kStatusSize = 8;
@@ -53,6 +67,8 @@ class Handle {
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
   ~Handle() { reset(); }
+  // Gives up ownership, for a caller that closes the id itself and checks the result.
+  hid_t release() { return std::exchange(id_, -1); }
   void reset() {
     if (id_ >= 0 && closer_) closer_(id_);
     id_ = -1;
@@ -114,6 +130,15 @@ class NewObjects {
   Handle string_type_, scalar_, compact_;
 };
 
+// Frees what HDF5 allocated for the variable-length strings of a read.
+void reclaim_strings(hid_t type, hid_t space, void* buffer) {
+#if H5_VERSION_GE(1, 12, 0)
+  H5Treclaim(type, space, H5P_DEFAULT, buffer);
+#else
+  H5Dvlen_reclaim(type, space, H5P_DEFAULT, buffer);
+#endif
+}
+
 std::string read_string_attribute(hid_t object, const char* name) {
   if (H5Aexists(object, name) <= 0) return {};
   Handle attr(H5Aopen(object, name, H5P_DEFAULT), H5Aclose, "open attribute");
@@ -125,7 +150,7 @@ std::string read_string_attribute(hid_t object, const char* name) {
     check(H5Aread(attr, type, &data), "read attribute");
     std::string s = data ? data : "";
     Handle space(H5Aget_space(attr), H5Sclose, "get attribute space");
-    H5Dvlen_reclaim(type, space, H5P_DEFAULT, &data);
+    reclaim_strings(type, space, &data);
     return s;
   }
   std::string s(H5Tget_size(file_type), '\0');
@@ -150,68 +175,92 @@ std::string utc_now() {
   return buf;
 }
 
-// Byte layout of one /cases row.
+// Byte layout of one /cases row in memory. Version 2 (written): text as
+// variable-length UTF-8 strings (char* here), integer and boolean parameters as int64.
+// Version 1 (read only): text as fixed-length null-padded strings, every parameter a
+// double. The reader asks for every parameter as a double (HDF5 converts by member
+// name), so CaseRow is the same for both.
 struct RowLayout {
+  int version = kArchiveFormatVersion;
   std::size_t n_parameters = 0;
+  std::vector<bool> integer;  // per parameter: stored as int64 (version 2 writing)
   std::size_t off_id = 0, off_status = 0, off_params = 0, off_n = 0, off_steps = 0, off_scalars = 0, off_message = 0;
   std::size_t size = 0;
   static constexpr const char* scalar_names[] = {"tau_peak_pa", "tau_steady_pa", "sigma_steady_pa",
                                                   "force_ratio_steady", "wall_s"};
   static constexpr std::size_t n_scalars = 5;
 
-  explicit RowLayout(std::size_t n_params) : n_parameters(n_params) {
+  RowLayout(int format_version, std::size_t n_params, std::vector<bool> integer_columns = {})
+      : version(format_version), n_parameters(n_params), integer(std::move(integer_columns)) {
+    integer.resize(n_parameters, false);
+    const bool fixed = version == 1;
     off_id = 0;
-    off_status = off_id + kIdSize;
-    off_params = off_status + kStatusSize;
+    off_status = off_id + (fixed ? kIdSize : sizeof(char*));
+    off_params = off_status + (fixed ? kStatusSize : sizeof(char*));
     off_n = off_params + 8 * n_parameters;
     off_steps = off_n + 8;
     off_scalars = off_steps + 8;
     off_message = off_scalars + 8 * n_scalars;
-    size = off_message + kMessageSize;
+    size = off_message + (fixed ? kMessageSize : sizeof(char*));
+  }
+
+  [[nodiscard]] Handle text_type(std::size_t fixed_size) const {
+    if (version != 1) return utf8_string_type();
+    Handle t(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
+    check(H5Tset_size(t, fixed_size), "size");
+    return t;
   }
 
   [[nodiscard]] Handle type(const ArchiveLayout& layout) const {
     Handle t(H5Tcreate(H5T_COMPOUND, size), H5Tclose, "create row type");
-    Handle id_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
-    check(H5Tset_size(id_type, kIdSize), "size");
-    Handle status_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
-    check(H5Tset_size(status_type, kStatusSize), "size");
-    Handle message_type(H5Tcopy(H5T_C_S1), H5Tclose, "copy string type");
-    check(H5Tset_size(message_type, kMessageSize), "size");
-    check(H5Tinsert(t, "case_id", off_id, id_type), "insert");
-    check(H5Tinsert(t, "status", off_status, status_type), "insert");
+    check(H5Tinsert(t, "case_id", off_id, text_type(kIdSize)), "insert");
+    check(H5Tinsert(t, "status", off_status, text_type(kStatusSize)), "insert");
     for (std::size_t k = 0; k < n_parameters; ++k) {
-      check(H5Tinsert(t, layout.parameter_columns[k].c_str(), off_params + 8 * k, H5T_NATIVE_DOUBLE), "insert");
+      check(H5Tinsert(t, layout.parameter_columns[k].c_str(), off_params + 8 * k,
+                      integer[k] ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE),
+            "insert");
     }
     check(H5Tinsert(t, "n_particles", off_n, H5T_NATIVE_INT64), "insert");
     check(H5Tinsert(t, "steps", off_steps, H5T_NATIVE_INT64), "insert");
     for (std::size_t k = 0; k < n_scalars; ++k) {
       check(H5Tinsert(t, scalar_names[k], off_scalars + 8 * k, H5T_NATIVE_DOUBLE), "insert");
     }
-    check(H5Tinsert(t, "message", off_message, message_type), "insert");
+    check(H5Tinsert(t, "message", off_message, text_type(kMessageSize)), "insert");
     return t;
   }
 
+  // Version 2 only: the strings are pointed to, so `row` must outlive the write.
   void pack(const CaseRow& row, unsigned char* out) const {
     std::memset(out, 0, size);
-    std::memcpy(out + off_id, row.case_id.data(), std::min(row.case_id.size(), kIdSize));
-    const std::string status = status_name(row.status);
-    std::memcpy(out + off_status, status.data(), std::min(status.size(), kStatusSize));
+    const char* texts[] = {row.case_id.c_str(), status_name(row.status), row.message.c_str()};
+    std::memcpy(out + off_id, &texts[0], sizeof(char*));
+    std::memcpy(out + off_status, &texts[1], sizeof(char*));
+    std::memcpy(out + off_message, &texts[2], sizeof(char*));
     for (std::size_t k = 0; k < n_parameters; ++k) {
       const double v = k < row.parameters.size() ? row.parameters[k] : 0.0;
-      std::memcpy(out + off_params + 8 * k, &v, 8);
+      if (integer[k]) {
+        const auto i = static_cast<std::int64_t>(std::llround(v));
+        std::memcpy(out + off_params + 8 * k, &i, 8);
+      } else {
+        std::memcpy(out + off_params + 8 * k, &v, 8);
+      }
     }
     std::memcpy(out + off_n, &row.n_particles, 8);
     std::memcpy(out + off_steps, &row.steps, 8);
     const double scalars[n_scalars] = {row.tau_peak_pa, row.tau_steady_pa, row.sigma_steady_pa, row.force_ratio_steady,
                                        row.wall_s};
     std::memcpy(out + off_scalars, scalars, sizeof scalars);
-    std::memcpy(out + off_message, row.message.data(), std::min(row.message.size(), kMessageSize - 1));
   }
 
+  // Every parameter read as a double (`integer` all false).
   [[nodiscard]] CaseRow unpack(const unsigned char* in) const {
     CaseRow row;
     auto text = [&](std::size_t off, std::size_t n) {
+      if (version != 1) {
+        const char* p = nullptr;
+        std::memcpy(&p, in + off, sizeof p);
+        return std::string(p ? p : "");
+      }
       std::string s(reinterpret_cast<const char*>(in + off), n);
       return s.substr(0, s.find('\0'));
     };
@@ -233,16 +282,26 @@ struct RowLayout {
   }
 };
 
+// A packed buffer of rows, written with one H5Dwrite; it points into `rows`.
+std::vector<unsigned char> packed_rows(const RowLayout& layout, const std::vector<CaseRow>& rows) {
+  std::vector<unsigned char> buffer(layout.size * rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) layout.pack(rows[k], buffer.data() + k * layout.size);
+  return buffer;
+}
+
 struct SeriesColumn {
   const char* name;
   const char* unit;
   const std::vector<double> shear::PhaseSeries::*data;
   bool before_shear;  // also meaningful in the settle and consolidation phases
+  bool integer = false;  // stored as int64 (a count)
 };
+
+constexpr const char* kDisplacement = "displacement_m";  // the dimension scale of the shear series
 
 constexpr SeriesColumn kSeriesColumns[] = {
     {"time_s", "s", &shear::PhaseSeries::time_s, true},
-    {"displacement_m", "m", &shear::PhaseSeries::displacement_m, false},
+    {kDisplacement, "m", &shear::PhaseSeries::displacement_m, false},
     {"shear_stress_pa", "Pa", &shear::PhaseSeries::shear_stress_pa, false},
     {"normal_stress_pa", "Pa", &shear::PhaseSeries::normal_stress_pa, true},
     {"shear_force_n", "N", &shear::PhaseSeries::shear_force_n, false},
@@ -250,7 +309,7 @@ constexpr SeriesColumn kSeriesColumns[] = {
     {"contact_area_m2", "m^2", &shear::PhaseSeries::contact_area_m2, false},
     {"lid_position_m", "m", &shear::PhaseSeries::lid_position_m, true},
     {"kinetic_energy_j", "J", &shear::PhaseSeries::kinetic_energy_j, true},
-    {"particle_count", "1", &shear::PhaseSeries::particle_count, true},
+    {"particle_count", "1", &shear::PhaseSeries::particle_count, true, true},
 };
 
 // Series up to this many samples are stored compact (in the dataset's header: nothing
@@ -258,8 +317,8 @@ constexpr SeriesColumn kSeriesColumns[] = {
 // shuffle + gzip.
 constexpr hsize_t kCompactSamples = 1024;
 
-void write_dataset(hid_t group, const char* name, const char* unit, const std::vector<double>& values,
-                   const NewObjects& objects) {
+Handle write_dataset(hid_t group, const SeriesColumn& column, const std::vector<double>& values,
+                     const NewObjects& objects) {
   const hsize_t n = values.size();
   const bool compact = n <= kCompactSamples;
   const hsize_t max_dims = compact ? n : H5S_UNLIMITED;
@@ -273,18 +332,75 @@ void write_dataset(hid_t group, const char* name, const char* unit, const std::v
     check(H5Pset_deflate(chunked, 4), "set deflate");
   }
   const hid_t props = compact ? objects.compact_dataset() : chunked.get();
-  Handle dataset(H5Dcreate2(group, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
-                 "create dataset");
-  if (n > 0) check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "write dataset");
-  objects.string(dataset, "unit", unit);
+  Handle dataset(H5Dcreate2(group, column.name, column.integer ? H5T_STD_I64LE : H5T_IEEE_F64LE, space, H5P_DEFAULT,
+                            props, H5P_DEFAULT),
+                 H5Dclose, "create dataset");
+  if (n > 0 && column.integer) {
+    // Counts are whole numbers. Converted here: HDF5's conversion path costs more than
+    // the rest of the write of a short series.
+    std::vector<std::int64_t> counts(values.size());
+    std::transform(values.begin(), values.end(), counts.begin(), [](double v) { return std::llround(v); });
+    check(H5Dwrite(dataset, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts.data()), "write dataset");
+  } else if (n > 0) {
+    check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "write dataset");
+  }
+  objects.string(dataset, "unit", column.unit);
+  return dataset;
 }
 
-// The shear phase gets every column; settling and consolidation only those that mean
-// something before the ring moves (no displacement, shear force or sheared area).
-void write_phase(hid_t group, const shear::PhaseSeries& series, bool shear, const NewObjects& objects) {
-  for (const auto& c : kSeriesColumns) {
-    if (shear || c.before_shear) write_dataset(group, c.name, c.unit, series.*(c.data), objects);
+// Makes `scale` the dimension scale of dimension 0 of `datasets`, as H5DSset_scale and
+// H5DSattach_scale do (the attributes of the HDF5 Dimension Scale specification, with
+// object references, as HDF5's own code writes them for native files), in one pass:
+// H5DSattach_scale checks and rewrites the growing REFERENCE_LIST on every call (9
+// calls: 0.34 ms per case, a quarter of the master's cost per result; this: 0.08 ms).
+void attach_scale(hid_t scale, const std::vector<Handle>& datasets) {
+  check(H5DSset_scale(scale, kDisplacement), "make the displacement a dimension scale");
+#ifdef H5_NO_DEPRECATED_SYMBOLS  // an HDF5 built without H5Rcreate: the library's way, slower
+  for (const auto& d : datasets) check(H5DSattach_scale(d, scale, 0), "attach the displacement scale");
+#else
+  hobj_ref_t to_scale{};
+  check(H5Rcreate(&to_scale, scale, ".", H5R_OBJECT, -1), "reference the scale");
+  const hsize_t rank = 1;
+  Handle one_dimension(H5Screate_simple(1, &rank, nullptr), H5Sclose, "create attribute space");
+  Handle dimension_list(H5Tvlen_create(H5T_STD_REF_OBJ), H5Tclose, "create DIMENSION_LIST type");
+  struct Back {  // one REFERENCE_LIST entry, laid out as H5DS's ds_list_t
+    hobj_ref_t dataset;
+    unsigned dimension;
+  };
+  std::vector<Back> back(datasets.size());
+  for (std::size_t k = 0; k < datasets.size(); ++k) {
+    hvl_t entry{1, &to_scale};
+    Handle attr(H5Acreate2(datasets[k], "DIMENSION_LIST", dimension_list, one_dimension, H5P_DEFAULT, H5P_DEFAULT),
+                H5Aclose, "create DIMENSION_LIST");
+    check(H5Awrite(attr, dimension_list, &entry), "write DIMENSION_LIST");
+    check(H5Rcreate(&back[k].dataset, datasets[k], ".", H5R_OBJECT, -1), "reference a series");
+    back[k].dimension = 0;
   }
+  Handle reference_list(H5Tcreate(H5T_COMPOUND, sizeof(Back)), H5Tclose, "create REFERENCE_LIST type");
+  check(H5Tinsert(reference_list, "dataset", offsetof(Back, dataset), H5T_STD_REF_OBJ), "insert");
+  check(H5Tinsert(reference_list, "dimension", offsetof(Back, dimension), H5T_NATIVE_UINT), "insert");
+  const hsize_t n = back.size();
+  Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose, "create attribute space");
+  Handle attr(H5Acreate2(scale, "REFERENCE_LIST", reference_list, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              "create REFERENCE_LIST");
+  check(H5Awrite(attr, reference_list, back.data()), "write REFERENCE_LIST");
+#endif
+}
+
+// The shear phase gets every column, the displacement attached to the others as their
+// dimension scale (h5py: dataset.dims[0][0]); settling and consolidation only those
+// that mean something before the ring moves (no displacement, shear force or area).
+void write_phase(hid_t group, const shear::PhaseSeries& series, bool shear, const NewObjects& objects) {
+  std::vector<Handle> datasets;
+  Handle displacement;
+  for (const auto& c : kSeriesColumns) {
+    if (!shear && !c.before_shear) continue;
+    Handle d = write_dataset(group, c, series.*(c.data), objects);
+    if (std::strcmp(c.name, kDisplacement) == 0) displacement = std::move(d);
+    else datasets.push_back(std::move(d));
+  }
+  if (!shear) return;
+  attach_scale(displacement, datasets);
 }
 
 void write_parameter_attributes(hid_t group, const shear::CaseParameters& p, const NewObjects& a) {
@@ -334,11 +450,20 @@ ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
                               "k_c", "youngs_modulus_pa", "d_p"};
   for (const auto& key : extra_keys) {
     const ParamSpec* spec = find_param(key);
-    const std::string name = spec && !spec->alias.empty() ? spec->alias : key;
+    // The short name, unless it is a result's (fill.particle_count is "n_particles").
+    const bool short_name =
+        spec && !spec->alias.empty() &&
+        std::find(result_columns().begin(), result_columns().end(), spec->alias) == result_columns().end();
+    const std::string name = short_name ? spec->alias : spec ? spec->key : key;
     if (std::find(layout.parameter_columns.begin(), layout.parameter_columns.end(), name) ==
         layout.parameter_columns.end()) {
       layout.parameter_columns.push_back(name);
     }
+  }
+  for (const auto& column : layout.parameter_columns) {
+    const ParamSpec* spec = find_param(column);
+    layout.integer_columns.push_back(
+        spec && (spec->type == config::ParamType::Integer || spec->type == config::ParamType::Boolean));
   }
   return layout;
 }
@@ -356,6 +481,7 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::C
       const ParamValue pv = spec->get(p);
       if (const auto* d = std::get_if<double>(&pv)) v = *d;
       else if (const auto* i = std::get_if<std::int64_t>(&pv)) v = static_cast<double>(*i);
+      else if (const auto* b = std::get_if<bool>(&pv)) v = *b ? 1.0 : 0.0;
     }
     values.push_back(v);
   }
@@ -363,18 +489,20 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::C
 }
 
 // File access for writing: metadata allocated in 1 MB blocks (larger or smaller metadata
-// caches than the default measured no faster, docs/performance.md), and with a log the
-// tracking driver that records the byte ranges written.
-Handle writer_access(WriteLog* log = nullptr) {
+// caches than the default measured no faster, docs/performance.md), through the
+// tracking driver, whose log has the byte ranges written and the first write error.
+Handle writer_access(WriteLog* log) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create file access properties");
   check(H5Pset_meta_block_size(fapl, 1u << 20), "set the metadata block size");
-  if (log) tracked_file_access(fapl, log);
+  tracked_file_access(fapl, log);
   return fapl;
 }
 
 struct ArchiveWriter::State {
   std::string path;
   ArchiveLayout layout;
+  WriteLog own_log;          // when the caller gives none
+  WriteLog* log = &own_log;  // the driver's: what was written, and whether a write failed
   Handle file;
   Handle cases;
   Handle case_group;
@@ -383,6 +511,12 @@ struct ArchiveWriter::State {
   bool flush_each_write = true;
   void flush() const {
     if (flush_each_write) check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush");
+    check_written();
+  }
+  // The driver skips the writes after one failed (tracked_file.h): the error is raised
+  // here, after the call that wrote.
+  void check_written() const {
+    if (log->error != 0) throw std::runtime_error(path + ": cannot write: " + std::strerror(log->error));
   }
 };
 
@@ -390,7 +524,10 @@ ArchiveWriter::ArchiveWriter(std::unique_ptr<State> s) : state_(std::move(s)) {}
 ArchiveWriter::ArchiveWriter(ArchiveWriter&&) noexcept = default;
 ArchiveWriter& ArchiveWriter::operator=(ArchiveWriter&&) noexcept = default;
 ArchiveWriter::~ArchiveWriter() {
-  if (state_) close();
+  try {
+    close();
+  } catch (const std::exception&) {  // only on the way out of an error, which is what gets reported
+  }
 }
 
 const std::string& ArchiveWriter::path() const { return state_->path; }
@@ -409,7 +546,7 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   // The default (earliest) file format, on purpose: it keeps attributes in the object
   // headers, which H5Ocopy (merge) handles; HDF5 1.10's copy of the 1.8 format's dense
   // attribute storage crashes on string attributes. Measured no slower here.
-  s->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, writer_access()), H5Fclose,
+  s->file = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, writer_access(s->log)), H5Fclose,
                    "create the archive file");
   const NewObjects a;  // the file was just created (truncated): no attributes yet
   a.string(s->file, "format", kArchiveFormat);
@@ -418,7 +555,8 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   a.string(s->file, "created_utc", utc_now());
   a.string(s->file, "config", config_text);
 
-  s->row_layout = std::make_unique<RowLayout>(layout.parameter_columns.size());
+  s->row_layout =
+      std::make_unique<RowLayout>(kArchiveFormatVersion, layout.parameter_columns.size(), layout.integer_columns);
   s->row_type = s->row_layout->type(layout);
   const hsize_t n = rows.size();
   const hsize_t max_dims = H5S_UNLIMITED;
@@ -428,11 +566,11 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   check(H5Pset_chunk(props, 1, &chunk), "set chunk");
   s->cases = Handle(H5Dcreate2(s->file, "cases", s->row_type, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
                     "create /cases");
-  std::vector<unsigned char> buffer(s->row_layout->size * rows.size());
-  for (std::size_t k = 0; k < rows.size(); ++k) s->row_layout->pack(rows[k], buffer.data() + k * s->row_layout->size);
+  const std::vector<unsigned char> buffer = packed_rows(*s->row_layout, rows);
   if (n > 0) check(H5Dwrite(s->cases, s->row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
   s->case_group = Handle(H5Gcreate2(s->file, "case", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create /case");
   check(H5Fflush(s->file, H5F_SCOPE_GLOBAL), "flush");
+  s->check_written();
   return ArchiveWriter(std::move(s));
 }
 
@@ -440,26 +578,40 @@ ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
   silence_hdf5_errors();
   auto s = std::make_unique<State>();
   {
-    const ArchiveReader check_format(path);  // throws InputError for anything that is not our archive
+    // Throws InputError for anything that is not our archive. The rows are not needed
+    // (their text is stored apart: reading them in every commit is what cost).
+    const ArchiveReader check_format(path, ArchiveReader::Rows::Skip);
+    check_continuable(check_format);
     s->layout = check_format.layout();
   }  // closed again: HDF5 does not open a file for writing while it is open for reading
   s->path = path;
-  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, writer_access(log)), H5Fclose,
+  if (log) s->log = log;
+  s->file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, writer_access(s->log)), H5Fclose,
                    "open the archive for writing (is another cofsweep process still using it?)");
   s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
   s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");
-  s->row_layout = std::make_unique<RowLayout>(s->layout.parameter_columns.size());
+  s->row_layout =
+      std::make_unique<RowLayout>(kArchiveFormatVersion, s->layout.parameter_columns.size(), s->layout.integer_columns);
   s->row_type = s->row_layout->type(s->layout);
   return ArchiveWriter(std::move(s));
 }
 
-void ArchiveWriter::write_rows(const std::vector<CaseRow>& rows) {
+void ArchiveWriter::write_rows(const std::vector<CaseRow>& rows, const std::vector<std::size_t>& indices) {
   State& s = *state_;
-  const hsize_t n = rows.size();
+  if (indices.empty()) return s.check_written();
+  std::vector<CaseRow> changed;
+  std::vector<hsize_t> at;
+  for (const std::size_t k : indices) {
+    changed.push_back(rows.at(k));
+    at.push_back(k);
+  }
+  const hsize_t n = rows.size(), count = at.size();
   check(H5Dset_extent(s.cases, &n), "size /cases");
-  std::vector<unsigned char> buffer(s.row_layout->size * rows.size());
-  for (std::size_t k = 0; k < rows.size(); ++k) s.row_layout->pack(rows[k], buffer.data() + k * s.row_layout->size);
-  if (n > 0) check(H5Dwrite(s.cases, s.row_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "write /cases");
+  Handle file_space(H5Dget_space(s.cases), H5Sclose, "get /cases space");
+  check(H5Sselect_elements(file_space, H5S_SELECT_SET, count, at.data()), "select rows");
+  Handle memory_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "create rows space");
+  const std::vector<unsigned char> buffer = packed_rows(*s.row_layout, changed);
+  check(H5Dwrite(s.cases, s.row_type, memory_space, file_space, H5P_DEFAULT, buffer.data()), "write /cases");
   s.flush();
 }
 
@@ -477,7 +629,7 @@ void ArchiveWriter::write_row(std::size_t index, const CaseRow& row) {
   check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &start, nullptr, &count, nullptr), "select row");
   Handle memory_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "create row space");
   std::vector<unsigned char> buffer(s.row_layout->size);
-  s.row_layout->pack(row, buffer.data());
+  s.row_layout->pack(row, buffer.data());  // points into `row`, which outlives the write
   check(H5Dwrite(s.cases, s.row_type, memory_space, file_space, H5P_DEFAULT, buffer.data()), "write row");
   s.flush();
 }
@@ -522,7 +674,7 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
       write_phase(sub, *series, false, a);
     }
   }
-  if (row_write == RowWrite::Later) return;
+  if (row_write == RowWrite::Later) return s.check_written();
   s.flush();
   write_row(index, row);
 }
@@ -532,6 +684,29 @@ void ArchiveWriter::copy_case_from(const std::string& source_path, const std::st
   Handle source(H5Fopen(source_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open a shard archive");
   if (H5Lexists(s.case_group, id.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(s.case_group, id.c_str(), H5P_DEFAULT), "replace case");
   check(H5Ocopy(source, ("/case/" + id).c_str(), s.case_group, id.c_str(), H5P_DEFAULT, H5P_DEFAULT), "copy a case");
+  // The dimension-scale attributes hold object references, which a copy into another
+  // file zeroes (HDF5 1.10's H5O_COPY_EXPAND_REFERENCE_FLAG garbles the ones inside
+  // DIMENSION_LIST's variable-length type): attach the scale again.
+  Handle group(H5Gopen2(s.case_group, id.c_str(), H5P_DEFAULT), H5Gclose, "open the copied case");
+  Handle displacement(H5Dopen2(group, kDisplacement, H5P_DEFAULT), H5Dclose, "open the displacement");
+  if (H5Aexists(displacement, "REFERENCE_LIST") > 0)
+    check(H5Adelete(displacement, "REFERENCE_LIST"), "reset the scale");
+  for (const auto& c : kSeriesColumns) {
+    if (std::strcmp(c.name, kDisplacement) == 0 || H5Lexists(group, c.name, H5P_DEFAULT) <= 0) continue;
+    Handle d(H5Dopen2(group, c.name, H5P_DEFAULT), H5Dclose, "open a copied series");
+    if (H5Aexists(d, "DIMENSION_LIST") > 0) check(H5Adelete(d, "DIMENSION_LIST"), "reset the scale");
+    check(H5DSattach_scale(d, displacement, 0), "attach the displacement scale");
+  }
+  s.check_written();
+}
+
+void check_continuable(const ArchiveReader& reader) {
+  if (reader.format_version() == kArchiveFormatVersion) return;
+  throw InputError(reader.path(), 0,
+                   "is an archive of format version " + std::to_string(reader.format_version()) + " (" +
+                       reader.creator() + "): summary and plot read it, but only version " +
+                       std::to_string(kArchiveFormatVersion) +
+                       " archives are continued (--resume) or merged; run the sweep into a new archive");
 }
 
 void merge_archives(const std::string& output, const std::vector<std::string>& inputs, bool overwrite) {
@@ -539,16 +714,23 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
   if (std::filesystem::exists(output) && !overwrite) {
     throw InputError(output, 0, "exists already; use --force to replace it");
   }
+  check_output_path(output);
   std::string config;
   ArchiveLayout layout;
   std::map<std::string, std::pair<CaseRow, std::string>> rows;  // case id -> row, file holding its data
   for (const auto& path : inputs) {
     const ArchiveReader reader(path);
+    check_continuable(reader);
     if (&path == &inputs.front()) {
       config = reader.config_text();
       layout = reader.layout();
-    } else if (reader.config_text() != config || reader.layout().parameter_columns != layout.parameter_columns) {
-      throw InputError(path, 0, "is not a shard of the same sweep as " + inputs.front() + " (its config differs)");
+    } else if (const auto d = config::first_config_difference(config, reader.config_text())) {
+      throw InputError(path, 0,
+                       "is not a shard of the same sweep as " + inputs.front() + ": " + d->key + " is " + d->first +
+                           " there, " + d->second + " here");
+    } else if (reader.layout().parameter_columns != layout.parameter_columns) {
+      throw InputError(path, 0,
+                       "is not a shard of the same sweep as " + inputs.front() + " (its table has other columns)");
     }
     for (const auto& row : reader.rows()) {
       auto [it, inserted] = rows.try_emplace(row.case_id, row, path);
@@ -579,12 +761,15 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
 
 void ArchiveWriter::close() {
   if (!state_) return;
-  if (state_->file.get() >= 0) H5Fflush(state_->file, H5F_SCOPE_GLOBAL);
-  state_->row_type.reset();
-  state_->case_group.reset();
-  state_->cases.reset();
-  state_->file.reset();
-  state_.reset();
+  const std::unique_ptr<State> s = std::move(state_);  // closed, whatever happens below
+  s->row_type.reset();
+  s->case_group.reset();
+  s->cases.reset();
+  if (s->file.get() < 0) return;
+  const bool flushed = H5Fflush(s->file, H5F_SCOPE_GLOBAL) >= 0;
+  const bool closed = H5Fclose(s->file.release()) >= 0;
+  s->check_written();
+  if (!flushed || !closed) throw std::runtime_error(s->path + ": cannot write: HDF5 could not close the file");
 }
 
 const std::vector<double>* SeriesData::find(const std::string& name) const {
@@ -594,7 +779,7 @@ const std::vector<double>* SeriesData::find(const std::string& name) const {
   return nullptr;
 }
 
-ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
+ArchiveReader::ArchiveReader(const std::string& path, Rows rows) : path_(path) {
   silence_hdf5_errors();
   if (!std::filesystem::is_regular_file(path)) throw InputError(path, 0, "no such archive file");
   if (H5Fis_hdf5(path.c_str()) <= 0) {
@@ -610,12 +795,15 @@ ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
     throw InputError(path, 0, "not a cofsweep archive (root attribute format is '" + format + "')");
   }
   const long long version = read_integer_attribute(file, "format_version", -1);
-  if (version != kArchiveFormatVersion) {
+  if (version != 1 && version != kArchiveFormatVersion) {
     H5Fclose(file);
     file_ = -1;
-    throw InputError(path, 0, "archive format version " + std::to_string(version) + " is not supported (this is version " +
-                                  std::to_string(kArchiveFormatVersion) + ")");
+    throw InputError(path, 0,
+                     "archive format version " + std::to_string(version) +
+                         " is not supported (this cofsweep reads versions 1 and " +
+                         std::to_string(kArchiveFormatVersion) + ")");
   }
+  format_version_ = static_cast<int>(version);
   config_text_ = read_string_attribute(file, "config");
   creator_ = read_string_attribute(file, "creator");
   created_utc_ = read_string_attribute(file, "created_utc");
@@ -627,12 +815,12 @@ ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
       char* name = H5Tget_member_name(type, static_cast<unsigned>(m));
       const std::string member = name;
       H5free_memory(name);
-      static const std::vector<std::string> fixed = {"case_id", "status", "n_particles", "steps", "tau_peak_pa",
-                                                     "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady",
-                                                     "wall_s", "message"};
-      if (std::find(fixed.begin(), fixed.end(), member) == fixed.end()) layout_.parameter_columns.push_back(member);
+      if (std::find(result_columns().begin(), result_columns().end(), member) != result_columns().end()) continue;
+      layout_.parameter_columns.push_back(member);
+      layout_.integer_columns.push_back(H5Tget_member_class(type, static_cast<unsigned>(m)) == H5T_INTEGER);
     }
-    const RowLayout row_layout(layout_.parameter_columns.size());
+    if (rows == Rows::Skip) return;
+    const RowLayout row_layout(format_version_, layout_.parameter_columns.size());  // every parameter as a double
     Handle memory_type = row_layout.type(layout_);
     Handle space(H5Dget_space(cases), H5Sclose, "get /cases space");
     hsize_t n = 0;
@@ -640,6 +828,7 @@ ArchiveReader::ArchiveReader(const std::string& path) : path_(path) {
     std::vector<unsigned char> buffer(row_layout.size * n);
     if (n > 0) check(H5Dread(cases, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "read /cases");
     for (hsize_t k = 0; k < n; ++k) rows_.push_back(row_layout.unpack(buffer.data() + k * row_layout.size));
+    if (n > 0 && format_version_ != 1) reclaim_strings(memory_type, space, buffer.data());
   } catch (const std::runtime_error& e) {
     H5Fclose(file);
     file_ = -1;

@@ -3,10 +3,16 @@
 // copy of the archive by the ranges each commit wrote.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <hdf5_hl.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <thread>
 
 #include "config/sweep_config.h"
 #include "store/archive.h"
@@ -142,15 +148,17 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
   { auto w = ArchiveWriter::create(versioned.string(), "", standard_layout(), {}, true); }
   f = H5Fopen(versioned.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);
-  const long long two = 2;
-  H5Awrite(attr, H5T_NATIVE_LLONG, &two);
+  const long long three = 3;
+  H5Awrite(attr, H5T_NATIVE_LLONG, &three);
   H5Aclose(attr);
   H5Fclose(f);
   try {
     ArchiveReader r(versioned.string());
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("version 2 is not supported"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("version 3 is not supported (this cofsweep reads versions 1 and 2)"),
+              std::string::npos)
+        << e.what();
   }
 
   const auto truncated = temp_path("truncated");
@@ -163,6 +171,113 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
   std::filesystem::resize_file(truncated, std::filesystem::file_size(truncated) / 2);
   EXPECT_THROW(ArchiveReader r(truncated.string()), InputError);
   for (const auto& p : {text, foreign, versioned, truncated}) std::filesystem::remove(p);
+}
+
+// What pandas, h5py and h5dump see without cofsweep (docs/formats.md, version 2): text
+// as variable-length UTF-8 (no length limit, no padding), integer parameters and counts
+// as int64, the shear series with the displacement as their dimension scale.
+TEST(Archive, Version2HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
+  const auto path = temp_path("v2");
+  const ArchiveLayout layout = standard_layout({"fill.particle_count"});
+  std::vector<CaseRow> rows(1);
+  rows[0].case_id = "000000";
+  rows[0].parameters = parameter_values(layout, shear::CaseParameters{});
+  const std::string long_message(400, 'x');
+  {
+    auto writer = ArchiveWriter::create(path.string(), "", layout, rows, true);
+    CaseRow row = rows[0];
+    row.message = "µ = 0.2: " + long_message;  // UTF-8, and longer than version 1's 255 bytes
+    writer.write_case(0, row, shear::CaseParameters{}, fake_result(60));
+    writer.close();
+  }
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  long long version = 0;
+  const hid_t version_attr = H5Aopen(file, "format_version", H5P_DEFAULT);
+  H5Aread(version_attr, H5T_NATIVE_LLONG, &version);
+  H5Aclose(version_attr);
+  EXPECT_EQ(version, 2);
+  const hid_t cases = H5Dopen2(file, "cases", H5P_DEFAULT);
+  const hid_t type = H5Dget_type(cases);
+  auto member = [&](const char* name) {
+    return H5Tget_member_type(type, static_cast<unsigned>(H5Tget_member_index(type, name)));
+  };
+  for (const char* text : {"case_id", "status", "message"}) {
+    const hid_t t = member(text);
+    EXPECT_GT(H5Tis_variable_str(t), 0) << text;
+    EXPECT_EQ(H5Tget_cset(t), H5T_CSET_UTF8) << text;
+    H5Tclose(t);
+  }
+  for (const char* integer : {"seed", "fill.particle_count", "n_particles", "steps"}) {
+    const hid_t t = member(integer);
+    EXPECT_EQ(H5Tget_class(t), H5T_INTEGER) << integer;
+    EXPECT_EQ(H5Tget_size(t), 8u) << integer;
+    H5Tclose(t);
+  }
+  const hid_t mu = member("mu");
+  EXPECT_EQ(H5Tget_class(mu), H5T_FLOAT);
+  H5Tclose(mu);
+  H5Tclose(type);
+  H5Dclose(cases);
+  const hid_t scale = H5Dopen2(file, "/case/000000/displacement_m", H5P_DEFAULT);
+  EXPECT_GT(H5DSis_scale(scale), 0);
+  for (const char* series : {"shear_stress_pa", "normal_stress_pa", "time_s", "particle_count"}) {
+    const hid_t d = H5Dopen2(file, ("/case/000000/" + std::string(series)).c_str(), H5P_DEFAULT);
+    EXPECT_GT(H5DSis_attached(d, scale, 0), 0) << series;
+    H5Dclose(d);
+  }
+  H5Dclose(scale);
+  for (const char* counts : {"/case/000000/particle_count", "/case/000000/settle/particle_count"}) {
+    const hid_t d = H5Dopen2(file, counts, H5P_DEFAULT);
+    const hid_t t = H5Dget_type(d);
+    EXPECT_EQ(H5Tget_class(t), H5T_INTEGER) << counts;
+    H5Tclose(t);
+    H5Dclose(d);
+  }
+  H5Fclose(file);
+  // And cofsweep reads it back as it wrote it.
+  const ArchiveReader reader(path.string());
+  EXPECT_EQ(reader.format_version(), 2);
+  EXPECT_EQ(reader.rows()[0].message, "µ = 0.2: " + long_message);
+  EXPECT_EQ(reader.rows()[0].parameters[6], 1.0) << "seed";
+  EXPECT_EQ(reader.layout().integer_columns, layout.integer_columns);
+  EXPECT_EQ(reader.read_series("000000").find("particle_count")->front(), 3342.0);
+  std::filesystem::remove(path);
+}
+
+// A version 1 archive of cofsweep 0.1.0 (tests/corpus/archive-v1.h5, the tiny sweep's
+// first case) reads as before; it is not continued or merged.
+TEST(Archive, Version1IsReadButNotContinuedOrMerged) {
+  const std::string v1 = std::string(COFSWEEP_TEST_DATA_DIR) + "/../corpus/archive-v1.h5";
+  const ArchiveReader reader(v1);
+  EXPECT_EQ(reader.format_version(), 1);
+  EXPECT_EQ(reader.creator(), "cofsweep 0.1.0");
+  ASSERT_EQ(reader.rows().size(), 1u);
+  EXPECT_EQ(reader.rows()[0].case_id, "000000");
+  EXPECT_EQ(reader.rows()[0].status, CaseStatus::Done);
+  EXPECT_EQ(reader.layout().parameter_columns[0], "mu");
+  EXPECT_EQ(reader.rows()[0].parameters[0], 0.1);
+  EXPECT_GT(reader.rows()[0].tau_steady_pa, 0.0);
+  EXPECT_GT(reader.read_series("000000").find("shear_stress_pa")->size(), 10u);
+  EXPECT_NE(reader.config_text().find("[sweep]"), std::string::npos);
+
+  const auto copy = temp_path("v1-copy");
+  std::filesystem::copy_file(v1, copy, std::filesystem::copy_options::overwrite_existing);
+  const std::string refusal = "is an archive of format version 1 (cofsweep 0.1.0): summary and plot read it";
+  try {
+    SweepArchive::resume(copy.string(), reader.config_text(), 1e9);
+    ADD_FAILURE() << "resumed a version 1 archive";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(refusal), std::string::npos) << e.what();
+  }
+  try {
+    merge_archives(temp_path("v1-merged").string(), {copy.string()}, true);
+    ADD_FAILURE() << "merged a version 1 archive";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(refusal), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(temp_path("v1-merged")));
+  std::filesystem::remove(copy);
 }
 
 std::string file_bytes(const std::string& path) {
@@ -236,6 +351,123 @@ TEST(SweepArchive, AfterEveryCommitTheSpareIsTheArchiveByteForByte) {
     EXPECT_EQ(done.rows()[k].tau_steady_pa, 1000.0 + static_cast<double>(k));
     EXPECT_EQ(done.read_series(config::case_id(k)).find("time_s")->size(), 40u + k);
   }
+  std::filesystem::remove(path);
+}
+
+// The resolved config (the archive's root `config`) is compared by its values: the
+// built-in default and configs/quick-default.toml are one sweep although their texts
+// name different sources; a changed value is named with both values, a key that only
+// one of them sets (an inheriting key, set explicitly) too.
+TEST(ResolvedConfig, IsComparedByItsValuesNotItsText) {
+  const config::SweepSpec builtin = config::load_sweep_config("", {});
+  const config::SweepSpec file = config::load_sweep_config(COFSWEEP_CONFIG_DIR "/quick-default.toml", {});
+  EXPECT_NE(builtin.config_text, file.config_text) << "the first line names the source";
+  EXPECT_FALSE(config::first_config_difference(builtin.config_text, file.config_text));
+
+  const auto rolling = config::first_config_difference(
+      builtin.config_text, config::load_sweep_config("", {"mu_r=0.1", "sweep.seeds=3"}).config_text);
+  ASSERT_TRUE(rolling);
+  EXPECT_EQ(rolling->key, "contact.rolling_friction") << "the first in the file's order";
+  EXPECT_EQ(rolling->first, "0.06");
+  EXPECT_EQ(rolling->second, "0.1");
+  const auto wall =
+      config::first_config_difference(builtin.config_text, config::load_sweep_config("", {"mu_wall=0.2"}).config_text);
+  ASSERT_TRUE(wall);
+  EXPECT_EQ(wall->key, "wall.sliding_friction");
+  EXPECT_EQ(wall->first, "(not set)") << "in the default it follows contact.sliding_friction";
+  EXPECT_EQ(wall->second, "0.2");
+  const auto seeds = config::first_config_difference(builtin.config_text,
+                                                     config::load_sweep_config("", {"sweep.seeds=3"}).config_text);
+  ASSERT_TRUE(seeds);
+  EXPECT_EQ(seeds->key, "sweep.seeds");
+}
+
+TEST(SweepArchive, ResumeRefusesAnotherConfigNamingTheFirstKeyThatDiffers) {
+  const auto path = temp_path("other-config").string();
+  const ArchiveLayout layout = standard_layout();
+  std::vector<CaseRow> rows(1);
+  rows[0].case_id = "000000";
+  const std::string written = "# from a.toml\n[servo]\nsigma_pre_pa = 2000.0\n\n[sweep]\nname = \"a\"\n";
+  { SweepArchive a = SweepArchive::create(path, written, layout, rows, true, 1e9); }
+  EXPECT_NO_THROW(SweepArchive::resume(path, "# from ./a.toml\n" + written.substr(written.find('\n') + 1), 1e9));
+  try {
+    SweepArchive::resume(path, "[servo]\nsigma_pre_pa = 1500.0\n\n[sweep]\nname = \"a\"\n", 1e9);
+    FAIL() << "resumed with another sigma_pre_pa";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("servo.sigma_pre_pa is 2000.0 in the archive, 1500.0 now"), std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove(path);
+}
+
+// The lock holder of a killed mpirun: a process whose parent (the launcher) is gone.
+// The holder takes the archive (SweepArchive::resume) and keeps it for `hold`; its
+// parent tells the test (through `ready_fd`) once it does, then exits at once when
+// `orphan`, else waits for the holder. Returns the parent.
+pid_t start_holder(const std::string& path, bool orphan, std::chrono::milliseconds hold, int& ready_fd) {
+  int locked[2], ready[2];
+  if (::pipe(locked) != 0 || ::pipe(ready) != 0) return -1;
+  const pid_t parent = ::fork();
+  if (parent == 0) {
+    ::close(ready[0]);
+    const pid_t holder = ::fork();
+    if (holder == 0) {
+      try {
+        SweepArchive a = SweepArchive::resume(path, "[sweep]\n", 1e9);
+        if (::write(locked[1], "x", 1) != 1) ::_exit(3);
+        std::this_thread::sleep_for(hold);
+      } catch (...) {
+        ::_exit(2);
+      }
+      ::_exit(0);  // the lock goes with the process; no HDF5 or test clean-up in a copy of the test
+    }
+    ::close(locked[1]);
+    char byte = 0;
+    const bool holds = ::read(locked[0], &byte, 1) == 1;
+    if (holds && ::write(ready[1], "x", 1) != 1) ::_exit(3);
+    if (!orphan) ::waitpid(holder, nullptr, 0);
+    ::_exit(0);
+  }
+  ::close(locked[0]);
+  ::close(locked[1]);
+  ::close(ready[1]);
+  ready_fd = ready[0];
+  return parent;
+}
+
+TEST(SweepArchive, ResumeWaitsForAHolderWhoseLauncherIsGoneAndRefusesALiveOne) {
+  const auto path = temp_path("held").string();
+  std::vector<CaseRow> rows(1);
+  rows[0].case_id = "000000";
+  { SweepArchive a = SweepArchive::create(path, "[sweep]\n", standard_layout(), rows, true, 1e9); }
+
+  // Orphaned: its parent is gone, so it is ending; resume waits for it and goes on.
+  int ready = -1;
+  const pid_t parent = start_holder(path, true, std::chrono::milliseconds(1500), ready);
+  char byte = 0;
+  ASSERT_EQ(::read(ready, &byte, 1), 1) << "the holder did not take the archive";
+  ::close(ready);
+  ::waitpid(parent, nullptr, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_NO_THROW(SweepArchive::resume(path, "[sweep]\n", 1e9));
+  const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GT(waited_s, 0.8) << "resumed while the holder still held the lock";
+  EXPECT_LT(waited_s, 8.0);
+
+  // Its parent alive: another run is at work; refused at once.
+  const pid_t live = start_holder(path, false, std::chrono::milliseconds(3000), ready);
+  ASSERT_EQ(::read(ready, &byte, 1), 1);
+  ::close(ready);
+  const auto t1 = std::chrono::steady_clock::now();
+  try {
+    SweepArchive::resume(path, "[sweep]\n", 1e9);
+    ADD_FAILURE() << "resumed an archive that a live run holds";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("another cofsweep run is writing this archive (pid "), std::string::npos)
+        << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 1.0);
+  ::waitpid(live, nullptr, 0);
   std::filesystem::remove(path);
 }
 
