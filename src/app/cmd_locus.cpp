@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -12,6 +13,8 @@
 #include "app/commands.h"
 #include "observe/measured_csv.h"
 #include "observe/yield_locus.h"
+#include "common/input_error.h"
+#include "store/archive.h"
 #include "store/output_path.h"
 
 namespace cofsweep::app {
@@ -40,6 +43,33 @@ std::string json_string(const std::string& s) {
     }
   }
   return out + "\"";
+}
+
+bool is_hdf5_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[8] = {};
+  in.read(magic, sizeof magic);
+  return in.gcount() == 8 && std::string(magic, 8) == "\x89HDF\r\n\x1a\n";
+}
+
+// The simulated cases of an archive that have shear-to-failure stages, one level each.
+// Shear stresses are the annular-equivalent F_s/F_n times sigma (docs/fit.md,
+// "Features"): the area-free force ratio of the translational cell, as a rotational
+// tester measures tau/sigma on a constant area.
+std::vector<observe::LevelLocus> simulated_loci(const std::string& path) {
+  const store::ArchiveReader reader(path);
+  std::vector<observe::LevelLocus> loci;
+  for (const auto& row : reader.rows()) {
+    if (row.status != store::CaseStatus::Done) continue;
+    const auto points = reader.read_yield_points(row.case_id);
+    if (points.empty()) continue;
+    const observe::StressPoint preshear{row.sigma_steady_pa, row.force_ratio_steady * row.sigma_steady_pa};
+    std::vector<observe::StressPoint> failure;
+    for (const auto& y : points) failure.push_back({y.sigma_pa, y.force_ratio * y.sigma_pa});
+    loci.push_back({row.case_id, observe::evaluate_yield_locus(preshear, failure)});
+  }
+  if (loci.empty()) throw InputError(path, 0, "no done case with shear-to-failure stages (failure.normal_stresses_pa)");
+  return loci;
 }
 
 std::string loci_json(const std::vector<observe::LevelLocus>& loci) {
@@ -146,13 +176,18 @@ Runner add_locus_command(CLI::App& app) {
       "each shear-to-failure interval), least-squares locus phi_lin and c, sigma_t, sigma_c, the Mohr circle of\n"
       "steady flow (sigma_1, phi_e), ff_c and phi_sf. The instrument's own numbers, where the import kept them,\n"
       "are shown beside. '-' (JSON null): undefined.\n"
+      "On an archive, each done case with shear-to-failure stages (failure.normal_stresses_pa) is one level, its\n"
+      "stresses the annular equivalent F_s/F_n x sigma.\n"
       "  Example: cofsweep locus beads-measured.csv --json beads-locus.json   (docs/measured-data.md)");
-  c->add_option("measured", o->measured, "measured data (CSV, cofsweep-measured version 1 or 2)")->required();
+  c->add_option("measured", o->measured,
+                "measured data (CSV, cofsweep-measured version 1 or 2), or an archive whose cases ran shear to failure")
+      ->required();
   c->add_option("--json", o->json, "also write the levels as JSON to this file (null where undefined)");
   return [o] {
     if (!o->json.empty()) store::check_output_path(o->json);
-    const observe::MeasuredData data = observe::read_measured_csv(o->measured);
-    const std::vector<observe::LevelLocus> loci = observe::yield_loci(data);
+    const bool archive = is_hdf5_file(o->measured);
+    const observe::MeasuredData data = archive ? observe::MeasuredData{} : observe::read_measured_csv(o->measured);
+    const std::vector<observe::LevelLocus> loci = archive ? simulated_loci(o->measured) : observe::yield_loci(data);
     if (!o->json.empty()) observe::write_text_atomically(o->json, loci_json(loci));
     print_table(o->measured, data, loci);
     if (!o->json.empty()) std::cout << "\nwritten " << o->json << "\n";

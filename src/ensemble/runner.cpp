@@ -68,12 +68,28 @@ std::string clock_text(double seconds) {
 class Master {
  public:
   Master(const config::SweepSpec& spec, const RunOptions& options, int workers)
-      : spec_(spec), options_(options), workers_(workers) {
-    for (auto& c : config::expand_cases(spec)) {
-      if (static_cast<int>(c.index % options.shard_count) == options.shard_index) cases_.push_back(std::move(c));
+      : spec_(spec), options_(options), workers_(workers), source_(options.source) {
+    if (!source_) {
+      for (auto& c : config::expand_cases(spec)) {
+        if (static_cast<int>(c.index % options.shard_count) == options.shard_index) cases_.push_back(std::move(c));
+      }
     }
     const store::ArchiveLayout layout = store::standard_layout(config::swept_columns(spec));
-    if (options.resume) {
+    if (options.resume && source_) {
+      // An adaptive run's done cases stay; the others are superseded (the source
+      // proposes anew from what is done). Their parameters are the base case's: they
+      // are never run again.
+      archive_.emplace(store::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s));
+      for (std::size_t k = 0; k < archive_->rows().size(); ++k) {
+        cases_.push_back({.index = k, .case_id = archive_->rows()[k].case_id, .parameters = spec.base});
+        if (archive_->rows()[k].status != store::CaseStatus::Done &&
+            archive_->rows()[k].status != store::CaseStatus::Failed) {
+          store::CaseRow row = archive_->rows()[k];
+          row.message = "superseded: not done when the run was resumed";
+          archive_->record_failed(k, row);
+        }
+      }
+    } else if (options.resume) {
       archive_.emplace(store::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s));
       if (archive_->rows().size() != cases_.size()) {
         throw InputError(options.output, 0, "the archive holds " + std::to_string(archive_->rows().size()) +
@@ -97,9 +113,11 @@ class Master {
       if (archive_->rows()[k].status != store::CaseStatus::Done) order.push_back(k);
       else ++done_;
     }
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::size_t a, std::size_t b) { return cases_[a].expected_cost > cases_[b].expected_cost; });
-    todo_.assign(order.begin(), order.end());
+    if (!source_) {
+      std::stable_sort(order.begin(), order.end(),
+                       [&](std::size_t a, std::size_t b) { return cases_[a].expected_cost > cases_[b].expected_cost; });
+      todo_.assign(order.begin(), order.end());
+    }
     attempts_.assign(cases_.size(), 0);
     skipped_ = done_;
     if (!options_.quiet) {
@@ -109,7 +127,15 @@ class Master {
     }
   }
 
-  [[nodiscard]] bool has_work() const { return !todo_.empty() && !interrupt_flag().load(); }
+  // A case to run; an adaptive source is asked for more when none is pending.
+  [[nodiscard]] bool has_work(std::size_t idle_workers = 1) {
+    if (interrupt_flag().load()) return false;
+    if (todo_.empty() && source_ && !source_->finished()) add_cases(source_->more_cases(cases_.size(), idle_workers));
+    return !todo_.empty();
+  }
+  // No case is pending or running and none will come: the workers can go home.
+  [[nodiscard]] bool exhausted() const { return todo_.empty() && running_ == 0; }
+  [[nodiscard]] bool adaptive() const { return source_ != nullptr; }
 
   // The next case to run (slot is the local position in cases_).
   std::size_t take() {
@@ -122,6 +148,25 @@ class Master {
   }
   const config::SweepCase& case_at(std::size_t k) const { return cases_[k]; }
 
+  void add_cases(std::vector<config::SweepCase> added) {
+    if (added.empty()) return;
+    const store::ArchiveLayout& layout = archive_->layout();
+    std::vector<store::CaseRow> rows;
+    for (const auto& c : added) {
+      if (c.index != cases_.size() + rows.size()) throw std::logic_error("a case source numbered its cases wrongly");
+      store::CaseRow row;
+      row.case_id = c.case_id;
+      row.parameters = store::parameter_values(layout, c.parameters);
+      rows.push_back(std::move(row));
+    }
+    archive_->add_rows(rows);
+    for (auto& c : added) {
+      todo_.push_back(cases_.size());
+      cases_.push_back(std::move(c));
+      attempts_.push_back(0);
+    }
+  }
+
   void finish(std::size_t k, const CaseOutcome& outcome) {
     --running_;
     store::CaseRow row = archive_->rows()[k];
@@ -130,6 +175,7 @@ class Master {
       const auto& r = outcome.result;
       store::set_result_scalars(row, r);
       archive_->record_done(k, row, cases_[k].parameters, r);
+      if (source_) source_->on_done(cases_[k], r);
       ++done_;
       case_seconds_ += r.wall_s;
       ++timed_cases_;
@@ -142,6 +188,7 @@ class Master {
     } else {
       row.message = outcome.message;
       archive_->record_failed(k, row);
+      if (source_) source_->on_failed(cases_[k], outcome.message);
       ++failed_;
       if (!options_.quiet) std::cerr << "case " << cases_[k].case_id << " failed: " << outcome.message << "\n";
     }
@@ -215,6 +262,7 @@ class Master {
   Clock::time_point start_ = Clock::now();
   double cpu_start_ = cpu_seconds();
   double own_case_cpu_s_ = 0;
+  CaseSource* source_ = nullptr;
   Clock::time_point last_print_{};
   bool printed_ = false;
 };
@@ -234,7 +282,23 @@ RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
   }
 
   std::map<int, std::size_t> running;  // worker rank -> local case
+  std::deque<int> waiting;             // idle workers of an adaptive run, held until it has a case
   int active = world.size() - 1;
+  auto assign = [&](int rank) {
+    const std::size_t k = master.take();
+    const auto& c = master.case_at(k);
+    Assignment next;
+    next.stop = false;
+    next.index = c.index;
+    next.case_id = c.case_id;
+    next.parameters = c.parameters;
+    running[rank] = k;
+    world.send(rank, kToWorker, next);
+  };
+  auto send_home = [&](int rank) {
+    world.send(rank, kToWorker, Assignment{});
+    --active;
+  };
   auto idle_sleep = std::chrono::microseconds(50);
   auto last_message = Clock::now();
   bool interrupt_handled = false;
@@ -258,19 +322,13 @@ RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
         master.finish(running.at(status->source()), report.outcome);
         running.erase(status->source());
       }
-      Assignment next;
-      if (master.has_work()) {
-        const std::size_t k = master.take();
-        const auto& c = master.case_at(k);
-        next.stop = false;
-        next.index = c.index;
-        next.case_id = c.case_id;
-        next.parameters = c.parameters;
-        running[status->source()] = k;
+      if (master.has_work(waiting.size() + 1)) {
+        assign(status->source());
+      } else if (master.adaptive() && !master.exhausted()) {
+        waiting.push_back(status->source());  // more cases may follow the results still out
       } else {
-        --active;
+        send_home(status->source());
       }
-      world.send(status->source(), kToWorker, next);
       idle_sleep = std::chrono::microseconds(50);
       last_message = Clock::now();
     } else if (Clock::now() - last_message > std::chrono::microseconds(300)) {
@@ -279,6 +337,14 @@ RunSummary run_master(const boost::mpi::communicator& world, Master& master) {
       // the next one is likely on its way.
       std::this_thread::sleep_for(idle_sleep);
       idle_sleep = std::min(idle_sleep * 2, std::chrono::microseconds(20000));
+    }
+    while (!waiting.empty() && master.has_work(waiting.size())) {
+      assign(waiting.front());
+      waiting.pop_front();
+    }
+    if (!waiting.empty() && master.exhausted()) {
+      for (const int rank : waiting) send_home(rank);
+      waiting.clear();
     }
     master.tick();
   }

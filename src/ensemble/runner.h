@@ -15,6 +15,7 @@
 
 #include "config/sweep_config.h"
 #include "ensemble/case_execution.h"
+#include "ensemble/case_source.h"
 
 namespace cofsweep::ensemble {
 
@@ -29,6 +30,11 @@ struct RunOptions {
   CaseExecutor execute = execute_case;
   // Called by the master in every commit that writes cases (SweepArchive::set_commit_observer).
   std::function<void(std::size_t commit)> commit_written;
+  // An adaptive run: the cases come from this source (on rank 0) instead of the spec's
+  // grid; the spec gives the base case, the name and the run settings. On resume the
+  // archive's done cases are kept and the rows that were not done are marked failed
+  // ("superseded"): the source decides anew what to run.
+  CaseSource* source = nullptr;
 };
 
 struct RunSummary {

@@ -1,6 +1,7 @@
 #include "store/archive.h"
 
 #include <hdf5.h>
+#include <unistd.h>
 #include <hdf5_hl.h>
 
 #include <algorithm>
@@ -662,6 +663,11 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
     a.number<std::int64_t>(group, "consolidated", result.consolidated);
     a.number(group, "lid_rise_m", result.lid_rise_m);
     a.number(group, "lid_force_jitter", result.lid_force_jitter);
+    a.number<std::int64_t>(group, "steady", result.steady);
+    a.number(group, "force_ratio_drift", result.force_ratio_drift);
+    a.number(group, "lid_drift_dp", result.lid_drift_dp);
+    a.number<std::int64_t>(group, "peak_at_end", result.peak_at_end);
+    a.number(group, "inertial_number", result.inertial_number);
     for (const auto& [name, timing] : {std::pair{"settle", &result.settle_timing},
                                        std::pair{"consolidation", &result.consolidation_timing},
                                        std::pair{"shear", &result.shear_timing}}) {
@@ -672,6 +678,24 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
          {std::pair{"settle", &result.settle}, std::pair{"consolidation", &result.consolidation}}) {
       Handle sub(H5Gcreate2(group, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create phase group");
       write_phase(sub, *series, false, a);
+    }
+    // Shear to failure: failure/<k>/ per stage, its series and its yield point.
+    if (!result.failure.empty()) {
+      Handle failure(H5Gcreate2(group, "failure", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                     "create failure group");
+      a.number(failure, "ns_per_particle_step", result.failure_timing.ns_per_particle_step());
+      for (std::size_t k = 0; k < result.failure.size(); ++k) {
+        Handle stage(H5Gcreate2(failure, failure_stage_name(k).c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                     H5Gclose, "create failure stage group");
+        const shear::YieldPoint& y = result.yield_points[k];
+        a.number(stage, "sigma_set_pa", y.sigma_set_pa);
+        a.number(stage, "yield_sigma_pa", y.sigma_pa);
+        a.number(stage, "yield_tau_pa", y.tau_pa);
+        a.number(stage, "yield_force_ratio", y.force_ratio);
+        a.number(stage, "yield_displacement_m", y.displacement_m);
+        a.number<std::int64_t>(stage, "peak_passed", y.peak_passed);
+        write_phase(stage, result.failure[k], true, a);
+      }
     }
   }
   if (row_write == RowWrite::Later) return s.check_written();
@@ -840,6 +864,40 @@ ArchiveReader::~ArchiveReader() {
   if (file_ >= 0) H5Fclose(static_cast<hid_t>(file_));
 }
 
+std::string failure_stage_name(std::size_t stage) {
+  std::string digits = std::to_string(stage);
+  return digits.size() < 3 ? std::string(3 - digits.size(), '0') + digits : digits;
+}
+
+std::vector<shear::YieldPoint> ArchiveReader::read_yield_points(const std::string& case_id) const {
+  const auto file = static_cast<hid_t>(file_);
+  const std::string path = "/case/" + case_id + "/failure";
+  std::vector<shear::YieldPoint> points;
+  if (H5Lexists(file, ("/case/" + case_id).c_str(), H5P_DEFAULT) <= 0) {
+    throw InputError(path_, 0, "no case '" + case_id + "' in the archive");
+  }
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) <= 0) return points;
+  Handle failure(H5Gopen2(file, path.c_str(), H5P_DEFAULT), H5Gclose, "open failure group");
+  for (std::size_t k = 0;; ++k) {
+    const std::string name = failure_stage_name(k);
+    if (H5Lexists(failure, name.c_str(), H5P_DEFAULT) <= 0) break;
+    Handle stage(H5Gopen2(failure, name.c_str(), H5P_DEFAULT), H5Gclose, "open failure stage");
+    auto number = [&](const char* attribute) {
+      double v = 0;
+      Handle a(H5Aopen(stage, attribute, H5P_DEFAULT), H5Aclose, "open a yield attribute");
+      check(H5Aread(a, H5T_NATIVE_DOUBLE, &v), "read a yield attribute");
+      return v;
+    };
+    points.push_back({.sigma_set_pa = number("sigma_set_pa"),
+                      .sigma_pa = number("yield_sigma_pa"),
+                      .tau_pa = number("yield_tau_pa"),
+                      .force_ratio = number("yield_force_ratio"),
+                      .displacement_m = number("yield_displacement_m"),
+                      .peak_passed = number("peak_passed") != 0});
+  }
+  return points;
+}
+
 SeriesData ArchiveReader::read_series(const std::string& case_id, const std::string& phase) const {
   const auto file = static_cast<hid_t>(file_);
   const std::string group_path = "/case/" + case_id + (phase == "shear" ? "" : "/" + phase);
@@ -861,6 +919,47 @@ SeriesData ArchiveReader::read_series(const std::string& case_id, const std::str
     out.columns.push_back(std::move(values));
   }
   return out;
+}
+
+namespace {
+
+void write_result_group(hid_t parent, const ResultGroup& g, const NewObjects& a) {
+  if (H5Lexists(parent, g.name.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(parent, g.name.c_str(), H5P_DEFAULT), "replace group");
+  Handle group(H5Gcreate2(parent, g.name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create group");
+  for (const auto& [name, value] : g.numbers) a.number(group, name.c_str(), value);
+  for (const auto& [name, value] : g.texts) a.string(group, name.c_str(), value);
+  for (const auto& d : g.datasets) {
+    const hsize_t rows = d.columns ? d.values.size() / d.columns : d.values.size();
+    const hsize_t dims[2] = {rows, d.columns};
+    Handle space(H5Screate_simple(d.columns ? 2 : 1, dims, nullptr), H5Sclose, "create dataspace");
+    Handle dataset(H5Dcreate2(group, d.name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                   H5Dclose, "create dataset");
+    if (!d.values.empty()) {
+      check(H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.values.data()), "write dataset");
+    }
+    a.string(dataset, "unit", d.unit);
+  }
+  for (const auto& sub : g.groups) write_result_group(group, sub, a);
+}
+
+}  // namespace
+
+void add_result_group(const std::string& archive_path, const ResultGroup& group) {
+  const std::string partial = archive_path + ".partial-" + std::to_string(::getpid());
+  std::filesystem::copy_file(archive_path, partial, std::filesystem::copy_options::overwrite_existing);
+  try {
+    {
+      Handle file(H5Fopen(partial.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose, "open the archive copy");
+      const NewObjects a;
+      write_result_group(file, group, a);
+      check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush the archive copy");
+    }
+    std::filesystem::rename(partial, archive_path);
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove(partial, ignored);
+    throw;
+  }
 }
 
 }  // namespace cofsweep::store

@@ -34,6 +34,9 @@ enum class CaseStatus { Pending, Running, Done, Failed };
 const char* status_name(CaseStatus s);
 CaseStatus parse_status(const std::string& s);
 
+// The name of shear-to-failure stage k in a case group: failure/000, failure/001, ...
+std::string failure_stage_name(std::size_t stage);
+
 // One row of /cases.
 struct CaseRow {
   std::string case_id;
@@ -130,6 +133,9 @@ class ArchiveReader {
   [[nodiscard]] const std::vector<CaseRow>& rows() const { return rows_; }
   // Series of a case; `phase` is "shear", "consolidation" or "settle".
   [[nodiscard]] SeriesData read_series(const std::string& case_id, const std::string& phase = "shear") const;
+  // The yield points of a case's shear-to-failure stages (empty without stages); the
+  // stages' series are read_series(id, "failure/000"), "failure/001", ...
+  [[nodiscard]] std::vector<shear::YieldPoint> read_yield_points(const std::string& case_id) const;
 
  private:
   std::string path_;
@@ -143,6 +149,25 @@ class ArchiveReader {
 // Throws InputError unless the archive has the format version this cofsweep writes:
 // only such an archive is continued (--resume) or merged.
 void check_continuable(const ArchiveReader& reader);
+
+// A group of results beside the cases (/fit, later /diagnosis): numbers and texts as
+// attributes, 1-D or 2-D float64 datasets with a unit, subgroups.
+struct ResultGroup {
+  std::string name;
+  std::vector<std::pair<std::string, double>> numbers;
+  std::vector<std::pair<std::string, std::string>> texts;
+  struct Dataset {
+    std::string name, unit;
+    std::vector<double> values;
+    std::size_t columns = 0;  // 0: 1-D; else rows x columns, row by row
+  };
+  std::vector<Dataset> datasets;
+  std::vector<ResultGroup> groups;
+};
+
+// Adds `group` at the archive's root (replacing one of that name), crash-safely: the
+// archive is copied, the group written into the copy, and the copy renamed over it.
+void add_result_group(const std::string& archive_path, const ResultGroup& group);
 
 // Combines the archives of the shards of one sweep (same config) into `output`: every
 // row, every case's data. Refuses archives of different sweeps and cases that are done

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <iostream>
 #include <set>
 #include <sstream>
@@ -425,7 +426,17 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
   s->commit_interval_s = commit_interval_s;
   s->open_journal();
   s->journaled = read_journal(journal_path(path), [&](const JournalRecord& r) {
-    if (r.index >= s->rows.size()) return;
+    // A case an adaptive run (a fit) added after the last commit: its row is in the record.
+    while (s->rows.size() < r.index) {
+      CaseRow missing;
+      missing.case_id = config::case_id(s->rows.size());
+      missing.status = CaseStatus::Failed;
+      missing.message = "lost with the run that added it";
+      missing.parameters.assign(s->layout.parameter_columns.size(), std::numeric_limits<double>::quiet_NaN());
+      s->changed_rows.insert(s->rows.size());
+      s->rows.push_back(std::move(missing));
+    }
+    if (r.index == s->rows.size()) s->rows.push_back(r.row);
     s->rows[r.index] = r.row;
     s->changed_rows.insert(r.index);
   });
@@ -437,6 +448,15 @@ const std::vector<CaseRow>& SweepArchive::rows() const { return state_->rows; }
 const ArchiveLayout& SweepArchive::layout() const { return state_->layout; }
 const std::string& SweepArchive::path() const { return state_->path; }
 std::size_t SweepArchive::journaled_since_commit() const { return state_->journaled; }
+
+std::size_t SweepArchive::add_rows(const std::vector<CaseRow>& rows) {
+  const std::size_t first = state_->rows.size();
+  for (const CaseRow& row : rows) {
+    state_->changed_rows.insert(state_->rows.size());
+    state_->rows.push_back(row);
+  }
+  return first;
+}
 
 void SweepArchive::mark_running(std::size_t index) {
   state_->rows[index].status = CaseStatus::Running;

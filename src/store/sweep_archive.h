@@ -43,6 +43,10 @@ class SweepArchive {
   [[nodiscard]] const ArchiveLayout& layout() const;
   [[nodiscard]] const std::string& path() const;
 
+  // Rows for cases an adaptive run adds (a fit's proposals), pending, after the others;
+  // in the archive from the next commit on. Returns the index of the first.
+  std::size_t add_rows(const std::vector<CaseRow>& rows);
+
   // Status changes that need no journal (they are redone after a crash anyway).
   void mark_running(std::size_t index);
   void mark_pending(std::size_t index);

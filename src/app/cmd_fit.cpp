@@ -1,0 +1,280 @@
+// `cofsweep fit`: calibrate contact parameters (mu, ...) against measured shear tests,
+// with the simulations run by the ensemble master (docs/fit.md).
+#include <CLI/CLI.hpp>
+
+#include <boost/mpi/communicator.hpp>
+#include <boost/mpi/environment.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "app/commands.h"
+#include "app/fit_source.h"
+#include "common/input_error.h"
+#include "config/case_config.h"
+#include "config/sweep_config.h"
+#include "ensemble/launcher.h"
+#include "ensemble/runner.h"
+#include "observe/calibration_targets.h"
+#include "observe/measured_csv.h"
+#include "store/archive.h"
+#include "store/output_path.h"
+
+namespace cofsweep::app {
+
+namespace {
+
+struct FitOptions {
+  std::vector<std::string> measured;
+  std::string config;
+  std::vector<std::string> overrides;
+  std::string output = "fit.h5";
+  std::vector<std::string> params{"mu"};
+  std::string objective = "steady";
+  double confidence = 0.9;
+  std::size_t max_simulations = 0;
+  std::uint64_t design_seed = 1;
+  bool resume = false, force = false, quiet = false;
+};
+
+FitObjective parse_objective(const std::string& name) {
+  if (name == "steady") return FitObjective::Steady;
+  if (name == "yield-locus") return FitObjective::YieldLocus;
+  throw InputError("--objective", 0, "'" + name + "' is not one of: steady, yield-locus");
+}
+
+// The measured levels of every file, checked against the base case.
+std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const shear::CaseParameters& base,
+                                                  FitObjective objective) {
+  std::vector<observe::LevelTarget> levels;
+  for (const std::string& path : o.measured) {
+    const observe::MeasuredData data = observe::read_measured_csv(path);
+    if (std::abs(data.particle_diameter_m - base.particle_diameter_m) > 0.01 * base.particle_diameter_m) {
+      throw InputError(path, 0, "particle_diameter_m " + config::format_value(data.particle_diameter_m) +
+                                    " m does not match the config's particles.diameter_m = " +
+                                    config::format_value(base.particle_diameter_m) + " m");
+    }
+    std::vector<observe::LevelTarget> file_levels;
+    try {
+      file_levels = observe::calibration_targets(data);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(path, 0, e.what());
+    }
+    for (auto& level : file_levels) {
+      if (objective == FitObjective::YieldLocus && level.failure_ratio.empty()) {
+        throw InputError(path, 0, "test " + level.test +
+                                      " has no shear-to-failure points: the yield-locus objective needs them "
+                                      "(or use --objective steady)");
+      }
+      if (!(level.preshear_ratio_variance > 0)) {
+        throw InputError(path, 0, "test " + level.test +
+                                      " has too few preshear samples to estimate its measurement noise (10 or more)");
+      }
+      if (o.measured.size() > 1) level.test = std::filesystem::path(path).filename().string() + ":" + level.test;
+      levels.push_back(std::move(level));
+    }
+  }
+  if (levels.empty()) throw InputError(o.measured.front(), 0, "no measured test to fit");
+  return levels;
+}
+
+// The resolved settings of the fit, for the archive and for --resume's comparison.
+std::string fit_config_text(const FitOptions& o, const shear::CaseParameters& base,
+                            const std::vector<FittedParameter>& parameters,
+                            const std::vector<observe::LevelTarget>& levels) {
+  std::ostringstream out;
+  out << "# cofsweep fit\n" << config::to_toml(base) << "\n[fit]\n";
+  out << "objective = \"" << o.objective << "\"\nconfidence = " << config::format_value(o.confidence) << "\n";
+  out << "max_simulations = " << o.max_simulations << "\ndesign_seed = " << o.design_seed << "\nparameters = [";
+  for (std::size_t k = 0; k < parameters.size(); ++k) {
+    out << (k ? ", " : "") << "\"" << parameters[k].spec->key << "=" << config::format_value(parameters[k].prior.lo)
+        << ":" << config::format_value(parameters[k].prior.hi) << "\"";
+  }
+  out << "]\nmeasured_sigma_pre_pa = [";
+  for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].sigma_pre_pa);
+  out << "]\nmeasured_preshear_ratio = [";
+  for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].preshear_ratio);
+  out << "]\n";
+  return out.str();
+}
+
+std::string interval_text(const fit::ParameterResult& p, double confidence) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%s = %.3g [%.3g, %.3g] (%.0f %%)", p.name.c_str(), p.estimate, p.ci_low, p.ci_high,
+                100.0 * confidence);
+  return buf;
+}
+
+// The /fit group: the result, the measured and simulated features, the surrogate and the
+// posterior on grids (for `plot` and for readers without cofsweep).
+store::ResultGroup fit_group(const FitSource& source, const fit::Result& r) {
+  store::ResultGroup g{.name = "fit"};
+  g.numbers = {{"confidence", r.confidence},
+               {"n_simulations", static_cast<double>(r.n_simulations)},
+               {"n_points", static_cast<double>(r.n_points)},
+               {"seed_scatter_dof", r.seed_scatter_dof}};
+  g.texts = {{"objective", objective_name(source.objective())},
+             {"stop_reason", r.stop_reason == fit::StopReason::converged ? "converged"
+                             : r.stop_reason == fit::StopReason::budget  ? "budget"
+                                                                         : "running"},
+             {"text", r.text}};
+  for (const auto& p : r.parameters) {
+    g.numbers.emplace_back(p.name, p.estimate);
+    g.numbers.emplace_back(p.name + "_ci_low", p.ci_low);
+    g.numbers.emplace_back(p.name + "_ci_high", p.ci_high);
+    g.numbers.emplace_back(p.name + "_identifiable", p.identifiable ? 1.0 : 0.0);
+  }
+  std::string names;
+  for (const auto& n : source.feature_names()) names += (names.empty() ? "" : "; ") + n;
+  g.texts.emplace_back("features", names);
+  g.datasets.push_back({.name = "measured_features", .unit = "1", .values = source.measured().value});
+  g.datasets.push_back({.name = "measured_variance", .unit = "1", .values = source.measured().variance});
+  g.datasets.push_back({.name = "seed_scatter_sd", .unit = "1", .values = r.seed_scatter_sd});
+  // Each told simulation point: its parameters, then its features.
+  const std::size_t d = source.parameters().size(), k = source.measured().value.size();
+  store::ResultGroup::Dataset told{.name = "simulated", .unit = "1", .columns = d + k};
+  for (const auto& t : source.told()) {
+    told.values.insert(told.values.end(), t.theta.begin(), t.theta.end());
+    told.values.insert(told.values.end(), t.features.begin(), t.features.end());
+  }
+  g.datasets.push_back(std::move(told));
+  if (!r.parameters.empty()) {
+    for (std::size_t p = 0; p < d; ++p) {
+      const fit::Marginal m = source.calibration().marginal(p);
+      store::ResultGroup posterior{.name = "posterior_" + source.parameters()[p].column};
+      posterior.datasets.push_back({.name = "theta", .unit = source.parameters()[p].spec->unit, .values = m.theta});
+      posterior.datasets.push_back({.name = "probability", .unit = "1", .values = m.probability});
+      g.groups.push_back(std::move(posterior));
+    }
+    if (d == 1) {  // the surrogate of every feature along the parameter, mean and sd
+      const fit::Parameter& prior = source.parameters()[0].prior;
+      store::ResultGroup surrogate{.name = "surrogate"};
+      store::ResultGroup::Dataset theta{.name = "theta", .unit = source.parameters()[0].spec->unit};
+      store::ResultGroup::Dataset mean{.name = "mean", .unit = "1", .columns = k}, sd{.name = "sd", .unit = "1", .columns = k};
+      for (int i = 0; i <= 200; ++i) {
+        const double x = prior.lo + (prior.hi - prior.lo) * i / 200.0;
+        const fit::SurrogateValue v = source.calibration().surrogate({x});
+        theta.values.push_back(x);
+        mean.values.insert(mean.values.end(), v.mean.begin(), v.mean.end());
+        sd.values.insert(sd.values.end(), v.sd.begin(), v.sd.end());
+      }
+      surrogate.datasets = {std::move(theta), std::move(mean), std::move(sd)};
+      g.groups.push_back(std::move(surrogate));
+    }
+  }
+  return g;
+}
+
+int run_fit(const FitOptions& o, const RunHooks& hooks, const boost::mpi::communicator& world) {
+  const bool root = world.rank() == 0;
+  if (o.resume && o.force) throw InputError("--resume", 0, "--resume and --force exclude each other");
+  if (!(o.confidence > 0 && o.confidence < 1)) throw InputError("--confidence", 0, "must be in (0, 1)");
+  if (root) store::check_output_path(o.output);
+  const config::CaseConfig base = config::load_case_config(o.config, o.overrides);
+  const FitObjective objective = parse_objective(o.objective);
+  const std::vector<FittedParameter> parameters = parse_fitted_parameters(o.params);
+  const std::vector<observe::LevelTarget> levels = measured_levels(o, base.parameters, objective);
+
+  config::SweepSpec spec;
+  spec.path = o.config;
+  spec.name = "fit";
+  spec.base = base.parameters;
+  spec.retries = 1;
+  spec.config_text = fit_config_text(o, base.parameters, parameters, levels);
+  for (const auto& p : parameters) spec.axes.push_back({.key = p.spec->key, .column = p.column});
+
+  fit::Options fit_options;
+  fit_options.confidence = o.confidence;
+  fit_options.max_simulations = o.max_simulations;
+  fit_options.seed = o.design_seed;
+  FitSource source(base.parameters, parameters, levels, objective, fit_options);
+  if (root && o.resume && std::filesystem::exists(o.output)) source.replay(store::ArchiveReader(o.output));
+
+  ensemble::RunOptions options;
+  options.output = o.output;
+  options.resume = o.resume;
+  options.force = o.force;
+  options.quiet = o.quiet;
+  options.execute = hooks.execute;
+  options.commit_written = hooks.commit_written;
+  options.source = root ? &source : nullptr;
+  const ensemble::RunSummary summary = ensemble::run_sweep(world, spec, options);
+  if (!root) return 0;
+  if (summary.interrupted) {
+    std::cerr << "cofsweep: interrupted; continue the fit with --resume\n";
+    return 3;
+  }
+  const fit::Result result = source.calibration().result();
+  store::add_result_group(o.output, fit_group(source, result));
+  if (!o.quiet) std::cout << result.text << "\n";
+  if (result.parameters.empty()) {
+    std::cerr << "cofsweep: the fit has no result: too few simulations succeeded (" << summary.failed << " failed)\n";
+    return 1;
+  }
+  std::string line;
+  for (const auto& p : result.parameters) line += (line.empty() ? "" : ", ") + interval_text(p, result.confidence);
+  std::cout << line << ", " << result.n_simulations << " simulations\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
+  auto o = std::make_shared<FitOptions>();
+  CLI::App* c = app.add_subcommand(
+      "fit",
+      "Calibrate contact parameters (the sliding friction mu by default) against measured shear tests: the DEM\n"
+      "case of CONFIG is run at each measured test's normal stresses for parameter values that a Bayesian\n"
+      "calibration chooses (a Gaussian-process surrogate refined where the posterior is, replicas for the seed\n"
+      "scatter), until the interval is settled or the budget spent. The interval accounts for the measurement\n"
+      "noise and the DEM's seed-to-seed scatter (docs/fit.md). The simulations go into the archive as an\n"
+      "ordinary case table (summary and plot work on it), the result into its /fit group; the last line reads\n"
+      "  mu = 0.21 [0.18, 0.24] (90 %), 23 simulations\n"
+      "Under MPI rank 0 runs the fit, the others the cases:\n"
+      "  mpirun -n 3 --oversubscribe cofsweep fit --measured beads.csv --config base.toml -o fit.h5\n"
+      "Exit code 0: a result; 1: no result (cases failed); 2: bad input; 3: interrupted (--resume continues).");
+  c->add_option("--measured", o->measured, "measured shear tests (cofsweep-measured CSV; cofsweep import makes them)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  c->add_option("--config", o->config, "the DEM case to calibrate (case config TOML)")->required()->check(CLI::ExistingFile);
+  c->add_option("--set", o->overrides, "override a base-case parameter: key=value")->type_name("KEY=VALUE")
+      ->allow_extra_args(false);
+  c->add_option("-o,--output", o->output, "archive to write")->capture_default_str();
+  c->add_option("--params", o->params, "parameters to fit, with their prior range: mu, mu=0.05:0.6, mu_r=0:0.3")
+      ->delimiter(',')
+      ->capture_default_str();
+  c->add_option("--objective", o->objective,
+                "what is compared: steady (the steady preshear ratio of each test) or yield-locus (also the ratios "
+                "of its shear-to-failure points, run as the tester does)")
+      ->capture_default_str();
+  c->add_option("--confidence", o->confidence, "of the interval")->capture_default_str();
+  c->add_option("--max-simulations", o->max_simulations, "budget (0: 20 for one parameter, 120 for more)")
+      ->capture_default_str();
+  c->add_option("--design-seed", o->design_seed, "seed of the calibration's own choices")->capture_default_str();
+  c->add_flag("--resume", o->resume, "continue a fit's archive: its done cases count, the rest is chosen anew");
+  c->add_flag("--force", o->force, "replace an existing archive");
+  c->add_flag("-q,--quiet", o->quiet, "no progress on stderr");
+  return [o, hooks] {
+    ensemble::end_with_launcher();
+    boost::mpi::environment env;
+    boost::mpi::communicator world;
+    try {
+      return run_fit(*o, hooks, world);
+    } catch (const InputError& e) {
+      if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
+      return 2;
+    } catch (const shear::InvalidCase& e) {
+      if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "cofsweep: error (rank " << world.rank() << "): " << e.what() << "\n";
+      if (world.size() > 1) world.abort(1);
+      return 1;
+    }
+  };
+}
+
+}  // namespace cofsweep::app

@@ -1,0 +1,220 @@
+#include "app/fit_source.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "common/input_error.h"
+#include "config/sweep_config.h"
+#include "store/archive.h"
+
+namespace cofsweep::app {
+
+namespace {
+
+struct KnownPrior {
+  const char* name;
+  double lo, hi;
+};
+// Prior ranges that cover what bulk solids need (docs/fit.md, "Priors").
+constexpr KnownPrior kKnownPriors[] = {{"contact.sliding_friction", 0.02, 0.8},
+                                       {"contact.rolling_friction", 0.0, 0.3},
+                                       {"wall.sliding_friction", 0.02, 0.8},
+                                       {"wall.rolling_friction", 0.0, 0.3}};
+
+double parse_number(const std::string& text, const std::string& entry) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(v)) throw InputError("--params", 0, "'" + entry + "': '" + text + "' is not a number");
+  return v;
+}
+
+}  // namespace
+
+const char* objective_name(FitObjective o) { return o == FitObjective::Steady ? "steady" : "yield-locus"; }
+
+std::vector<FittedParameter> parse_fitted_parameters(const std::vector<std::string>& entries) {
+  std::vector<FittedParameter> out;
+  for (const std::string& entry : entries) {
+    const auto eq = entry.find('=');
+    const std::string key = entry.substr(0, eq);
+    const config::ParamSpec* spec = config::find_param(key);
+    if (!spec) throw InputError("--params", 0, "'" + key + "' is not a config key or short name (cofsweep params)");
+    if (spec->type != config::ParamType::Real) throw InputError("--params", 0, "'" + key + "' is not a real number");
+    FittedParameter p{.spec = spec, .column = spec->alias.empty() ? spec->key : spec->alias};
+    p.prior.name = p.column;
+    bool known = false;
+    for (const auto& k : kKnownPriors) {
+      if (spec->key == k.name) p.prior.lo = k.lo, p.prior.hi = k.hi, known = true;
+    }
+    if (eq != std::string::npos) {
+      const std::string range = entry.substr(eq + 1);
+      const auto colon = range.find(':');
+      if (colon == std::string::npos) throw InputError("--params", 0, "'" + entry + "': a range is written LO:HI");
+      p.prior.lo = parse_number(range.substr(0, colon), entry);
+      p.prior.hi = parse_number(range.substr(colon + 1), entry);
+      known = true;
+    }
+    if (!known) throw InputError("--params", 0, "'" + key + "' has no default range: give one, " + key + "=LO:HI");
+    if (!(p.prior.lo < p.prior.hi)) throw InputError("--params", 0, "'" + entry + "': the range must have LO < HI");
+    for (const double bound : {p.prior.lo, p.prior.hi}) {
+      const std::string problem = config::check_value(*spec, bound);
+      if (!problem.empty()) {
+        throw InputError("--params", 0, "'" + entry + "': " + config::format_value(bound) + " " + problem);
+      }
+    }
+    for (const auto& q : out) {
+      if (q.spec == spec) throw InputError("--params", 0, "'" + key + "' is given twice");
+    }
+    out.push_back(std::move(p));
+  }
+  if (out.empty()) throw InputError("--params", 0, "no parameter to fit");
+  return out;
+}
+
+FitSource::FitSource(shear::CaseParameters base, std::vector<FittedParameter> parameters,
+                     std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options)
+    : base_(std::move(base)),
+      parameters_(std::move(parameters)),
+      levels_(std::move(levels)),
+      objective_(objective),
+      measured_([&] {
+        fit::Measured m;
+        for (std::size_t l = 0; l < levels_.size(); ++l) {
+          const auto& t = levels_[l];
+          m.value.push_back(t.preshear_ratio);
+          m.variance.push_back(t.preshear_ratio_variance);
+          feature_names_.push_back("test " + t.test + " preshear");
+          if (objective_ != FitObjective::YieldLocus) continue;
+          for (std::size_t k = 0; k < t.failure_ratio.size(); ++k) {
+            m.value.push_back(t.failure_ratio[k]);
+            m.variance.push_back(t.failure_ratio_variance[k]);
+            feature_names_.push_back("test " + t.test + " failure at " + config::format_value(t.failure_sigma_pa[k]) +
+                                     " Pa");
+          }
+        }
+        return m;
+      }()),
+      calibration_(
+          [&] {
+            std::vector<fit::Parameter> priors;
+            for (const auto& p : parameters_) priors.push_back(p.prior);
+            return priors;
+          }(),
+          measured_, options) {}
+
+shear::CaseParameters FitSource::case_parameters(const std::vector<double>& theta, std::size_t level,
+                                                 std::uint64_t seed) const {
+  shear::CaseParameters p = base_;
+  for (std::size_t k = 0; k < parameters_.size(); ++k) parameters_[k].spec->set(p, theta[k]);
+  p.sigma_pre_pa = levels_[level].sigma_pre_pa;
+  p.failure_normal_stresses_pa.clear();
+  if (objective_ == FitObjective::YieldLocus) p.failure_normal_stresses_pa = levels_[level].failure_sigma_pa;
+  p.seed = seed;
+  return p;
+}
+
+std::vector<config::SweepCase> FitSource::more_cases(std::size_t first_index, std::size_t idle_workers) {
+  const std::size_t per_point = levels_.size();
+  const std::size_t wanted = std::max<std::size_t>(1, (idle_workers + per_point - 1) / per_point);
+  std::vector<config::SweepCase> cases;
+  for (const auto& theta : calibration_.propose(wanted)) {
+    const std::size_t point = points_.size();
+    points_.push_back({.theta = theta, .level_features = std::vector<std::vector<double>>(per_point), .missing = per_point});
+    for (std::size_t level = 0; level < per_point; ++level) {
+      config::SweepCase c;
+      c.index = first_index + cases.size();
+      c.case_id = config::case_id(c.index);
+      c.parameters = case_parameters(theta, level, base_.seed + point);
+      shear::validate(c.parameters);
+      case_point_[c.index] = {point, level};
+      cases.push_back(std::move(c));
+    }
+  }
+  return cases;
+}
+
+std::vector<double> FitSource::level_features(std::size_t level, double preshear_ratio,
+                                              const std::vector<double>& failure_ratios) const {
+  std::vector<double> f{preshear_ratio};
+  if (objective_ == FitObjective::YieldLocus) {
+    if (failure_ratios.size() != levels_[level].failure_ratio.size()) {
+      throw std::runtime_error("a fit case has " + std::to_string(failure_ratios.size()) +
+                               " shear-to-failure points, its level " + std::to_string(levels_[level].failure_ratio.size()));
+    }
+    f.insert(f.end(), failure_ratios.begin(), failure_ratios.end());
+  }
+  return f;
+}
+
+void FitSource::level_done(std::size_t point, std::size_t level, std::vector<double> features) {
+  Point& p = points_[point];
+  if (p.abandoned || !p.level_features[level].empty()) return;
+  p.level_features[level] = std::move(features);
+  if (--p.missing > 0) return;
+  fit::Features all;
+  for (const auto& f : p.level_features) all.value.insert(all.value.end(), f.begin(), f.end());
+  calibration_.tell(p.theta, all);
+  told_.push_back({p.theta, all.value});
+}
+
+void FitSource::on_done(const config::SweepCase& c, const shear::CaseResult& result) {
+  const auto it = case_point_.find(c.index);
+  if (it == case_point_.end()) return;
+  const auto [point, level] = it->second;
+  std::vector<double> failure;
+  for (const auto& y : result.yield_points) failure.push_back(y.force_ratio);
+  level_done(point, level, level_features(level, result.force_ratio_steady, failure));
+}
+
+void FitSource::on_failed(const config::SweepCase& c, const std::string& /*message*/) {
+  const auto it = case_point_.find(c.index);
+  if (it == case_point_.end()) return;
+  Point& p = points_[it->second.first];
+  if (p.abandoned || p.missing == 0) return;
+  p.abandoned = true;
+  calibration_.abandon(p.theta);
+}
+
+bool FitSource::finished() const { return calibration_.done() && calibration_.in_flight() == 0; }
+
+void FitSource::replay(const store::ArchiveReader& archive) {
+  const auto& columns = archive.layout().parameter_columns;
+  auto column_of = [&](const std::string& name) {
+    const auto it = std::find(columns.begin(), columns.end(), name);
+    if (it == columns.end()) throw InputError(archive.path(), 0, "the archive has no column '" + name + "': not this fit's");
+    return static_cast<std::size_t>(it - columns.begin());
+  };
+  std::vector<std::size_t> theta_columns;
+  for (const auto& p : parameters_) theta_columns.push_back(column_of(p.column));
+  const std::size_t seed_column = column_of("seed"), sigma_column = column_of("sigma_pre_pa");
+  for (const auto& row : archive.rows()) {
+    if (row.status != store::CaseStatus::Done) continue;
+    const double seed = row.parameters[seed_column];
+    std::size_t level = levels_.size();
+    for (std::size_t l = 0; l < levels_.size(); ++l) {
+      if (row.parameters[sigma_column] == levels_[l].sigma_pre_pa) level = l;
+    }
+    if (level == levels_.size() || seed < static_cast<double>(base_.seed)) continue;  // not a case of this fit
+    // Point k ran with seed base + k (more_cases); earlier points not seen stay abandoned.
+    const auto point = static_cast<std::size_t>(seed - static_cast<double>(base_.seed));
+    while (points_.size() <= point) points_.push_back({.abandoned = true});
+    if (points_[point].abandoned && points_[point].level_features.empty()) {
+      std::vector<double> theta;
+      for (const std::size_t c : theta_columns) theta.push_back(row.parameters[c]);
+      points_[point] = {.theta = theta,
+                        .level_features = std::vector<std::vector<double>>(levels_.size()),
+                        .missing = levels_.size()};
+    }
+    std::vector<double> failure;
+    for (const auto& y : archive.read_yield_points(row.case_id)) failure.push_back(y.force_ratio);
+    level_done(point, level, level_features(level, row.force_ratio_steady, failure));
+  }
+}
+
+}  // namespace cofsweep::app

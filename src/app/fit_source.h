@@ -1,0 +1,95 @@
+// The fit as a case source for the MPI master: the calibration (src/fit) proposes
+// parameter points, each point becomes one DEM case per measured level (run at that
+// level's normal stresses), the cases' results are reduced to the features the
+// measurement is compared with, and the calibration is told them (docs/fit.md).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "config/schema.h"
+#include "ensemble/case_source.h"
+#include "fit/calibration.h"
+#include "observe/calibration_targets.h"
+#include "shear/case_parameters.h"
+
+namespace cofsweep::store {
+class ArchiveReader;
+}
+
+namespace cofsweep::app {
+
+// What is compared: the steady preshear ratio of each level (default), or that and the
+// yield ratios of its shear-to-failure points (the yield locus).
+enum class FitObjective { Steady, YieldLocus };
+const char* objective_name(FitObjective o);
+
+// A calibrated parameter: its config key (a real number of the schema), the column of the
+// archive's case table that holds it, and its prior.
+struct FittedParameter {
+  const config::ParamSpec* spec = nullptr;
+  std::string column;  // the short name where the key has one
+  fit::Parameter prior;
+};
+
+// "mu", "mu=0.05:0.6", "contact.rolling_friction=0:0.3": the parameters and their prior
+// ranges (defaults for the usual ones: mu [0.02, 0.8], mu_r [0, 0.3], mu_wall [0.02, 0.8]).
+// Throws InputError naming the bad entry.
+std::vector<FittedParameter> parse_fitted_parameters(const std::vector<std::string>& entries);
+
+class FitSource : public ensemble::CaseSource {
+ public:
+  FitSource(shear::CaseParameters base, std::vector<FittedParameter> parameters,
+            std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options);
+
+  std::vector<config::SweepCase> more_cases(std::size_t first_index, std::size_t idle_workers) override;
+  void on_done(const config::SweepCase& c, const shear::CaseResult& result) override;
+  void on_failed(const config::SweepCase& c, const std::string& message) override;
+  [[nodiscard]] bool finished() const override;
+
+  // A resumed fit: the done cases of the archive told again (their parameter point from the
+  // row's columns, their level from sigma_pre, their point from the seed).
+  void replay(const store::ArchiveReader& archive);
+
+  [[nodiscard]] const fit::Calibration& calibration() const { return calibration_; }
+  [[nodiscard]] const fit::Measured& measured() const { return measured_; }
+  [[nodiscard]] const std::vector<FittedParameter>& parameters() const { return parameters_; }
+  [[nodiscard]] const std::vector<observe::LevelTarget>& levels() const { return levels_; }
+  [[nodiscard]] FitObjective objective() const { return objective_; }
+  // The names of the features, in the calibration's order ("level 1 preshear", ...).
+  [[nodiscard]] const std::vector<std::string>& feature_names() const { return feature_names_; }
+  // The simulated features of each told point (for plots).
+  struct Told {
+    std::vector<double> theta;
+    std::vector<double> features;
+  };
+  [[nodiscard]] const std::vector<Told>& told() const { return told_; }
+
+ private:
+  struct Point {
+    std::vector<double> theta;
+    std::vector<std::vector<double>> level_features;  // per level, empty until its case is done
+    std::size_t missing = 0;
+    bool abandoned = false;
+  };
+  [[nodiscard]] std::vector<double> level_features(std::size_t level, double preshear_ratio,
+                                                   const std::vector<double>& failure_ratios) const;
+  void level_done(std::size_t point, std::size_t level, std::vector<double> features);
+  [[nodiscard]] shear::CaseParameters case_parameters(const std::vector<double>& theta, std::size_t level,
+                                                      std::uint64_t seed) const;
+
+  shear::CaseParameters base_;
+  std::vector<FittedParameter> parameters_;
+  std::vector<observe::LevelTarget> levels_;
+  FitObjective objective_;
+  fit::Measured measured_;
+  std::vector<std::string> feature_names_;
+  fit::Calibration calibration_;
+  std::vector<Point> points_;
+  std::map<std::size_t, std::pair<std::size_t, std::size_t>> case_point_;  // case index -> (point, level)
+  std::vector<Told> told_;
+};
+
+}  // namespace cofsweep::app
