@@ -110,7 +110,7 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
   for (auto add : {add_case_command, add_summary_command, add_merge_command,
                    add_plot_command, add_params_command, add_export_mesh_command,
                    add_measured_command, add_mesh_command, add_import_command,
-                   add_locus_command}) {
+                   add_locus_command, add_export_measured_command}) {
     add_command(add(app));
   }
   app.footer(kExitCodes);  // after the subcommands, which would inherit it

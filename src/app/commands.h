@@ -33,5 +33,6 @@ Runner add_measured_command(CLI::App& app);
 Runner add_mesh_command(CLI::App& app);
 Runner add_import_command(CLI::App& app);
 Runner add_locus_command(CLI::App& app);
+Runner add_export_measured_command(CLI::App& app);
 
 }  // namespace cofsweep::app

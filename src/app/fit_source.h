@@ -84,8 +84,8 @@ class FitSource : public ensemble::CaseSource {
   std::vector<FittedParameter> parameters_;
   std::vector<observe::LevelTarget> levels_;
   FitObjective objective_;
+  std::vector<std::string> feature_names_;  // before measured_, which the constructor builds with it
   fit::Measured measured_;
-  std::vector<std::string> feature_names_;
   fit::Calibration calibration_;
   std::vector<Point> points_;
   std::map<std::size_t, std::pair<std::size_t, std::size_t>> case_point_;  // case index -> (point, level)

@@ -1,0 +1,112 @@
+// `cofsweep export-measured`: simulated cases as a measured file, in the stresses a
+// rotational tester would read (docs/fit.md, "Features"): for code-to-code comparisons
+// and for calibrations against a known truth (with --noise).
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <random>
+
+#include "app/commands.h"
+#include "common/input_error.h"
+#include "config/schema.h"
+#include "observe/measured_csv.h"
+#include "store/archive.h"
+#include "store/output_path.h"
+
+namespace cofsweep::app {
+
+namespace {
+
+struct ExportOptions {
+  std::string archive;
+  std::vector<std::string> cases;
+  std::string output;
+  double noise = 0;
+  std::uint64_t noise_seed = 1;
+  bool force = false;
+};
+
+// One run of the measured file from a series: sigma as simulated, tau the annular
+// equivalent F_s/F_n x sigma (the force ratio on a constant area), plus noise.
+observe::MeasuredTest run_of(const std::string& test, const std::string& phase, long interval,
+                             const store::SeriesData& s, double noise, std::mt19937_64& rng) {
+  const auto* d = s.find("displacement_m");
+  const auto* fs = s.find("shear_force_n");
+  const auto* fn = s.find("normal_force_n");
+  const auto* sigma = s.find("normal_stress_pa");
+  if (!d || !fs || !fn || !sigma) throw InputError(test, 0, "the case has no shear series");
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  observe::MeasuredTest run{.id = test, .phase = phase, .interval = interval};
+  for (std::size_t k = 0; k < d->size(); ++k) {
+    const double ratio = (*fn)[k] != 0 ? (*fs)[k] / (*fn)[k] : 0.0;
+    const double tau = ratio * (*sigma)[k];
+    run.samples.push_back({.normal_stress_pa = (*sigma)[k] * (1 + noise * gauss(rng)),
+                           .shear_stress_pa = tau * (1 + noise * gauss(rng)),
+                           .displacement_m = (*d)[k] - d->front()});
+  }
+  return run;
+}
+
+int run_export(const ExportOptions& o) {
+  store::check_output_path(o.output);
+  if (std::filesystem::exists(o.output) && !o.force) throw InputError(o.output, 0, "exists already; use --force");
+  if (!(o.noise >= 0 && o.noise < 0.5)) throw InputError("--noise", 0, "must be in [0, 0.5)");
+  const store::ArchiveReader reader(o.archive);
+  observe::MeasuredData data;
+  data.metadata["name"] = "simulated cases of " + o.archive;
+  data.metadata["source"] = "synthetic: cofsweep DEM (" + reader.creator() + "), cofsweep export-measured" +
+                            (o.noise > 0 ? ", Gaussian noise of relative sd " + config::format_value(o.noise) +
+                                               " on every stress, seed " + std::to_string(o.noise_seed)
+                                         : "");
+  data.metadata["instrument"] = "simulated translational shear cell; tau = F_s/F_n x sigma (a rotational tester's reading)";
+  std::mt19937_64 rng(o.noise_seed);
+  std::size_t exported = 0;
+  double diameter = 0;
+  for (const auto& row : reader.rows()) {
+    if (row.status != store::CaseStatus::Done) continue;
+    if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
+    const std::size_t d_column = std::find(reader.layout().parameter_columns.begin(),
+                                           reader.layout().parameter_columns.end(), "d_p") -
+                                 reader.layout().parameter_columns.begin();
+    if (d_column < row.parameters.size()) diameter = row.parameters[d_column];
+    data.tests.push_back(run_of(row.case_id, "preshear", 1, reader.read_series(row.case_id), o.noise, rng));
+    const auto points = reader.read_yield_points(row.case_id);
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      data.tests.push_back(run_of(row.case_id, "shear", static_cast<long>(k) + 2,
+                                  reader.read_series(row.case_id, "failure/" + store::failure_stage_name(k)), o.noise,
+                                  rng));
+    }
+    ++exported;
+  }
+  if (exported == 0) throw InputError(o.archive, 0, "no done case to export");
+  data.particle_diameter_m = diameter;
+  data.metadata["particle_diameter_m"] = config::format_value(diameter);
+  observe::write_measured_csv(o.output, data);
+  std::cout << "written " << o.output << " (" << exported << " cases as tests)\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_export_measured_command(CLI::App& app) {
+  auto o = std::make_shared<ExportOptions>();
+  CLI::App* c = app.add_subcommand(
+      "export-measured",
+      "Write the done cases of an archive as a measured file (cofsweep-measured CSV), one test per case: its\n"
+      "shear phase as the preshear interval, its shear-to-failure stages as intervals, sigma as simulated and\n"
+      "tau = F_s/F_n x sigma, what a rotational tester reads. With --noise, Gaussian noise of that relative sd\n"
+      "on every stress: a synthetic measurement of known truth for cofsweep fit.\n"
+      "  Example: cofsweep export-measured truth.h5 --noise 0.02 -o synthetic.csv");
+  c->add_option("archive", o->archive, "archive")->required()->check(CLI::ExistingFile);
+  c->add_option("--case", o->cases, "only these case ids (default: every done case)");
+  c->add_option("-o,--output", o->output, "measured CSV to write")->required();
+  c->add_option("--noise", o->noise, "relative sd of the noise on every stress")->capture_default_str();
+  c->add_option("--noise-seed", o->noise_seed, "seed of the noise")->capture_default_str();
+  c->add_flag("--force", o->force, "replace an existing output file");
+  return [o] { return run_export(*o); };
+}
+
+}  // namespace cofsweep::app
