@@ -48,6 +48,10 @@ cofsweep_test(test_fit
 cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_checkpoint.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)
+# cofsweep fit under mpirun on the small cell: a known truth recovered, bad input, and the
+# ten-draw coverage panel (a few minutes).
+cofsweep_test(test_fit_cli SOURCES app/test_fit.cpp LIBS cofsweep_store LABELS integration TIMEOUT 1200)
+add_dependencies(test_fit_cli cofsweep)
 # import and locus end to end: seconds, no DEM.
 cofsweep_test(test_cli_observe SOURCES app/test_cli_observe.cpp LABELS integration)
 add_dependencies(test_cli_observe cofsweep)

@@ -1,0 +1,116 @@
+// cofsweep fit end to end, as users run it: a synthetic measurement of known truth made by
+// the project's own DEM (cofsweep case, then export-measured with noise), fitted under
+// mpirun; bad input refused with exit code 2 and nothing written; and the CI panel of the
+// calibration's honesty: ten draws of truth in 0.1..0.4 with fresh seeds, the 90 %
+// interval must hold the truth in at least nine (docs/fit.md has the larger benchmark).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+#include <regex>
+#include <string>
+
+#include "store/archive.h"
+#include "test_files.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using cofsweep::test::CommandResult;
+
+const std::string kSmallCase = std::string(COFSWEEP_TEST_DATA_DIR) + "/small-case.toml";
+
+class Fit : public cofsweep::test::CommandTest {
+ protected:
+  // The truth: one case at mu with this seed, written as a measured file with 1 % noise.
+  void make_measurement(double mu, int seed, const std::string& csv) {
+    const CommandResult c = run("case '" + kSmallCase + "' --set mu=" + std::to_string(mu) + " --set seed=" +
+                                std::to_string(seed) + " -q --force -o truth.h5");
+    ASSERT_EQ(c.exit_code, 0) << c.err;
+    const CommandResult e = run("export-measured truth.h5 --noise 0.01 --noise-seed " + std::to_string(seed) +
+                                " --force -o " + csv);
+    ASSERT_EQ(e.exit_code, 0) << e.err;
+  }
+  CommandResult fit(const std::string& args) {
+    return cofsweep::test::run_in(dir_.path(), "env",
+                                  "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -n 3 --oversubscribe '" +
+                                      std::string(COFSWEEP_BINARY) + "' fit --config '" + kSmallCase + "' -q " + args);
+  }
+  // mu, low, high and simulations of the last line "mu = 0.21 [0.18, 0.24] (90 %), 23 simulations".
+  static bool parse_result(const std::string& out, double& mu, double& lo, double& hi, int& simulations) {
+    std::smatch m;
+    const std::regex line(R"(mu = ([0-9.e+-]+) \[([0-9.e+-]+), ([0-9.e+-]+)\] \(90 %\), ([0-9]+) simulations\n$)");
+    if (!std::regex_search(out, m, line)) return false;
+    mu = std::stod(m[1]), lo = std::stod(m[2]), hi = std::stod(m[3]), simulations = std::stoi(m[4]);
+    return true;
+  }
+};
+
+TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
+  make_measurement(0.25, 101, "synthetic.csv");
+  const CommandResult r = fit("--measured synthetic.csv -o fit.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  double mu = 0, lo = 0, hi = 0;
+  int simulations = 0;
+  ASSERT_TRUE(parse_result(r.out, mu, lo, hi, simulations)) << r.out;
+  std::printf("truth 0.25: mu = %.3f [%.3f, %.3f], %d simulations\n", mu, lo, hi, simulations);
+  EXPECT_LE(lo, 0.25);
+  EXPECT_GE(hi, 0.25);
+  EXPECT_LE(simulations, 20);
+  // The archive: an ordinary case table (summary works on it) and the /fit group.
+  const cofsweep::store::ArchiveReader archive((dir_ / "fit.h5").string());
+  EXPECT_EQ(static_cast<int>(archive.rows().size()), simulations);
+  EXPECT_EQ(run("summary fit.h5").exit_code, 0);
+  const CommandResult dump = cofsweep::test::run_in(dir_.path(), "h5dump", "-A -g /fit fit.h5");
+  for (const char* attribute : {"\"mu\"", "\"mu_ci_low\"", "\"mu_ci_high\"", "\"confidence\"", "\"objective\"",
+                                "\"n_simulations\""}) {
+    EXPECT_NE(dump.out.find(std::string("ATTRIBUTE ") + attribute), std::string::npos) << attribute;
+  }
+}
+
+TEST_F(Fit, BadInputIsExitTwoAndWritesNothing) {
+  make_measurement(0.25, 7, "synthetic.csv");
+  std::string csv = cofsweep::test::slurp(dir_ / "synthetic.csv");
+  csv = std::regex_replace(csv, std::regex("particle_diameter_m: [0-9.e-]+"), "particle_diameter_m: 0.002");
+  write("other-beads.csv", csv);
+  struct Bad {
+    std::string args, message;
+  };
+  for (const Bad& b : {Bad{"--measured other-beads.csv", "does not match the config's particles.diameter_m"},
+                       Bad{"--measured synthetic.csv --params nonsense", "'nonsense' is not a config key"},
+                       Bad{"--measured synthetic.csv --params mu=0.5:20", "must be in [0, 10]"},
+                       Bad{"--measured synthetic.csv --params seed", "is not a real number"},
+                       Bad{"--measured synthetic.csv --objective yield-locus", "has no shear-to-failure points"}}) {
+    const CommandResult r = fit(b.args + " -o bad.h5");
+    EXPECT_EQ(r.exit_code, 2) << b.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(b.message), std::string::npos) << b.args << "\n" << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "bad.h5")) << b.args;
+  }
+}
+
+// Ten draws: truth uniform in 0.1..0.4, a fresh seed for the truth and for the fit's
+// cases each time, 1 % noise. At least nine intervals must hold their truth.
+TEST_F(Fit, NinetyPercentIntervalsHoldTheTruthInNineOfTenDraws) {
+  std::mt19937_64 rng(20261215);
+  std::uniform_real_distribution<double> truth(0.1, 0.4);
+  int held = 0;
+  for (int draw = 0; draw < 10; ++draw) {
+    const double mu = truth(rng);
+    const int seed = 1000 + 37 * draw;
+    make_measurement(mu, seed, "draw.csv");
+    const CommandResult r =
+        fit("--measured draw.csv --set seed=" + std::to_string(seed + 5000) + " --force -o draw.h5");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    double estimate = 0, lo = 0, hi = 0;
+    int simulations = 0;
+    ASSERT_TRUE(parse_result(r.out, estimate, lo, hi, simulations)) << r.out;
+    const bool holds = lo <= mu && mu <= hi;
+    held += holds;
+    std::printf("draw %d: truth %.3f, mu = %.3f [%.3f, %.3f], %d simulations%s\n", draw, mu, estimate, lo, hi,
+                simulations, holds ? "" : "  <- misses");
+  }
+  std::printf("%d of 10 intervals hold the truth\n", held);
+  EXPECT_GE(held, 9);
+}
+
+}  // namespace
