@@ -91,6 +91,8 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
       "cofsweep: the coefficient of friction of a granular material from DEM simulations of a shear tester,\n"
       "fitted to measured shear-test data.\n\n"
       "  mpirun -n 3 --oversubscribe cofsweep run [SWEEP.toml]   a sweep (built-in quick default without one)\n"
+      "  mpirun -n 3 --oversubscribe cofsweep fit --measured lab.csv --config CASE.toml -o fit.h5\n"
+      "                                             fit mu (and more) to measured shear tests, with an interval\n"
       "  cofsweep case CONFIG.toml -o case.h5        one DEM shear test (no MPI needed)\n"
       "  cofsweep params                            every config key with unit, default, range and help\n"
       "  cofsweep summary archive.h5                table of the cases in an archive\n"
@@ -99,7 +101,8 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
       "  cofsweep export-mesh [CONFIG.toml] -o DIR  the generated cell as STL files\n"
       "  cofsweep measured data.csv / mesh cup.stl   check an input file and show what it holds\n"
       "  cofsweep import EXPORT... -o measured.csv --particle-diameter D   RheoCompass exports as measured CSV\n"
-      "  cofsweep locus measured.csv [--json FILE]  the yield locus of each preshear level\n",
+      "  cofsweep locus measured.csv [--json FILE]  the yield locus of each preshear level (also of an archive)\n"
+      "  cofsweep export-measured case.h5 -o m.csv  simulated cases as a measured file (--noise: synthetic truth)\n",
       "cofsweep"};
   app.set_version_flag("-V,--version", std::string("cofsweep ") + COFSWEEP_VERSION);
   app.require_subcommand(1);
