@@ -52,7 +52,8 @@ void print_summary_csv(std::ostream& out, const std::string& path) {
   const auto& columns = reader.layout().parameter_columns;
   out << "case_id,status";
   for (const auto& c : columns) out << "," << c;
-  out << ",n_particles,steps,tau_peak_pa,tau_steady_pa,sigma_steady_pa,tau_over_sigma,force_ratio_steady,wall_s,message\n";
+  out << ",n_particles,steps,tau_peak_pa,tau_steady_pa,sigma_steady_pa,tau_over_sigma,force_ratio_steady,wall_s,"
+         "steady,force_ratio_drift,lid_drift_dp,inertial_number,message\n";
   for (const auto& r : reader.rows()) {
     // The case id quoted: it is text ("000042"), not the number 42.
     out << csv_text(r.case_id) << "," << store::status_name(r.status);
@@ -61,6 +62,8 @@ void print_summary_csv(std::ostream& out, const std::string& path) {
     for (double v : {r.tau_peak_pa, r.tau_steady_pa, r.sigma_steady_pa, ratio(r), r.force_ratio_steady, r.wall_s}) {
       out << "," << csv_number(v);
     }
+    out << "," << (r.steady ? 1 : 0);
+    for (double v : {r.force_ratio_drift, r.lid_drift_dp, r.inertial_number}) out << "," << csv_number(v);
     out << "," << csv_text(r.message) << "\n";
   }
 }
@@ -97,11 +100,14 @@ void print_summary_table(std::ostream& out, const std::string& path) {
     std::snprintf(line, sizeof line, " %12s", columns[c].c_str());
     out << line;
   }
-  std::snprintf(line, sizeof line, " %10s %9s %10s %10s %8s %8s %8s\n", "seed", "particles", "tau_peak", "tau_steady",
-                "sigma", "tau/sig", "wall_s");
+  // F_s/F_n first: it needs no sheared area, while tau/sigma divides by an overlap that
+  // shrinks as the rings separate (docs/physics.md section 6).
+  std::snprintf(line, sizeof line, " %10s %9s %10s %10s %8s %8s %8s %7s %8s\n", "seed", "particles", "tau_peak",
+                "tau_steady", "sigma", "Fs/Fn", "tau/sig", "steady", "wall_s");
   out << line;
   for (const observe::Group& group : observe::group_rows(values, varying)) {
-    std::vector<double> ratios;
+    std::vector<double> ratios, tau_ratios;
+    std::size_t unsteady = 0;
     for (const std::size_t member : group.members) {
       const store::CaseRow* r = &rows[member];
       std::snprintf(line, sizeof line, "%-8s %-8s", r->case_id.c_str(), store::status_name(r->status));
@@ -112,10 +118,12 @@ void print_summary_table(std::ostream& out, const std::string& path) {
       }
       const double seed = seed_column < columns.size() ? r->parameters[seed_column] : 0.0;
       if (r->status == store::CaseStatus::Done) {
-        std::snprintf(line, sizeof line, " %10.0f %9lld %10.1f %10.1f %8.1f %8.4f %8.1f\n", seed,
+        std::snprintf(line, sizeof line, " %10.0f %9lld %10.1f %10.1f %8.1f %8.4f %8.4f %7s %8.1f\n", seed,
                       static_cast<long long>(r->n_particles), r->tau_peak_pa, r->tau_steady_pa, r->sigma_steady_pa,
-                      ratio(*r), r->wall_s);
-        ratios.push_back(ratio(*r));
+                      r->force_ratio_steady, ratio(*r), r->steady ? "yes" : "NO", r->wall_s);
+        ratios.push_back(r->force_ratio_steady);
+        tau_ratios.push_back(ratio(*r));
+        unsteady += !r->steady;
       } else {
         std::snprintf(line, sizeof line, " %10.0f\n", seed);
       }
@@ -123,8 +131,10 @@ void print_summary_table(std::ostream& out, const std::string& path) {
     }
     if (ratios.size() > 1) {
       const observe::SampleStatistics s = observe::sample_statistics(ratios);
-      out << "         mean tau/sigma over " << ratios.size() << " seeds: " << fmt("%.4f", s.mean) << " +- "
-          << fmt("%.4f", s.sd) << "\n";
+      const observe::SampleStatistics t = observe::sample_statistics(tau_ratios);
+      out << "         mean over " << ratios.size() << " seeds: F_s/F_n " << fmt("%.4f", s.mean) << " +- "
+          << fmt("%.4f", s.sd) << ", tau/sigma " << fmt("%.4f", t.mean) << " +- " << fmt("%.4f", t.sd)
+          << (unsteady ? " (" + std::to_string(unsteady) + " not steady)" : std::string()) << "\n";
     }
   }
   for (const auto& r : rows) {

@@ -39,7 +39,8 @@ namespace {
 const std::vector<std::string>& result_columns() {
   static const std::vector<std::string> names = {
       "case_id",       "status",          "n_particles",        "steps",  "tau_peak_pa",
-      "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady", "wall_s", "message"};
+      "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady", "wall_s", "message",
+      "steady",        "force_ratio_drift", "lid_drift_dp",     "inertial_number"};
   return names;
 }
 
@@ -187,14 +188,18 @@ struct RowLayout {
   std::vector<bool> integer;  // per parameter: stored as int64 (version 2 writing)
   std::size_t off_id = 0, off_status = 0, off_params = 0, off_n = 0, off_steps = 0, off_scalars = 0, off_message = 0;
   std::size_t size = 0;
-  static constexpr const char* scalar_names[] = {"tau_peak_pa", "tau_steady_pa", "sigma_steady_pa",
-                                                  "force_ratio_steady", "wall_s"};
-  static constexpr std::size_t n_scalars = 5;
+  // Version 1 has the first five; version 2 adds the steady check and the inertial number.
+  static constexpr const char* scalar_names[] = {"tau_peak_pa",       "tau_steady_pa",     "sigma_steady_pa",
+                                                  "force_ratio_steady", "wall_s",            "steady",
+                                                  "force_ratio_drift",  "lid_drift_dp",      "inertial_number"};
+  static constexpr std::size_t kMaxScalars = 9;
+  std::size_t n_scalars = kMaxScalars;
 
   RowLayout(int format_version, std::size_t n_params, std::vector<bool> integer_columns = {})
       : version(format_version), n_parameters(n_params), integer(std::move(integer_columns)) {
     integer.resize(n_parameters, false);
     const bool fixed = version == 1;
+    n_scalars = fixed ? 5 : kMaxScalars;
     off_id = 0;
     off_status = off_id + (fixed ? kIdSize : sizeof(char*));
     off_params = off_status + (fixed ? kStatusSize : sizeof(char*));
@@ -248,9 +253,10 @@ struct RowLayout {
     }
     std::memcpy(out + off_n, &row.n_particles, 8);
     std::memcpy(out + off_steps, &row.steps, 8);
-    const double scalars[n_scalars] = {row.tau_peak_pa, row.tau_steady_pa, row.sigma_steady_pa, row.force_ratio_steady,
-                                       row.wall_s};
-    std::memcpy(out + off_scalars, scalars, sizeof scalars);
+    const double scalars[kMaxScalars] = {row.tau_peak_pa,       row.tau_steady_pa,    row.sigma_steady_pa,
+                                         row.force_ratio_steady, row.wall_s,           row.steady ? 1.0 : 0.0,
+                                         row.force_ratio_drift,  row.lid_drift_dp,     row.inertial_number};
+    std::memcpy(out + off_scalars, scalars, 8 * n_scalars);
   }
 
   // Every parameter read as a double (`integer` all false).
@@ -271,13 +277,17 @@ struct RowLayout {
     for (std::size_t k = 0; k < n_parameters; ++k) std::memcpy(&row.parameters[k], in + off_params + 8 * k, 8);
     std::memcpy(&row.n_particles, in + off_n, 8);
     std::memcpy(&row.steps, in + off_steps, 8);
-    double scalars[n_scalars];
-    std::memcpy(scalars, in + off_scalars, sizeof scalars);
+    double scalars[kMaxScalars] = {};
+    std::memcpy(scalars, in + off_scalars, 8 * n_scalars);
     row.tau_peak_pa = scalars[0];
     row.tau_steady_pa = scalars[1];
     row.sigma_steady_pa = scalars[2];
     row.force_ratio_steady = scalars[3];
     row.wall_s = scalars[4];
+    row.steady = scalars[5] != 0;
+    row.force_ratio_drift = scalars[6];
+    row.lid_drift_dp = scalars[7];
+    row.inertial_number = scalars[8];
     row.message = text(off_message, kMessageSize);
     return row;
   }
@@ -443,6 +453,10 @@ void set_result_scalars(CaseRow& row, const shear::CaseResult& r) {
   row.sigma_steady_pa = r.sigma_steady_pa;
   row.force_ratio_steady = r.force_ratio_steady;
   row.wall_s = r.wall_s;
+  row.steady = r.steady;
+  row.force_ratio_drift = r.force_ratio_drift;
+  row.lid_drift_dp = r.lid_drift_dp;
+  row.inertial_number = r.inertial_number;
 }
 
 ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {

@@ -49,6 +49,11 @@ struct CaseRow {
   double sigma_steady_pa = 0;
   double force_ratio_steady = 0;
   double wall_s = 0;
+  // The steady check (observe::check_steady) and the inertial number (format 2).
+  bool steady = false;
+  double force_ratio_drift = 0;
+  double lid_drift_dp = 0;
+  double inertial_number = 0;
   std::string message;
 };
 

@@ -47,6 +47,7 @@ template <class Archive>
 void serialize(Archive& ar, cofsweep::store::CaseRow& r, unsigned /*version*/) {
   ar & r.case_id & r.status & r.parameters & r.n_particles & r.steps & r.tau_peak_pa & r.tau_steady_pa &
       r.sigma_steady_pa & r.force_ratio_steady & r.wall_s & r.message;
+  ar & r.steady & r.force_ratio_drift & r.lid_drift_dp & r.inertial_number;
 }
 
 namespace detail {
