@@ -1,3 +1,4 @@
+#include "common/edit_distance.h"
 #include "app/cli.h"
 
 #include <CLI/CLI.hpp>
@@ -27,20 +28,6 @@ constexpr const char* kExitCodes =
     "2 bad input (arguments, config, input files): nothing was run or written; 3 interrupted (SIGTERM, Ctrl-C):\n"
     "continue with --resume.";
 
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
 
 // The first argument names the subcommand (the top level has flags only). A name that
 // is none of them is refused here, with the nearest one, instead of CLI11's "A

@@ -16,7 +16,6 @@
 #include "common/input_error.h"
 #include "config/case_config.h"
 #include "config/sweep_config.h"
-#include "ensemble/launcher.h"
 #include "ensemble/runner.h"
 #include "observe/calibration_targets.h"
 #include "observe/measured_csv.h"
@@ -240,8 +239,7 @@ Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
       ->required()
       ->check(CLI::ExistingFile);
   c->add_option("--config", o->config, "the DEM case to calibrate (case config TOML)")->required()->check(CLI::ExistingFile);
-  c->add_option("--set", o->overrides, "override a base-case parameter: key=value")->type_name("KEY=VALUE")
-      ->allow_extra_args(false);
+  add_set_option(*c, o->overrides, "override a base-case parameter: key=value (full key or short name)");
   c->add_option("-o,--output", o->output, "archive to write")->capture_default_str();
   c->add_option("--params", o->params, "parameters to fit, with their prior range: mu, mu=0.05:0.6, mu_r=0:0.3")
       ->delimiter(',')
@@ -258,22 +256,7 @@ Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
   c->add_flag("--force", o->force, "replace an existing archive");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr");
   return [o, hooks] {
-    ensemble::end_with_launcher();
-    boost::mpi::environment env;
-    boost::mpi::communicator world;
-    try {
-      return run_fit(*o, hooks, world);
-    } catch (const InputError& e) {
-      if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
-      return 2;
-    } catch (const shear::InvalidCase& e) {
-      if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
-      return 2;
-    } catch (const std::exception& e) {
-      std::cerr << "cofsweep: error (rank " << world.rank() << "): " << e.what() << "\n";
-      if (world.size() > 1) world.abort(1);
-      return 1;
-    }
+    return run_under_mpi([&](const boost::mpi::communicator& world) { return run_fit(*o, hooks, world); });
   };
 }
 

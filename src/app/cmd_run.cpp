@@ -165,25 +165,32 @@ Runner add_run_command(CLI::App& app, const RunHooks& hooks) {
       if (o->resume && o->force) throw InputError("--resume", 0, "--resume and --force exclude each other");
       return dry_run(*o);
     }
-    // Before MPI starts: a rank whose launcher dies (kill -9 of mpirun) ends with it.
-    ensemble::end_with_launcher();
-    boost::mpi::environment env;
-    boost::mpi::communicator world;
-    // Errors end here, inside the MPI environment: an exception leaving it would make
-    // Boost.MPI abort the job before the message is printed.
-    try {
-      return run_command(*o, hooks, world);
-    } catch (const InputError& e) {
-      if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
-      return 2;
-    } catch (const std::exception& e) {
-      // Past the start the other ranks wait for this one: end the whole job (the archive
-      // on disk is complete at every moment; --resume continues it).
-      std::cerr << "cofsweep: error (rank " << world.rank() << "): " << e.what() << "\n";
-      if (world.size() > 1) world.abort(1);
-      return 1;
-    }
+    return run_under_mpi([&](const boost::mpi::communicator& world) { return run_command(*o, hooks, world); });
   };
+}
+
+int run_under_mpi(const std::function<int(const boost::mpi::communicator&)>& body) {
+  // Before MPI starts: a rank whose launcher dies (kill -9 of mpirun) ends with it.
+  ensemble::end_with_launcher();
+  boost::mpi::environment env;
+  boost::mpi::communicator world;
+  // Errors end here, inside the MPI environment: an exception leaving it would make
+  // Boost.MPI abort the job before the message is printed.
+  try {
+    return body(world);
+  } catch (const InputError& e) {
+    if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
+    return 2;
+  } catch (const shear::InvalidCase& e) {  // found only when a case is set up
+    if (world.rank() == 0) std::cerr << "cofsweep: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    // Past the start the other ranks wait for this one: end the whole job (the archive
+    // on disk is complete at every moment; --resume continues it).
+    std::cerr << "cofsweep: error (rank " << world.rank() << "): " << e.what() << "\n";
+    if (world.size() > 1) world.abort(1);
+    return 1;
+  }
 }
 
 }  // namespace cofsweep::app

@@ -13,6 +13,9 @@ namespace CLI {
 class App;
 class Option;
 }  // namespace CLI
+namespace boost::mpi {
+class communicator;
+}  // namespace boost::mpi
 
 namespace cofsweep::app {
 
@@ -20,6 +23,11 @@ using Runner = std::function<int()>;
 
 // `--set KEY=VALUE`, one assignment per occurrence, into `overrides`.
 CLI::Option* add_set_option(CLI::App& command, std::vector<std::string>& overrides, const std::string& help);
+
+// Runs `body` on every rank inside the MPI environment, ended with the launcher (a rank
+// whose mpirun dies ends too): bad input is exit code 2, reported by rank 0; any other
+// error ends the whole job (exit code 1), since the other ranks wait for this one.
+int run_under_mpi(const std::function<int(const boost::mpi::communicator&)>& body);
 
 Runner add_case_command(CLI::App& app);
 Runner add_params_command(CLI::App& app);
