@@ -1,6 +1,6 @@
 #!/bin/bash
 # Quick start, step 1 of 2: install what is missing, build, and run the main job: the
-# built-in default sweep (configs/quick-default.toml, 8 cases, about a minute on 2 cores)
+# built-in default sweep (configs/quick-default.toml, 8 cases, about 50 s on 2 cores)
 # under MPI, then show its table and a plot.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
