@@ -57,6 +57,7 @@ add_subdirectory(src)
 # the ready configs, the Slurm scripts and the documents, in the standard places under
 # the prefix (tests/app/test_install.sh installs into a temporary one and runs it).
 install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cofsweep/configs FILES_MATCHING PATTERN "*.toml")
+install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cofsweep/examples FILES_MATCHING PATTERN "*.toml")
 install(PROGRAMS slurm/sweep.sbatch slurm/sweep-array.sbatch slurm/merge.sbatch
         DESTINATION ${CMAKE_INSTALL_DATADIR}/cofsweep/slurm)
 install(FILES slurm/README.md DESTINATION ${CMAKE_INSTALL_DATADIR}/cofsweep/slurm)

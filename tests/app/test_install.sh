@@ -35,7 +35,7 @@ for f in bin/cofsweep share/cofsweep/slurm/sweep.sbatch share/cofsweep/slurm/swe
     if [[ -x $prefix/$f ]]; then pass "$f installed, executable"; else fail "$f missing or not executable"; fi
 done
 for f in share/cofsweep/configs/quick-default.toml share/cofsweep/configs/cof-sweep.toml share/cofsweep/slurm/README.md \
-         share/doc/cofsweep/README.md share/doc/cofsweep/formats.md share/doc/cofsweep/reliability.md \
+         share/cofsweep/examples/tutorial-cell.toml share/doc/cofsweep/README.md share/doc/cofsweep/tutorial.md share/doc/cofsweep/formats.md share/doc/cofsweep/reliability.md \
          share/doc/cofsweep/img/validation-mu0.2-v0.1.svg share/man/man1/cofsweep.1 \
          share/bash-completion/completions/cofsweep; do
     if [[ -s $prefix/$f ]]; then pass "$f installed"; else fail "$f missing"; fi

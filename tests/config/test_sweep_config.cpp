@@ -6,6 +6,7 @@
 
 #include "common/input_error.h"
 #include "config/case_config.h"
+#include "config/schema.h"
 #include "config/sweep_config.h"
 #include "test_files.h"
 
@@ -112,6 +113,14 @@ TEST(ShippedConfigs, AllLoad) {
     ++n;
   }
   EXPECT_GE(n, 5u);
+}
+
+// The tutorial fits with the default sweep's cell as a case config (docs/tutorial.md): the
+// two must stay one cell, value for value.
+TEST(ShippedConfigs, TheTutorialCellIsTheQuickDefaultsCell) {
+  const auto tutorial = load_case_config(COFSWEEP_CONFIG_DIR "/../examples/tutorial-cell.toml", {});
+  const auto quick = load_sweep_config("", {});
+  EXPECT_EQ(to_toml(tutorial.parameters), to_toml(quick.base));
 }
 
 }  // namespace
