@@ -132,6 +132,23 @@ store::ResultGroup fit_group(const FitSource& source, const fit::Result& r) {
   g.datasets.push_back({.name = "measured_features", .unit = "1", .values = source.measured().value});
   g.datasets.push_back({.name = "measured_variance", .unit = "1", .values = source.measured().variance});
   g.datasets.push_back({.name = "seed_scatter_sd", .unit = "1", .values = r.seed_scatter_sd});
+  // The normal stress of each feature (a level's sigma_pre, a point's sigma_S), in the
+  // features' order: with the ratios it gives the yield locus in Pa (plot fit.h5).
+  store::ResultGroup::Dataset stress{.name = "feature_normal_stress_pa", .unit = "Pa"};
+  for (const auto& level : source.levels()) {
+    stress.values.push_back(level.sigma_pre_pa);
+    if (source.objective() != FitObjective::YieldLocus) continue;
+    stress.values.insert(stress.values.end(), level.failure_sigma_pa.begin(), level.failure_sigma_pa.end());
+  }
+  if (stress.values.size() == source.measured().value.size()) g.datasets.push_back(std::move(stress));
+  // The surrogate at the estimate: the best fit of every feature, mean and sd.
+  if (!r.parameters.empty()) {
+    std::vector<double> estimate;
+    for (const auto& p : r.parameters) estimate.push_back(p.estimate);
+    const fit::SurrogateValue best = source.calibration().surrogate(estimate);
+    g.datasets.push_back({.name = "best_fit_mean", .unit = "1", .values = best.mean});
+    g.datasets.push_back({.name = "best_fit_sd", .unit = "1", .values = best.sd});
+  }
   // Each told simulation point: its parameters, then its features.
   const std::size_t d = source.parameters().size(), k = source.measured().value.size();
   store::ResultGroup::Dataset told{.name = "simulated", .unit = "1", .columns = d + k};

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "app/commands.h"
+#include "app/plot_fit.h"
 #include "store/archive.h"
 #include "store/output_path.h"
 #include "common/input_error.h"
@@ -166,6 +167,13 @@ int run_plot(const PlotOptions& o) {
     panels.push_back(
         {.title = "steady tau/sigma (second half of the shear)", .x_label = axis, .y_label = "tau / sigma", .series = {s}});
   }
+  // A fit archive (cofsweep fit) adds its own panels: surrogate, posterior, best fit.
+  for (const auto& path : o.archives) {
+    const store::ArchiveReader reader(path, store::ArchiveReader::Rows::Skip);
+    if (const auto fit = reader.read_result_group("fit")) {
+      for (auto& panel : fit_panels(*fit, path)) panels.push_back(std::move(panel));
+    }
+  }
   observe::write_text_atomically(o.output, plot::render_svg(panels, 2));
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
   return 0;
@@ -179,7 +187,10 @@ Runner add_plot_command(CLI::App& app) {
       "plot",
       "Draw archives as SVG: tau/sigma, sigma and the lid rise against the displacement for each case (or the seed\n"
       "mean with --mean), measured curves (dashed) from cofsweep-measured CSV files beside them, and the steady\n"
-      "tau/sigma against the swept parameter.  Example: cofsweep plot sweep.h5 --measured lab.csv -o sweep.svg");
+      "tau/sigma against the swept parameter. A fit archive (cofsweep fit) adds the surrogate of each measured\n"
+      "level's preshear ratio with the simulations, the measured band and the interval, the posterior of each\n"
+      "parameter, and the measured against the best-fit stresses (the yield locus with --objective yield-locus).\n"
+      "Example: cofsweep plot sweep.h5 --measured lab.csv -o sweep.svg");
   c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);
   c->add_option("--measured", o->measured, "measured data to show beside the simulation (CSV)")->check(CLI::ExistingFile);
   c->add_option("--case", o->cases, "only these case ids (default: all, at most 12 curves)");

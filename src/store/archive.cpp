@@ -883,6 +883,67 @@ std::string failure_stage_name(std::size_t stage) {
   return digits.size() < 3 ? std::string(3 - digits.size(), '0') + digits : digits;
 }
 
+namespace {
+
+herr_t collect_attribute(hid_t object, const char* name, const H5A_info_t*, void* data) {
+  auto& g = *static_cast<ResultGroup*>(data);
+  Handle attr(H5Aopen(object, name, H5P_DEFAULT), H5Aclose, "open attribute");
+  Handle type(H5Aget_type(attr), H5Tclose, "get attribute type");
+  if (H5Tget_class(type) == H5T_STRING) {
+    g.texts.emplace_back(name, read_string_attribute(object, name));
+  } else {
+    double v = 0;
+    check(H5Aread(attr, H5T_NATIVE_DOUBLE, &v), "read attribute");
+    g.numbers.emplace_back(name, v);
+  }
+  return 0;
+}
+
+void read_result_group_into(hid_t group, ResultGroup& g);
+
+herr_t collect_link(hid_t parent, const char* name, const H5L_info_t*, void* data) {
+  auto& g = *static_cast<ResultGroup*>(data);
+  // The object's kind by its identifier type: portable across HDF5 1.10 and 1.12+, whose
+  // H5Oget_info signatures differ.
+  Handle object(H5Oopen(parent, name, H5P_DEFAULT), H5Oclose, "open object");
+  const H5I_type_t kind = H5Iget_type(object);
+  if (kind == H5I_GROUP) {
+    Handle sub(H5Gopen2(parent, name, H5P_DEFAULT), H5Gclose, "open group");
+    ResultGroup child{.name = name};
+    read_result_group_into(sub, child);
+    g.groups.push_back(std::move(child));
+  } else if (kind == H5I_DATASET) {
+    Handle dataset(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose, "open dataset");
+    Handle space(H5Dget_space(dataset), H5Sclose, "get dataspace");
+    hsize_t dims[2] = {0, 0};
+    const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
+    ResultGroup::Dataset d{.name = name, .unit = read_string_attribute(dataset, "unit")};
+    const hsize_t n = rank == 2 ? dims[0] * dims[1] : rank == 1 ? dims[0] : 1;
+    d.columns = rank == 2 ? dims[1] : 0;
+    d.values.resize(n);
+    if (n > 0) check(H5Dread(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.values.data()), "read dataset");
+    g.datasets.push_back(std::move(d));
+  }
+  return 0;
+}
+
+void read_result_group_into(hid_t group, ResultGroup& g) {
+  hsize_t index = 0;
+  check(H5Aiterate2(group, H5_INDEX_NAME, H5_ITER_INC, &index, collect_attribute, &g), "read attributes");
+  check(H5Literate(group, H5_INDEX_NAME, H5_ITER_INC, nullptr, collect_link, &g), "read group");
+}
+
+}  // namespace
+
+std::optional<ResultGroup> ArchiveReader::read_result_group(const std::string& name) const {
+  const auto file = static_cast<hid_t>(file_);
+  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) return std::nullopt;
+  Handle group(H5Gopen2(file, name.c_str(), H5P_DEFAULT), H5Gclose, "open group");
+  ResultGroup g{.name = name};
+  read_result_group_into(group, g);
+  return g;
+}
+
 std::vector<shear::YieldPoint> ArchiveReader::read_yield_points(const std::string& case_id) const {
   const auto file = static_cast<hid_t>(file_);
   const std::string path = "/case/" + case_id + "/failure";

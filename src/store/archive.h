@@ -17,6 +17,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -118,6 +119,21 @@ struct SeriesData {
   [[nodiscard]] const std::vector<double>* find(const std::string& name) const;
 };
 
+// A group of results beside the cases (/fit, later /diagnosis): numbers and texts as
+// attributes, 1-D or 2-D float64 datasets with a unit, subgroups.
+struct ResultGroup {
+  std::string name;
+  std::vector<std::pair<std::string, double>> numbers;
+  std::vector<std::pair<std::string, std::string>> texts;
+  struct Dataset {
+    std::string name, unit;
+    std::vector<double> values;
+    std::size_t columns = 0;  // 0: 1-D; else rows x columns, row by row
+  };
+  std::vector<Dataset> datasets;
+  std::vector<ResultGroup> groups;
+};
+
 class ArchiveReader {
  public:
   // Opens and checks the format; throws InputError for a file that is not a
@@ -141,6 +157,9 @@ class ArchiveReader {
   // The yield points of a case's shear-to-failure stages (empty without stages); the
   // stages' series are read_series(id, "failure/000"), "failure/001", ...
   [[nodiscard]] std::vector<shear::YieldPoint> read_yield_points(const std::string& case_id) const;
+  // A result group at the root (/fit, ...) as add_result_group wrote it; nullopt if the
+  // archive has none of that name.
+  [[nodiscard]] std::optional<ResultGroup> read_result_group(const std::string& name) const;
 
  private:
   std::string path_;
@@ -155,20 +174,6 @@ class ArchiveReader {
 // only such an archive is continued (--resume) or merged.
 void check_continuable(const ArchiveReader& reader);
 
-// A group of results beside the cases (/fit, later /diagnosis): numbers and texts as
-// attributes, 1-D or 2-D float64 datasets with a unit, subgroups.
-struct ResultGroup {
-  std::string name;
-  std::vector<std::pair<std::string, double>> numbers;
-  std::vector<std::pair<std::string, std::string>> texts;
-  struct Dataset {
-    std::string name, unit;
-    std::vector<double> values;
-    std::size_t columns = 0;  // 0: 1-D; else rows x columns, row by row
-  };
-  std::vector<Dataset> datasets;
-  std::vector<ResultGroup> groups;
-};
 
 // Adds `group` at the archive's root (replacing one of that name), crash-safely: the
 // archive is copied, the group written into the copy, and the copy renamed over it.

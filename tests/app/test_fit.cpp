@@ -5,7 +5,12 @@
 // interval must hold the truth in at least nine (docs/fit.md has the larger benchmark).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <map>
 #include <random>
 #include <regex>
 #include <string>
@@ -65,6 +70,36 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   for (const char* attribute : {"\"mu\"", "\"mu_ci_low\"", "\"mu_ci_high\"", "\"confidence\"", "\"objective\"",
                                 "\"n_simulations\""}) {
     EXPECT_NE(dump.out.find(std::string("ATTRIBUTE ") + attribute), std::string::npos) << attribute;
+  }
+  // The group reads back as written, with what plot needs: the best fit of the one
+  // feature at the estimate inside the measured band's reach, its normal stress the
+  // measured sigma_pre.
+  const auto group = archive.read_result_group("fit");
+  ASSERT_TRUE(group.has_value());
+  double stored_mu = -1;
+  for (const auto& [key, value] : group->numbers) {
+    if (key == "mu") stored_mu = value;
+  }
+  EXPECT_NEAR(stored_mu, mu, 0.0005 * mu + 1e-3);  // the printed line has 3 digits
+  std::map<std::string, std::vector<double>> data;
+  for (const auto& d : group->datasets) data[d.name] = d.values;
+  ASSERT_EQ(data["best_fit_mean"].size(), 1u);
+  ASSERT_EQ(data["feature_normal_stress_pa"].size(), 1u);
+  const auto& columns = archive.layout().parameter_columns;
+  const auto sigma_column = std::find(columns.begin(), columns.end(), "sigma_pre_pa");
+  ASSERT_NE(sigma_column, columns.end());
+  EXPECT_DOUBLE_EQ(data["feature_normal_stress_pa"][0],
+                   archive.rows().front().parameters[static_cast<std::size_t>(sigma_column - columns.begin())]);
+  const double measured = data["measured_features"][0], band = std::sqrt(data["measured_variance"][0]);
+  EXPECT_NEAR(data["best_fit_mean"][0], measured, 3 * band + 3 * data["seed_scatter_sd"][0]);
+  // plot fit.h5: the case panels and the fit's three.
+  const CommandResult plot = run("plot fit.h5 -o fit.svg");
+  ASSERT_EQ(plot.exit_code, 0) << plot.err;
+  std::ifstream in(dir_ / "fit.svg");
+  const std::string svg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const char* title : {"preshear against mu", "posterior of mu (steady)", "measured and best-fit preshear",
+                            "90 % interval", "surrogate mean", "simulations (F_s/F_n)"}) {
+    EXPECT_NE(svg.find(title), std::string::npos) << title;
   }
 }
 
