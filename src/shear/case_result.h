@@ -43,6 +43,20 @@ struct YieldPoint {
   bool peak_passed = true;  // false: the stage ended at its displacement limit still rising
 };
 
+// The particles as a case leaves them (the end of the shear, or of the last
+// shear-to-failure stage when the case has stages), ordered by particle id (the tag,
+// stable across the engine's reordering). Kept in the archive (/case/<id>/final_packing,
+// docs/formats.md); a few thousand particles, about 60 bytes each.
+struct ParticlePacking {
+  double time_s = 0;                   // simulated time of the state
+  std::vector<std::uint32_t> id;       // particle tag
+  std::vector<double> position_m;      // x, y, z of each particle, row by row (n x 3)
+  std::vector<double> radius_m;        // n
+  std::vector<double> velocity_m_s;    // n x 3
+  std::vector<double> angular_velocity_rad_s;  // n x 3
+  [[nodiscard]] std::size_t size() const { return radius_m.size(); }
+};
+
 struct CaseResult {
   PhaseSeries settle, consolidation, shear;
   // Shear to failure: one series per stage (the shearing part, after the lid settled at
@@ -75,6 +89,8 @@ struct CaseResult {
   bool peak_at_end = false;
   // Inertial number of the shear, with the shear rate v_ring / (kShearBandWidthDp d_p).
   double inertial_number = 0;
+  // The final packing (empty for results not made by run_shear_test, e.g. synthetic ones).
+  ParticlePacking final_packing;
 };
 
 // The shear band's width in particle diameters, for the shear rate of the inertial

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <tuple>
@@ -378,7 +379,31 @@ servo::ServoSettings lid_servo_settings(const CaseParameters& p) {
   return s;
 }
 
-CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end) {
+ParticlePacking capture_packing(const World& world) {
+  const dem::Particles& q = world.particles();
+  const std::size_t n = q.size();
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return q.tag[a] < q.tag[b]; });
+  ParticlePacking out;
+  out.time_s = world.time_s();
+  out.id.reserve(n);
+  out.radius_m.reserve(n);
+  out.position_m.reserve(3 * n);
+  out.velocity_m_s.reserve(3 * n);
+  out.angular_velocity_rad_s.reserve(3 * n);
+  for (const std::size_t i : order) {
+    out.id.push_back(q.tag[i]);
+    out.radius_m.push_back(q.radius[i]);
+    out.position_m.insert(out.position_m.end(), {q.x[i], q.y[i], q.z[i]});
+    out.velocity_m_s.insert(out.velocity_m_s.end(), {q.vx[i], q.vy[i], q.vz[i]});
+    out.angular_velocity_rad_s.insert(out.angular_velocity_rad_s.end(), {q.wx[i], q.wy[i], q.wz[i]});
+  }
+  return out;
+}
+
+CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end,
+                          const ShearWatch& during_shear) {
   validate(p);
   const auto start = Clock::now();
   const double dp = p.particle_diameter_m;
@@ -489,6 +514,8 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   observe.restart();
   observe.record(result.shear, 0.0, 0.0);
   double next_sample = p.sample_interval_m;
+  const bool watching = during_shear.at && during_shear.every_m > 0;
+  double next_watch = watching ? during_shear.every_m : std::numeric_limits<double>::infinity();
   // The lid's jitter is taken over the steady half, as the steady means are.
   bool in_steady_half = false;
   run_phase(result.shear_timing, [&](std::uint64_t k) {
@@ -504,6 +531,10 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
       servo.steps().reset_maximum();
     }
     const bool done = displacement >= p.shear_displacement_m * (1.0 - 1e-9);
+    if (displacement >= next_watch * (1.0 - 1e-9) && !done) {
+      during_shear.at(world, displacement);
+      while (next_watch <= displacement * (1.0 + 1e-9)) next_watch += during_shear.every_m;
+    }
     if (displacement >= next_sample * (1.0 - 1e-9) || done) {
       observe.record(result.shear, t, displacement);
       next_sample += p.sample_interval_m;
@@ -637,6 +668,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     }
     if (phase_end) phase_end(world, "failure");
   }
+  result.final_packing = capture_packing(world);
   result.steps = result.settle_timing.steps + result.consolidation_timing.steps + result.shear_timing.steps +
                  result.failure_timing.steps;
   result.wall_s = std::chrono::duration<double>(Clock::now() - start).count();

@@ -45,6 +45,17 @@ ShearCell build_shear_cell(const CaseParameters& p);
 // lets tests and benchmarks look at, or save, the state a phase leaves behind.
 using PhaseHook = std::function<void(World&, const char* phase)>;
 
+// Called during the shear each time the bottom ring's displacement has passed another
+// multiple of every_m (not at the end of the shear: the phase hook sees that state).
+// Nothing is evaluated when `at` is empty.
+struct ShearWatch {
+  double every_m = 0;
+  std::function<void(World&, double displacement_m)> at;
+};
+
+// The particles of a world ordered by id (tag), with positions, radii and velocities.
+ParticlePacking capture_packing(const World& world);
+
 // Checks the parameters (time step against the Rayleigh time, servo and ring speed
 // against the skin, geometry) and throws InvalidCase with a message naming the problem.
 void validate(const CaseParameters& p);
@@ -59,7 +70,7 @@ servo::ServoSettings lid_servo_settings(const CaseParameters& p);
 
 // Runs the three phases. Throws InvalidCase or CaseFailure.
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {},
-                          const PhaseHook& phase_end = {});
+                          const PhaseHook& phase_end = {}, const ShearWatch& during_shear = {});
 
 
 }  // namespace cofsweep::shear

@@ -12,6 +12,7 @@
 #include <ctime>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -414,6 +415,41 @@ void write_phase(hid_t group, const shear::PhaseSeries& series, bool shear, cons
   attach_scale(displacement, datasets);
 }
 
+// One array of the final packing: n values or n x 3 (row by row), chunked with shuffle
+// + gzip (a few thousand particles: tens of kB).
+void write_packing_dataset(hid_t group, const char* name, const char* unit, hid_t file_type, hid_t memory_type,
+                           const void* data, hsize_t n, hsize_t columns, const NewObjects& objects) {
+  const hsize_t dims[2] = {n, columns};
+  const int rank = columns > 1 ? 2 : 1;
+  Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose, "create dataspace");
+  Handle props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
+  if (n > 0) {
+    const hsize_t chunk[2] = {std::min<hsize_t>(n, 4096), columns};
+    check(H5Pset_chunk(props, rank, chunk), "set chunk");
+    check(H5Pset_shuffle(props), "set shuffle");
+    check(H5Pset_deflate(props, 4), "set deflate");
+  }
+  Handle dataset(H5Dcreate2(group, name, file_type, space, H5P_DEFAULT, props, H5P_DEFAULT), H5Dclose,
+                 "create dataset");
+  if (n > 0) check(H5Dwrite(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write dataset");
+  objects.string(dataset, "unit", unit);
+}
+
+void write_final_packing(hid_t case_group, const shear::ParticlePacking& f, const NewObjects& a) {
+  Handle group(H5Gcreate2(case_group, "final_packing", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+               "create final_packing group");
+  const hsize_t n = f.size();
+  a.number(group, "time_s", f.time_s);
+  a.number<std::int64_t>(group, "particle_count", static_cast<std::int64_t>(n));
+  write_packing_dataset(group, "id", "1", H5T_STD_U32LE, H5T_NATIVE_UINT32, f.id.data(), n, 1, a);
+  write_packing_dataset(group, "position_m", "m", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, f.position_m.data(), n, 3, a);
+  write_packing_dataset(group, "radius_m", "m", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, f.radius_m.data(), n, 1, a);
+  write_packing_dataset(group, "velocity_m_s", "m/s", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, f.velocity_m_s.data(), n, 3,
+                        a);
+  write_packing_dataset(group, "angular_velocity_rad_s", "rad/s", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                        f.angular_velocity_rad_s.data(), n, 3, a);
+}
+
 void write_parameter_attributes(hid_t group, const shear::CaseParameters& p, const NewObjects& a) {
   for (const auto& spec : case_schema()) {
     const ParamValue v = spec.get(p);
@@ -711,6 +747,8 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
         write_phase(stage, result.failure[k], true, a);
       }
     }
+    // The final packing: optional (results from before it existed, synthetic ones).
+    if (result.final_packing.size() > 0) write_final_packing(group, result.final_packing, a);
   }
   if (row_write == RowWrite::Later) return s.check_written();
   s.flush();
@@ -910,6 +948,44 @@ std::vector<shear::YieldPoint> ArchiveReader::read_yield_points(const std::strin
                       .peak_passed = number("peak_passed") != 0});
   }
   return points;
+}
+
+std::optional<shear::ParticlePacking> ArchiveReader::read_final_packing(const std::string& case_id) const {
+  const auto file = static_cast<hid_t>(file_);
+  if (H5Lexists(file, "/case", H5P_DEFAULT) <= 0 ||
+      H5Lexists(file, ("/case/" + case_id).c_str(), H5P_DEFAULT) <= 0) {
+    throw InputError(path_, 0, "no case '" + case_id + "' in the archive");
+  }
+  const std::string path = "/case/" + case_id + "/final_packing";
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) <= 0) return std::nullopt;
+  Handle group(H5Gopen2(file, path.c_str(), H5P_DEFAULT), H5Gclose, "open final_packing");
+  shear::ParticlePacking f;
+  {
+    Handle a(H5Aopen(group, "time_s", H5P_DEFAULT), H5Aclose, "open time_s");
+    check(H5Aread(a, H5T_NATIVE_DOUBLE, &f.time_s), "read time_s");
+  }
+  std::size_t n = 0;
+  auto read = [&](const char* name, hid_t memory_type, auto& values, std::size_t columns) {
+    Handle dataset(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose, "open a final_packing dataset");
+    Handle space(H5Dget_space(dataset), H5Sclose, "get dataset space");
+    hsize_t dims[2] = {0, 1};
+    const int rank = H5Sget_simple_extent_ndims(space);
+    if (rank < 1 || rank > 2) throw InputError(path_, 0, path + "/" + name + " is not a 1-D or 2-D dataset");
+    H5Sget_simple_extent_dims(space, dims, nullptr);
+    const std::size_t cols = rank == 2 ? dims[1] : 1;
+    if (cols != columns || (n > 0 && dims[0] != n)) {
+      throw InputError(path_, 0, path + "/" + name + " does not have the shape of the other final_packing datasets");
+    }
+    n = dims[0];
+    values.resize(n * columns);
+    if (n > 0) check(H5Dread(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "read dataset");
+  };
+  read("radius_m", H5T_NATIVE_DOUBLE, f.radius_m, 1);
+  read("id", H5T_NATIVE_UINT32, f.id, 1);
+  read("position_m", H5T_NATIVE_DOUBLE, f.position_m, 3);
+  read("velocity_m_s", H5T_NATIVE_DOUBLE, f.velocity_m_s, 3);
+  read("angular_velocity_rad_s", H5T_NATIVE_DOUBLE, f.angular_velocity_rad_s, 3);
+  return f;
 }
 
 SeriesData ArchiveReader::read_series(const std::string& case_id, const std::string& phase) const {

@@ -6,7 +6,8 @@
 //                     text as variable-length UTF-8, integer parameters as int64
 //   /case/<case_id>/  attrs (every parameter, status, scalars); shear-phase datasets,
 //                     displacement_m their dimension scale; settle/ and consolidation/
-//                     subgroups with the datasets that exist before the shear
+//                     subgroups with the datasets that exist before the shear;
+//                     final_packing/ (optional): the particles the case ended with
 //
 // Version 1 archives (fixed-length strings, every parameter a double, no scale) are
 // read as well; only version 2 is written, continued and merged.
@@ -17,6 +18,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -141,6 +143,9 @@ class ArchiveReader {
   // The yield points of a case's shear-to-failure stages (empty without stages); the
   // stages' series are read_series(id, "failure/000"), "failure/001", ...
   [[nodiscard]] std::vector<shear::YieldPoint> read_yield_points(const std::string& case_id) const;
+  // The particles a case ended with (/case/<id>/final_packing), or nothing for a case
+  // stored without them (archives written before it existed, synthetic results).
+  [[nodiscard]] std::optional<shear::ParticlePacking> read_final_packing(const std::string& case_id) const;
 
  private:
   std::string path_;

@@ -7,6 +7,7 @@
 #include <boost/serialization/split_free.hpp>
 #include <boost/serialization/string.hpp>
 #include <boost/serialization/vector.hpp>
+#include <boost/serialization/version.hpp>
 
 #include <cstdint>
 #include <string>
@@ -35,12 +36,19 @@ void serialize(Archive& ar, cofsweep::shear::YieldPoint& y, unsigned /*version*/
 }
 
 template <class Archive>
-void serialize(Archive& ar, cofsweep::shear::CaseResult& r, unsigned /*version*/) {
+void serialize(Archive& ar, cofsweep::shear::ParticlePacking& f, unsigned /*version*/) {
+  ar & f.time_s & f.id & f.position_m & f.radius_m & f.velocity_m_s & f.angular_velocity_rad_s;
+}
+
+// Version 1 added the final packing; a journal record of version 0 reads without it.
+template <class Archive>
+void serialize(Archive& ar, cofsweep::shear::CaseResult& r, unsigned version) {
   ar & r.settle & r.consolidation & r.shear & r.settle_timing & r.consolidation_timing & r.shear_timing;
   ar & r.n_particles & r.steps & r.wall_s & r.time_step_s & r.rayleigh_time_s & r.settled & r.consolidated;
   ar & r.failure & r.yield_points & r.failure_timing;
   ar & r.tau_peak_pa & r.tau_steady_pa & r.sigma_steady_pa & r.force_ratio_steady & r.lid_rise_m;
   ar & r.lid_force_jitter & r.steady & r.force_ratio_drift & r.lid_drift_dp & r.peak_at_end & r.inertial_number;
+  if (version >= 1) ar & r.final_packing;
 }
 
 template <class Archive>
@@ -133,3 +141,4 @@ void load(Archive& ar, cofsweep::shear::CaseParameters& p, unsigned /*version*/)
 }  // namespace boost::serialization
 
 BOOST_SERIALIZATION_SPLIT_FREE(cofsweep::shear::CaseParameters)
+BOOST_CLASS_VERSION(cofsweep::shear::CaseResult, 1)

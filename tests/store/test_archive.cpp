@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <thread>
 
 #include "config/sweep_config.h"
@@ -114,6 +115,65 @@ TEST(Archive, WrittenCaseReadsBackWithUnitsAndAttributes) {
   EXPECT_EQ(mu, 0.25);
   H5Aclose(attr);
   H5Gclose(group);
+  H5Fclose(file);
+  std::filesystem::remove(path);
+}
+
+// The final packing goes through the journal (Boost.Serialization, as it crosses MPI)
+// into /case/<id>/final_packing; a case without one has no group and reads as none.
+TEST(Archive, FinalPackingGoesThroughTheJournalAndIsOptional) {
+  const auto path = temp_path("final-packing");
+  std::filesystem::remove(path);
+  const ArchiveLayout layout = standard_layout();
+  shear::CaseParameters p;
+  std::vector<CaseRow> rows(2);
+  rows[0].case_id = "000000";
+  rows[1].case_id = "000001";
+  for (auto& r : rows) r.parameters = parameter_values(layout, p);
+  shear::CaseResult with = fake_result(5);
+  shear::ParticlePacking& f = with.final_packing;
+  f.time_s = 0.125;
+  for (std::uint32_t i = 0; i < 7; ++i) {
+    const double x = 0.1 * i;
+    f.id.push_back(10 + i);
+    f.radius_m.push_back(2.5e-4 + 1e-6 * i);
+    f.position_m.insert(f.position_m.end(), {x, -x, 1e-3 * i});
+    f.velocity_m_s.insert(f.velocity_m_s.end(), {1e-3, 2e-3 * i, -3e-3});
+    f.angular_velocity_rad_s.insert(f.angular_velocity_rad_s.end(), {i + 0.5, 0.0, -1.0 * i});
+  }
+  {
+    auto archive = SweepArchive::create(path.string(), "", layout, rows, false, 1e9);
+    CaseRow done = rows[0];
+    set_result_scalars(done, with);
+    archive.record_done(0, done, p, with);
+    done = rows[1];
+    archive.record_done(1, done, p, fake_result(5));
+  }
+  const ArchiveReader reader(path.string());
+  const std::optional<shear::ParticlePacking> back = reader.read_final_packing("000000");
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->time_s, f.time_s);
+  EXPECT_EQ(back->id, f.id);
+  EXPECT_EQ(back->radius_m, f.radius_m);
+  EXPECT_EQ(back->position_m, f.position_m);
+  EXPECT_EQ(back->velocity_m_s, f.velocity_m_s);
+  EXPECT_EQ(back->angular_velocity_rad_s, f.angular_velocity_rad_s);
+  EXPECT_FALSE(reader.read_final_packing("000001").has_value());
+  EXPECT_THROW((void)reader.read_final_packing("000007"), InputError);
+
+  // Plain HDF5: n x 3 positions with a unit.
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  hid_t dataset = H5Dopen2(file, "/case/000000/final_packing/position_m", H5P_DEFAULT);
+  ASSERT_GE(dataset, 0);
+  hid_t space = H5Dget_space(dataset);
+  hsize_t dims[2] = {0, 0};
+  ASSERT_EQ(H5Sget_simple_extent_ndims(space), 2);
+  H5Sget_simple_extent_dims(space, dims, nullptr);
+  EXPECT_EQ(dims[0], 7u);
+  EXPECT_EQ(dims[1], 3u);
+  EXPECT_EQ(string_attribute(dataset, "unit"), "m");
+  H5Sclose(space);
+  H5Dclose(dataset);
   H5Fclose(file);
   std::filesystem::remove(path);
 }
