@@ -4,7 +4,8 @@
 set -euo pipefail
 packages=(build-essential cmake pkg-config libopenmpi-dev openmpi-bin libboost-mpi-dev libboost-serialization-dev
           libhdf5-dev hdf5-tools zlib1g-dev libeigen3-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev
-          python3-h5py python3-pandas)  # the last two: the README snippet test (tests/app/test_cli.cpp)
+          python3-h5py python3-pandas  # these two: the README snippet test (tests/app/test_cli.cpp)
+          python3-vtk9)  # VTK's reader for the snapshot tests (tests/app/check_snapshots.py)
 packages+=("$@")
 missing=()
 for p in "${packages[@]}"; do

@@ -45,7 +45,8 @@ target_link_libraries(cofsweep_config PUBLIC cofsweep_shear cofsweep_common toml
 target_include_directories(cofsweep_config PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/config)
 
 # store: the HDF5 archive, its journal and crash safety, and what crosses processes.
-add_library(cofsweep_store store/archive.cpp store/tracked_file.cpp store/sweep_archive.cpp store/output_path.cpp)
+add_library(cofsweep_store store/archive.cpp store/tracked_file.cpp store/sweep_archive.cpp store/output_path.cpp
+                          store/snapshots.cpp)
 target_link_libraries(cofsweep_store PUBLIC cofsweep_config cofsweep_shear Boost::serialization ${HDF5_C_HL_LIBRARIES} ${HDF5_C_LIBRARIES}
                                              ZLIB::ZLIB)
 target_include_directories(cofsweep_store SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})

@@ -38,7 +38,7 @@ cofsweep_test(test_config
   SOURCES config/test_stl.cpp config/test_case_config.cpp config/test_sweep_config.cpp
   LIBS cofsweep_config LABELS unit)
 target_compile_definitions(test_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
-cofsweep_test(test_store SOURCES store/test_archive.cpp LIBS cofsweep_store LABELS unit)
+cofsweep_test(test_store SOURCES store/test_archive.cpp store/test_snapshots.cpp LIBS cofsweep_store LABELS unit)
 target_compile_definitions(test_store PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 # The calibration (src/fit) on synthetic stand-ins of the DEM: cofsweep_fit (and observe, to
 # check one definition of the pooled sd), neither the engine nor MPI nor HDF5.
@@ -48,6 +48,14 @@ cofsweep_test(test_fit
 cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_checkpoint.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)
+# The snapshots are read back with VTK and h5py of Debian's own Python (python3-vtk9,
+# python3-h5py), not a python3 that happens to come first on PATH.
+find_program(COFSWEEP_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT COFSWEEP_SYSTEM_PYTHON)
+  set(COFSWEEP_SYSTEM_PYTHON python3)
+endif()
+target_compile_definitions(test_cli PRIVATE COFSWEEP_SYSTEM_PYTHON="${COFSWEEP_SYSTEM_PYTHON}"
+                                            COFSWEEP_SNAPSHOT_CHECKER="${CMAKE_CURRENT_SOURCE_DIR}/app/check_snapshots.py")
 # cofsweep fit under mpirun on the small cell: a known truth recovered, bad input, and the
 # ten-draw coverage panel (a few minutes).
 cofsweep_test(test_fit_cli SOURCES app/test_fit.cpp LIBS cofsweep_store LABELS integration TIMEOUT 1200)
@@ -65,6 +73,8 @@ target_compile_definitions(test_validation PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_
 # because each takes the whole machine.
 cofsweep_test(test_mpi_sweep SOURCES ensemble/test_mpi_sweep.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_mpi_sweep cofsweep cofsweep-test-hooks)
+target_compile_definitions(test_mpi_sweep PRIVATE COFSWEEP_SYSTEM_PYTHON="${COFSWEEP_SYSTEM_PYTHON}"
+                                                  COFSWEEP_SNAPSHOT_CHECKER="${CMAKE_CURRENT_SOURCE_DIR}/app/check_snapshots.py")
 
 # The bad-input corpus (tests/corpus/MANIFEST).
 cofsweep_test(test_corpus SOURCES corpus/test_corpus.cpp LIBS cofsweep_store LABELS integration TIMEOUT 600)

@@ -65,6 +65,17 @@ int checked_stdout(int code) {
 
 }  // namespace
 
+void add_snapshot_options(CLI::App& command, bool& snapshots, double& every_mm) {
+  CLI::Option* flag = command.add_flag(
+      "--snapshots", snapshots,
+      "also write ParaView snapshots of the particles and meshes at each phase's end: VTU files\n"
+      "and a PVD per case in ARCHIVE-STEM.snapshots/ (open CASE_ID.pvd; docs/formats.md)");
+  command.add_option("--snapshot-every-mm", every_mm, "with --snapshots: also one every MM mm of ring displacement during the shear")
+      ->check(CLI::PositiveNumber)
+      ->needs(flag)
+      ->type_name("MM");
+}
+
 CLI::Option* add_set_option(CLI::App& command, std::vector<std::string>& overrides, const std::string& help) {
   // One KEY=VALUE per --set (repeat it for more): a list would swallow the config file
   // that follows it on the command line.

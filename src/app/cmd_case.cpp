@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
+#include <stdexcept>
 #include <unistd.h>
 
 #include "app/commands.h"
@@ -12,6 +14,7 @@
 #include "config/sweep_config.h"
 #include "store/archive.h"
 #include "store/output_path.h"
+#include "store/snapshots.h"
 #include "config/case_config.h"
 #include "common/input_error.h"
 
@@ -25,6 +28,8 @@ struct CaseOptions {
   std::string output = "case.h5";
   bool force = false;
   bool quiet = false;
+  bool snapshots = false;
+  double snapshot_every_mm = 0;
 };
 
 int run_case(const CaseOptions& o) {
@@ -38,10 +43,24 @@ int run_case(const CaseOptions& o) {
   for (const auto& s : o.overrides) config_text += "# --set " + s + "\n";
   config_text += config::to_toml(config.parameters);
 
+  // Snapshots: the folder is made (and checked) before the case runs.
+  std::optional<store::SnapshotWriter> snapshots;
+  if (o.snapshots) {
+    const std::string folder = store::snapshot_folder(o.output);
+    try {
+      snapshots.emplace(folder, config::case_id(0));
+    } catch (const std::runtime_error& e) {
+      throw InputError(folder, 0, e.what());
+    }
+  }
+
   ProgressPrinter progress("case", o.quiet);
   shear::CaseResult result;
   try {
-    result = shear::run_shear_test(config.parameters, [&](const shear::Progress& p) { progress.update(p); });
+    const auto report = [&](const shear::Progress& p) { progress.update(p); };
+    result = snapshots ? shear::run_shear_test(config.parameters, report, snapshots->phase_hook(),
+                                               snapshots->shear_watch(1e-3 * o.snapshot_every_mm))
+                       : shear::run_shear_test(config.parameters, report);
   } catch (const shear::CaseFailure& e) {
     progress.finish();
     std::cerr << "cofsweep: case failed: " << e.what() << "\n";
@@ -67,6 +86,7 @@ int run_case(const CaseOptions& o) {
   }
   print_case_report(std::cout, config::case_id(0), result);
   std::cout << "written " << o.output << "\n";
+  if (snapshots) std::cout << "written " << snapshots->count() << " snapshots, " << snapshots->collection_path() << "\n";
   return 0;
 }
 
@@ -85,6 +105,7 @@ Runner add_case_command(CLI::App& app) {
   c->add_option("-o,--output", o->output, "archive to write")->capture_default_str();
   c->add_flag("--force", o->force, "replace an existing output file");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr");
+  add_snapshot_options(*c, o->snapshots, o->snapshot_every_mm);
   return [o] { return run_case(*o); };
 }
 

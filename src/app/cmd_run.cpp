@@ -16,6 +16,7 @@
 #include "ensemble/launcher.h"
 #include "ensemble/runner.h"
 #include "store/archive.h"
+#include "store/snapshots.h"
 
 namespace cofsweep::app {
 
@@ -30,6 +31,8 @@ struct RunCommandOptions {
   bool force = false;
   bool quiet = false;
   bool dry_run = false;
+  bool snapshots = false;
+  double snapshot_every_mm = 0;
 };
 
 struct Shard {
@@ -117,6 +120,9 @@ int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::
     throw;
   }
   options.output = o.output.empty() ? default_output(spec, shard) : o.output;
+  // Snapshots: written by the rank that runs a case (a shared filesystem on clusters).
+  ensemble::set_case_snapshots({.enabled = o.snapshots, .every_m = 1e-3 * o.snapshot_every_mm},
+                               store::snapshot_folder(options.output));
   ensemble::RunSummary summary;
   try {
     summary = ensemble::run_sweep(world, spec, options);
@@ -158,6 +164,7 @@ Runner add_run_command(CLI::App& app, const RunHooks& hooks) {
   c->add_option("--shard", o->shard, "run only the cases with index % N == K (job arrays; combine with merge)")
       ->type_name("K/N");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr, no table at the end");
+  add_snapshot_options(*c, o->snapshots, o->snapshot_every_mm);
   c->add_flag("--dry-run", o->dry_run,
               "list the cases (this shard's; with --resume their status in the archive) and run nothing; no MPI");
   return [o, hooks] {

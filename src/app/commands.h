@@ -29,6 +29,9 @@ CLI::Option* add_set_option(CLI::App& command, std::vector<std::string>& overrid
 // error ends the whole job (exit code 1), since the other ranks wait for this one.
 int run_under_mpi(const std::function<int(const boost::mpi::communicator&)>& body);
 
+// `--snapshots` and `--snapshot-every-mm MM` (case and run; docs/formats.md, "Snapshots").
+void add_snapshot_options(CLI::App& command, bool& snapshots, double& every_mm);
+
 Runner add_case_command(CLI::App& app);
 Runner add_params_command(CLI::App& app);
 Runner add_summary_command(CLI::App& app);

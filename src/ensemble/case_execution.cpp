@@ -24,7 +24,21 @@ bool all_finite(const shear::PhaseSeries& s) {
   return true;
 }
 
+struct CaseSnapshots {
+  store::SnapshotOptions options;
+  std::string folder;
+};
+
+CaseSnapshots& case_snapshots() {
+  static CaseSnapshots settings;
+  return settings;
+}
+
 }  // namespace
+
+void set_case_snapshots(const store::SnapshotOptions& options, const std::string& folder) {
+  case_snapshots() = {options, folder};
+}
 
 std::atomic<bool>& interrupt_flag() {
   static std::atomic<bool> flag{false};
@@ -42,13 +56,21 @@ void check_result_finite(const shear::CaseResult& r) {
   }
 }
 
-CaseOutcome execute_case(std::uint64_t index, const std::string& /*case_id*/, const shear::CaseParameters& p) {
+CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& p) {
   CaseOutcome out;
   out.index = index;
   try {
-    out.result = shear::run_shear_test(p, [](const shear::Progress&) {
+    const auto interruptible = [](const shear::Progress&) {
       if (interrupt_flag().load()) throw CaseInterrupted();
-    });
+    };
+    const CaseSnapshots& snapshots = case_snapshots();
+    if (snapshots.options.enabled) {
+      store::SnapshotWriter writer(snapshots.folder, case_id);
+      out.result = shear::run_shear_test(p, interruptible, writer.phase_hook(),
+                                         writer.shear_watch(snapshots.options.every_m));
+    } else {
+      out.result = shear::run_shear_test(p, interruptible);
+    }
     check_result_finite(out.result);
     out.ok = true;
   } catch (const CaseInterrupted&) {

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "shear/protocol.h"
+#include "store/snapshots.h"
 
 namespace cofsweep::ensemble {
 
@@ -30,7 +31,13 @@ struct CaseOutcome {
 std::atomic<bool>& interrupt_flag();
 void install_interrupt_handlers();
 
-// Runs the case.
+// Snapshots of the cases this process runs (`cofsweep run --snapshots`; every rank sets
+// them before the sweep): execute_case writes them under `folder` (store/snapshots.h),
+// from the worker that runs the case. A snapshot that cannot be written fails the case
+// with the message naming the file. Off unless set.
+void set_case_snapshots(const store::SnapshotOptions& options, const std::string& folder);
+
+// Runs the case (with snapshots if set_case_snapshots switched them on).
 CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& p);
 
 // What runs one case on a worker: execute_case, or (tests, benchmarks) a stand-in that

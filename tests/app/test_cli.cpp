@@ -325,4 +325,42 @@ TEST_F(Cli, TheReadmeSnippetReadsAnArchiveAsWritten) {
   EXPECT_EQ(r.out.find("b'"), std::string::npos) << "bytes left undecoded\n" << r.out;
 }
 
+// --snapshots: the VTU files and the PVD collection read back with VTK's own reader
+// (tests/app/check_snapshots.py, Debian's python3-vtk9) and checked against the archive
+// (h5py) and the cell's STL files: particle counts, radii, positions inside the cell,
+// the last snapshot equal to the archive's final packing, the meshes where they moved.
+TEST_F(Cli, SnapshotsReadBackWithVtkAndMatchTheArchive) {
+  CommandResult r = run("export-mesh '" + kSmallCase + "' -o stl");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // 0.6 mm of shear, a snapshot every 0.2 mm: at 0.2 and 0.4 mm (0.6 is the shear's end).
+  r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshots --snapshot-every-mm 0.2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("written 5 snapshots, out.snapshots/000000.pvd"), std::string::npos) << r.out;
+  const CommandResult check = cofsweep::test::run_in(dir_.path(), COFSWEEP_SYSTEM_PYTHON,
+                                                     "'" COFSWEEP_SNAPSHOT_CHECKER "' out.h5 stl 2 000000");
+  EXPECT_EQ(check.exit_code, 0) << check.out << check.err
+                                << "\n(needs python3-vtk9 and python3-h5py: scripts/install-deps.sh)";
+  EXPECT_NE(check.out.find("1 case(s) checked, 0 failure(s)"), std::string::npos) << check.out;
+  // The archive keeps the final packing also without --snapshots.
+  r = run("case '" + kSmallCase + "' -q -o plain.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "plain.snapshots"));
+  const cofsweep::store::ArchiveReader plain((dir_ / "plain.h5").string());
+  const auto packing = plain.read_final_packing("000000");
+  ASSERT_TRUE(packing.has_value());
+  EXPECT_EQ(static_cast<double>(packing->size()), plain.read_series("000000").find("particle_count")->back());
+  EXPECT_EQ(packing->position_m.size(), 3 * packing->size());
+}
+
+TEST_F(Cli, SnapshotsThatCannotBeWrittenStopTheCaseBeforeItRuns) {
+  write("out.snapshots", "a file where the snapshot folder goes");
+  CommandResult r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshots");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("out.snapshots/000000: cannot create the snapshot folder"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "out.h5"));
+  r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshot-every-mm 0.1");
+  EXPECT_EQ(r.exit_code, 2) << "--snapshot-every-mm needs --snapshots";
+  EXPECT_NE(r.err.find("--snapshots"), std::string::npos) << r.err;
+}
+
 }  // namespace

@@ -26,6 +26,27 @@ TEST_F(MpiSweep, ResultsAreBitIdenticalForOneTwoAndThreeWorkers) {
   expect_same_results(path("w1.h5"), path("serial.h5"));
 }
 
+// --snapshots in a sweep: each worker writes the snapshots of the cases it runs, the
+// final packing reaches the master's archive through MPI; read back with VTK and h5py
+// (tests/app/check_snapshots.py).
+TEST_F(MpiSweep, WorkersWriteSnapshotsAndTheFinalPackingReachesTheArchive) {
+  ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o s.h5 --set sweep.seeds=1 --snapshots"), 0) << err();
+  const std::string stl = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' export-mesh '" + kTinySweep +
+                          "' -o stl >/dev/null";
+  ASSERT_EQ(std::system(stl.c_str()), 0);
+  const ArchiveReader archive(path("s.h5"));
+  ASSERT_EQ(archive.rows().size(), 2u);
+  std::string ids;
+  for (const auto& row : archive.rows()) {
+    EXPECT_EQ(row.status, CaseStatus::Done);
+    ids += " " + row.case_id;
+    EXPECT_TRUE(archive.read_final_packing(row.case_id).has_value()) << row.case_id;
+  }
+  const std::string check = "cd '" + dir_.string() + "' && '" COFSWEEP_SYSTEM_PYTHON "' '" COFSWEEP_SNAPSHOT_CHECKER
+                            "' s.h5 stl 0" + ids + " >check.out 2>&1";
+  EXPECT_EQ(std::system(check.c_str()), 0) << cofsweep::test::slurp(dir_ / "check.out");
+}
+
 TEST_F(MpiSweep, FailingCasesAreRecordedAndTheSweepGoesOn) {
   // A case that throws, one that turns NaN, one that overruns its wall-time limit.
   const std::string env = "COFSWEEP_INJECT_FAULT=000001:throw,000002:nan,000004:hang";
