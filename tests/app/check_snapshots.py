@@ -87,8 +87,12 @@ def check_case(archive, stl_dir, intermediate, case_id):
     check(all(b > a for a, b in zip(times, times[1:])), f"time steps not increasing: {times}")
     phases = [s[1] for s in steps]
     during = [ph for ph in phases if ph.startswith("shear at ")]
-    expected = ["settle", "consolidation"] + during + ["shear"]
-    check(phases == expected, f"phases {phases}")
+    with h5py.File(archive, "r") as h5:
+        stages = sorted(h5["case"][case_id]["failure"].keys()) if "failure" in h5["case"][case_id] else []
+    # The shear-to-failure stages end with one snapshot, the last stage's end.
+    last = "failure" if stages else "shear"
+    expected = ["settle", "consolidation"] + during + ["shear"] + (["failure"] if stages else [])
+    check(phases == expected, f"phases {phases}, expected {expected}")
     check(len(during) == intermediate, f"{len(during)} snapshots during the shear, expected {intermediate}")
 
     with h5py.File(archive, "r") as h5:
@@ -106,11 +110,17 @@ def check_case(archive, stl_dir, intermediate, case_id):
                "consolidation": float(case["consolidation/lid_position_m"][-1]),
                "shear": float(case["lid_position_m"][-1])}
         displacement = float(case["displacement_m"][-1])
+        ring = {"shear": displacement}
+        if stages:
+            stage = case["failure"][stages[-1]]
+            counts["failure"] = int(stage["particle_count"][-1])
+            lid["failure"] = float(stage["lid_position_m"][-1])
+            ring["failure"] = float(stage["displacement_m"][-1])
         fp = case["final_packing"]
         final = {name: np.array(fp[name]) for name in ("id", "position_m", "radius_m", "velocity_m_s",
                                                         "angular_velocity_rad_s")}
         final_time = float(fp.attrs["time_s"])
-    check(final["position_m"].shape == (counts["shear"], 3), "final_packing/position_m is n x 3")
+    check(final["position_m"].shape == (counts[last], 3), "final_packing/position_m is n x 3")
 
     stl = {name: stl_triangles(os.path.join(stl_dir, name + ".stl")) for name in ("bottom", "top", "lid")}
     r_lo, r_hi = 0.5 * d_p * (1 - spread), 0.5 * d_p * (1 + spread)
@@ -133,7 +143,7 @@ def check_case(archive, stl_dir, intermediate, case_id):
               f"{where}: radii outside [{r_lo:g}, {r_hi:g}]: {radius.min():g} .. {radius.max():g}")
         # Inside the cell: within the ring's radius of its axis, or (below the shear plane)
         # of the bottom ring's displaced axis; above the floor, below the lid.
-        ring_x = displacement if phase == "shear" else 0.0
+        ring_x = ring.get(phase, 0.0)
         if phase.startswith("shear at "):
             ring_x = 1e-3 * float(phase.split()[2])
             check(0 < ring_x < displacement, f"{where}: not within the shear")
@@ -153,7 +163,7 @@ def check_case(archive, stl_dir, intermediate, case_id):
         if phase == "consolidation":
             weight = rho * 4.0 / 3.0 * math.pi * radius ** 3 * g
             check(float(np.median(force / weight)) > 2, f"{where}: the consolidated bed carries no more than its weight")
-        if phase == "shear":
+        if phase == last:
             check(abs(time_s - final_time) <= 1e-12 * final_time, f"{where}: time is final_packing's time_s")
             ids = point_array(grid, "id")
             check(np.array_equal(ids, final["id"].astype(np.float64)), f"{where}: ids are final_packing's")
@@ -185,7 +195,7 @@ def check_case(archive, stl_dir, intermediate, case_id):
     # lid parked at its start height); at the shear's end the bottom ring moved by the
     # archive's displacement and the lid by the change of its archived position.
     settle = mesh_points.get("settle")
-    sheared = mesh_points.get("shear")
+    sheared = mesh_points.get(last)
     if settle is None or sheared is None:
         check(False, f"{case_id}: no settle or shear snapshot")
         return
@@ -193,10 +203,10 @@ def check_case(archive, stl_dir, intermediate, case_id):
         corners = stl[name].reshape(-1, 3)
         nearest = np.array([np.min(np.linalg.norm(corners - p, axis=1)) for p in settle[name]])
         check(float(nearest.max()) <= 1e-6 * r_cell, f"{case_id} settle: {name} mesh is not {name}.stl")
-    close(sheared["bottom"], settle["bottom"] + [displacement, 0.0, 0.0], f"{case_id}: bottom ring moved by the shear",
+    close(sheared["bottom"], settle["bottom"] + [ring[last], 0.0, 0.0], f"{case_id}: bottom ring moved by the shear",
           atol=1e-9)
     close(sheared["top"], settle["top"], f"{case_id}: the top ring stands", atol=1e-9)
-    close(sheared["lid"], settle["lid"] + [0.0, 0.0, lid["shear"] - lid["settle"]],
+    close(sheared["lid"], settle["lid"] + [0.0, 0.0, lid[last] - lid["settle"]],
           f"{case_id}: the lid moved by its archived position", atol=1e-9)
 
 

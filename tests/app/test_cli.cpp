@@ -341,6 +341,14 @@ TEST_F(Cli, SnapshotsReadBackWithVtkAndMatchTheArchive) {
   EXPECT_EQ(check.exit_code, 0) << check.out << check.err
                                 << "\n(needs python3-vtk9 and python3-h5py: scripts/install-deps.sh)";
   EXPECT_NE(check.out.find("1 case(s) checked, 0 failure(s)"), std::string::npos) << check.out;
+  // With a shear-to-failure stage: one more snapshot at the stage's end, the final packing's state.
+  r = run("case '" + kSmallCase +
+          "' -q -o failure.h5 --snapshots --set 'failure.normal_stresses_pa=[700.0]' --set failure.max_displacement_m=4e-4");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("written 4 snapshots, failure.snapshots/000000.pvd"), std::string::npos) << r.out;
+  const CommandResult check_failure = cofsweep::test::run_in(dir_.path(), COFSWEEP_SYSTEM_PYTHON,
+                                                             "'" COFSWEEP_SNAPSHOT_CHECKER "' failure.h5 stl 0 000000");
+  EXPECT_EQ(check_failure.exit_code, 0) << check_failure.out << check_failure.err;
   // The archive keeps the final packing also without --snapshots.
   r = run("case '" + kSmallCase + "' -q -o plain.h5");
   ASSERT_EQ(r.exit_code, 0) << r.err;

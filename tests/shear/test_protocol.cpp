@@ -274,5 +274,46 @@ TEST(ShearToFailure, YieldPointsLieAtTheirSetPointsAndRiseWithTheNormalStress) {
   EXPECT_TRUE(q.failure.empty());
 }
 
+// The hooks for snapshots look and do not touch: with them the run is the same bit for
+// bit; the watch sees each 0.2 mm of shear once, not the end (the phase hook's); the
+// final packing is the state of the last phase end, ordered by id.
+TEST(ShearTest, HooksDoNotChangeTheRunAndTheFinalPackingIsTheLastPhaseEnd) {
+  const CaseParameters p = small_case();
+  std::vector<std::string> phases;
+  std::vector<double> watched;
+  ParticlePacking last;
+  const CaseResult hooked = run_shear_test(
+      p, {},
+      [&](World& w, const char* phase) {
+        phases.emplace_back(phase);
+        last = capture_packing(w);
+      },
+      {.every_m = 2e-4, .at = [&](World&, double d) { watched.push_back(d); }});
+  const CaseResult plain = run_shear_test(p);
+  EXPECT_EQ(hooked.shear.shear_force_n, plain.shear.shear_force_n);
+  EXPECT_EQ(hooked.steps, plain.steps);
+  EXPECT_EQ(phases, (std::vector<std::string>{"settle", "consolidation", "shear"}));
+  ASSERT_EQ(watched.size(), 2u);
+  for (std::size_t k = 0; k < watched.size(); ++k) {
+    EXPECT_GE(watched[k], 2e-4 * static_cast<double>(k + 1) * (1 - 1e-9));
+    EXPECT_LT(watched[k], 2e-4 * static_cast<double>(k + 1) + p.v_ring_m_s * hooked.time_step_s * 1.001);
+  }
+  const ParticlePacking& f = hooked.final_packing;
+  ASSERT_EQ(static_cast<double>(f.size()), hooked.shear.particle_count.back());
+  EXPECT_EQ(f.position_m, last.position_m);
+  EXPECT_EQ(f.velocity_m_s, last.velocity_m_s);
+  EXPECT_EQ(f.angular_velocity_rad_s, last.angular_velocity_rad_s);
+  EXPECT_EQ(f.radius_m, last.radius_m);
+  EXPECT_EQ(f.position_m.size(), 3 * f.size());
+  for (std::size_t i = 1; i < f.size(); ++i) EXPECT_LT(f.id[i - 1], f.id[i]);
+  EXPECT_EQ(f.position_m, plain.final_packing.position_m);
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    EXPECT_GT(f.radius_m[i], 0.5 * p.particle_diameter_m * (1 - p.diameter_spread) * (1 - 1e-12));
+    EXPECT_LT(f.radius_m[i], 0.5 * p.particle_diameter_m * (1 + p.diameter_spread) * (1 + 1e-12));
+    EXPECT_GT(f.position_m[3 * i + 2], 0.0);
+    EXPECT_LT(f.position_m[3 * i + 2], hooked.shear.lid_position_m.back());
+  }
+}
+
 }  // namespace
 }  // namespace cofsweep::shear
