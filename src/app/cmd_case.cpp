@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <iostream>
 #include <optional>
-#include <stdexcept>
 #include <unistd.h>
 
 #include "app/commands.h"
@@ -47,11 +46,8 @@ int run_case(const CaseOptions& o) {
   std::optional<store::SnapshotWriter> snapshots;
   if (o.snapshots) {
     const std::string folder = store::snapshot_folder(o.output);
-    try {
-      snapshots.emplace(folder, config::case_id(0));
-    } catch (const std::runtime_error& e) {
-      throw InputError(folder, 0, e.what());
-    }
+    store::prepare_snapshot_folder(folder);
+    snapshots.emplace(folder, config::case_id(0));
   }
 
   ProgressPrinter progress("case", o.quiet);

@@ -121,8 +121,18 @@ int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::
   }
   options.output = o.output.empty() ? default_output(spec, shard) : o.output;
   // Snapshots: written by the rank that runs a case (a shared filesystem on clusters).
-  ensemble::set_case_snapshots({.enabled = o.snapshots, .every_m = 1e-3 * o.snapshot_every_mm},
-                               store::snapshot_folder(options.output));
+  // Every rank makes sure of the folder, so that one that cannot be made stops them all
+  // before anything runs.
+  const std::string snapshots = store::snapshot_folder(options.output);
+  if (o.snapshots) {
+    try {
+      store::prepare_snapshot_folder(snapshots);
+    } catch (const InputError&) {
+      if (!root) return 2;
+      throw;
+    }
+  }
+  ensemble::set_case_snapshots({.enabled = o.snapshots, .every_m = 1e-3 * o.snapshot_every_mm}, snapshots);
   ensemble::RunSummary summary;
   try {
     summary = ensemble::run_sweep(world, spec, options);

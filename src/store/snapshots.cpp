@@ -10,6 +10,7 @@
 #include <system_error>
 #include <tuple>
 
+#include "common/input_error.h"
 #include "dem/world.h"
 #include "observe/measured_csv.h"
 
@@ -102,6 +103,14 @@ std::string snapshot_folder(const std::string& archive_path) {
   fs::path p(archive_path);
   p.replace_extension();
   return p.string() + ".snapshots";
+}
+
+void prepare_snapshot_folder(const std::string& folder) {
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (ec || !fs::is_directory(folder)) {
+    throw InputError(folder, 0, "cannot create the snapshot folder: " + (ec ? ec.message() : "not a folder"));
+  }
 }
 
 std::string particles_vtu(const dem::World& world) {

@@ -32,6 +32,10 @@ struct SnapshotOptions {
 // ".snapshots" (runs/a.h5 -> runs/a.snapshots).
 std::string snapshot_folder(const std::string& archive_path);
 
+// Creates the snapshot folder (and its parents) if it does not exist, before anything
+// runs; throws InputError naming it if that fails or it is not a folder.
+void prepare_snapshot_folder(const std::string& folder);
+
 class SnapshotWriter {
  public:
   // Creates `folder` and folder/<case_id>, and removes the snapshot files an earlier run

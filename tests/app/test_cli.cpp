@@ -364,7 +364,7 @@ TEST_F(Cli, SnapshotsThatCannotBeWrittenStopTheCaseBeforeItRuns) {
   write("out.snapshots", "a file where the snapshot folder goes");
   CommandResult r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshots");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("out.snapshots/000000: cannot create the snapshot folder"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("error: out.snapshots: cannot create the snapshot folder"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir_ / "out.h5"));
   r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshot-every-mm 0.1");
   EXPECT_EQ(r.exit_code, 2) << "--snapshot-every-mm needs --snapshots";

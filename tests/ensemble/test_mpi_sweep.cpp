@@ -45,6 +45,11 @@ TEST_F(MpiSweep, WorkersWriteSnapshotsAndTheFinalPackingReachesTheArchive) {
   const std::string check = "cd '" + dir_.string() + "' && '" COFSWEEP_SYSTEM_PYTHON "' '" COFSWEEP_SNAPSHOT_CHECKER
                             "' s.h5 stl 0" + ids + " >check.out 2>&1";
   EXPECT_EQ(std::system(check.c_str()), 0) << cofsweep::test::slurp(dir_ / "check.out");
+  // A snapshot folder that cannot be made stops every rank before anything runs.
+  std::ofstream(dir_ / "blocked.snapshots") << "a file where the folder goes";
+  EXPECT_EQ(run(3, "'" + kTinySweep + "' -q -o blocked.h5 --set sweep.seeds=1 --snapshots"), 2) << err();
+  EXPECT_NE(err().find("blocked.snapshots: cannot create the snapshot folder"), std::string::npos) << err();
+  EXPECT_FALSE(fs::exists(dir_ / "blocked.h5"));
 }
 
 TEST_F(MpiSweep, FailingCasesAreRecordedAndTheSweepGoesOn) {
