@@ -141,6 +141,8 @@ def check_case(archive, stl_dir, intermediate, case_id):
         radius = point_array(grid, "radius_m")
         check(bool(np.all((radius >= r_lo * (1 - 1e-6)) & (radius <= r_hi * (1 + 1e-6)))),
               f"{where}: radii outside [{r_lo:g}, {r_hi:g}]: {radius.min():g} .. {radius.max():g}")
+        if spread > 0:
+            check(radius.max() - radius.min() > 0.5 * (r_hi - r_lo), f"{where}: radii do not spread over their range")
         # Inside the cell: within the ring's radius of its axis, or (below the shear plane)
         # of the bottom ring's displaced axis; above the floor, below the lid.
         ring_x = ring.get(phase, 0.0)

@@ -333,7 +333,8 @@ TEST_F(Cli, SnapshotsReadBackWithVtkAndMatchTheArchive) {
   CommandResult r = run("export-mesh '" + kSmallCase + "' -o stl");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // 0.6 mm of shear, a snapshot every 0.2 mm: at 0.2 and 0.4 mm (0.6 is the shear's end).
-  r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshots --snapshot-every-mm 0.2");
+  // Radii spread by 10 %, so that their range is a range.
+  r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshots --snapshot-every-mm 0.2 --set particles.diameter_spread=0.1");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("written 5 snapshots, out.snapshots/000000.pvd"), std::string::npos) << r.out;
   const CommandResult check = cofsweep::test::run_in(dir_.path(), COFSWEEP_SYSTEM_PYTHON,
