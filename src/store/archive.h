@@ -6,7 +6,8 @@
 //                     text as variable-length UTF-8, integer parameters as int64
 //   /case/<case_id>/  attrs (every parameter, status, scalars); shear-phase datasets,
 //                     displacement_m their dimension scale; settle/ and consolidation/
-//                     subgroups with the datasets that exist before the shear
+//                     subgroups with the datasets that exist before the shear;
+//                     final_packing/ (optional): the particles the case ended with
 //
 // Version 1 archives (fixed-length strings, every parameter a double, no scale) are
 // read as well; only version 2 is written, continued and merged.
@@ -160,6 +161,9 @@ class ArchiveReader {
   // A result group at the root (/fit, ...) as add_result_group wrote it; nullopt if the
   // archive has none of that name.
   [[nodiscard]] std::optional<ResultGroup> read_result_group(const std::string& name) const;
+  // The particles a case ended with (/case/<id>/final_packing), or nothing for a case
+  // stored without them (archives written before it existed, synthetic results).
+  [[nodiscard]] std::optional<shear::ParticlePacking> read_final_packing(const std::string& case_id) const;
 
  private:
   std::string path_;
