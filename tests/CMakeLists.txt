@@ -40,6 +40,8 @@ cofsweep_test(test_config
 target_compile_definitions(test_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 cofsweep_test(test_store SOURCES store/test_archive.cpp LIBS cofsweep_store LABELS unit)
 target_compile_definitions(test_store PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
+# The SVG renderer alone (it links nothing else).
+cofsweep_test(test_svg_plot SOURCES plot/test_svg_plot.cpp LIBS cofsweep_plot LABELS unit)
 # The calibration (src/fit) on synthetic stand-ins of the DEM: cofsweep_fit (and observe, to
 # check one definition of the pooled sd), neither the engine nor MPI nor HDF5.
 cofsweep_test(test_fit
