@@ -54,6 +54,9 @@ add_dependencies(test_cli cofsweep)
 # ten-draw coverage panel (a few minutes).
 cofsweep_test(test_fit_cli SOURCES app/test_fit.cpp LIBS cofsweep_store LABELS integration TIMEOUT 1200)
 add_dependencies(test_fit_cli cofsweep)
+# cofsweep plot on synthetic archives written directly (no DEM) and measured files: seconds.
+cofsweep_test(test_plot SOURCES app/test_plot.cpp LIBS cofsweep_store LABELS integration)
+add_dependencies(test_plot cofsweep)
 # import and locus end to end: seconds, no DEM.
 cofsweep_test(test_cli_observe SOURCES app/test_cli_observe.cpp LABELS integration)
 add_dependencies(test_cli_observe cofsweep)

@@ -1,19 +1,24 @@
 // `cofsweep plot`: pictures of archives (and of measured data beside them), as SVG.
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <map>
+#include <set>
+#include <stdexcept>
 
 #include "app/commands.h"
-#include "store/archive.h"
-#include "store/output_path.h"
 #include "common/input_error.h"
+#include "observe/calibration_targets.h"
 #include "observe/grouping.h"
 #include "observe/measured_csv.h"
 #include "observe/shear_curve.h"
 #include "observe/statistics.h"
 #include "plot/svg_plot.h"
+#include "store/archive.h"
+#include "store/output_path.h"
 
 namespace cofsweep::app {
 
@@ -30,141 +35,394 @@ struct PlotOptions {
 };
 
 struct Curve {
-  std::string label;
+  std::string label, key;
   std::string parameters;  // " mu=0.2 ..." of the swept columns
-  std::vector<double> displacement_mm, ratio, sigma_pa, lid_rise_mm;
+  bool measured = false;
+  // Measured runs without a displacement (a RheoCompass export: point numbers only) are
+  // drawn against what they have instead, never on the millimetre axis.
+  bool has_displacement = true;
+  std::string x_label = "displacement (mm)";
+  std::vector<double> x, ratio, tau_pa, sigma_pa, lid_rise_mm;
 };
+
+std::string format(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
 
 // Sample-by-sample mean of curves of equal length (cases of one config sample at the
 // same displacements).
-Curve mean_curve(const std::vector<Curve>& curves, const std::string& label) {
+Curve mean_curve(const std::vector<Curve>& curves, const std::string& label, const std::string& key) {
   Curve m = curves.front();
   m.label = label;
-  std::size_t n = m.displacement_mm.size();
-  for (const auto& c : curves) n = std::min(n, c.displacement_mm.size());
-  for (auto* v : {&m.displacement_mm, &m.ratio, &m.sigma_pa, &m.lid_rise_mm}) v->resize(std::min(v->size(), n));
+  m.key = key;
+  std::size_t n = m.x.size();
+  for (const auto& c : curves) n = std::min(n, c.x.size());
+  for (auto* v : {&m.x, &m.ratio, &m.tau_pa, &m.sigma_pa, &m.lid_rise_mm}) v->resize(std::min(v->size(), n));
   for (std::size_t k = 0; k < n; ++k) {
-    double r = 0, s = 0, l = 0;
+    double r = 0, t = 0, s = 0, l = 0;
     for (const auto& c : curves) {
       r += c.ratio[k];
+      t += c.tau_pa[k];
       s += c.sigma_pa[k];
       l += k < c.lid_rise_mm.size() ? c.lid_rise_mm[k] : 0.0;
     }
     const double count = static_cast<double>(curves.size());
     m.ratio[k] = r / count;
+    m.tau_pa[k] = t / count;
     m.sigma_pa[k] = s / count;
     if (k < m.lid_rise_mm.size()) m.lid_rise_mm[k] = l / count;
   }
   return m;
 }
 
+// The steady tau/sigma of one series of parameter sets (one value of everything that
+// varies except the swept axis and the seed): axis value -> the seeds' ratios.
+struct SteadySeries {
+  std::string label;
+  double sigma_pre_pa = std::nan("");
+  std::map<double, std::vector<double>> ratios;
+};
+
+// The measured steady tau/sigma of the preshear levels at about one sigma_pre
+// (observe::calibration_targets: the steady part of each level's preshear intervals).
+struct MeasuredLevelGroup {
+  double sigma_pre_pa = 0;  // mean over the levels
+  std::vector<double> ratios, variances;
+  double mean = 0, sd = 0;
+};
+
+// Where the piecewise-linear curve (x ascending) crosses y = v: linear interpolation
+// between neighbouring points; a point exactly on v counts once.
+std::vector<double> crossings(const std::vector<double>& x, const std::vector<double>& y, double v) {
+  std::vector<double> out;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double d = y[i] - v;
+    if (d == 0) {
+      out.push_back(x[i]);
+      continue;
+    }
+    if (i + 1 < x.size()) {
+      const double e = y[i + 1] - v;
+      if (e != 0 && (d < 0) != (e < 0)) out.push_back(x[i] + (x[i + 1] - x[i]) * d / (d - e));
+    }
+  }
+  return out;
+}
+
 int run_plot(const PlotOptions& o) {
   store::check_output_path(o.output);
-  std::vector<plot::PlotSeries> ratio, sigma, lid;
-  auto add = [&](const Curve& c, bool dashed, const std::string& color) {
-    ratio.push_back({.label = c.label, .x = c.displacement_mm, .y = c.ratio, .color = color, .dashed = dashed});
-    sigma.push_back({.x = c.displacement_mm, .y = c.sigma_pa, .color = color, .dashed = dashed});
-    if (!c.lid_rise_mm.empty()) {
-      lid.push_back({.x = c.displacement_mm, .y = c.lid_rise_mm, .color = color, .dashed = dashed});
-    }
-  };
-  // Steady tau/sigma against the parameter that varies most, over all archives.
-  std::map<std::string, std::map<double, std::vector<double>>> steady;  // column -> value -> ratios
+  std::vector<Curve> curves;  // every curve drawn, in the order of their styles
+  std::set<double> set_points, failure_set_points;
+  std::string steady_axis;
+  std::vector<SteadySeries> steady;
+  std::vector<std::string> steady_notes;
   std::size_t shown = 0;
   for (const auto& path : o.archives) {
     const store::ArchiveReader reader(path);
     const auto& columns = reader.layout().parameter_columns;
+    const std::string prefix = o.archives.size() > 1 ? path + ": " : "";
+    std::vector<const store::CaseRow*> done;
     std::vector<std::vector<double>> values;
-    for (const auto& r : reader.rows()) values.push_back(r.parameters);
+    for (const auto& r : reader.rows()) {
+      if (r.status != store::CaseStatus::Done) continue;
+      done.push_back(&r);
+      values.push_back(r.parameters);
+    }
+    std::size_t sigma_column = columns.size();
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      if (columns[c] == "sigma_pre_pa") sigma_column = c;
+    }
+    // Everything that varies except the seed (observe/grouping.h): nothing of two
+    // parameter sets, two normal stresses say, is averaged together.
     const std::vector<std::size_t> varying = observe::varying_columns(columns, values);
-    std::map<std::vector<double>, std::vector<Curve>> groups;
-    for (const auto& row : reader.rows()) {
-      if (row.status != store::CaseStatus::Done) continue;
-      for (std::size_t c = 0; c < columns.size(); ++c) {
-        if (columns[c] != "seed" && row.sigma_steady_pa != 0) {
-          steady[columns[c]][row.parameters[c]].push_back(observe::stress_ratio(row.tau_steady_pa, row.sigma_steady_pa));
-        }
-      }
-      if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
-      const store::SeriesData s = reader.read_series(row.case_id);
-      Curve c;
-      std::vector<double> key;
+    const std::vector<observe::Group> groups = observe::group_rows(values, varying);
+    for (const observe::Group& group : groups) {
+      std::string parameters;
       for (std::size_t v : varying) {
-        key.push_back(row.parameters[v]);
-        char buf[64];
-        std::snprintf(buf, sizeof buf, " %s=%g", columns[v].c_str(), row.parameters[v]);
-        c.parameters += buf;
+        parameters += " " + columns[v] + "=" + format("%g", values[group.members.front()][v]);
       }
-      const std::string prefix = o.archives.size() > 1 ? path + ": " : "";
-      c.label = prefix + row.case_id + c.parameters;
-      for (double d : *s.find("displacement_m")) c.displacement_mm.push_back(1e3 * d);
-      c.ratio = observe::stress_ratios(*s.find("shear_stress_pa"), *s.find("normal_stress_pa"));
-      c.sigma_pa = *s.find("normal_stress_pa");
-      const auto& lid_position = *s.find("lid_position_m");
-      for (double z : lid_position) c.lid_rise_mm.push_back(1e3 * (z - lid_position.front()));
-      groups[key].push_back(std::move(c));
-    }
-    for (auto& [key, curves] : groups) {
+      std::vector<Curve> members;
+      for (const std::size_t m : group.members) {
+        const store::CaseRow& row = *done[m];
+        if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
+        if (!o.mean && shown >= o.max_cases) continue;
+        const store::SeriesData s = reader.read_series(row.case_id);
+        Curve c;
+        c.parameters = parameters;
+        c.label = prefix + row.case_id + parameters;
+        c.key = "case " + prefix + row.case_id;
+        for (double d : *s.find("displacement_m")) c.x.push_back(1e3 * d);
+        c.tau_pa = *s.find("shear_stress_pa");
+        c.sigma_pa = *s.find("normal_stress_pa");
+        c.ratio = observe::stress_ratios(c.tau_pa, c.sigma_pa);
+        const auto& lid_position = *s.find("lid_position_m");
+        for (double z : lid_position) c.lid_rise_mm.push_back(1e3 * (z - lid_position.front()));
+        if (sigma_column < columns.size()) set_points.insert(row.parameters[sigma_column]);
+        for (const auto& y : reader.read_yield_points(row.case_id)) failure_set_points.insert(y.sigma_set_pa);
+        if (!o.mean) ++shown;
+        members.push_back(std::move(c));
+      }
+      if (members.empty()) continue;
       if (o.mean) {
-        const std::string label = (o.archives.size() > 1 ? path + ": " : "") + "mean of " +
-                                  std::to_string(curves.size()) + " seeds" + curves.front().parameters;
-        if (shown++ < o.max_cases) add(mean_curve(curves, label), false, "");
+        if (shown++ >= o.max_cases) continue;
+        curves.push_back(mean_curve(members,
+                                    prefix + "mean of " + std::to_string(members.size()) + " seeds" + parameters,
+                                    "mean " + prefix + parameters));
       } else {
-        for (const auto& c : curves) {
-          if (shown++ < o.max_cases) add(c, false, "");
-        }
+        for (auto& c : members) curves.push_back(std::move(c));
       }
     }
+
+    // Steady tau/sigma against the swept column with the most values (the first of
+    // equals); one series per value of the other swept columns, except those that follow
+    // the axis one to one (mu_wall inheriting mu).
+    std::size_t axis = columns.size(), most = 1;
+    for (std::size_t c : varying) {
+      std::set<double> distinct;
+      for (const auto& v : values) distinct.insert(v[c]);
+      if (distinct.size() > most) most = distinct.size(), axis = c;
+    }
+    if (axis == columns.size()) continue;
+    if (steady_axis.empty()) steady_axis = columns[axis];
+    if (columns[axis] != steady_axis) {
+      steady_notes.push_back(path + " sweeps " + columns[axis] + ", not " + steady_axis + ": not shown");
+      continue;
+    }
+    std::vector<std::size_t> series_columns;
+    for (std::size_t c : varying) {
+      if (c == axis) continue;
+      std::map<double, std::set<double>> per_axis_value;
+      for (const auto& v : values) per_axis_value[v[axis]].insert(v[c]);
+      const bool follows_axis =
+          std::all_of(per_axis_value.begin(), per_axis_value.end(), [](const auto& p) { return p.second.size() == 1; });
+      if (!follows_axis) series_columns.push_back(c);
+    }
+    std::map<std::vector<double>, SteadySeries> by_series;
+    for (const observe::Group& group : groups) {
+      const std::vector<double>& first = values[group.members.front()];
+      std::vector<double> key;
+      std::string label = prefix + "mean +- sd over seeds";
+      for (std::size_t c : series_columns) {
+        key.push_back(first[c]);
+        label += " " + columns[c] + "=" + format("%g", first[c]);
+      }
+      SteadySeries& series = by_series[key];
+      series.label = label;
+      if (sigma_column < columns.size()) series.sigma_pre_pa = first[sigma_column];
+      for (const std::size_t m : group.members) {
+        if (done[m]->sigma_steady_pa == 0) continue;
+        series.ratios[first[axis]].push_back(observe::stress_ratio(done[m]->tau_steady_pa, done[m]->sigma_steady_pa));
+      }
+    }
+    for (auto& [key, series] : by_series) steady.push_back(std::move(series));
   }
+
+  // Measured files: their preshear runs as curves (what the simulated shear at sigma_pre
+  // compares with), their levels' steady ratios for the band.
   std::vector<Curve> measured;
+  std::vector<observe::LevelTarget> levels;
   for (const auto& path : o.measured) {
     const observe::MeasuredData data = observe::read_measured_csv(path);
-    for (const auto& test : data.tests) {
-      if (test.phase == "preshear") continue;
+    try {
+      for (auto& level : observe::calibration_targets(data)) levels.push_back(std::move(level));
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "warning: " << path << ": " << e.what() << ": no steady value from it\n";
+    }
+    const std::string name = data.metadata.count("name") ? data.metadata.at("name") : path;
+    std::size_t runs = 0;
+    for (const auto& test : data.tests) runs += test.phase != "shear";
+    for (std::size_t t = 0; t < data.tests.size(); ++t) {
+      const auto& test = data.tests[t];
+      if (test.phase == "shear" || test.samples.empty()) continue;  // shear to failure: another normal stress
       Curve c;
-      c.label = (data.metadata.count("name") ? data.metadata.at("name") : path) + (data.tests.size() > 1 ? " test " + test.id : "");
+      c.measured = true;
+      c.label = name;
+      if (runs > 1) c.label += " test " + test.id + (test.interval >= 0 ? " interval " + std::to_string(test.interval) : "");
+      c.key = "measured " + path + " run " + std::to_string(t);
+      bool displacement = true, time = true, point = true;
       for (const auto& s : test.samples) {
-        const double x = std::isfinite(s.displacement_m) ? 1e3 * s.displacement_m : static_cast<double>(s.point);
-        c.displacement_mm.push_back(x);
+        displacement = displacement && std::isfinite(s.displacement_m);
+        time = time && std::isfinite(s.time_s);
+        point = point && s.point >= 0;
+      }
+      c.has_displacement = displacement;
+      c.x_label = displacement ? "displacement (mm)" : time ? "time (s)" : point ? "point no." : "sample no.";
+      for (std::size_t k = 0; k < test.samples.size(); ++k) {
+        const auto& s = test.samples[k];
+        c.x.push_back(displacement ? 1e3 * s.displacement_m
+                      : time       ? s.time_s
+                      : point      ? static_cast<double>(s.point)
+                                   : static_cast<double>(k + 1));
         c.ratio.push_back(observe::stress_ratio(s.shear_stress_pa, s.normal_stress_pa));
+        c.tau_pa.push_back(s.shear_stress_pa);
         c.sigma_pa.push_back(s.normal_stress_pa);
       }
       measured.push_back(std::move(c));
     }
   }
-  if (o.mean && measured.size() > 1) {
-    add(mean_curve(measured, o.measured_label + ": mean of " + std::to_string(measured.size()) + " files"), true,
-        "#000000");
-  } else {
-    for (const auto& c : measured) add(c, true, "");
+  if (curves.empty()) throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
+  std::vector<Curve> on_mm, without_mm;
+  for (auto& c : measured) (c.has_displacement ? on_mm : without_mm).push_back(std::move(c));
+  if (o.mean && on_mm.size() > 1) {
+    Curve m = mean_curve(on_mm, o.measured_label + ": mean of " + std::to_string(on_mm.size()) + " files", "measured mean");
+    on_mm = {std::move(m)};
   }
-  if (ratio.empty()) throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
 
-  std::vector<plot::PlotPanel> panels;
-  panels.push_back(
-      {.title = "shear / normal stress", .x_label = "displacement (mm)", .y_label = "tau / sigma", .series = ratio});
-  panels.push_back(
-      {.title = "normal stress (servo lid)", .x_label = "displacement (mm)", .y_label = "sigma (Pa)", .series = sigma});
-  if (!lid.empty()) {
-    panels.push_back(
-        {.title = "lid rise (dilation)", .x_label = "displacement (mm)", .y_label = "lid rise (mm)", .series = lid});
-  }
-  // The swept parameter with the most values, if any.
-  std::string axis;
-  std::size_t most = 1;
-  for (const auto& [column, values] : steady) {
-    if (values.size() > most) most = values.size(), axis = column;
-  }
-  if (!axis.empty()) {
-    plot::PlotSeries s{.label = "mean +- sd over seeds", .markers = true};
-    for (const auto& [value, ratios] : steady[axis]) {
-      const observe::SampleStatistics stats = observe::sample_statistics(ratios);
-      s.x.push_back(value);
-      s.y.push_back(stats.mean);
-      s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
+  // One look per curve, the same in every panel.
+  struct Styled {
+    const Curve* curve;
+    plot::SeriesStyle style;
+  };
+  std::vector<Styled> styled;
+  std::size_t index = 0;
+  for (const auto& c : curves) styled.push_back({&c, plot::series_style(index++)});
+  for (const auto& c : on_mm) styled.push_back({&c, o.mean ? plot::SeriesStyle{"#000000", "6,4"} : plot::series_style(index++, true)});
+  for (const auto& c : without_mm) styled.push_back({&c, plot::series_style(index++, true)});
+  auto series = [](const Styled& s, const std::vector<double>& y) {
+    return plot::PlotSeries{
+        .label = s.curve->label, .key = s.curve->key, .x = s.curve->x, .y = y, .color = s.style.color, .dash = s.style.dash};
+  };
+
+  plot::PlotPanel ratio{.title = "shear / normal stress", .x_label = "displacement (mm)", .y_label = "tau / sigma"};
+  plot::PlotPanel tau{.title = "shear stress", .x_label = "displacement (mm)", .y_label = "tau (Pa)"};
+  plot::PlotPanel sigma{.title = "normal stress (servo lid)", .x_label = "displacement (mm)", .y_label = "sigma (Pa)"};
+  plot::PlotPanel lid{.title = "lid rise (dilation)", .x_label = "displacement (mm)", .y_label = "lid rise (mm)"};
+  std::map<std::string, plot::PlotPanel> by_point;  // x label -> panel of the runs without displacement
+  for (const auto& s : styled) {
+    if (!s.curve->has_displacement) {
+      plot::PlotPanel& p = by_point[s.curve->x_label];
+      p.title = "measured without displacement: tau / sigma";
+      p.x_label = s.curve->x_label;
+      p.y_label = "tau / sigma";
+      p.series.push_back(series(s, s.curve->ratio));
+      continue;
     }
-    panels.push_back(
-        {.title = "steady tau/sigma (second half of the shear)", .x_label = axis, .y_label = "tau / sigma", .series = {s}});
+    ratio.series.push_back(series(s, s.curve->ratio));
+    tau.series.push_back(series(s, s.curve->tau_pa));
+    sigma.series.push_back(series(s, s.curve->sigma_pa));
+    if (!s.curve->lid_rise_mm.empty()) lid.series.push_back(series(s, s.curve->lid_rise_mm));
+  }
+  for (double sp : set_points) {
+    sigma.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalLine,
+                             .value = sp,
+                             .label = "servo set point (sigma_pre)",
+                             .color = "#000000",
+                             .dash = "3,3",
+                             .css_class = "setpoint"});
+  }
+  for (double sp : failure_set_points) {
+    sigma.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalLine,
+                             .value = sp,
+                             .label = "shear-to-failure set point",
+                             .color = "#888888",
+                             .dash = "1,3",
+                             .css_class = "failure-setpoint"});
+  }
+  std::vector<plot::PlotPanel> panels{ratio, tau, sigma};
+  if (!lid.series.empty()) panels.push_back(lid);
+  for (auto& [label, panel] : by_point) panels.push_back(std::move(panel));
+
+  if (!steady.empty()) {
+    plot::PlotPanel p{.title = "steady tau/sigma (second half of the shear)", .x_label = steady_axis, .y_label = "tau / sigma"};
+    std::vector<std::string> notes = steady_notes;
+    // The measured levels grouped by sigma_pre (within 25 %): one band each.
+    std::vector<MeasuredLevelGroup> bands;
+    std::vector<const observe::LevelTarget*> sorted;
+    for (const auto& l : levels) sorted.push_back(&l);
+    std::sort(sorted.begin(), sorted.end(), [](auto* a, auto* b) { return a->sigma_pre_pa < b->sigma_pre_pa; });
+    std::vector<double> first_sigma;
+    std::vector<std::vector<double>> band_sigmas;
+    for (const auto* l : sorted) {
+      if (bands.empty() || l->sigma_pre_pa > 1.25 * first_sigma.back()) {
+        bands.emplace_back();
+        first_sigma.push_back(l->sigma_pre_pa);
+        band_sigmas.emplace_back();
+      }
+      bands.back().ratios.push_back(l->preshear_ratio);
+      bands.back().variances.push_back(l->preshear_ratio_variance);
+      band_sigmas.back().push_back(l->sigma_pre_pa);
+    }
+    const char* const band_colors[] = {"#555555", "#b8860b", "#8b008b", "#2f4f4f"};
+    for (std::size_t b = 0; b < bands.size(); ++b) {
+      MeasuredLevelGroup& g = bands[b];
+      g.sigma_pre_pa = observe::mean(band_sigmas[b]);
+      const observe::SampleStatistics stats = observe::sample_statistics(g.ratios);
+      g.mean = stats.mean;
+      // Over the levels when there are several; one level's own (batch-means) sd else.
+      g.sd = g.ratios.size() > 1 ? stats.sd : std::sqrt(g.variances.front());
+      const std::string what = g.ratios.size() > 1 ? "sd over " + std::to_string(g.ratios.size()) + " levels"
+                                                   : "sd of one level";
+      p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand,
+                           .value = g.mean,
+                           .lo = g.mean - g.sd,
+                           .hi = g.mean + g.sd,
+                           .label = o.measured_label + " steady " + format("%.3f", g.mean) + " +- " + format("%.3f", g.sd) +
+                                    " (" + what + ", sigma_pre " + format("%.0f", g.sigma_pre_pa) + " Pa)",
+                           .color = band_colors[b % 4],
+                           .css_class = "measured-band"});
+    }
+    for (std::size_t k = 0; k < steady.size(); ++k) {
+      const SteadySeries& st = steady[k];
+      plot::PlotSeries s{.label = st.label, .key = "steady " + st.label, .markers = true};
+      // Dark colours of their own: a steady series is no case of the curve panels.
+      const char* const steady_colors[] = {"#222222", "#b15928", "#6a3d9a", "#01665e", "#8c2d04", "#2b3a67"};
+      s.color = steady_colors[k % 6];
+      if (k >= 6) s.dash = plot::series_style(k).dash.empty() ? "4,2" : plot::series_style(k).dash;
+      for (const auto& [value, ratios] : st.ratios) {
+        if (ratios.empty()) continue;
+        const observe::SampleStatistics stats = observe::sample_statistics(ratios);
+        s.x.push_back(value);
+        s.y.push_back(stats.mean);
+        s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
+      }
+      if (bands.empty() || s.x.empty()) {
+        p.series.push_back(std::move(s));
+        continue;
+      }
+      // The band of the nearest sigma_pre (the only one if the series' is unknown).
+      std::size_t nearest = 0;
+      if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0) {
+        for (std::size_t b = 1; b < bands.size(); ++b) {
+          if (std::abs(std::log(bands[b].sigma_pre_pa / st.sigma_pre_pa)) <
+              std::abs(std::log(bands[nearest].sigma_pre_pa / st.sigma_pre_pa))) {
+            nearest = b;
+          }
+        }
+      }
+      const MeasuredLevelGroup& band = bands[nearest];
+      const std::string who = steady.size() > 1 ? " (" + st.label + ")" : "";
+      if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0 &&
+          std::abs(std::log(band.sigma_pre_pa / st.sigma_pre_pa)) > std::log(1.25)) {
+        notes.push_back("measured at sigma_pre " + format("%.0f", band.sigma_pre_pa) + " Pa, simulated at " +
+                        format("%.0f", st.sigma_pre_pa) + " Pa");
+      }
+      const std::vector<double> at = crossings(s.x, s.y, band.mean);
+      if (at.size() == 1) {
+        const std::string text = steady_axis + " = " + format("%.2f", at.front());
+        p.markers.push_back({.kind = plot::PlotMarker::Kind::VerticalLine,
+                             .value = at.front(),
+                             .label = "crossing of the measured mean: " + steady_axis + " = " + format("%.3f", at.front()) + who,
+                             .text = text,
+                             .color = s.color,
+                             .dash = "5,3",
+                             .css_class = "crossing"});
+      } else if (at.empty()) {
+        const auto [lo, hi] = std::minmax_element(s.y.begin(), s.y.end());
+        notes.insert(notes.begin(), "never crosses the measured " + format("%.3f", band.mean) + " (simulated " +
+                                        format("%.3f", *lo) + " .. " + format("%.3f", *hi) + ")" + who);
+      } else {
+        std::string list;
+        for (double x : at) list += (list.empty() ? "" : ", ") + format("%.2f", x);
+        notes.insert(notes.begin(), "crosses the measured " + format("%.3f", band.mean) + " " +
+                                        std::to_string(at.size()) + " times (" + steady_axis + " = " + list +
+                                        "): no single " + steady_axis + who);
+      }
+      p.series.push_back(std::move(s));
+    }
+    for (const auto& n : notes) p.note += (p.note.empty() ? "" : "; ") + n;
+    panels.push_back(std::move(p));
   }
   observe::write_text_atomically(o.output, plot::render_svg(panels, 2));
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
@@ -177,12 +435,19 @@ Runner add_plot_command(CLI::App& app) {
   auto o = std::make_shared<PlotOptions>();
   CLI::App* c = app.add_subcommand(
       "plot",
-      "Draw archives as SVG: tau/sigma, sigma and the lid rise against the displacement for each case (or the seed\n"
-      "mean with --mean), measured curves (dashed) from cofsweep-measured CSV files beside them, and the steady\n"
-      "tau/sigma against the swept parameter.  Example: cofsweep plot sweep.h5 --measured lab.csv -o sweep.svg");
+      "Draw archives as SVG: tau/sigma, tau (Pa), sigma with the servo set points, and the lid rise against the\n"
+      "displacement for each case (or the seed mean with --mean), one colour per case in every panel; measured\n"
+      "preshear runs (dashed) from cofsweep-measured CSV files beside them (runs without a displacement, as from\n"
+      "RheoCompass, in a panel of their own against the point number or time); and the steady tau/sigma against\n"
+      "the swept parameter, one series per value of the other swept parameters (never averaged across normal\n"
+      "stresses), with the measured steady tau/sigma as a band (mean +- sd over the levels) and the parameter\n"
+      "where the simulated mean crosses it.  The legend is below the panels.\n"
+      "Example: cofsweep plot sweep.h5 --mean --measured lab.csv -o sweep.svg");
   c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);
   c->add_option("--measured", o->measured, "measured data to show beside the simulation (CSV)")->check(CLI::ExistingFile);
-  c->add_option("--case", o->cases, "only these case ids (default: all, at most 12 curves)");
+  c->add_option("--case", o->cases, "only these case ids (default: all, at most --max-cases curves)");
+  c->add_option("--max-cases", o->max_cases, "at most this many simulated curves")->capture_default_str()->check(
+      CLI::PositiveNumber);
   c->add_option("--measured-label", o->measured_label, "legend name of the measured data")->capture_default_str();
   c->add_flag("--mean", o->mean, "one curve per parameter set: the mean over seeds (and over the measured files)");
   c->add_option("-o,--output", o->output, "SVG file to write")->capture_default_str();
