@@ -77,12 +77,14 @@ Curve mean_curve(const std::vector<Curve>& curves, const std::string& label, con
   return m;
 }
 
-// The steady tau/sigma of one series of parameter sets (one value of everything that
-// varies except the swept axis and the seed): axis value -> the seeds' ratios.
+// The steady ratios of one series of parameter sets (one value of everything that varies
+// except the swept axis and the seed): axis value -> the seeds' values. F_s/F_n is what a
+// measured (rotational) tau/sigma compares with (observe/calibration_targets.h, as the fit
+// does); the area-corrected tau/sigma is drawn beside it.
 struct SteadySeries {
-  std::string label;
+  std::string name;  // the archive and the other swept values ("" for the only series)
   double sigma_pre_pa = std::nan("");
-  std::map<double, std::vector<double>> ratios;
+  std::map<double, std::vector<double>> force_ratios, stress_ratios;
 };
 
 // The measured steady tau/sigma of the preshear levels at about one sigma_pre
@@ -203,17 +205,19 @@ int run_plot(const PlotOptions& o) {
     for (const observe::Group& group : groups) {
       const std::vector<double>& first = values[group.members.front()];
       std::vector<double> key;
-      std::string label = prefix + "mean +- sd over seeds";
+      std::string name = prefix;
       for (std::size_t c : series_columns) {
         key.push_back(first[c]);
-        label += " " + columns[c] + "=" + format("%g", first[c]);
+        name += (name.empty() ? "" : " ") + columns[c] + "=" + format("%g", first[c]);
       }
       SteadySeries& series = by_series[key];
-      series.label = label;
+      series.name = name;
       if (sigma_column < columns.size()) series.sigma_pre_pa = first[sigma_column];
       for (const std::size_t m : group.members) {
         if (done[m]->sigma_steady_pa == 0) continue;
-        series.ratios[first[axis]].push_back(observe::stress_ratio(done[m]->tau_steady_pa, done[m]->sigma_steady_pa));
+        series.force_ratios[first[axis]].push_back(done[m]->force_ratio_steady);
+        series.stress_ratios[first[axis]].push_back(
+            observe::stress_ratio(done[m]->tau_steady_pa, done[m]->sigma_steady_pa));
       }
     }
     for (auto& [key, series] : by_series) steady.push_back(std::move(series));
@@ -325,7 +329,9 @@ int run_plot(const PlotOptions& o) {
   for (auto& [label, panel] : by_point) panels.push_back(std::move(panel));
 
   if (!steady.empty()) {
-    plot::PlotPanel p{.title = "steady tau/sigma (second half of the shear)", .x_label = steady_axis, .y_label = "tau / sigma"};
+    plot::PlotPanel p{.title = "steady ratios (second half of the shear)",
+                      .x_label = steady_axis,
+                      .y_label = "F_s / F_n, tau / sigma"};
     std::vector<std::string> notes = steady_notes;
     // The measured levels grouped by sigma_pre (within 25 %): one band each.
     std::vector<MeasuredLevelGroup> bands;
@@ -365,22 +371,30 @@ int run_plot(const PlotOptions& o) {
     }
     for (std::size_t k = 0; k < steady.size(); ++k) {
       const SteadySeries& st = steady[k];
-      plot::PlotSeries s{.label = st.label, .key = "steady " + st.label, .markers = true};
-      // Dark colours of their own: a steady series is no case of the curve panels.
+      const std::string suffix = st.name.empty() ? "" : " " + st.name;
+      // Dark colours of their own (a steady series is no case of the curve panels); F_s/F_n
+      // solid, tau/sigma dashed in the same colour.
       const char* const steady_colors[] = {"#222222", "#b15928", "#6a3d9a", "#01665e", "#8c2d04", "#2b3a67"};
-      s.color = steady_colors[k % 6];
-      if (k >= 6) s.dash = plot::series_style(k).dash.empty() ? "4,2" : plot::series_style(k).dash;
-      for (const auto& [value, ratios] : st.ratios) {
-        if (ratios.empty()) continue;
-        const observe::SampleStatistics stats = observe::sample_statistics(ratios);
-        s.x.push_back(value);
-        s.y.push_back(stats.mean);
-        s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
-      }
-      if (bands.empty() || s.x.empty()) {
-        p.series.push_back(std::move(s));
-        continue;
-      }
+      auto points = [&](const std::map<double, std::vector<double>>& by_value, const std::string& what,
+                        const std::string& dash) {
+        plot::PlotSeries s{.label = what + ", mean +- sd over seeds" + suffix,
+                           .key = "steady " + what + suffix,
+                           .color = steady_colors[k % 6],
+                           .dash = dash,
+                           .markers = true};
+        for (const auto& [value, ratios] : by_value) {
+          if (ratios.empty()) continue;
+          const observe::SampleStatistics stats = observe::sample_statistics(ratios);
+          s.x.push_back(value);
+          s.y.push_back(stats.mean);
+          s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
+        }
+        return s;
+      };
+      const plot::PlotSeries s = points(st.force_ratios, "F_s/F_n", k < 6 ? "" : "9,3,2,3");
+      p.series.push_back(s);
+      p.series.push_back(points(st.stress_ratios, "tau/sigma (area-corrected)", k < 6 ? "5,3" : "2,3"));
+      if (bands.empty() || s.x.empty()) continue;
       // The band of the nearest sigma_pre (the only one if the series' is unknown).
       std::size_t nearest = 0;
       if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0) {
@@ -392,7 +406,7 @@ int run_plot(const PlotOptions& o) {
         }
       }
       const MeasuredLevelGroup& band = bands[nearest];
-      const std::string who = steady.size() > 1 ? " (" + st.label + ")" : "";
+      const std::string who = st.name.empty() ? "" : " (" + st.name + ")";
       if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0 &&
           std::abs(std::log(band.sigma_pre_pa / st.sigma_pre_pa)) > std::log(1.25)) {
         notes.push_back("measured at sigma_pre " + format("%.0f", band.sigma_pre_pa) + " Pa, simulated at " +
@@ -403,23 +417,23 @@ int run_plot(const PlotOptions& o) {
         const std::string text = steady_axis + " = " + format("%.2f", at.front());
         p.markers.push_back({.kind = plot::PlotMarker::Kind::VerticalLine,
                              .value = at.front(),
-                             .label = "crossing of the measured mean: " + steady_axis + " = " + format("%.3f", at.front()) + who,
+                             .label = "F_s/F_n crosses the measured mean at " + steady_axis + " = " +
+                                      format("%.3f", at.front()) + who,
                              .text = text,
                              .color = s.color,
-                             .dash = "5,3",
+                             .dash = "1,2",
                              .css_class = "crossing"});
       } else if (at.empty()) {
         const auto [lo, hi] = std::minmax_element(s.y.begin(), s.y.end());
-        notes.insert(notes.begin(), "never crosses the measured " + format("%.3f", band.mean) + " (simulated " +
+        notes.insert(notes.begin(), "F_s/F_n never crosses the measured " + format("%.3f", band.mean) + " (simulated " +
                                         format("%.3f", *lo) + " .. " + format("%.3f", *hi) + ")" + who);
       } else {
         std::string list;
         for (double x : at) list += (list.empty() ? "" : ", ") + format("%.2f", x);
-        notes.insert(notes.begin(), "crosses the measured " + format("%.3f", band.mean) + " " +
+        notes.insert(notes.begin(), "F_s/F_n crosses the measured " + format("%.3f", band.mean) + " " +
                                         std::to_string(at.size()) + " times (" + steady_axis + " = " + list +
                                         "): no single " + steady_axis + who);
       }
-      p.series.push_back(std::move(s));
     }
     for (const auto& n : notes) p.note += (p.note.empty() ? "" : "; ") + n;
     panels.push_back(std::move(p));

@@ -44,15 +44,17 @@ class Plot : public cofsweep::test::CommandTest {
 struct SyntheticCase {
   double mu = 0.2, sigma_pre_pa = 2000;
   std::uint64_t seed = 1;
-  double ratio = 0.5;                   // the steady tau/sigma
+  double ratio = 0.5;                   // the steady F_s/F_n; tau/sigma is kAreaExcess more
   std::vector<double> failure_set_pa;  // shear-to-failure stages
 };
 
 constexpr int kSamples = 51;
+// tau/sigma above F_s/F_n, as the shrinking overlap of a translational cell makes it.
+constexpr double kAreaExcess = 0.05;
 constexpr double kShearM = 1e-3;
 
-// A case whose tau/sigma rises linearly to `ratio` over the first 0.3 mm and stays
-// there: its steady tau/sigma (the second half's) is `ratio` exactly.
+// A case whose F_s/F_n rises linearly to `ratio` over the first 0.3 mm and stays there:
+// its steady F_s/F_n (the second half's) is `ratio` exactly, its tau/sigma ratio + kAreaExcess.
 cofsweep::shear::CaseResult result_of(const SyntheticCase& c) {
   cofsweep::shear::CaseResult r;
   for (auto* s : {&r.settle, &r.consolidation, &r.shear}) {
@@ -61,10 +63,11 @@ cofsweep::shear::CaseResult result_of(const SyntheticCase& c) {
       s->time_s.push_back(1e-3 * k);
       s->displacement_m.push_back(x);
       s->normal_stress_pa.push_back(c.sigma_pre_pa);
-      s->shear_stress_pa.push_back(c.ratio * c.sigma_pre_pa * std::min(1.0, x / 3e-4));
+      const double rise = std::min(1.0, x / 3e-4);
+      s->shear_stress_pa.push_back((c.ratio + kAreaExcess) * c.sigma_pre_pa * rise);
       s->contact_area_m2.push_back(7.8e-5);
       s->normal_force_n.push_back(c.sigma_pre_pa * 7.8e-5);
-      s->shear_force_n.push_back(s->shear_stress_pa.back() * 7.8e-5);
+      s->shear_force_n.push_back(c.ratio * rise * s->normal_force_n.back());
       s->lid_position_m.push_back(0.005 + 1e-6 * k * c.mu);
       s->kinetic_energy_j.push_back(1e-7);
       s->particle_count.push_back(500);
@@ -76,8 +79,8 @@ cofsweep::shear::CaseResult result_of(const SyntheticCase& c) {
   }
   r.n_particles = 500;
   r.steps = 100;
-  r.tau_peak_pa = c.ratio * c.sigma_pre_pa;
-  r.tau_steady_pa = c.ratio * c.sigma_pre_pa;
+  r.tau_peak_pa = (c.ratio + kAreaExcess) * c.sigma_pre_pa;
+  r.tau_steady_pa = (c.ratio + kAreaExcess) * c.sigma_pre_pa;
   r.sigma_steady_pa = c.sigma_pre_pa;
   r.force_ratio_steady = c.ratio;
   r.steady = true;
@@ -109,7 +112,7 @@ void write_archive(const std::string& path, const std::vector<SyntheticCase>& ca
   writer.close();
 }
 
-// tau/sigma = 0.3 + mu + mu^2: 0.41, 0.54, 0.69, 0.86 at mu 0.1 .. 0.4; seeds +- 0.01.
+// F_s/F_n = 0.3 + mu + mu^2: 0.41, 0.54, 0.69, 0.86 at mu 0.1 .. 0.4; seeds +- 0.01.
 double rising(double mu) { return 0.3 + mu + mu * mu; }
 
 std::vector<SyntheticCase> mu_sweep(const std::vector<double>& sigmas, double (*ratio)(double) = rising) {
@@ -171,7 +174,8 @@ TEST_F(Plot, EveryPanelHoldsItsSeriesAxesSetPointsBandAndCrossing) {
   const std::string out = slurp(dir_ / "p.svg");
   const std::vector<std::string> panels = svg::panels(out);
   ASSERT_EQ(panels.size(), 5u);
-  const std::vector<std::string> y_labels = {"tau / sigma", "tau (Pa)", "sigma (Pa)", "lid rise (mm)", "tau / sigma"};
+  const std::vector<std::string> y_labels = {"tau / sigma", "tau (Pa)", "sigma (Pa)", "lid rise (mm)",
+                                             "F_s / F_n, tau / sigma"};
   for (std::size_t p = 0; p < panels.size(); ++p) {
     ASSERT_EQ(svg::texts_of_class(panels[p], "y-label").size(), 1u);
     EXPECT_EQ(svg::texts_of_class(panels[p], "y-label").front(), y_labels[p]) << p;
@@ -186,28 +190,29 @@ TEST_F(Plot, EveryPanelHoldsItsSeriesAxesSetPointsBandAndCrossing) {
   EXPECT_EQ(colours.size(), 10u);
   for (std::size_t p = 1; p < 3; ++p) EXPECT_EQ(looks(panels[p]), first) << p;
   EXPECT_EQ(looks(panels[3]).size(), 8u) << "the measured file has no lid";
-  // Tick labels span the data and not much more: displacement 0 .. 1 mm, tau 0 .. 0.87 x 2000 Pa.
+  // Tick labels span the data and not much more: displacement 0 .. 1 mm, tau 0 .. 0.92 x 2000 Pa.
   const std::vector<double> x_ticks = svg::numbers_of_class(panels[1], "x-tick");
   EXPECT_LE(x_ticks.front(), 0.0);
   EXPECT_GE(x_ticks.back(), 1.0);
   EXPECT_LE(x_ticks.back(), 1.5);
   const std::vector<double> tau_ticks = svg::numbers_of_class(panels[1], "y-tick");
   EXPECT_LE(tau_ticks.front(), 0.0);
-  EXPECT_GE(tau_ticks.back(), 0.87 * 2000);
-  EXPECT_LE(tau_ticks.back(), 2.0 * 0.87 * 2000);
+  EXPECT_GE(tau_ticks.back(), 0.92 * 2000);
+  EXPECT_LE(tau_ticks.back(), 2.0 * 0.92 * 2000);
   // The servo set point and the shear-to-failure ones on the sigma panel.
   EXPECT_EQ(svg::count_class(panels[2], "setpoint"), 1u);
   EXPECT_EQ(svg::count_class(panels[2], "failure-setpoint"), 2u);
   const std::vector<double> sigma_ticks = svg::numbers_of_class(panels[2], "y-tick");
   EXPECT_LE(sigma_ticks.front(), 500.0);
   EXPECT_GE(sigma_ticks.back(), 2000.0);
-  // Steady panel: one series, the band of mean 0.6 +- sd(0.59, 0.61), the crossing at
-  // mu = 0.2 + (0.6 - 0.54) / (0.69 - 0.54) x 0.1 = 0.24.
-  EXPECT_EQ(svg::count_class(panels[4], "series"), 1u);
+  // Steady panel: F_s/F_n and tau/sigma, the band of mean 0.6 +- sd(0.59, 0.61), and
+  // where F_s/F_n (what a measured tau/sigma compares with) crosses it:
+  // mu = 0.2 + (0.6 - 0.54) / (0.69 - 0.54) x 0.1 = 0.24 (tau/sigma would give 0.207).
+  EXPECT_EQ(svg::count_class(panels[4], "series"), 2u);
   EXPECT_EQ(svg::count_class(panels[4], "measured-band"), 1u);
   ASSERT_EQ(svg::count_class(panels[4], "crossing"), 1u);
   EXPECT_NE(panels[4].find(">mu = 0.24<"), std::string::npos);
-  EXPECT_NE(out.find("crossing of the measured mean: mu = 0.240"), std::string::npos);
+  EXPECT_NE(out.find("F_s/F_n crosses the measured mean at mu = 0.240"), std::string::npos);
   EXPECT_NE(out.find("measured steady 0.600 +- 0.014 (sd over 2 levels, sigma_pre 2000 Pa)"), std::string::npos);
   EXPECT_TRUE(svg::texts_of_class(panels[4], "note").empty());
   // The crossing's line where mu = 0.24 falls on the x axis.
@@ -262,9 +267,9 @@ TEST_F(Plot, NormalStressesAreNeverAveragedTogetherAndManyCurvesStillDiffer) {
   EXPECT_EQ(svg::count_class(panels[0], "series"), 8u) << "4 mu x 2 sigma_pre, each the mean of 2 seeds";
   EXPECT_NE(out.find("mean of 2 seeds mu=0.1 mu_wall=0.1 sigma_pre_pa=1000"), std::string::npos);
   EXPECT_EQ(svg::count_class(panels[2], "setpoint"), 2u) << "one line per set point";
-  EXPECT_EQ(svg::count_class(panels[4], "series"), 2u) << "one steady series per sigma_pre";
-  EXPECT_NE(out.find("mean +- sd over seeds sigma_pre_pa=1000"), std::string::npos);
-  EXPECT_NE(out.find("mean +- sd over seeds sigma_pre_pa=2000"), std::string::npos);
+  EXPECT_EQ(svg::count_class(panels[4], "series"), 4u) << "F_s/F_n and tau/sigma per sigma_pre";
+  EXPECT_NE(out.find("F_s/F_n, mean +- sd over seeds sigma_pre_pa=1000"), std::string::npos);
+  EXPECT_NE(out.find("F_s/F_n, mean +- sd over seeds sigma_pre_pa=2000"), std::string::npos);
   expect_legend_clear_of_the_data(out);
 
   // All 16 cases: more curves than colours, and still no two look the same.
