@@ -324,6 +324,9 @@ int run_plot(const PlotOptions& o) {
                              .dash = "1,3",
                              .css_class = "failure-setpoint"});
   }
+  if (!on_mm.empty()) {
+    ratio.note = "measured tau/sigma compares with the simulated F_s/F_n (steady panel), not this one";
+  }
   std::vector<plot::PlotPanel> panels{ratio, tau, sigma};
   if (!lid.series.empty()) panels.push_back(lid);
   for (auto& [label, panel] : by_point) panels.push_back(std::move(panel));
@@ -359,13 +362,13 @@ int run_plot(const PlotOptions& o) {
       // Over the levels when there are several; one level's own (batch-means) sd else.
       g.sd = g.ratios.size() > 1 ? stats.sd : std::sqrt(g.variances.front());
       const std::string what = g.ratios.size() > 1 ? "sd over " + std::to_string(g.ratios.size()) + " levels"
-                                                   : "sd of one level";
+                                                   : "sd of 1 level";
       p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand,
                            .value = g.mean,
                            .lo = g.mean - g.sd,
                            .hi = g.mean + g.sd,
                            .label = o.measured_label + " steady " + format("%.3f", g.mean) + " +- " + format("%.3f", g.sd) +
-                                    " (" + what + ", sigma_pre " + format("%.0f", g.sigma_pre_pa) + " Pa)",
+                                    " (" + what + " at " + format("%.0f", g.sigma_pre_pa) + " Pa)",
                            .color = band_colors[b % 4],
                            .css_class = "measured-band"});
     }

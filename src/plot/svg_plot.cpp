@@ -242,12 +242,17 @@ std::vector<double> nice_ticks(double lo, double hi) {
     step = f * magnitude;
     if (span / step <= 7.0) break;
   }
+  // Data beyond the outer ticks by less than kSlack of a step does not get a tick of its
+  // own (a tau of -10 Pa at the start would cost the axis a step of 500 Pa); the axis still
+  // reaches the data.
+  constexpr double kSlack = 0.05;
   std::vector<double> ticks;
-  for (double t = std::floor(lo / step) * step; t <= hi + 0.5 * step; t += step) {
+  for (double t = std::floor(lo / step + kSlack) * step; t <= hi + 0.5 * step; t += step) {
     ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
     if (ticks.size() > 20) break;
   }
-  if (ticks.back() < hi) ticks.push_back(ticks.back() + step);
+  while (ticks.size() > 1 && ticks[ticks.size() - 2] >= hi - kSlack * step) ticks.pop_back();
+  if (ticks.back() < hi - kSlack * step) ticks.push_back(ticks.back() + step);
   return ticks;
 }
 
@@ -256,20 +261,41 @@ std::string render_svg(const std::vector<PlotPanel>& panels, int columns) {
   const int rows = (static_cast<int>(panels.size()) + columns - 1) / columns;
   const double width = kWidth * columns, grid_height = kHeight * rows;
 
-  // The legend: below the panels, as many columns as the longest label lets fit.
+  // The legend: in the empty cells of the last row of panels if it fits there, else below
+  // the panels; as many columns as the longest label lets fit.
   const std::vector<LegendEntry> entries = legend_entries(panels);
   std::size_t longest = 0;
   for (const auto& e : entries) longest = std::max(longest, text_length(e.label));
-  const double available = width - 20;
   const double entry_width = kLegendSwatch + 6 + kLegendCharWidth * static_cast<double>(longest) + kLegendGap;
-  const std::size_t legend_columns =
-      entries.empty() ? 1 : std::clamp<std::size_t>(static_cast<std::size_t>(available / entry_width), 1, entries.size());
-  const double column_width = std::min(entry_width, available / static_cast<double>(legend_columns));
-  const auto max_chars =
-      static_cast<std::size_t>(std::max(4.0, (column_width - kLegendSwatch - 6 - kLegendGap) / kLegendCharWidth));
-  const std::size_t legend_rows = (entries.size() + legend_columns - 1) / legend_columns;
-  const double legend_height = entries.empty() ? 0 : kLegendRow * static_cast<double>(legend_rows) + 12;
-  const double height = grid_height + (entries.empty() ? 0 : legend_height + 12);
+  struct Layout {
+    std::size_t columns = 1, rows = 0, max_chars = 0;
+    double column_width = 0, height = 0;
+  };
+  auto layout = [&](double available) {
+    Layout l;
+    l.columns = entries.empty() ? 1
+                                : std::clamp<std::size_t>(static_cast<std::size_t>(available / entry_width), 1, entries.size());
+    l.column_width = std::min(entry_width, available / static_cast<double>(l.columns));
+    l.max_chars = static_cast<std::size_t>(std::max(4.0, (l.column_width - kLegendSwatch - 6 - kLegendGap) / kLegendCharWidth));
+    l.rows = (entries.size() + l.columns - 1) / l.columns;
+    l.height = entries.empty() ? 0 : kLegendRow * static_cast<double>(l.rows) + 12;
+    return l;
+  };
+  const std::size_t empty_cells = static_cast<std::size_t>(rows * columns) - panels.size();
+  Layout legend = layout(width - 20);
+  double legend_x = 10, legend_y = grid_height + 2, height = grid_height + (entries.empty() ? 0 : legend.height + 12);
+  if (empty_cells > 0 && !entries.empty()) {
+    const Layout in_cell = layout(kWidth * static_cast<double>(empty_cells) - 30);
+    // Only without cut labels and within the cell's height (beside the last panel's plot area).
+    if (in_cell.height <= kHeight - kTop - 10 && in_cell.column_width >= entry_width - 1e-9) {
+      legend = in_cell;
+      legend_x = kWidth * static_cast<double>(panels.size() % static_cast<std::size_t>(columns)) + 20;
+      legend_y = kHeight * static_cast<double>(rows - 1) + kTop;
+      height = grid_height;
+    }
+  }
+  const std::size_t legend_columns = legend.columns, max_chars = legend.max_chars;
+  const double column_width = legend.column_width, legend_height = legend.height;
 
   std::ostringstream out;
   out << "<svg xmlns='http://www.w3.org/2000/svg' width='" << width << "' height='" << height << "' viewBox='0 0 "
@@ -279,7 +305,7 @@ std::string render_svg(const std::vector<PlotPanel>& panels, int columns) {
     render_panel(out, panels[k], kWidth * static_cast<double>(k % columns), kHeight * static_cast<double>(k / columns));
   }
   if (!entries.empty()) {
-    const double x0 = 10, y0 = grid_height + 2;
+    const double x0 = legend_x, y0 = legend_y;
     out << "<g class='legend'>\n<rect class='legend-box' x='" << x0 << "' y='" << y0 << "' width='"
         << column_width * static_cast<double>(legend_columns) << "' height='" << legend_height
         << "' fill='white' stroke='#bbb'/>\n";

@@ -213,7 +213,7 @@ TEST_F(Plot, EveryPanelHoldsItsSeriesAxesSetPointsBandAndCrossing) {
   ASSERT_EQ(svg::count_class(panels[4], "crossing"), 1u);
   EXPECT_NE(panels[4].find(">mu = 0.24<"), std::string::npos);
   EXPECT_NE(out.find("F_s/F_n crosses the measured mean at mu = 0.240"), std::string::npos);
-  EXPECT_NE(out.find("measured steady 0.600 +- 0.014 (sd over 2 levels, sigma_pre 2000 Pa)"), std::string::npos);
+  EXPECT_NE(out.find("measured steady 0.600 +- 0.014 (sd over 2 levels at 2000 Pa)"), std::string::npos);
   EXPECT_TRUE(svg::texts_of_class(panels[4], "note").empty());
   // The crossing's line where mu = 0.24 falls on the x axis.
   const std::string crossing = panels[4].substr(panels[4].find("class='crossing'"));
@@ -300,7 +300,7 @@ TEST_F(Plot, ACurveCrossingTheMeasuredValueTwiceSaysSoInsteadOfPickingOne) {
   ASSERT_EQ(svg::texts_of_class(panels[4], "note").size(), 1u);
   EXPECT_NE(svg::texts_of_class(panels[4], "note").front().find("2 times"), std::string::npos)
       << svg::texts_of_class(panels[4], "note").front();
-  EXPECT_NE(out.find("(sd of one level, sigma_pre 2000 Pa)"), std::string::npos);
+  EXPECT_NE(out.find("(sd of 1 level at 2000 Pa)"), std::string::npos);
 }
 
 }  // namespace

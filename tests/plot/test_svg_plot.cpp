@@ -95,12 +95,13 @@ TEST(SvgPlot, ReferenceLinesAndBandsWidenTheAxisToShowThem) {
 }
 
 TEST(SvgPlot, TicksCoverTheRangeWithoutMuchToSpare) {
-  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{{0, 1}, {0.41, 0.86}, {-3, 1700}, {1995, 2004}}) {
+  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{{0, 1}, {0.41, 0.86}, {-3, 1700}, {-30, 1700}, {1995, 2004}, {0, 1.5000001}}) {
     const std::vector<double> t = nice_ticks(lo, hi);
     EXPECT_GE(t.size(), 3u);
     EXPECT_LE(t.size(), 9u);
-    EXPECT_LE(t.front(), lo);
-    EXPECT_GE(t.back(), hi);
+    const double step = t[1] - t[0];  // the data may pass the outer ticks by a twentieth of a step
+    EXPECT_LE(t.front(), lo + 0.05 * step);
+    EXPECT_GE(t.back(), hi - 0.05 * step);
     EXPECT_LE(t.back() - t.front(), 2.0 * (hi - lo)) << lo << " " << hi;
   }
 }
