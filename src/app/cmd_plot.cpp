@@ -453,12 +453,13 @@ Runner add_plot_command(CLI::App& app) {
   CLI::App* c = app.add_subcommand(
       "plot",
       "Draw archives as SVG: tau/sigma, tau (Pa), sigma with the servo set points, and the lid rise against the\n"
-      "displacement for each case (or the seed mean with --mean), one colour per case in every panel; measured\n"
+      "displacement for each case (or the seed mean with --mean), one look per case in every panel; measured\n"
       "preshear runs (dashed) from cofsweep-measured CSV files beside them (runs without a displacement, as from\n"
-      "RheoCompass, in a panel of their own against the point number or time); and the steady tau/sigma against\n"
-      "the swept parameter, one series per value of the other swept parameters (never averaged across normal\n"
-      "stresses), with the measured steady tau/sigma as a band (mean +- sd over the levels) and the parameter\n"
-      "where the simulated mean crosses it.  The legend is below the panels.\n"
+      "RheoCompass, in a panel of their own against the point number or time); and the steady F_s/F_n and\n"
+      "tau/sigma against the swept parameter, one series per value of the other swept parameters (never averaged\n"
+      "across normal stresses), with the measured steady tau/sigma as a band (mean +- sd over the levels) and\n"
+      "the parameter where the simulated F_s/F_n crosses it (or a note that it never does, or more than once).\n"
+      "The legend is outside the plot areas (beside the last panel or below the panels).\n"
       "Example: cofsweep plot sweep.h5 --mean --measured lab.csv -o sweep.svg");
   c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);
   c->add_option("--measured", o->measured, "measured data to show beside the simulation (CSV)")->check(CLI::ExistingFile);

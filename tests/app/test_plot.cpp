@@ -304,3 +304,16 @@ TEST_F(Plot, ACurveCrossingTheMeasuredValueTwiceSaysSoInsteadOfPickingOne) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Plot, HelpNamesThePanelsAndTheOptions) {
+  const CommandResult r = run("plot --help");
+  ASSERT_EQ(r.exit_code, 0);
+  for (const char* what : {"tau (Pa)", "servo set points", "point number", "F_s/F_n crosses it", "--max-cases",
+                           "never averaged", "outside the plot areas"}) {
+    EXPECT_NE(r.out.find(what), std::string::npos) << what << "\n" << r.out;
+  }
+}
+
+}  // namespace
