@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <set>
 #include <stdexcept>
 
@@ -111,6 +112,126 @@ std::vector<double> crossings(const std::vector<double>& x, const std::vector<do
     }
   }
   return out;
+}
+
+const store::ResultGroup::Dataset* find_dataset(const store::ResultGroup& g, const std::string& name) {
+  for (const auto& d : g.datasets) {
+    if (d.name == name) return &d;
+  }
+  return nullptr;
+}
+const store::ResultGroup* find_group(const store::ResultGroup& g, const std::string& name) {
+  for (const auto& s : g.groups) {
+    if (s.name == name) return &s;
+  }
+  return nullptr;
+}
+double find_number(const store::ResultGroup& g, const std::string& name) {
+  for (const auto& [n, v] : g.numbers) {
+    if (n == name) return v;
+  }
+  return std::nan("");
+}
+
+// The panels of a fit archive's /fit group (cmd_fit.cpp, docs/fit.md): per fitted
+// parameter its posterior with the estimate and the interval; for one parameter, per
+// feature (at most four), the surrogate's mean +- sd against it with the measured target
+// (+- its sd) as a band and the simulated points.
+std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::string& prefix) {
+  std::vector<plot::PlotPanel> panels;
+  const std::optional<store::ResultGroup> fit = store::read_result_group(path, "fit");
+  if (!fit) return panels;
+  const double confidence = find_number(*fit, "confidence");
+  std::vector<std::string> parameters;
+  for (const auto& g : fit->groups) {
+    if (g.name.rfind("posterior_", 0) != 0) continue;
+    const std::string name = g.name.substr(10);
+    parameters.push_back(name);
+    const auto* theta = find_dataset(g, "theta");
+    const auto* probability = find_dataset(g, "probability");
+    if (!theta || !probability) continue;
+    plot::PlotPanel p{.title = prefix + "posterior of " + name, .x_label = name, .y_label = "posterior (on its grid)"};
+    p.series.push_back({.label = "posterior of " + name, .key = "posterior " + prefix + name, .x = theta->values,
+                        .y = probability->values, .color = "#3f007d"});
+    const double estimate = find_number(*fit, name), lo = find_number(*fit, name + "_ci_low"),
+                 hi = find_number(*fit, name + "_ci_high");
+    if (std::isfinite(estimate)) {
+      p.markers.push_back({.kind = plot::PlotMarker::Kind::VerticalLine,
+                           .value = estimate,
+                           .label = "estimate " + name + " = " + format("%.3g", estimate),
+                           .text = name + " = " + format("%.2f", estimate),
+                           .color = "#d62728",
+                           .css_class = "fit-estimate"});
+    }
+    for (const double v : {lo, hi}) {
+      if (!std::isfinite(v)) continue;
+      p.markers.push_back({.kind = plot::PlotMarker::Kind::VerticalLine,
+                           .value = v,
+                           .label = format("%.0f", 100 * confidence) + " % interval [" + format("%.3g", lo) + ", " +
+                                    format("%.3g", hi) + "]",
+                           .color = "#d62728",
+                           .dash = "4,3",
+                           .css_class = "fit-interval"});
+    }
+    if (find_number(*fit, name + "_identifiable") == 0) p.note = name + " is not identifiable from these data";
+    panels.push_back(std::move(p));
+  }
+  const store::ResultGroup* surrogate = find_group(*fit, "surrogate");
+  const auto* measured = find_dataset(*fit, "measured_features");
+  const auto* variance = find_dataset(*fit, "measured_variance");
+  const auto* simulated = find_dataset(*fit, "simulated");
+  if (!surrogate || !measured || parameters.size() != 1) return panels;
+  const auto* theta = find_dataset(*surrogate, "theta");
+  const auto* mean = find_dataset(*surrogate, "mean");
+  const auto* sd = find_dataset(*surrogate, "sd");
+  const std::size_t k = measured->values.size();
+  if (!theta || !mean || !sd || k == 0 || mean->values.size() != theta->values.size() * k ||
+      sd->values.size() != mean->values.size()) {
+    return panels;
+  }
+  std::vector<std::string> names;
+  for (const auto& [n, v] : fit->texts) {
+    if (n != "features") continue;
+    for (std::size_t at = 0; at <= v.size();) {
+      const std::size_t end = std::min(v.find("; ", at), v.size());
+      names.push_back(v.substr(at, end - at));
+      at = end + 2;
+    }
+  }
+  const std::string& name = parameters.front();
+  for (std::size_t j = 0; j < k && j < 4; ++j) {
+    plot::PlotPanel p{.title = prefix + "surrogate: " + (j < names.size() ? names[j] : "feature " + std::to_string(j + 1)),
+                      .x_label = name,
+                      .y_label = "feature (ratio)"};
+    plot::PlotSeries s{.label = "surrogate mean +- sd", .key = "surrogate " + prefix, .x = theta->values, .color = "#00441b"};
+    for (std::size_t i = 0; i < theta->values.size(); ++i) {
+      const double m = mean->values[i * k + j], e = sd->values[i * k + j];
+      s.y.push_back(m);
+      s.band_lo.push_back(m - e);
+      s.band_hi.push_back(m + e);
+    }
+    p.series.push_back(std::move(s));
+    const double target = measured->values[j];
+    const double target_sd = variance && j < variance->values.size() ? std::sqrt(variance->values[j]) : 0.0;
+    p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand,
+                         .value = target,
+                         .lo = target - target_sd,
+                         .hi = target + target_sd,
+                         .label = "measured target +- sd",
+                         .color = "#555555",
+                         .css_class = "measured-band"});
+    if (simulated && simulated->columns == 1 + k) {
+      plot::PlotSeries points{.label = "simulations", .key = "simulations " + prefix, .color = "#000000",
+                              .markers = true, .line = false};
+      for (std::size_t r = 0; r * simulated->columns < simulated->values.size(); ++r) {
+        points.x.push_back(simulated->values[r * simulated->columns]);
+        points.y.push_back(simulated->values[r * simulated->columns + 1 + j]);
+      }
+      p.series.push_back(std::move(points));
+    }
+    panels.push_back(std::move(p));
+  }
+  return panels;
 }
 
 int run_plot(const PlotOptions& o) {
@@ -441,6 +562,9 @@ int run_plot(const PlotOptions& o) {
     for (const auto& n : notes) p.note += (p.note.empty() ? "" : "; ") + n;
     panels.push_back(std::move(p));
   }
+  for (const auto& path : o.archives) {
+    for (auto& p : fit_panels(path, o.archives.size() > 1 ? path + ": " : "")) panels.push_back(std::move(p));
+  }
   observe::write_text_atomically(o.output, plot::render_svg(panels, 2));
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
   return 0;
@@ -459,6 +583,8 @@ Runner add_plot_command(CLI::App& app) {
       "tau/sigma against the swept parameter, one series per value of the other swept parameters (never averaged\n"
       "across normal stresses), with the measured steady tau/sigma as a band (mean +- sd over the levels) and\n"
       "the parameter where the simulated F_s/F_n crosses it (or a note that it never does, or more than once).\n"
+      "A fit archive (cofsweep fit) also gets the posterior of each fitted parameter and, for one parameter,\n"
+      "the surrogate's mean +- sd of each feature with the measured target band and the simulated points.\n"
       "The legend is outside the plot areas (beside the last panel or below the panels).\n"
       "Example: cofsweep plot sweep.h5 --mean --measured lab.csv -o sweep.svg");
   c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);

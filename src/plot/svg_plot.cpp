@@ -65,6 +65,10 @@ void render_panel(std::ostringstream& out, const PlotPanel& panel, double ox, do
       x_hi = std::max(x_hi, s.x[k]);
       y_lo = std::min(y_lo, s.y[k] - e);
       y_hi = std::max(y_hi, s.y[k] + e);
+      if (k < s.band_lo.size() && k < s.band_hi.size() && std::isfinite(s.band_lo[k]) && std::isfinite(s.band_hi[k])) {
+        y_lo = std::min(y_lo, s.band_lo[k]);
+        y_hi = std::max(y_hi, s.band_hi[k]);
+      }
     }
   }
   for (const auto& m : panel.markers) {
@@ -139,6 +143,16 @@ void render_panel(std::ostringstream& out, const PlotPanel& panel, double ox, do
     const std::string color = series_color(s, k);
     out << "<g class='series' data-series='" << escape(s.key.empty() ? s.label : s.key) << "' stroke='" << color
         << "'" << dash_attribute(series_dash(s)) << ">";
+    if (!s.band_lo.empty() && s.band_lo.size() == s.x.size() && s.band_hi.size() == s.x.size()) {
+      out << "<polygon class='series-band' fill='" << color << "' fill-opacity='0.18' stroke='none' points='";
+      for (std::size_t i = 0; i < s.x.size(); ++i) {
+        if (std::isfinite(s.x[i]) && std::isfinite(s.band_hi[i])) out << px(s.x[i]) << "," << py(s.band_hi[i]) << " ";
+      }
+      for (std::size_t i = s.x.size(); i-- > 0;) {
+        if (std::isfinite(s.x[i]) && std::isfinite(s.band_lo[i])) out << px(s.x[i]) << "," << py(s.band_lo[i]) << " ";
+      }
+      out << "'/>";
+    }
     if (s.line) {
       out << "<polyline fill='none' stroke-width='1.6' points='";
       for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
@@ -191,7 +205,9 @@ std::vector<LegendEntry> legend_entries(const std::vector<PlotPanel>& panels) {
   for (const auto& panel : panels) {
     for (std::size_t k = 0; k < panel.series.size(); ++k) {
       const auto& s = panel.series[k];
-      add({.swatch = s.line ? LegendEntry::Swatch::Line : LegendEntry::Swatch::Point,
+      add({.swatch = !s.band_lo.empty() ? LegendEntry::Swatch::Band
+                     : s.line             ? LegendEntry::Swatch::Line
+                                          : LegendEntry::Swatch::Point,
            .label = s.label,
            .color = series_color(s, k),
            .dash = series_dash(s),

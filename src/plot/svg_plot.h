@@ -19,6 +19,8 @@ struct PlotSeries {
   std::string key;    // data-series attribute: the curve's identity across panels (empty: the label)
   std::vector<double> x, y;
   std::vector<double> y_error;  // optional error bars (same length as y)
+  // Optional band around the line (same length as x): filled from band_lo to band_hi.
+  std::vector<double> band_lo, band_hi;
   std::string color;            // empty: from the palette, by the series' index in the panel
   std::string dash;             // stroke-dasharray ("": solid)
   bool dashed = false;          // shorthand for dash "6,4" when dash is empty

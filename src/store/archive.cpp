@@ -956,7 +956,66 @@ void write_result_group(hid_t parent, const ResultGroup& g, const NewObjects& a)
   for (const auto& sub : g.groups) write_result_group(group, sub, a);
 }
 
+herr_t collect_attribute_name(hid_t, const char* name, const H5A_info_t*, void* names) {
+  static_cast<std::vector<std::string>*>(names)->push_back(name);
+  return 0;
+}
+
+ResultGroup read_group(hid_t group, const std::string& name) {
+  ResultGroup g{.name = name};
+  std::vector<std::string> attributes;
+  hsize_t at = 0;
+  check(H5Aiterate2(group, H5_INDEX_NAME, H5_ITER_INC, &at, collect_attribute_name, &attributes), "list attributes");
+  for (const auto& a : attributes) {
+    Handle attr(H5Aopen(group, a.c_str(), H5P_DEFAULT), H5Aclose, "open attribute");
+    Handle type(H5Aget_type(attr), H5Tclose, "get attribute type");
+    const H5T_class_t cls = H5Tget_class(type);
+    if (cls == H5T_STRING) {
+      g.texts.emplace_back(a, read_string_attribute(group, a.c_str()));
+    } else if (cls == H5T_FLOAT || cls == H5T_INTEGER) {
+      double v = 0;
+      check(H5Aread(attr, H5T_NATIVE_DOUBLE, &v), "read attribute");
+      g.numbers.emplace_back(a, v);
+    }
+  }
+  H5G_info_t info;
+  check(H5Gget_info(group, &info), "read group info");
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    const ssize_t length = H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
+    if (length < 0) throw std::runtime_error("HDF5: cannot read a link name");
+    std::string child(static_cast<std::size_t>(length) + 1, '\0');
+    H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, k, child.data(), child.size(), H5P_DEFAULT);
+    child.resize(static_cast<std::size_t>(length));
+    Handle object(H5Oopen(group, child.c_str(), H5P_DEFAULT), H5Oclose, "open object");
+    if (H5Iget_type(object) == H5I_GROUP) {
+      g.groups.push_back(read_group(object, child));
+    } else if (H5Iget_type(object) == H5I_DATASET) {
+      Handle space(H5Dget_space(object), H5Sclose, "get dataspace");
+      const int rank = H5Sget_simple_extent_ndims(space);
+      if (rank < 1 || rank > 2) continue;
+      hsize_t dims[2] = {0, 0};
+      H5Sget_simple_extent_dims(space, dims, nullptr);
+      ResultGroup::Dataset d{.name = child, .unit = read_string_attribute(object, "unit")};
+      d.columns = rank == 2 ? dims[1] : 0;
+      d.values.resize(rank == 2 ? dims[0] * dims[1] : dims[0]);
+      if (!d.values.empty()) {
+        check(H5Dread(object, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.values.data()), "read dataset");
+      }
+      g.datasets.push_back(std::move(d));
+    }
+  }
+  return g;
+}
+
 }  // namespace
+
+std::optional<ResultGroup> read_result_group(const std::string& archive_path, const std::string& name) {
+  silence_hdf5_errors();
+  Handle file(H5Fopen(archive_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open the archive");
+  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) return std::nullopt;
+  Handle group(H5Gopen2(file, name.c_str(), H5P_DEFAULT), H5Gclose, "open a result group");
+  return read_group(group, name);
+}
 
 void add_result_group(const std::string& archive_path, const ResultGroup& group) {
   const std::string partial = archive_path + ".partial-" + std::to_string(::getpid());

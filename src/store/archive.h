@@ -17,6 +17,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -169,6 +170,11 @@ struct ResultGroup {
   std::vector<Dataset> datasets;
   std::vector<ResultGroup> groups;
 };
+
+// The group `name` at the archive's root as add_result_group wrote it (numbers, texts,
+// 1-D and 2-D datasets with their unit, subgroups; names in alphabetical order), or
+// nothing when the archive has none. Throws std::runtime_error when it cannot be read.
+std::optional<ResultGroup> read_result_group(const std::string& archive_path, const std::string& name);
 
 // Adds `group` at the archive's root (replacing one of that name), crash-safely: the
 // archive is copied, the group written into the copy, and the copy renamed over it.

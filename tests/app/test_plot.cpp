@@ -317,3 +317,62 @@ TEST_F(Plot, HelpNamesThePanelsAndTheOptions) {
 }
 
 }  // namespace
+
+namespace {
+
+// A fit archive (cofsweep fit's /fit group, docs/fit.md) written directly: the posterior of
+// mu, the surrogate of one feature along mu, the measured target and five simulations.
+TEST_F(Plot, AFitArchiveGetsThePosteriorAndTheSurrogateWithTheTargetAndTheSimulations) {
+  const std::string path = (dir_ / "fit.h5").string();
+  write_archive(path, mu_sweep({2000}));
+  using cofsweep::store::ResultGroup;
+  ResultGroup fit{.name = "fit"};
+  fit.numbers = {{"confidence", 0.9}, {"mu", 0.24}, {"mu_ci_low", 0.21}, {"mu_ci_high", 0.27}, {"mu_identifiable", 1}};
+  fit.texts = {{"features", "preshear F_s/F_n at 2000 Pa"}, {"objective", "preshear"}};
+  fit.datasets.push_back({.name = "measured_features", .unit = "1", .values = {0.6}});
+  fit.datasets.push_back({.name = "measured_variance", .unit = "1", .values = {1e-4}});
+  ResultGroup::Dataset simulated{.name = "simulated", .unit = "1", .columns = 2};
+  for (double mu : {0.1, 0.2, 0.25, 0.3, 0.4}) simulated.values.insert(simulated.values.end(), {mu, rising(mu)});
+  fit.datasets.push_back(simulated);
+  ResultGroup posterior{.name = "posterior_mu"}, surrogate{.name = "surrogate"};
+  ResultGroup::Dataset theta{.name = "theta", .unit = "1"}, probability{.name = "probability", .unit = "1"};
+  ResultGroup::Dataset mean{.name = "mean", .unit = "1", .columns = 1}, sd{.name = "sd", .unit = "1", .columns = 1};
+  for (int i = 0; i <= 200; ++i) {
+    const double mu = 0.02 + 0.78 * i / 200.0;
+    theta.values.push_back(mu);
+    probability.values.push_back(std::exp(-0.5 * std::pow((mu - 0.24) / 0.018, 2)));
+    mean.values.push_back(rising(mu));
+    sd.values.push_back(0.02);
+  }
+  posterior.datasets = {theta, probability};
+  surrogate.datasets = {theta, mean, sd};
+  fit.groups = {posterior, surrogate};
+  cofsweep::store::add_result_group(path, fit);
+
+  const CommandResult r = run("plot fit.h5 -o p.svg");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("(7 panels)"), std::string::npos) << r.out;
+  const std::string out = slurp(dir_ / "p.svg");
+  const std::vector<std::string> panels = svg::panels(out);
+  ASSERT_EQ(panels.size(), 7u);
+  EXPECT_EQ(svg::texts_of_class(panels[5], "title").front(), "posterior of mu");
+  EXPECT_EQ(svg::texts_of_class(panels[5], "x-label").front(), "mu");
+  EXPECT_EQ(svg::count_class(panels[5], "series"), 1u);
+  EXPECT_EQ(svg::count_class(panels[5], "fit-estimate"), 1u);
+  EXPECT_EQ(svg::count_class(panels[5], "fit-interval"), 2u);
+  EXPECT_NE(panels[5].find(">mu = 0.24<"), std::string::npos);
+  EXPECT_EQ(svg::texts_of_class(panels[6], "title").front(), "surrogate: preshear F_s/F_n at 2000 Pa");
+  EXPECT_EQ(svg::count_class(panels[6], "series"), 2u) << "the surrogate and the simulations";
+  EXPECT_EQ(svg::count_class(panels[6], "series-band"), 1u);
+  EXPECT_EQ(svg::count_class(panels[6], "measured-band"), 1u);
+  const std::string points = panels[6].substr(panels[6].find("data-series='simulations"));
+  std::size_t circles = 0;
+  for (std::size_t at = points.find("<circle"); at != std::string::npos && at < points.find("</g>"); at = points.find("<circle", at + 1)) {
+    ++circles;
+  }
+  EXPECT_EQ(circles, 5u);
+  EXPECT_NE(out.find("90 % interval [0.21, 0.27]"), std::string::npos);
+  expect_legend_clear_of_the_data(out);
+}
+
+}  // namespace

@@ -118,6 +118,33 @@ TEST(Archive, WrittenCaseReadsBackWithUnitsAndAttributes) {
   std::filesystem::remove(path);
 }
 
+// What add_result_group writes (the fit's /fit), read_result_group reads back: numbers,
+// texts, 1-D and 2-D datasets with their units, subgroups; nothing for a missing group.
+TEST(Archive, ResultGroupReadsBackAsWritten) {
+  const auto path = temp_path("result-group");
+  { auto w = ArchiveWriter::create(path.string(), "", standard_layout(), {}, true); }
+  EXPECT_FALSE(read_result_group(path.string(), "fit").has_value());
+  ResultGroup g{.name = "fit"};
+  g.numbers = {{"mu", 0.24}, {"n_points", 7}};
+  g.texts = {{"features", "a; b"}};
+  g.datasets.push_back({.name = "simulated", .unit = "1", .values = {1, 2, 3, 4, 5, 6}, .columns = 3});
+  g.groups.push_back({.name = "posterior_mu"});
+  g.groups.back().datasets.push_back({.name = "theta", .unit = "1", .values = {0.1, 0.2}});
+  add_result_group(path.string(), g);
+  const std::optional<ResultGroup> r = read_result_group(path.string(), "fit");
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->numbers, (std::vector<std::pair<std::string, double>>{{"mu", 0.24}, {"n_points", 7}}));
+  EXPECT_EQ(r->texts, g.texts);
+  ASSERT_EQ(r->datasets.size(), 1u);
+  EXPECT_EQ(r->datasets[0].values, g.datasets[0].values);
+  EXPECT_EQ(r->datasets[0].columns, 3u);
+  EXPECT_EQ(r->datasets[0].unit, "1");
+  ASSERT_EQ(r->groups.size(), 1u);
+  EXPECT_EQ(r->groups[0].name, "posterior_mu");
+  EXPECT_EQ(r->groups[0].datasets[0].values, (std::vector<double>{0.1, 0.2}));
+  EXPECT_EQ(r->groups[0].datasets[0].columns, 0u);
+}
+
 TEST(Archive, ExistingFileIsNotOverwrittenWithoutForce) {
   const auto path = temp_path("exists");
   std::ofstream(path) << "precious";
