@@ -1,6 +1,5 @@
 // `cofsweep plot`: pictures of archives (and of measured data beside them), as SVG.
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -151,8 +150,11 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
     const auto* probability = find_dataset(g, "probability");
     if (!theta || !probability) continue;
     plot::PlotPanel p{.title = prefix + "posterior of " + name, .x_label = name, .y_label = "posterior (on its grid)"};
-    p.series.push_back({.label = "posterior of " + name, .key = "posterior " + prefix + name, .x = theta->values,
-                        .y = probability->values, .color = "#3f007d"});
+    p.series.push_back({.label = "posterior of " + name,
+                        .key = "posterior " + prefix + name,
+                        .x = theta->values,
+                        .y = probability->values,
+                        .color = "#3f007d"});
     const double estimate = find_number(*fit, name), lo = find_number(*fit, name + "_ci_low"),
                  hi = find_number(*fit, name + "_ci_high");
     if (std::isfinite(estimate)) {
@@ -200,10 +202,12 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
   }
   const std::string& name = parameters.front();
   for (std::size_t j = 0; j < k && j < 4; ++j) {
-    plot::PlotPanel p{.title = prefix + "surrogate: " + (j < names.size() ? names[j] : "feature " + std::to_string(j + 1)),
-                      .x_label = name,
-                      .y_label = "feature (ratio)"};
-    plot::PlotSeries s{.label = "surrogate mean +- sd", .key = "surrogate " + prefix, .x = theta->values, .color = "#00441b"};
+    plot::PlotPanel p{
+        .title = prefix + "surrogate: " + (j < names.size() ? names[j] : "feature " + std::to_string(j + 1)),
+        .x_label = name,
+        .y_label = "feature (ratio)"};
+    plot::PlotSeries s{
+        .label = "surrogate mean +- sd", .key = "surrogate " + prefix, .x = theta->values, .color = "#00441b"};
     for (std::size_t i = 0; i < theta->values.size(); ++i) {
       const double m = mean->values[i * k + j], e = sd->values[i * k + j];
       s.y.push_back(m);
@@ -221,8 +225,8 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
                          .color = "#555555",
                          .css_class = "measured-band"});
     if (simulated && simulated->columns == 1 + k) {
-      plot::PlotSeries points{.label = "simulations", .key = "simulations " + prefix, .color = "#000000",
-                              .markers = true, .line = false};
+      plot::PlotSeries points{
+          .label = "simulations", .key = "simulations " + prefix, .color = "#000000", .markers = true, .line = false};
       for (std::size_t r = 0; r * simulated->columns < simulated->values.size(); ++r) {
         points.x.push_back(simulated->values[r * simulated->columns]);
         points.y.push_back(simulated->values[r * simulated->columns + 1 + j]);
@@ -364,7 +368,8 @@ int run_plot(const PlotOptions& o) {
       Curve c;
       c.measured = true;
       c.label = name;
-      if (runs > 1) c.label += " test " + test.id + (test.interval >= 0 ? " interval " + std::to_string(test.interval) : "");
+      if (runs > 1)
+        c.label += " test " + test.id + (test.interval >= 0 ? " interval " + std::to_string(test.interval) : "");
       c.key = "measured " + path + " run " + std::to_string(t);
       bool displacement = true, time = true, point = true;
       for (const auto& s : test.samples) {
@@ -387,11 +392,13 @@ int run_plot(const PlotOptions& o) {
       measured.push_back(std::move(c));
     }
   }
-  if (curves.empty()) throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
+  if (curves.empty())
+    throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
   std::vector<Curve> on_mm, without_mm;
   for (auto& c : measured) (c.has_displacement ? on_mm : without_mm).push_back(std::move(c));
   if (o.mean && on_mm.size() > 1) {
-    Curve m = mean_curve(on_mm, o.measured_label + ": mean of " + std::to_string(on_mm.size()) + " files", "measured mean");
+    Curve m =
+        mean_curve(on_mm, o.measured_label + ": mean of " + std::to_string(on_mm.size()) + " files", "measured mean");
     on_mm = {std::move(m)};
   }
 
@@ -403,11 +410,16 @@ int run_plot(const PlotOptions& o) {
   std::vector<Styled> styled;
   std::size_t index = 0;
   for (const auto& c : curves) styled.push_back({&c, plot::series_style(index++)});
-  for (const auto& c : on_mm) styled.push_back({&c, o.mean ? plot::SeriesStyle{"#000000", "6,4"} : plot::series_style(index++, true)});
+  for (const auto& c : on_mm)
+    styled.push_back({&c, o.mean ? plot::SeriesStyle{"#000000", "6,4"} : plot::series_style(index++, true)});
   for (const auto& c : without_mm) styled.push_back({&c, plot::series_style(index++, true)});
   auto series = [](const Styled& s, const std::vector<double>& y) {
-    return plot::PlotSeries{
-        .label = s.curve->label, .key = s.curve->key, .x = s.curve->x, .y = y, .color = s.style.color, .dash = s.style.dash};
+    return plot::PlotSeries{.label = s.curve->label,
+                            .key = s.curve->key,
+                            .x = s.curve->x,
+                            .y = y,
+                            .color = s.style.color,
+                            .dash = s.style.dash};
   };
 
   plot::PlotPanel ratio{.title = "shear / normal stress", .x_label = "displacement (mm)", .y_label = "tau / sigma"};
@@ -482,14 +494,15 @@ int run_plot(const PlotOptions& o) {
       g.mean = stats.mean;
       // Over the levels when there are several; one level's own (batch-means) sd else.
       g.sd = g.ratios.size() > 1 ? stats.sd : std::sqrt(g.variances.front());
-      const std::string what = g.ratios.size() > 1 ? "sd over " + std::to_string(g.ratios.size()) + " levels"
-                                                   : "sd of 1 level";
+      const std::string what =
+          g.ratios.size() > 1 ? "sd over " + std::to_string(g.ratios.size()) + " levels" : "sd of 1 level";
       p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand,
                            .value = g.mean,
                            .lo = g.mean - g.sd,
                            .hi = g.mean + g.sd,
-                           .label = o.measured_label + " steady " + format("%.3f", g.mean) + " +- " + format("%.3f", g.sd) +
-                                    " (" + what + " at " + format("%.0f", g.sigma_pre_pa) + " Pa)",
+                           .label = o.measured_label + " steady " + format("%.3f", g.mean) + " +- " +
+                                    format("%.3f", g.sd) + " (" + what + " at " + format("%.0f", g.sigma_pre_pa) +
+                                    " Pa)",
                            .color = band_colors[b % 4],
                            .css_class = "measured-band"});
     }
@@ -539,14 +552,14 @@ int run_plot(const PlotOptions& o) {
       const std::vector<double> at = crossings(s.x, s.y, band.mean);
       if (at.size() == 1) {
         const std::string text = steady_axis + " = " + format("%.2f", at.front());
-        p.markers.push_back({.kind = plot::PlotMarker::Kind::VerticalLine,
-                             .value = at.front(),
-                             .label = "F_s/F_n crosses the measured mean at " + steady_axis + " = " +
-                                      format("%.3f", at.front()) + who,
-                             .text = text,
-                             .color = s.color,
-                             .dash = "1,2",
-                             .css_class = "crossing"});
+        p.markers.push_back(
+            {.kind = plot::PlotMarker::Kind::VerticalLine,
+             .value = at.front(),
+             .label = "F_s/F_n crosses the measured mean at " + steady_axis + " = " + format("%.3f", at.front()) + who,
+             .text = text,
+             .color = s.color,
+             .dash = "1,2",
+             .css_class = "crossing"});
       } else if (at.empty()) {
         const auto [lo, hi] = std::minmax_element(s.y.begin(), s.y.end());
         notes.insert(notes.begin(), "F_s/F_n never crosses the measured " + format("%.3f", band.mean) + " (simulated " +
@@ -588,10 +601,12 @@ Runner add_plot_command(CLI::App& app) {
       "The legend is outside the plot areas (beside the last panel or below the panels).\n"
       "Example: cofsweep plot sweep.h5 --mean --measured lab.csv -o sweep.svg");
   c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);
-  c->add_option("--measured", o->measured, "measured data to show beside the simulation (CSV)")->check(CLI::ExistingFile);
+  c->add_option("--measured", o->measured, "measured data to show beside the simulation (CSV)")
+      ->check(CLI::ExistingFile);
   c->add_option("--case", o->cases, "only these case ids (default: all, at most --max-cases curves)");
-  c->add_option("--max-cases", o->max_cases, "at most this many simulated curves")->capture_default_str()->check(
-      CLI::PositiveNumber);
+  c->add_option("--max-cases", o->max_cases, "at most this many simulated curves")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   c->add_option("--measured-label", o->measured_label, "legend name of the measured data")->capture_default_str();
   c->add_flag("--mean", o->mean, "one curve per parameter set: the mean over seeds (and over the measured files)");
   c->add_option("-o,--output", o->output, "SVG file to write")->capture_default_str();

@@ -23,24 +23,34 @@ constexpr double kLegendRow = 16, kLegendSwatch = 26, kLegendGap = 18;
 std::string escape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else if (c == '\'') out += "&apos;";
-    else if (c == '"') out += "&quot;";
-    else out += c;
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else if (c == '\'')
+      out += "&apos;";
+    else if (c == '"')
+      out += "&quot;";
+    else
+      out += c;
   }
   return out;
 }
 
 std::string number(double v) {
   char buf[32];
-  if (v != 0 && (std::abs(v) < 1e-3 || std::abs(v) >= 1e5)) std::snprintf(buf, sizeof buf, "%.3g", v);
-  else std::snprintf(buf, sizeof buf, "%.6g", v);
+  if (v != 0 && (std::abs(v) < 1e-3 || std::abs(v) >= 1e5))
+    std::snprintf(buf, sizeof buf, "%.3g", v);
+  else
+    std::snprintf(buf, sizeof buf, "%.6g", v);
   return buf;
 }
 
-std::string series_color(const PlotSeries& s, std::size_t k) { return s.color.empty() ? kPalette[k % kPaletteSize] : s.color; }
+std::string series_color(const PlotSeries& s, std::size_t k) {
+  return s.color.empty() ? kPalette[k % kPaletteSize] : s.color;
+}
 std::string series_dash(const PlotSeries& s) { return !s.dash.empty() ? s.dash : s.dashed ? "6,4" : ""; }
 std::string dash_attribute(const std::string& dash) {
   return dash.empty() ? std::string() : " stroke-dasharray='" + dash + "'";
@@ -109,7 +119,8 @@ void render_panel(std::ostringstream& out, const PlotPanel& panel, double ox, do
     for (std::size_t k = 0; k < lines.size(); ++k) {
       out << "<text class='note' x='" << ox + kWidth / 2 << "' y='" << oy + 34 + 13 * k
           << "' text-anchor='middle' font-size='11' fill='#a02020'>" << escape(truncate_label(lines[k], kNoteChars));
-      if (k == 0 && (lines.size() > 1 || text_length(lines[0]) > kNoteChars)) out << "<title>" << escape(panel.note) << "</title>";
+      if (k == 0 && (lines.size() > 1 || text_length(lines[0]) > kNoteChars))
+        out << "<title>" << escape(panel.note) << "</title>";
       out << "</text>\n";
     }
   }
@@ -133,16 +144,17 @@ void render_panel(std::ostringstream& out, const PlotPanel& panel, double ox, do
   // Bands first (beneath the data), lines after the data.
   for (const auto& m : panel.markers) {
     if (m.kind != PlotMarker::Kind::HorizontalBand || !std::isfinite(m.lo) || !std::isfinite(m.hi)) continue;
-    out << "<g class='" << escape(m.css_class) << "'><rect x='" << ox + kLeft << "' y='" << py(m.hi) << "' width='" << pw
-        << "' height='" << std::max(0.5, py(m.lo) - py(m.hi)) << "' fill='" << m.color << "' fill-opacity='0.18'/>"
+    out << "<g class='" << escape(m.css_class) << "'><rect x='" << ox + kLeft << "' y='" << py(m.hi) << "' width='"
+        << pw << "' height='" << std::max(0.5, py(m.lo) - py(m.hi)) << "' fill='" << m.color
+        << "' fill-opacity='0.18'/>"
         << "<line x1='" << ox + kLeft << "' y1='" << py(m.value) << "' x2='" << ox + kLeft + pw << "' y2='"
         << py(m.value) << "' stroke='" << m.color << "' stroke-width='1.2'" << dash_attribute(m.dash) << "/></g>\n";
   }
   for (std::size_t k = 0; k < panel.series.size(); ++k) {
     const auto& s = panel.series[k];
     const std::string color = series_color(s, k);
-    out << "<g class='series' data-series='" << escape(s.key.empty() ? s.label : s.key) << "' stroke='" << color
-        << "'" << dash_attribute(series_dash(s)) << ">";
+    out << "<g class='series' data-series='" << escape(s.key.empty() ? s.label : s.key) << "' stroke='" << color << "'"
+        << dash_attribute(series_dash(s)) << ">";
     if (!s.band_lo.empty() && s.band_lo.size() == s.x.size() && s.band_hi.size() == s.x.size()) {
       out << "<polygon class='series-band' fill='" << color << "' fill-opacity='0.18' stroke='none' points='";
       for (std::size_t i = 0; i < s.x.size(); ++i) {
@@ -167,8 +179,8 @@ void render_panel(std::ostringstream& out, const PlotPanel& panel, double ox, do
             << "' stroke='none'/>";
       }
       if (i < s.y_error.size() && s.y_error[i] > 0) {
-        out << "<line x1='" << px(s.x[i]) << "' y1='" << py(s.y[i] - s.y_error[i]) << "' x2='" << px(s.x[i])
-            << "' y2='" << py(s.y[i] + s.y_error[i]) << "' stroke-dasharray='none'/>";
+        out << "<line x1='" << px(s.x[i]) << "' y1='" << py(s.y[i] - s.y_error[i]) << "' x2='" << px(s.x[i]) << "' y2='"
+            << py(s.y[i] + s.y_error[i]) << "' stroke-dasharray='none'/>";
       }
     }
     out << "</g>\n";
@@ -206,8 +218,8 @@ std::vector<LegendEntry> legend_entries(const std::vector<PlotPanel>& panels) {
     for (std::size_t k = 0; k < panel.series.size(); ++k) {
       const auto& s = panel.series[k];
       add({.swatch = !s.band_lo.empty() ? LegendEntry::Swatch::Band
-                     : s.line             ? LegendEntry::Swatch::Line
-                                          : LegendEntry::Swatch::Point,
+                     : s.line           ? LegendEntry::Swatch::Line
+                                        : LegendEntry::Swatch::Point,
            .label = s.label,
            .color = series_color(s, k),
            .dash = series_dash(s),
@@ -289,10 +301,12 @@ std::string render_svg(const std::vector<PlotPanel>& panels, int columns) {
   };
   auto layout = [&](double available) {
     Layout l;
-    l.columns = entries.empty() ? 1
-                                : std::clamp<std::size_t>(static_cast<std::size_t>(available / entry_width), 1, entries.size());
+    l.columns = entries.empty()
+                    ? 1
+                    : std::clamp<std::size_t>(static_cast<std::size_t>(available / entry_width), 1, entries.size());
     l.column_width = std::min(entry_width, available / static_cast<double>(l.columns));
-    l.max_chars = static_cast<std::size_t>(std::max(4.0, (l.column_width - kLegendSwatch - 6 - kLegendGap) / kLegendCharWidth));
+    l.max_chars =
+        static_cast<std::size_t>(std::max(4.0, (l.column_width - kLegendSwatch - 6 - kLegendGap) / kLegendCharWidth));
     l.rows = (entries.size() + l.columns - 1) / l.columns;
     l.height = entries.empty() ? 0 : kLegendRow * static_cast<double>(l.rows) + 12;
     return l;

@@ -21,10 +21,10 @@ struct PlotSeries {
   std::vector<double> y_error;  // optional error bars (same length as y)
   // Optional band around the line (same length as x): filled from band_lo to band_hi.
   std::vector<double> band_lo, band_hi;
-  std::string color;            // empty: from the palette, by the series' index in the panel
-  std::string dash;             // stroke-dasharray ("": solid)
-  bool dashed = false;          // shorthand for dash "6,4" when dash is empty
-  bool markers = false;         // points instead of (or with) a line
+  std::string color;     // empty: from the palette, by the series' index in the panel
+  std::string dash;      // stroke-dasharray ("": solid)
+  bool dashed = false;   // shorthand for dash "6,4" when dash is empty
+  bool markers = false;  // points instead of (or with) a line
   bool line = true;
 };
 

@@ -44,7 +44,7 @@ class Plot : public cofsweep::test::CommandTest {
 struct SyntheticCase {
   double mu = 0.2, sigma_pre_pa = 2000;
   std::uint64_t seed = 1;
-  double ratio = 0.5;                   // the steady F_s/F_n; tau/sigma is kAreaExcess more
+  double ratio = 0.5;                  // the steady F_s/F_n; tau/sigma is kAreaExcess more
   std::vector<double> failure_set_pa;  // shear-to-failure stages
 };
 
@@ -120,7 +120,8 @@ std::vector<SyntheticCase> mu_sweep(const std::vector<double>& sigmas, double (*
   for (double sigma : sigmas) {
     for (double mu : {0.1, 0.2, 0.3, 0.4}) {
       for (std::uint64_t seed : {1, 2}) {
-        cases.push_back({.mu = mu, .sigma_pre_pa = sigma, .seed = seed, .ratio = ratio(mu) + (seed == 1 ? -0.01 : 0.01)});
+        cases.push_back(
+            {.mu = mu, .sigma_pre_pa = sigma, .seed = seed, .ratio = ratio(mu) + (seed == 1 ? -0.01 : 0.01)});
       }
     }
   }
@@ -227,13 +228,15 @@ TEST_F(Plot, EveryPanelHoldsItsSeriesAxesSetPointsBandAndCrossing) {
 TEST_F(Plot, MeasuredRunsWithoutDisplacementGetAPanelByPointNumber) {
   write_archive((dir_ / "sweep.h5").string(), mu_sweep({2000}));
   // The real RheoCompass-derived file: point numbers, no displacement, sigma_pre ~9 kPa.
-  const std::string rheocompass = std::string(COFSWEEP_TEST_DATA_DIR) + "/measured/glass-beads-0.5mm-mineral-oil.v2.csv";
+  const std::string rheocompass =
+      std::string(COFSWEEP_TEST_DATA_DIR) + "/measured/glass-beads-0.5mm-mineral-oil.v2.csv";
   const CommandResult r = run("plot sweep.h5 --measured '" + rheocompass + "' -o p.svg");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string out = slurp(dir_ / "p.svg");
   const std::vector<std::string> panels = svg::panels(out);
   ASSERT_EQ(panels.size(), 6u);
-  for (std::size_t p = 0; p < 4; ++p) EXPECT_EQ(svg::count_class(panels[p], "series"), 8u) << "only the simulation on mm";
+  for (std::size_t p = 0; p < 4; ++p)
+    EXPECT_EQ(svg::count_class(panels[p], "series"), 8u) << "only the simulation on mm";
   EXPECT_EQ(svg::texts_of_class(panels[4], "x-label").front(), "point no.");
   EXPECT_EQ(svg::texts_of_class(panels[4], "y-label").front(), "tau / sigma");
   EXPECT_EQ(svg::count_class(panels[4], "series"), 7u) << "the seven preshear intervals";
@@ -367,7 +370,8 @@ TEST_F(Plot, AFitArchiveGetsThePosteriorAndTheSurrogateWithTheTargetAndTheSimula
   EXPECT_EQ(svg::count_class(panels[6], "measured-band"), 1u);
   const std::string points = panels[6].substr(panels[6].find("data-series='simulations"));
   std::size_t circles = 0;
-  for (std::size_t at = points.find("<circle"); at != std::string::npos && at < points.find("</g>"); at = points.find("<circle", at + 1)) {
+  for (std::size_t at = points.find("<circle"); at != std::string::npos && at < points.find("</g>");
+       at = points.find("<circle", at + 1)) {
     ++circles;
   }
   EXPECT_EQ(circles, 5u);

@@ -31,7 +31,9 @@ inline std::vector<std::string> tags_of_class(const std::string& text, const std
   }
   return out;
 }
-inline std::size_t count_class(const std::string& text, const std::string& cls) { return tags_of_class(text, cls).size(); }
+inline std::size_t count_class(const std::string& text, const std::string& cls) {
+  return tags_of_class(text, cls).size();
+}
 
 // The text of the elements <text class='cls'>...</text>.
 inline std::vector<std::string> texts_of_class(const std::string& text, const std::string& cls) {
@@ -95,8 +97,9 @@ inline std::vector<LegendText> legend_texts(const std::string& svg) {
     const std::size_t t = svg.find("<text", at), close = svg.find('>', t);
     const std::string tag = svg.substr(t, close - t + 1);
     const std::size_t end = svg.find('<', close + 1);
-    out.push_back({svg.substr(close + 1, end - close - 1),
-                   {number_attribute(tag, "x"), number_attribute(tag, "y") - 11, number_attribute(tag, "data-width"), 14}});
+    out.push_back(
+        {svg.substr(close + 1, end - close - 1),
+         {number_attribute(tag, "x"), number_attribute(tag, "y") - 11, number_attribute(tag, "data-width"), 14}});
   }
   return out;
 }

@@ -50,10 +50,17 @@ TEST(SvgPlot, TheLegendIsBelowThePanelsInsideTheDrawingAndLongLabelsAreCut) {
       p.series.push_back(s);
     }
   }
-  panels[1].markers.push_back({.kind = PlotMarker::Kind::HorizontalBand, .value = 1, .lo = 0.5, .hi = 1.5,
-                               .label = "band", .css_class = "measured-band"});
-  panels[2].markers.push_back(
-      {.kind = PlotMarker::Kind::VerticalLine, .value = 1.5, .label = "at", .text = "mu = 1.50", .css_class = "crossing"});
+  panels[1].markers.push_back({.kind = PlotMarker::Kind::HorizontalBand,
+                               .value = 1,
+                               .lo = 0.5,
+                               .hi = 1.5,
+                               .label = "band",
+                               .css_class = "measured-band"});
+  panels[2].markers.push_back({.kind = PlotMarker::Kind::VerticalLine,
+                               .value = 1.5,
+                               .label = "at",
+                               .text = "mu = 1.50",
+                               .css_class = "crossing"});
   const std::string out = render_svg(panels, 2);
   const svg::Box view = svg::viewport(out);
   EXPECT_EQ(svg::count_class(out, "panel"), 3u);
@@ -95,7 +102,8 @@ TEST(SvgPlot, ReferenceLinesAndBandsWidenTheAxisToShowThem) {
 }
 
 TEST(SvgPlot, TicksCoverTheRangeWithoutMuchToSpare) {
-  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{{0, 1}, {0.41, 0.86}, {-3, 1700}, {-30, 1700}, {1995, 2004}, {0, 1.5000001}}) {
+  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{
+           {0, 1}, {0.41, 0.86}, {-3, 1700}, {-30, 1700}, {1995, 2004}, {0, 1.5000001}}) {
     const std::vector<double> t = nice_ticks(lo, hi);
     EXPECT_GE(t.size(), 3u);
     EXPECT_LE(t.size(), 9u);
