@@ -4,17 +4,22 @@
 
 #include <cmath>
 #include <cstddef>
-#include <regex>
 #include <string>
 #include <vector>
 
 namespace cofsweep::test::svg {
 
-// The value of attribute `name` in the start tag at `text` ("" when absent).
+// The value of attribute `name` in the start tag `tag` ("" when absent). No std::regex:
+// GCC 12 warns inside <regex> under the sanitizers, and warnings are errors.
 inline std::string attribute(const std::string& tag, const std::string& name) {
-  const std::regex re("\\s" + name + "='([^']*)'");
-  std::smatch m;
-  return std::regex_search(tag, m, re) ? m[1].str() : std::string();
+  for (const char space : {' ', '\n', '\t'}) {
+    const std::string needle = std::string(1, space) + name + "='";
+    const std::size_t at = tag.find(needle);
+    if (at == std::string::npos) continue;
+    const std::size_t begin = at + needle.size(), end = tag.find('\'', begin);
+    return tag.substr(begin, end - begin);
+  }
+  return {};
 }
 inline double number_attribute(const std::string& tag, const std::string& name) {
   const std::string v = attribute(tag, name);
