@@ -266,6 +266,7 @@ int run_plot(const PlotOptions& o) {
     const std::vector<std::size_t> varying = observe::varying_columns(columns, values);
     const std::vector<observe::Group> groups = observe::group_rows(values, varying);
     for (const observe::Group& group : groups) {
+      if (o.mean && shown >= o.max_cases) break;  // no more curves: their series are not read
       std::string parameters;
       for (std::size_t v : varying) {
         parameters += " " + columns[v] + "=" + format("%g", values[group.members.front()][v]);
@@ -293,9 +294,10 @@ int run_plot(const PlotOptions& o) {
       }
       if (members.empty()) continue;
       if (o.mean) {
-        if (shown++ >= o.max_cases) continue;
+        ++shown;
         curves.push_back(mean_curve(members,
-                                    prefix + "mean of " + std::to_string(members.size()) + " seeds" + parameters,
+                                    prefix + "mean of " + std::to_string(members.size()) +
+                                        (members.size() == 1 ? " seed" : " seeds") + parameters,
                                     "mean " + prefix + parameters));
       } else {
         for (auto& c : members) curves.push_back(std::move(c));
