@@ -40,6 +40,8 @@ cofsweep_test(test_config
 target_compile_definitions(test_config PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 cofsweep_test(test_store SOURCES store/test_archive.cpp store/test_snapshots.cpp LIBS cofsweep_store LABELS unit)
 target_compile_definitions(test_store PRIVATE COFSWEEP_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
+# The SVG renderer alone (it links nothing else).
+cofsweep_test(test_svg_plot SOURCES plot/test_svg_plot.cpp LIBS cofsweep_plot LABELS unit)
 # The calibration (src/fit) on synthetic stand-ins of the DEM: cofsweep_fit (and observe, to
 # check one definition of the pooled sd), neither the engine nor MPI nor HDF5.
 cofsweep_test(test_fit
@@ -60,6 +62,9 @@ target_compile_definitions(test_cli PRIVATE COFSWEEP_SYSTEM_PYTHON="${COFSWEEP_S
 # ten-draw coverage panel (a few minutes).
 cofsweep_test(test_fit_cli SOURCES app/test_fit.cpp LIBS cofsweep_store LABELS integration TIMEOUT 1200)
 add_dependencies(test_fit_cli cofsweep)
+# cofsweep plot on synthetic archives written directly (no DEM) and measured files: seconds.
+cofsweep_test(test_plot SOURCES app/test_plot.cpp LIBS cofsweep_store LABELS integration)
+add_dependencies(test_plot cofsweep)
 # import and locus end to end: seconds, no DEM.
 cofsweep_test(test_cli_observe SOURCES app/test_cli_observe.cpp LABELS integration)
 add_dependencies(test_cli_observe cofsweep)

@@ -921,67 +921,6 @@ std::string failure_stage_name(std::size_t stage) {
   return digits.size() < 3 ? std::string(3 - digits.size(), '0') + digits : digits;
 }
 
-namespace {
-
-herr_t collect_attribute(hid_t object, const char* name, const H5A_info_t*, void* data) {
-  auto& g = *static_cast<ResultGroup*>(data);
-  Handle attr(H5Aopen(object, name, H5P_DEFAULT), H5Aclose, "open attribute");
-  Handle type(H5Aget_type(attr), H5Tclose, "get attribute type");
-  if (H5Tget_class(type) == H5T_STRING) {
-    g.texts.emplace_back(name, read_string_attribute(object, name));
-  } else {
-    double v = 0;
-    check(H5Aread(attr, H5T_NATIVE_DOUBLE, &v), "read attribute");
-    g.numbers.emplace_back(name, v);
-  }
-  return 0;
-}
-
-void read_result_group_into(hid_t group, ResultGroup& g);
-
-herr_t collect_link(hid_t parent, const char* name, const H5L_info_t*, void* data) {
-  auto& g = *static_cast<ResultGroup*>(data);
-  // The object's kind by its identifier type: portable across HDF5 1.10 and 1.12+, whose
-  // H5Oget_info signatures differ.
-  Handle object(H5Oopen(parent, name, H5P_DEFAULT), H5Oclose, "open object");
-  const H5I_type_t kind = H5Iget_type(object);
-  if (kind == H5I_GROUP) {
-    Handle sub(H5Gopen2(parent, name, H5P_DEFAULT), H5Gclose, "open group");
-    ResultGroup child{.name = name};
-    read_result_group_into(sub, child);
-    g.groups.push_back(std::move(child));
-  } else if (kind == H5I_DATASET) {
-    Handle dataset(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose, "open dataset");
-    Handle space(H5Dget_space(dataset), H5Sclose, "get dataspace");
-    hsize_t dims[2] = {0, 0};
-    const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
-    ResultGroup::Dataset d{.name = name, .unit = read_string_attribute(dataset, "unit")};
-    const hsize_t n = rank == 2 ? dims[0] * dims[1] : rank == 1 ? dims[0] : 1;
-    d.columns = rank == 2 ? dims[1] : 0;
-    d.values.resize(n);
-    if (n > 0) check(H5Dread(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.values.data()), "read dataset");
-    g.datasets.push_back(std::move(d));
-  }
-  return 0;
-}
-
-void read_result_group_into(hid_t group, ResultGroup& g) {
-  hsize_t index = 0;
-  check(H5Aiterate2(group, H5_INDEX_NAME, H5_ITER_INC, &index, collect_attribute, &g), "read attributes");
-  check(H5Literate(group, H5_INDEX_NAME, H5_ITER_INC, nullptr, collect_link, &g), "read group");
-}
-
-}  // namespace
-
-std::optional<ResultGroup> ArchiveReader::read_result_group(const std::string& name) const {
-  const auto file = static_cast<hid_t>(file_);
-  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) return std::nullopt;
-  Handle group(H5Gopen2(file, name.c_str(), H5P_DEFAULT), H5Gclose, "open group");
-  ResultGroup g{.name = name};
-  read_result_group_into(group, g);
-  return g;
-}
-
 std::vector<shear::YieldPoint> ArchiveReader::read_yield_points(const std::string& case_id) const {
   const auto file = static_cast<hid_t>(file_);
   const std::string path = "/case/" + case_id + "/failure";
@@ -1093,7 +1032,66 @@ void write_result_group(hid_t parent, const ResultGroup& g, const NewObjects& a)
   for (const auto& sub : g.groups) write_result_group(group, sub, a);
 }
 
+herr_t collect_attribute_name(hid_t, const char* name, const H5A_info_t*, void* names) {
+  static_cast<std::vector<std::string>*>(names)->push_back(name);
+  return 0;
+}
+
+ResultGroup read_group(hid_t group, const std::string& name) {
+  ResultGroup g{.name = name};
+  std::vector<std::string> attributes;
+  hsize_t at = 0;
+  check(H5Aiterate2(group, H5_INDEX_NAME, H5_ITER_INC, &at, collect_attribute_name, &attributes), "list attributes");
+  for (const auto& a : attributes) {
+    Handle attr(H5Aopen(group, a.c_str(), H5P_DEFAULT), H5Aclose, "open attribute");
+    Handle type(H5Aget_type(attr), H5Tclose, "get attribute type");
+    const H5T_class_t cls = H5Tget_class(type);
+    if (cls == H5T_STRING) {
+      g.texts.emplace_back(a, read_string_attribute(group, a.c_str()));
+    } else if (cls == H5T_FLOAT || cls == H5T_INTEGER) {
+      double v = 0;
+      check(H5Aread(attr, H5T_NATIVE_DOUBLE, &v), "read attribute");
+      g.numbers.emplace_back(a, v);
+    }
+  }
+  H5G_info_t info;
+  check(H5Gget_info(group, &info), "read group info");
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    const ssize_t length = H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
+    if (length < 0) throw std::runtime_error("HDF5: cannot read a link name");
+    std::string child(static_cast<std::size_t>(length) + 1, '\0');
+    H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, k, child.data(), child.size(), H5P_DEFAULT);
+    child.resize(static_cast<std::size_t>(length));
+    Handle object(H5Oopen(group, child.c_str(), H5P_DEFAULT), H5Oclose, "open object");
+    if (H5Iget_type(object) == H5I_GROUP) {
+      g.groups.push_back(read_group(object, child));
+    } else if (H5Iget_type(object) == H5I_DATASET) {
+      Handle space(H5Dget_space(object), H5Sclose, "get dataspace");
+      const int rank = H5Sget_simple_extent_ndims(space);
+      if (rank < 1 || rank > 2) continue;
+      hsize_t dims[2] = {0, 0};
+      H5Sget_simple_extent_dims(space, dims, nullptr);
+      ResultGroup::Dataset d{.name = child, .unit = read_string_attribute(object, "unit")};
+      d.columns = rank == 2 ? dims[1] : 0;
+      d.values.resize(rank == 2 ? dims[0] * dims[1] : dims[0]);
+      if (!d.values.empty()) {
+        check(H5Dread(object, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.values.data()), "read dataset");
+      }
+      g.datasets.push_back(std::move(d));
+    }
+  }
+  return g;
+}
+
 }  // namespace
+
+std::optional<ResultGroup> read_result_group(const std::string& archive_path, const std::string& name) {
+  silence_hdf5_errors();
+  Handle file(H5Fopen(archive_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open the archive");
+  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) return std::nullopt;
+  Handle group(H5Gopen2(file, name.c_str(), H5P_DEFAULT), H5Gclose, "open a result group");
+  return read_group(group, name);
+}
 
 void add_result_group(const std::string& archive_path, const ResultGroup& group) {
   const std::string partial = archive_path + ".partial-" + std::to_string(::getpid());

@@ -158,9 +158,6 @@ class ArchiveReader {
   // The yield points of a case's shear-to-failure stages (empty without stages); the
   // stages' series are read_series(id, "failure/000"), "failure/001", ...
   [[nodiscard]] std::vector<shear::YieldPoint> read_yield_points(const std::string& case_id) const;
-  // A result group at the root (/fit, ...) as add_result_group wrote it; nullopt if the
-  // archive has none of that name.
-  [[nodiscard]] std::optional<ResultGroup> read_result_group(const std::string& name) const;
   // The particles a case ended with (/case/<id>/final_packing), or nothing for a case
   // stored without them (archives written before it existed, synthetic results).
   [[nodiscard]] std::optional<shear::ParticlePacking> read_final_packing(const std::string& case_id) const;
@@ -178,6 +175,11 @@ class ArchiveReader {
 // only such an archive is continued (--resume) or merged.
 void check_continuable(const ArchiveReader& reader);
 
+
+// The group `name` at the archive's root as add_result_group wrote it (numbers, texts,
+// 1-D and 2-D datasets with their unit, subgroups; names in alphabetical order), or
+// nothing when the archive has none. Throws std::runtime_error when it cannot be read.
+std::optional<ResultGroup> read_result_group(const std::string& archive_path, const std::string& name);
 
 // Adds `group` at the archive's root (replacing one of that name), crash-safely: the
 // archive is copied, the group written into the copy, and the copy renamed over it.

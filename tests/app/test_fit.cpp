@@ -74,7 +74,7 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   // The group reads back as written, with what plot needs: the best fit of the one
   // feature at the estimate inside the measured band's reach, its normal stress the
   // measured sigma_pre.
-  const auto group = archive.read_result_group("fit");
+  const auto group = cofsweep::store::read_result_group((dir_ / "fit.h5").string(), "fit");
   ASSERT_TRUE(group.has_value());
   double stored_mu = -1;
   for (const auto& [key, value] : group->numbers) {
@@ -97,8 +97,8 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   ASSERT_EQ(plot.exit_code, 0) << plot.err;
   std::ifstream in(dir_ / "fit.svg");
   const std::string svg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  for (const char* title : {"preshear against mu", "posterior of mu (steady)", "measured and best-fit preshear",
-                            "90 % interval", "surrogate mean", "simulations (F_s/F_n)"}) {
+  for (const char* title : {"surrogate: ", "posterior of mu", "measured and best-fit preshear", "% interval",
+                            "simulations", "best fit +- sd"}) {
     EXPECT_NE(svg.find(title), std::string::npos) << title;
   }
 }
