@@ -1,10 +1,8 @@
 // `cofsweep fit`: calibrate contact parameters (mu, ...) against measured shear tests,
 // with the simulations run by the ensemble master (docs/fit.md).
 #include <CLI/CLI.hpp>
-
 #include <boost/mpi/communicator.hpp>
 #include <boost/mpi/environment.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -52,9 +50,10 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
   for (const std::string& path : o.measured) {
     const observe::MeasuredData data = observe::read_measured_csv(path);
     if (std::abs(data.particle_diameter_m - base.particle_diameter_m) > 0.01 * base.particle_diameter_m) {
-      throw InputError(path, 0, "particle_diameter_m " + config::format_value(data.particle_diameter_m) +
-                                    " m does not match the config's particles.diameter_m = " +
-                                    config::format_value(base.particle_diameter_m) + " m");
+      throw InputError(path, 0,
+                       "particle_diameter_m " + config::format_value(data.particle_diameter_m) +
+                           " m does not match the config's particles.diameter_m = " +
+                           config::format_value(base.particle_diameter_m) + " m");
     }
     std::vector<observe::LevelTarget> file_levels;
     try {
@@ -64,13 +63,15 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
     }
     for (auto& level : file_levels) {
       if (objective == FitObjective::YieldLocus && level.failure_ratio.empty()) {
-        throw InputError(path, 0, "test " + level.test +
-                                      " has no shear-to-failure points: the yield-locus objective needs them "
-                                      "(or use --objective steady)");
+        throw InputError(path, 0,
+                         "test " + level.test +
+                             " has no shear-to-failure points: the yield-locus objective needs them "
+                             "(or use --objective steady)");
       }
       if (!(level.preshear_ratio_variance > 0)) {
-        throw InputError(path, 0, "test " + level.test +
-                                      " has too few preshear samples to estimate its measurement noise (10 or more)");
+        throw InputError(
+            path, 0,
+            "test " + level.test + " has too few preshear samples to estimate its measurement noise (10 or more)");
       }
       if (o.measured.size() > 1) level.test = std::filesystem::path(path).filename().string() + ":" + level.test;
       levels.push_back(std::move(level));
@@ -93,9 +94,11 @@ std::string fit_config_text(const FitOptions& o, const shear::CaseParameters& ba
         << ":" << config::format_value(parameters[k].prior.hi) << "\"";
   }
   out << "]\nmeasured_sigma_pre_pa = [";
-  for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].sigma_pre_pa);
+  for (std::size_t k = 0; k < levels.size(); ++k)
+    out << (k ? ", " : "") << config::format_value(levels[k].sigma_pre_pa);
   out << "]\nmeasured_preshear_ratio = [";
-  for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].preshear_ratio);
+  for (std::size_t k = 0; k < levels.size(); ++k)
+    out << (k ? ", " : "") << config::format_value(levels[k].preshear_ratio);
   out << "]\n";
   return out.str();
 }
@@ -169,7 +172,8 @@ store::ResultGroup fit_group(const FitSource& source, const fit::Result& r) {
       const fit::Parameter& prior = source.parameters()[0].prior;
       store::ResultGroup surrogate{.name = "surrogate"};
       store::ResultGroup::Dataset theta{.name = "theta", .unit = source.parameters()[0].spec->unit};
-      store::ResultGroup::Dataset mean{.name = "mean", .unit = "1", .columns = k}, sd{.name = "sd", .unit = "1", .columns = k};
+      store::ResultGroup::Dataset mean{.name = "mean", .unit = "1", .columns = k},
+          sd{.name = "sd", .unit = "1", .columns = k};
       for (int i = 0; i <= 200; ++i) {
         const double x = prior.lo + (prior.hi - prior.lo) * i / 200.0;
         const fit::SurrogateValue v = source.calibration().surrogate({x});
@@ -255,7 +259,9 @@ Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
   c->add_option("--measured", o->measured, "measured shear tests (cofsweep-measured CSV; cofsweep import makes them)")
       ->required()
       ->check(CLI::ExistingFile);
-  c->add_option("--config", o->config, "the DEM case to calibrate (case config TOML)")->required()->check(CLI::ExistingFile);
+  c->add_option("--config", o->config, "the DEM case to calibrate (case config TOML)")
+      ->required()
+      ->check(CLI::ExistingFile);
   add_set_option(*c, o->overrides, "override a base-case parameter: key=value (full key or short name)");
   c->add_option("-o,--output", o->output, "archive to write")->capture_default_str();
   c->add_option("--params", o->params, "parameters to fit, with their prior range: mu, mu=0.05:0.6, mu_r=0:0.3")

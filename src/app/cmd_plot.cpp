@@ -244,13 +244,20 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
   const auto* scatter = find_dataset(*fit, "seed_scatter_sd");
   if (stress && best && best_sd && stress->values.size() == k && best->values.size() == k &&
       best_sd->values.size() == k) {
-    plot::PlotPanel p{.title = prefix + (k > 1 ? "measured and best-fit yield points" : "measured and best-fit preshear"),
-                      .x_label = "sigma (Pa)",
-                      .y_label = "tau (Pa)"};
-    plot::PlotSeries meas{.label = "measured +- sd", .key = "measured points " + prefix, .color = "#000000",
-                          .markers = true, .line = false};
-    plot::PlotSeries sim{.label = "best fit +- sd (surrogate and seed scatter)", .key = "best fit " + prefix,
-                         .color = "#d62728", .markers = true, .line = false};
+    plot::PlotPanel p{
+        .title = prefix + (k > 1 ? "measured and best-fit yield points" : "measured and best-fit preshear"),
+        .x_label = "sigma (Pa)",
+        .y_label = "tau (Pa)"};
+    plot::PlotSeries meas{.label = "measured +- sd",
+                          .key = "measured points " + prefix,
+                          .color = "#000000",
+                          .markers = true,
+                          .line = false};
+    plot::PlotSeries sim{.label = "best fit +- sd (surrogate and seed scatter)",
+                         .key = "best fit " + prefix,
+                         .color = "#d62728",
+                         .markers = true,
+                         .line = false};
     for (std::size_t f = 0; f < k; ++f) {
       const double sigma = stress->values[f];
       const double seed = scatter && f < scatter->values.size() ? scatter->values[f] : 0.0;

@@ -1,8 +1,8 @@
 #include "store/archive.h"
 
 #include <hdf5.h>
-#include <unistd.h>
 #include <hdf5_hl.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -30,18 +30,19 @@ namespace cofsweep::store {
 
 using config::case_schema;
 using config::find_param;
+using config::format_value;
 using config::ParamSpec;
 using config::ParamValue;
-using config::format_value;
 
 namespace {
 
 // The members of /cases that are not parameters.
 const std::vector<std::string>& result_columns() {
   static const std::vector<std::string> names = {
-      "case_id",       "status",          "n_particles",        "steps",  "tau_peak_pa",
-      "tau_steady_pa", "sigma_steady_pa", "force_ratio_steady", "wall_s", "message",
-      "steady",        "force_ratio_drift", "lid_drift_dp",     "inertial_number"};
+      "case_id",      "status",         "n_particles",     "steps",
+      "tau_peak_pa",  "tau_steady_pa",  "sigma_steady_pa", "force_ratio_steady",
+      "wall_s",       "message",        "steady",          "force_ratio_drift",
+      "lid_drift_dp", "inertial_number"};
   return names;
 }
 
@@ -118,7 +119,8 @@ class NewObjects {
   }
   [[nodiscard]] hid_t compact_dataset() const { return compact_; }
   void string(hid_t object, const char* name, const std::string& value) const {
-    Handle attr(H5Acreate2(object, name, string_type_, scalar_, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "create attribute");
+    Handle attr(H5Acreate2(object, name, string_type_, scalar_, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+                "create attribute");
     const char* data = value.c_str();
     check(H5Awrite(attr, string_type_, &data), "write attribute");
   }
@@ -190,9 +192,9 @@ struct RowLayout {
   std::size_t off_id = 0, off_status = 0, off_params = 0, off_n = 0, off_steps = 0, off_scalars = 0, off_message = 0;
   std::size_t size = 0;
   // Version 1 has the first five; version 2 adds the steady check and the inertial number.
-  static constexpr const char* scalar_names[] = {"tau_peak_pa",       "tau_steady_pa",     "sigma_steady_pa",
-                                                  "force_ratio_steady", "wall_s",            "steady",
-                                                  "force_ratio_drift",  "lid_drift_dp",      "inertial_number"};
+  static constexpr const char* scalar_names[] = {"tau_peak_pa",        "tau_steady_pa", "sigma_steady_pa",
+                                                 "force_ratio_steady", "wall_s",        "steady",
+                                                 "force_ratio_drift",  "lid_drift_dp",  "inertial_number"};
   static constexpr std::size_t kMaxScalars = 9;
   std::size_t n_scalars = kMaxScalars;
 
@@ -254,9 +256,9 @@ struct RowLayout {
     }
     std::memcpy(out + off_n, &row.n_particles, 8);
     std::memcpy(out + off_steps, &row.steps, 8);
-    const double scalars[kMaxScalars] = {row.tau_peak_pa,       row.tau_steady_pa,    row.sigma_steady_pa,
-                                         row.force_ratio_steady, row.wall_s,           row.steady ? 1.0 : 0.0,
-                                         row.force_ratio_drift,  row.lid_drift_dp,     row.inertial_number};
+    const double scalars[kMaxScalars] = {row.tau_peak_pa,        row.tau_steady_pa, row.sigma_steady_pa,
+                                         row.force_ratio_steady, row.wall_s,        row.steady ? 1.0 : 0.0,
+                                         row.force_ratio_drift,  row.lid_drift_dp,  row.inertial_number};
     std::memcpy(out + off_scalars, scalars, 8 * n_scalars);
   }
 
@@ -305,7 +307,7 @@ struct SeriesColumn {
   const char* name;
   const char* unit;
   const std::vector<double> shear::PhaseSeries::*data;
-  bool before_shear;  // also meaningful in the settle and consolidation phases
+  bool before_shear;     // also meaningful in the settle and consolidation phases
   bool integer = false;  // stored as int64 (a count)
 };
 
@@ -408,8 +410,10 @@ void write_phase(hid_t group, const shear::PhaseSeries& series, bool shear, cons
   for (const auto& c : kSeriesColumns) {
     if (!shear && !c.before_shear) continue;
     Handle d = write_dataset(group, c, series.*(c.data), objects);
-    if (std::strcmp(c.name, kDisplacement) == 0) displacement = std::move(d);
-    else datasets.push_back(std::move(d));
+    if (std::strcmp(c.name, kDisplacement) == 0)
+      displacement = std::move(d);
+    else
+      datasets.push_back(std::move(d));
   }
   if (!shear) return;
   attach_scale(displacement, datasets);
@@ -453,23 +457,31 @@ void write_final_packing(hid_t case_group, const shear::ParticlePacking& f, cons
 void write_parameter_attributes(hid_t group, const shear::CaseParameters& p, const NewObjects& a) {
   for (const auto& spec : case_schema()) {
     const ParamValue v = spec.get(p);
-    if (const auto* d = std::get_if<double>(&v)) a.number(group, spec.key.c_str(), *d);
-    else if (const auto* i = std::get_if<std::int64_t>(&v)) a.number(group, spec.key.c_str(), *i);
-    else if (const auto* b = std::get_if<bool>(&v)) a.number<std::int64_t>(group, spec.key.c_str(), *b);
-    else if (std::holds_alternative<std::vector<double>>(v)) a.string(group, spec.key.c_str(), format_value(v));
-    else a.string(group, spec.key.c_str(), std::get<std::string>(v));
+    if (const auto* d = std::get_if<double>(&v))
+      a.number(group, spec.key.c_str(), *d);
+    else if (const auto* i = std::get_if<std::int64_t>(&v))
+      a.number(group, spec.key.c_str(), *i);
+    else if (const auto* b = std::get_if<bool>(&v))
+      a.number<std::int64_t>(group, spec.key.c_str(), *b);
+    else if (std::holds_alternative<std::vector<double>>(v))
+      a.string(group, spec.key.c_str(), format_value(v));
+    else
+      a.string(group, spec.key.c_str(), std::get<std::string>(v));
   }
 }
 
 }  // namespace
 
-
 const char* status_name(CaseStatus s) {
   switch (s) {
-    case CaseStatus::Pending: return "pending";
-    case CaseStatus::Running: return "running";
-    case CaseStatus::Done: return "done";
-    case CaseStatus::Failed: return "failed";
+    case CaseStatus::Pending:
+      return "pending";
+    case CaseStatus::Running:
+      return "running";
+    case CaseStatus::Done:
+      return "done";
+    case CaseStatus::Failed:
+      return "failed";
   }
   return "pending";
 }
@@ -497,8 +509,8 @@ void set_result_scalars(CaseRow& row, const shear::CaseResult& r) {
 
 ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
   ArchiveLayout layout;
-  layout.parameter_columns = {"mu", "mu_r", "mu_wall", "cell_diameter_m", "sigma_pre_pa", "v_ring_m_s", "seed",
-                              "k_c", "youngs_modulus_pa", "d_p"};
+  layout.parameter_columns = {"mu",         "mu_r", "mu_wall", "cell_diameter_m",   "sigma_pre_pa",
+                              "v_ring_m_s", "seed", "k_c",     "youngs_modulus_pa", "d_p"};
   for (const auto& key : extra_keys) {
     const ParamSpec* spec = find_param(key);
     // The short name, unless it is a result's (fill.particle_count is "n_particles").
@@ -530,9 +542,12 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::C
     double v = 0;
     if (spec) {
       const ParamValue pv = spec->get(p);
-      if (const auto* d = std::get_if<double>(&pv)) v = *d;
-      else if (const auto* i = std::get_if<std::int64_t>(&pv)) v = static_cast<double>(*i);
-      else if (const auto* b = std::get_if<bool>(&pv)) v = *b ? 1.0 : 0.0;
+      if (const auto* d = std::get_if<double>(&pv))
+        v = *d;
+      else if (const auto* i = std::get_if<std::int64_t>(&pv))
+        v = static_cast<double>(*i);
+      else if (const auto* b = std::get_if<bool>(&pv))
+        v = *b ? 1.0 : 0.0;
     }
     values.push_back(v);
   }
@@ -718,9 +733,9 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
     a.number(group, "lid_drift_dp", result.lid_drift_dp);
     a.number<std::int64_t>(group, "peak_at_end", result.peak_at_end);
     a.number(group, "inertial_number", result.inertial_number);
-    for (const auto& [name, timing] : {std::pair{"settle", &result.settle_timing},
-                                       std::pair{"consolidation", &result.consolidation_timing},
-                                       std::pair{"shear", &result.shear_timing}}) {
+    for (const auto& [name, timing] :
+         {std::pair{"settle", &result.settle_timing}, std::pair{"consolidation", &result.consolidation_timing},
+          std::pair{"shear", &result.shear_timing}}) {
       a.number(group, (std::string(name) + "_ns_per_particle_step").c_str(), timing->ns_per_particle_step());
     }
     write_phase(group, result.shear, true, a);
@@ -758,7 +773,8 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
 void ArchiveWriter::copy_case_from(const std::string& source_path, const std::string& id) {
   State& s = *state_;
   Handle source(H5Fopen(source_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open a shard archive");
-  if (H5Lexists(s.case_group, id.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(s.case_group, id.c_str(), H5P_DEFAULT), "replace case");
+  if (H5Lexists(s.case_group, id.c_str(), H5P_DEFAULT) > 0)
+    check(H5Ldelete(s.case_group, id.c_str(), H5P_DEFAULT), "replace case");
   check(H5Ocopy(source, ("/case/" + id).c_str(), s.case_group, id.c_str(), H5P_DEFAULT, H5P_DEFAULT), "copy a case");
   // The dimension-scale attributes hold object references, which a copy into another
   // file zeroes (HDF5 1.10's H5O_COPY_EXPAND_REFERENCE_FLAG garbles the ones inside
@@ -814,7 +830,8 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
       if (row.status == CaseStatus::Done && it->second.first.status == CaseStatus::Done) {
         throw InputError(path, 0, "case " + row.case_id + " is done in " + it->second.second + " too: shards overlap");
       }
-      if (row.status == CaseStatus::Done || (row.status == CaseStatus::Failed && it->second.first.status != CaseStatus::Done)) {
+      if (row.status == CaseStatus::Done ||
+          (row.status == CaseStatus::Failed && it->second.first.status != CaseStatus::Done)) {
         it->second = {row, path};
       }
     }
@@ -825,7 +842,8 @@ void merge_archives(const std::string& output, const std::vector<std::string>& i
   try {
     auto writer = ArchiveWriter::create(partial, config, layout, merged, true);
     for (std::size_t k = 0; k < merged.size(); ++k) {
-      if (merged[k].status == CaseStatus::Done) writer.copy_case_from(rows.at(merged[k].case_id).second, merged[k].case_id);
+      if (merged[k].status == CaseStatus::Done)
+        writer.copy_case_from(rows.at(merged[k].case_id).second, merged[k].case_id);
     }
     writer.close();
     std::filesystem::rename(partial, output);
@@ -952,8 +970,7 @@ std::vector<shear::YieldPoint> ArchiveReader::read_yield_points(const std::strin
 
 std::optional<shear::ParticlePacking> ArchiveReader::read_final_packing(const std::string& case_id) const {
   const auto file = static_cast<hid_t>(file_);
-  if (H5Lexists(file, "/case", H5P_DEFAULT) <= 0 ||
-      H5Lexists(file, ("/case/" + case_id).c_str(), H5P_DEFAULT) <= 0) {
+  if (H5Lexists(file, "/case", H5P_DEFAULT) <= 0 || H5Lexists(file, ("/case/" + case_id).c_str(), H5P_DEFAULT) <= 0) {
     throw InputError(path_, 0, "no case '" + case_id + "' in the archive");
   }
   const std::string path = "/case/" + case_id + "/final_packing";
@@ -992,8 +1009,7 @@ SeriesData ArchiveReader::read_series(const std::string& case_id, const std::str
   const auto file = static_cast<hid_t>(file_);
   const std::string group_path = "/case/" + case_id + (phase == "shear" ? "" : "/" + phase);
   SeriesData out;
-  if (H5Lexists(file, "/case", H5P_DEFAULT) <= 0 ||
-      H5Lexists(file, ("/case/" + case_id).c_str(), H5P_DEFAULT) <= 0) {
+  if (H5Lexists(file, "/case", H5P_DEFAULT) <= 0 || H5Lexists(file, ("/case/" + case_id).c_str(), H5P_DEFAULT) <= 0) {
     throw InputError(path_, 0, "no case '" + case_id + "' in the archive");
   }
   Handle group(H5Gopen2(file, group_path.c_str(), H5P_DEFAULT), H5Gclose, "open case group");
@@ -1014,7 +1030,8 @@ SeriesData ArchiveReader::read_series(const std::string& case_id, const std::str
 namespace {
 
 void write_result_group(hid_t parent, const ResultGroup& g, const NewObjects& a) {
-  if (H5Lexists(parent, g.name.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(parent, g.name.c_str(), H5P_DEFAULT), "replace group");
+  if (H5Lexists(parent, g.name.c_str(), H5P_DEFAULT) > 0)
+    check(H5Ldelete(parent, g.name.c_str(), H5P_DEFAULT), "replace group");
   Handle group(H5Gcreate2(parent, g.name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "create group");
   for (const auto& [name, value] : g.numbers) a.number(group, name.c_str(), value);
   for (const auto& [name, value] : g.texts) a.string(group, name.c_str(), value);

@@ -90,8 +90,8 @@ class ArchiveWriter {
   // stores the row with status done and flushes again. RowWrite::Later writes the case
   // only, for a caller that writes the rows afterwards (write_rows).
   enum class RowWrite { Now, Later };
-  void write_case(std::size_t index, const CaseRow& row, const shear::CaseParameters& p, const shear::CaseResult& result,
-                  RowWrite row_write = RowWrite::Now);
+  void write_case(std::size_t index, const CaseRow& row, const shear::CaseParameters& p,
+                  const shear::CaseResult& result, RowWrite row_write = RowWrite::Now);
   // Updates only the row (pending, running or failed with a message), then flushes.
   void write_row(std::size_t index, const CaseRow& row);
   // Writes rows[k] for each k of `indices` (sorted) into the table, which is sized to
@@ -174,7 +174,6 @@ class ArchiveReader {
 // Throws InputError unless the archive has the format version this cofsweep writes:
 // only such an archive is continued (--resume) or merged.
 void check_continuable(const ArchiveReader& reader);
-
 
 // The group `name` at the archive's root as add_result_group wrote it (numbers, texts,
 // 1-D and 2-D datasets with their unit, subgroups; names in alphabetical order), or

@@ -29,17 +29,18 @@ class Fit : public cofsweep::test::CommandTest {
  protected:
   // The truth: one case at mu with this seed, written as a measured file with 1 % noise.
   void make_measurement(double mu, int seed, const std::string& csv) {
-    const CommandResult c = run("case '" + kSmallCase + "' --set mu=" + std::to_string(mu) + " --set seed=" +
-                                std::to_string(seed) + " -q --force -o truth.h5");
+    const CommandResult c = run("case '" + kSmallCase + "' --set mu=" + std::to_string(mu) +
+                                " --set seed=" + std::to_string(seed) + " -q --force -o truth.h5");
     ASSERT_EQ(c.exit_code, 0) << c.err;
-    const CommandResult e = run("export-measured truth.h5 --noise 0.01 --noise-seed " + std::to_string(seed) +
-                                " --force -o " + csv);
+    const CommandResult e =
+        run("export-measured truth.h5 --noise 0.01 --noise-seed " + std::to_string(seed) + " --force -o " + csv);
     ASSERT_EQ(e.exit_code, 0) << e.err;
   }
   CommandResult fit(const std::string& args) {
-    return cofsweep::test::run_in(dir_.path(), "env",
-                                  "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -n 3 --oversubscribe '" +
-                                      std::string(COFSWEEP_BINARY) + "' fit --config '" + kSmallCase + "' -q " + args);
+    return cofsweep::test::run_in(
+        dir_.path(), "env",
+        "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -n 3 --oversubscribe '" +
+            std::string(COFSWEEP_BINARY) + "' fit --config '" + kSmallCase + "' -q " + args);
   }
   // mu, low, high and simulations of the last line "mu = 0.21 [0.18, 0.24] (90 %), 23 simulations".
   static bool parse_result(const std::string& out, double& mu, double& lo, double& hi, int& simulations) {
@@ -67,8 +68,8 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   EXPECT_EQ(static_cast<int>(archive.rows().size()), simulations);
   EXPECT_EQ(run("summary fit.h5").exit_code, 0);
   const CommandResult dump = cofsweep::test::run_in(dir_.path(), "h5dump", "-A -g /fit fit.h5");
-  for (const char* attribute : {"\"mu\"", "\"mu_ci_low\"", "\"mu_ci_high\"", "\"confidence\"", "\"objective\"",
-                                "\"n_simulations\""}) {
+  for (const char* attribute :
+       {"\"mu\"", "\"mu_ci_low\"", "\"mu_ci_high\"", "\"confidence\"", "\"objective\"", "\"n_simulations\""}) {
     EXPECT_NE(dump.out.find(std::string("ATTRIBUTE ") + attribute), std::string::npos) << attribute;
   }
   // The group reads back as written, with what plot needs: the best fit of the one

@@ -43,10 +43,9 @@ TEST_F(SweepConfigTest, GridIsTheProductOfTheAxesWithSeedsInnermost) {
 }
 
 TEST_F(SweepConfigTest, RangesByStepAndCellDiameterInParticleDiameters) {
-  const auto spec = load_sweep_config(
-      write("[fill]\nparticle_count = 0\nbed_height_m = 0.003\n[sweep]\n[sweep.axes]\n"
-            "cell_diameter_dp = [10, 20]\nmu = { from = 0.1, to = 0.3, step = 0.1 }\n"),
-      {});
+  const auto spec = load_sweep_config(write("[fill]\nparticle_count = 0\nbed_height_m = 0.003\n[sweep]\n[sweep.axes]\n"
+                                            "cell_diameter_dp = [10, 20]\nmu = { from = 0.1, to = 0.3, step = 0.1 }\n"),
+                                      {});
   const auto cases = expand_cases(spec);
   ASSERT_EQ(cases.size(), 6u);
   EXPECT_DOUBLE_EQ(cases[0].parameters.cell.cell_diameter_m, 10 * 5e-4);
@@ -56,7 +55,8 @@ TEST_F(SweepConfigTest, RangesByStepAndCellDiameterInParticleDiameters) {
 }
 
 TEST_F(SweepConfigTest, ExplicitCaseList) {
-  const auto spec = load_sweep_config(write("[sweep]\n[[sweep.case]]\nmu = 0.15\nseed = 7\n[[sweep.case]]\nmu_r = 0.1\n"), {});
+  const auto spec =
+      load_sweep_config(write("[sweep]\n[[sweep.case]]\nmu = 0.15\nseed = 7\n[[sweep.case]]\nmu_r = 0.1\n"), {});
   const auto cases = expand_cases(spec);
   ASSERT_EQ(cases.size(), 2u);
   EXPECT_EQ(cases[0].parameters.particle_particle.sliding_friction, 0.15);
