@@ -161,7 +161,7 @@ Runner add_run_command(CLI::App& app, const RunHooks& hooks) {
   CLI::App* c = app.add_subcommand(
       "run",
       "Run a sweep: every case of the grid in SWEEP.toml (without it the built-in quick default, a COF sweep that\n"
-      "takes about a minute on 2 cores) into one HDF5 archive. Under MPI rank 0 hands out the cases and writes the\n"
+      "takes about 50 s on 2 cores) into one HDF5 archive. Under MPI rank 0 hands out the cases and writes the\n"
       "archive, the other ranks run them:  mpirun -n 3 --oversubscribe cofsweep run configs/cof-sweep.toml\n"
       "A run that is killed or interrupted (SIGTERM, Ctrl-C) continues with --resume; --dry-run lists the cases\n"
       "without running anything. Exit code 0: all done; 1: some cases failed; 2: bad input; 3: interrupted.");
