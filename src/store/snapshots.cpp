@@ -131,20 +131,17 @@ std::string particles_vtu(const dem::World& world) {
   open_array(out, "Float32", "radius_m", 1);
   for (const std::size_t i : order) append_float(out, q.radius[i]);
   close_array(out);
-  open_array(out, "Float32", "velocity_m_s", 3);
-  for (const std::size_t i : order) {
-    append_float(out, q.vx[i]);
-    append_float(out, q.vy[i]);
-    append_float(out, q.vz[i]);
-  }
-  close_array(out);
-  open_array(out, "Float32", "angular_velocity_rad_s", 3);
-  for (const std::size_t i : order) {
-    append_float(out, q.wx[i]);
-    append_float(out, q.wy[i]);
-    append_float(out, q.wz[i]);
-  }
-  close_array(out);
+  const auto vectors = [&](const char* name, const auto& x, const auto& y, const auto& z) {
+    open_array(out, "Float32", name, 3);
+    for (const std::size_t i : order) {
+      append_float(out, x[i]);
+      append_float(out, y[i]);
+      append_float(out, z[i]);
+    }
+    close_array(out);
+  };
+  vectors("velocity_m_s", q.vx, q.vy, q.vz);
+  vectors("angular_velocity_rad_s", q.wx, q.wy, q.wz);
   // The force arrays hold the last evaluation's total force: contacts plus weight.
   open_array(out, "Float32", "contact_force_n", 1);
   for (const std::size_t i : order) {
