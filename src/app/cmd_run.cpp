@@ -1,9 +1,7 @@
 // `cofsweep run`: a sweep over MPI ranks (rank 0 the master, the others workers).
 #include <CLI/CLI.hpp>
-
 #include <boost/mpi/communicator.hpp>
 #include <boost/mpi/environment.hpp>
-
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -133,12 +131,27 @@ int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::
     }
   }
   ensemble::set_case_snapshots({.enabled = o.snapshots, .every_m = 1e-3 * o.snapshot_every_mm}, snapshots);
+  // Each case's consolidated state, for a --resume after a kill (ensemble/case_execution.h).
+  const std::string checkpoints = options.output + ".checkpoints";
+  ensemble::set_case_checkpoints(checkpoints, o.resume);
   ensemble::RunSummary summary;
   try {
     summary = ensemble::run_sweep(world, spec, options);
   } catch (const InputError&) {
     if (!root) return 2;
     throw;
+  }
+  if (root && !summary.interrupted) {
+    // Left by a rank killed while writing one; then the folder goes if no case left a
+    // checkpoint (a failed case removes its own; an interrupted run keeps them).
+    std::error_code ignored;
+    if (std::filesystem::is_directory(checkpoints, ignored)) {
+      for (const auto& e : std::filesystem::directory_iterator(checkpoints, ignored)) {
+        if (e.path().filename().string().find(".partial-") != std::string::npos)
+          std::filesystem::remove(e.path(), ignored);
+      }
+    }
+    std::filesystem::remove(checkpoints, ignored);
   }
   if (!root) return 0;
   if (!o.quiet) {

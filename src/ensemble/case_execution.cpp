@@ -1,8 +1,18 @@
 #include "ensemble/case_execution.h"
 
-#include <csignal>
+#include <unistd.h>
+
 #include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <optional>
 #include <stdexcept>
+
+#include "config/schema.h"
 
 namespace cofsweep::ensemble {
 
@@ -34,7 +44,66 @@ CaseSnapshots& case_snapshots() {
   return settings;
 }
 
+std::string& checkpoint_folder() {
+  static std::string folder;
+  return folder;
+}
+bool& checkpoint_resume() {
+  static bool resume = false;
+  return resume;
+}
+
+constexpr const char* kCheckpointHeader = "cofsweep-case-checkpoint 1\n";
+
+// The file: the header, the length and text of the case's resolved parameters, the
+// protocol's bytes.
+std::optional<shear::ProtocolCheckpoint> read_case_checkpoint(const std::string& path, const std::string& key) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string header = kCheckpointHeader;
+  if (all.compare(0, header.size(), header) != 0) return std::nullopt;
+  std::size_t at = header.size();
+  std::uint64_t length = 0;
+  if (all.size() < at + sizeof length) return std::nullopt;
+  std::copy_n(all.data() + at, sizeof length, reinterpret_cast<char*>(&length));
+  at += sizeof length;
+  if (all.size() < at + length || all.compare(at, length, key) != 0) return std::nullopt;
+  return shear::ProtocolCheckpoint{all.substr(at + length)};
+}
+
+void write_case_checkpoint(const std::string& path, const std::string& key, const shear::ProtocolCheckpoint& c) {
+  std::error_code error;
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path(), error);
+  const std::string partial = path + ".partial-" + std::to_string(::getpid());
+  bool written = false;
+  {
+    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
+    const std::uint64_t length = key.size();
+    out << kCheckpointHeader;
+    out.write(reinterpret_cast<const char*>(&length), sizeof length);
+    out << key << c.bytes;
+    out.flush();
+    written = static_cast<bool>(out);
+  }
+  if (written) std::filesystem::rename(partial, path, error);
+  if (!written || error) {
+    std::filesystem::remove(partial, error);
+    std::cerr << "cofsweep: could not write the case checkpoint " << path
+              << " (the case goes on; a --resume would start it anew)\n";
+  }
+}
+
 }  // namespace
+
+void set_case_checkpoints(const std::string& folder, bool resume) {
+  checkpoint_folder() = folder;
+  checkpoint_resume() = resume;
+}
+
+std::string case_checkpoint_path(const std::string& folder, const std::string& case_id) {
+  return (std::filesystem::path(folder) / (case_id + ".ckpt")).string();
+}
 
 void set_case_snapshots(const store::SnapshotOptions& options, const std::string& folder) {
   case_snapshots() = {options, folder};
@@ -59,17 +128,32 @@ void check_result_finite(const shear::CaseResult& r) {
 CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& p) {
   CaseOutcome out;
   out.index = index;
+  std::string checkpoint_path, key;
   try {
     const auto interruptible = [](const shear::Progress&) {
       if (interrupt_flag().load()) throw CaseInterrupted();
     };
     const CaseSnapshots& snapshots = case_snapshots();
+    shear::CheckpointOptions checkpoint;
+    std::optional<shear::ProtocolCheckpoint> saved;
+    if (!checkpoint_folder().empty()) {
+      checkpoint_path = case_checkpoint_path(checkpoint_folder(), case_id);
+      key = config::to_toml(p);
+      if (checkpoint_resume()) saved = read_case_checkpoint(checkpoint_path, key);
+      if (saved) {
+        checkpoint.resume = &*saved;
+        std::cerr << "case " << case_id << ": continued from its checkpoint (the consolidated state of "
+                  << checkpoint_path << ")\n";
+      } else {
+        checkpoint.write = [&](const shear::ProtocolCheckpoint& c) { write_case_checkpoint(checkpoint_path, key, c); };
+      }
+    }
     if (snapshots.options.enabled) {
       store::SnapshotWriter writer(snapshots.folder, case_id);
       out.result = shear::run_shear_test(p, interruptible, writer.phase_hook(),
-                                         writer.shear_watch(snapshots.options.every_m));
+                                         writer.shear_watch(snapshots.options.every_m), checkpoint);
     } else {
-      out.result = shear::run_shear_test(p, interruptible);
+      out.result = shear::run_shear_test(p, interruptible, {}, {}, checkpoint);
     }
     check_result_finite(out.result);
     out.ok = true;
@@ -78,6 +162,11 @@ CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const 
     out.message = "interrupted";
   } catch (const std::exception& e) {
     out.message = e.what();
+  }
+  // Finished or failed for good: its checkpoint has served. Interrupted: kept for --resume.
+  if (!out.interrupted && !checkpoint_path.empty()) {
+    std::error_code ignored;
+    std::filesystem::remove(checkpoint_path, ignored);
   }
   return out;
 }

@@ -37,7 +37,19 @@ void install_interrupt_handlers();
 // with the message naming the file. Off unless set.
 void set_case_snapshots(const store::SnapshotOptions& options, const std::string& folder);
 
-// Runs the case (with snapshots if set_case_snapshots switched them on).
+// Checkpoints of the cases this process runs (`cofsweep run` and `fit` set them to
+// ARCHIVE.checkpoints/): after its consolidation a case writes `folder/CASE_ID.ckpt`
+// (shear::ProtocolCheckpoint with the case's resolved parameters); a case that finds its
+// own there (the same parameters) continues from it instead of filling and consolidating
+// again, and says so on stderr; a finished or failed case removes it, an interrupted one
+// keeps it for --resume. Only a resumed run reads them (`resume`): a fresh one, which may
+// run another build, writes its own. A checkpoint that cannot be written costs only the
+// shortcut (a line on stderr). Off while the folder is empty.
+void set_case_checkpoints(const std::string& folder, bool resume);
+// The checkpoint file of a case in `folder`.
+std::string case_checkpoint_path(const std::string& folder, const std::string& case_id);
+
+// Runs the case (with snapshots and checkpoints if switched on).
 CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const shear::CaseParameters& p);
 
 // What runs one case on a worker: execute_case, or (tests, benchmarks) a stand-in that

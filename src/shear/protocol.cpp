@@ -7,8 +7,10 @@
 #include <numbers>
 #include <sstream>
 #include <tuple>
+#include <type_traits>
 
 #include "dem/packing.h"
+#include "dem/state_io.h"
 #include "dem/world.h"
 #include "observe/shear_curve.h"
 #include "servo/servo_wall.h"
@@ -110,8 +112,8 @@ class FailureWatch {
     }
     if (s.max_overlap_m > p_.max_overlap_fraction * dp) {
       throw CaseFailure(std::string("diverged in the ") + phase + " phase at t = " + format(w.time_s()) +
-                        " s: an overlap of " + format(100.0 * s.max_overlap_m / dp) + " % of d_p exceeds the limit of " +
-                        format(100.0 * p_.max_overlap_fraction) +
+                        " s: an overlap of " + format(100.0 * s.max_overlap_m / dp) +
+                        " % of d_p exceeds the limit of " + format(100.0 * p_.max_overlap_fraction) +
                         " %; raise the Young's modulus, lower sigma_pre_pa or lower numerics.time_step_s");
     }
     // An energy blow-up (a time step too large for a stiff contact pumps energy in):
@@ -128,8 +130,9 @@ class FailureWatch {
                         " m/s); lower numerics.time_step_s or numerics.rayleigh_fraction");
     }
     if (static_cast<double>(s.escaped_particles) > p_.max_escaped_fraction * static_cast<double>(n0_)) {
-      throw CaseFailure(std::to_string(s.escaped_particles) + " of " + std::to_string(n0_) + " particles left the cell in the " +
-                        phase + " phase (limit " + format(100.0 * p_.max_escaped_fraction) +
+      throw CaseFailure(std::to_string(s.escaped_particles) + " of " + std::to_string(n0_) +
+                        " particles left the cell in the " + phase + " phase (limit " +
+                        format(100.0 * p_.max_escaped_fraction) +
                         " %); check the geometry (flange width, lid clearance) and the time step");
     }
     if (p_.wall_time_limit_s > 0) {
@@ -146,8 +149,8 @@ class FailureWatch {
   void check_servo(const servo::ServoWall& servo, const World& w, const char* phase) const {
     if (!servo.in_limit_cycle()) return;
     const bool adaptive = p_.servo_mode == servo::ServoMode::Adaptive;
-    throw CaseFailure(std::string("the servo lid oscillates step to step in the ") + phase + " phase at t = " +
-                      format(w.time_s()) + " s: its force alternated by more than " +
+    throw CaseFailure(std::string("the servo lid oscillates step to step in the ") + phase +
+                      " phase at t = " + format(w.time_s()) + " s: its force alternated by more than " +
                       format(100.0 * p_.max_lid_force_alternation) + " % of the set point for " +
                       std::to_string(servo.steps().alternating_steps()) + " steps in a row (last change " +
                       format(100.0 * std::abs(servo.steps().last_change_n() / servo.target_force_n())) +
@@ -161,7 +164,6 @@ class FailureWatch {
   std::uint64_t n0_;
   Clock::time_point start_;
 };
-
 
 }  // namespace
 
@@ -205,8 +207,9 @@ void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p) {
   for (const auto& t : soup)
     for (const auto& v : t) lid_radius = std::max(lid_radius, std::hypot(v.x, v.y));
   if (lid_radius >= p.cell.radius_m()) {
-    throw InvalidCase("the lid (radius " + format(lid_radius) + " m) is not smaller than the ring (cell.diameter_m / 2 = " +
-                      format(p.cell.radius_m()) + " m): it cannot move into the cell");
+    throw InvalidCase("the lid (radius " + format(lid_radius) +
+                      " m) is not smaller than the ring (cell.diameter_m / 2 = " + format(p.cell.radius_m()) +
+                      " m): it cannot move into the cell");
   }
 }
 
@@ -222,8 +225,9 @@ std::string quoted_list(const std::vector<std::string>& names) {
 // not chosen: before the choice was explicit, k_c > 0 switched SJKR on, and such a
 // config must not now run without cohesion unnoticed.
 void validate_contact_models(const CaseParameters& p) {
-  for (auto [kind, key, name] : {std::tuple{dem::SubModelKind::Rolling, "contact.rolling_model", &p.rolling_model},
-                                 std::tuple{dem::SubModelKind::Cohesion, "contact.cohesion_model", &p.cohesion_model}}) {
+  for (auto [kind, key, name] :
+       {std::tuple{dem::SubModelKind::Rolling, "contact.rolling_model", &p.rolling_model},
+        std::tuple{dem::SubModelKind::Cohesion, "contact.cohesion_model", &p.cohesion_model}}) {
     const auto names = dem::model_names(kind);
     if (std::find(names.begin(), names.end(), *name) == names.end()) {
       throw InvalidCase(std::string(key) + " = \"" + *name + "\" is not one of " + quoted_list(names));
@@ -254,11 +258,12 @@ void validate(const CaseParameters& p) {
   const double dt = resolved_time_step_s(p);
   if (dt > p.max_rayleigh_fraction * t_rayleigh) {
     throw InvalidCase("time step " + format(dt) + " s exceeds " + format(p.max_rayleigh_fraction) +
-                      " of the Rayleigh time " + format(t_rayleigh) + " s; set numerics.time_step_s <= " +
-                      format(p.max_rayleigh_fraction * t_rayleigh));
+                      " of the Rayleigh time " + format(t_rayleigh) +
+                      " s; set numerics.time_step_s <= " + format(p.max_rayleigh_fraction * t_rayleigh));
   }
   const double skin = p.skin_in_diameters * dp;
-  for (auto [name, speed] : {std::pair{"servo.max_speed_m_s", p.servo_max_speed_m_s}, std::pair{"shear.v_ring_m_s", p.v_ring_m_s}}) {
+  for (auto [name, speed] :
+       {std::pair{"servo.max_speed_m_s", p.servo_max_speed_m_s}, std::pair{"shear.v_ring_m_s", p.v_ring_m_s}}) {
     if (speed * dt >= 0.5 * skin) {
       throw InvalidCase(std::string(name) + " = " + format(speed) + " m/s moves a wall more than skin/2 = " +
                         format(0.5 * skin) + " m per time step; lower it or raise numerics.skin_in_diameters");
@@ -294,8 +299,8 @@ void validate(const CaseParameters& p) {
   }
   // Random sequential insertion jams near a volume fraction of 0.38: ask for less.
   const double r_mean = 0.5 * dp;
-  const double usable = std::numbers::pi * std::pow(region.radius_m - r_mean, 2) *
-                        (region.z_top_m - region.z_bottom_m - 2 * r_mean);
+  const double usable =
+      std::numbers::pi * std::pow(region.radius_m - r_mean, 2) * (region.z_top_m - region.z_bottom_m - 2 * r_mean);
   const double fraction = static_cast<double>(resolved_particle_count(p)) * particle_volume_m3(dp) / usable;
   if (fraction > 0.35) {
     throw InvalidCase(std::to_string(resolved_particle_count(p)) + " particles fill " + format(100 * fraction) +
@@ -402,8 +407,78 @@ ParticlePacking capture_packing(const World& world) {
   return out;
 }
 
+namespace {
+
+// The checkpoint's bytes (ProtocolCheckpoint): a tag and version, the result so far, the
+// servo (trivially copyable: its bytes), the world's own state.
+constexpr std::uint32_t kCheckpointVersion = 1;
+
+void put_series(dem::StateWriter& out, const PhaseSeries& s) {
+  for (const auto* v :
+       {&s.time_s, &s.displacement_m, &s.shear_force_n, &s.shear_stress_pa, &s.contact_area_m2, &s.normal_force_n,
+        &s.normal_stress_pa, &s.lid_position_m, &s.kinetic_energy_j, &s.particle_count}) {
+    out.put(*v);
+  }
+}
+void get_series(dem::StateReader& in, PhaseSeries& s) {
+  for (auto* v : {&s.time_s, &s.displacement_m, &s.shear_force_n, &s.shear_stress_pa, &s.contact_area_m2,
+                  &s.normal_force_n, &s.normal_stress_pa, &s.lid_position_m, &s.kinetic_energy_j, &s.particle_count}) {
+    in.get(*v);
+  }
+}
+
+static_assert(std::is_trivially_copyable_v<servo::ServoWall>, "the checkpoint stores the servo's bytes");
+static_assert(std::is_trivially_copyable_v<PhaseTiming>);
+
+std::string write_checkpoint(const CaseResult& r, const servo::ServoWall& servo, const World& world, double wall_s) {
+  dem::StateWriter out;
+  out.put_tag("CSCK");
+  out.put(kCheckpointVersion);
+  out.put(r.time_step_s);
+  out.put(r.rayleigh_time_s);
+  out.put(r.settled);
+  out.put(r.consolidated);
+  out.put(r.settle_timing);
+  out.put(r.consolidation_timing);
+  out.put(wall_s);
+  put_series(out, r.settle);
+  put_series(out, r.consolidation);
+  out.put(servo);
+  const std::string state = world.save_state();
+  out.put(std::vector<char>(state.begin(), state.end()));
+  return out.take();
+}
+
+// Restores what write_checkpoint wrote into a freshly built cell's world; returns the
+// wall time the case had spent.
+double read_checkpoint(const std::string& bytes, CaseResult& r, servo::ServoWall& servo, World& world) {
+  dem::StateReader in(bytes);
+  in.expect_tag("CSCK");
+  std::uint32_t version = 0;
+  in.get(version);
+  if (version != kCheckpointVersion) throw std::runtime_error("case checkpoint: version " + std::to_string(version));
+  in.get(r.time_step_s);
+  in.get(r.rayleigh_time_s);
+  in.get(r.settled);
+  in.get(r.consolidated);
+  in.get(r.settle_timing);
+  in.get(r.consolidation_timing);
+  double wall_s = 0;
+  in.get(wall_s);
+  get_series(in, r.settle);
+  get_series(in, r.consolidation);
+  in.get(servo);
+  std::vector<char> state;
+  in.get(state);
+  if (!in.at_end()) throw std::runtime_error("case checkpoint: trailing bytes");
+  world.load_state(std::string(state.begin(), state.end()));
+  return wall_s;
+}
+
+}  // namespace
+
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end,
-                          const ShearWatch& during_shear) {
+                          const ShearWatch& during_shear, const CheckpointOptions& checkpoint) {
   validate(p);
   const auto start = Clock::now();
   const double dp = p.particle_diameter_m;
@@ -443,68 +518,87 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     timing.particle_steps += particle_steps;
   };
 
-  // Phase 1: settle with the lid parked above the fill.
-  const auto settle_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(5e-4 / dt)));
-  const double t_settle0 = world.time_s();
-  run_phase(result.settle_timing, [&](std::uint64_t k) {
-    const double t = world.time_s() - t_settle0;
-    if (k % check_every == 0) watch.check(world, "settle");
-    if (progress && k % progress_every == 0) progress({.phase = "settle", .phase_fraction = t / p.settle_max_time_s, .time_s = t, .sigma_pa = 0.0, .tau_pa = 0.0});
-    if ((k + 1) % settle_sample != 0) return t < p.settle_max_time_s;
-    observe.record(result.settle, t, 0.0);
-    const double energy = result.settle.kinetic_energy_j.back();
-    if (t >= p.settle_min_time_s && energy < p.settle_energy_ratio * energy_scale) {
-      result.settled = true;
-      return false;
-    }
-    return t < p.settle_max_time_s;
-  });
-
-  if (phase_end) phase_end(world, "settle");
-
-  // Phase 2: consolidate with the servo lid.
   servo::ServoWall servo(i_lid, {0.0, 0.0, -1.0}, lid_servo_settings(p));
   const auto consolidate_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(2.5e-4 / dt)));
-  const double t_cons0 = world.time_s();
-  observe.restart();
-  run_phase(result.consolidation_timing, [&](std::uint64_t k) {
-    servo.update(world, dt);
-    watch.check_servo(servo, world, "consolidation");
-    const double t = world.time_s() - t_cons0;
-    if (k % check_every == 0) watch.check(world, "consolidation");
-    if ((k + 1) % consolidate_sample != 0) return t < p.consolidate_max_time_s;
-    observe.record(result.consolidation, t, 0.0);
-    const auto& sigma = result.consolidation.normal_stress_pa;
-    if (progress && k % progress_every < consolidate_sample) {
-      progress({.phase = "consolidate",
-                .phase_fraction = t / p.consolidate_max_time_s,
-                .time_s = t,
-                .sigma_pa = sigma.back(),
-                .tau_pa = 0.0});
+  double wall_before = 0;  // of a case continued from its checkpoint
+  if (checkpoint.resume) {
+    const double expected_dt = result.time_step_s;
+    wall_before = read_checkpoint(checkpoint.resume->bytes, result, servo, world);
+    if (result.time_step_s != expected_dt) {
+      throw std::runtime_error("case checkpoint: written for another case (its time step differs)");
     }
-    if (t >= p.consolidate_min_time_s && sigma.size() >= 4) {
-      const double window = (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] +
-                             sigma[sigma.size() - 4]) / 4.0;
-      if (std::abs(window - p.sigma_pre_pa) < p.consolidate_tolerance * p.sigma_pre_pa) {
-        result.consolidated = true;
+  } else {
+    // Phase 1: settle with the lid parked above the fill.
+    const auto settle_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(5e-4 / dt)));
+    const double t_settle0 = world.time_s();
+    run_phase(result.settle_timing, [&](std::uint64_t k) {
+      const double t = world.time_s() - t_settle0;
+      if (k % check_every == 0) watch.check(world, "settle");
+      if (progress && k % progress_every == 0)
+        progress({.phase = "settle",
+                  .phase_fraction = t / p.settle_max_time_s,
+                  .time_s = t,
+                  .sigma_pa = 0.0,
+                  .tau_pa = 0.0});
+      if ((k + 1) % settle_sample != 0) return t < p.settle_max_time_s;
+      observe.record(result.settle, t, 0.0);
+      const double energy = result.settle.kinetic_energy_j.back();
+      if (t >= p.settle_min_time_s && energy < p.settle_energy_ratio * energy_scale) {
+        result.settled = true;
         return false;
       }
-    }
-    return t < p.consolidate_max_time_s;
-  });
+      return t < p.settle_max_time_s;
+    });
 
-  if (!result.consolidated) {
-    const auto& sigma = result.consolidation.normal_stress_pa;
-    const std::size_t n = std::min<std::size_t>(4, sigma.size());
-    double reached = 0;
-    for (std::size_t k = sigma.size() - n; k < sigma.size(); ++k) reached += sigma[k] / static_cast<double>(n);
-    throw CaseFailure("consolidation did not reach the set point: sigma = " + format(reached) +
-                      " Pa (mean of the last 1 ms) against servo.sigma_pre_pa = " + format(p.sigma_pre_pa) +
-                      " Pa (consolidate.tolerance " + format(100.0 * p.consolidate_tolerance) +
-                      " %) after consolidate.max_time_s = " + format(p.consolidate_max_time_s) +
-                      " s; raise consolidate.max_time_s (the lid must travel to the bed and compress it)");
-  }
-  if (phase_end) phase_end(world, "consolidation");
+    if (phase_end) phase_end(world, "settle");
+
+    // Phase 2: consolidate with the servo lid.
+    const double t_cons0 = world.time_s();
+    observe.restart();
+    run_phase(result.consolidation_timing, [&](std::uint64_t k) {
+      servo.update(world, dt);
+      watch.check_servo(servo, world, "consolidation");
+      const double t = world.time_s() - t_cons0;
+      if (k % check_every == 0) watch.check(world, "consolidation");
+      if ((k + 1) % consolidate_sample != 0) return t < p.consolidate_max_time_s;
+      observe.record(result.consolidation, t, 0.0);
+      const auto& sigma = result.consolidation.normal_stress_pa;
+      if (progress && k % progress_every < consolidate_sample) {
+        progress({.phase = "consolidate",
+                  .phase_fraction = t / p.consolidate_max_time_s,
+                  .time_s = t,
+                  .sigma_pa = sigma.back(),
+                  .tau_pa = 0.0});
+      }
+      if (t >= p.consolidate_min_time_s && sigma.size() >= 4) {
+        const double window =
+            (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] + sigma[sigma.size() - 4]) /
+            4.0;
+        if (std::abs(window - p.sigma_pre_pa) < p.consolidate_tolerance * p.sigma_pre_pa) {
+          result.consolidated = true;
+          return false;
+        }
+      }
+      return t < p.consolidate_max_time_s;
+    });
+
+    if (!result.consolidated) {
+      const auto& sigma = result.consolidation.normal_stress_pa;
+      const std::size_t n = std::min<std::size_t>(4, sigma.size());
+      double reached = 0;
+      for (std::size_t k = sigma.size() - n; k < sigma.size(); ++k) reached += sigma[k] / static_cast<double>(n);
+      throw CaseFailure("consolidation did not reach the set point: sigma = " + format(reached) +
+                        " Pa (mean of the last 1 ms) against servo.sigma_pre_pa = " + format(p.sigma_pre_pa) +
+                        " Pa (consolidate.tolerance " + format(100.0 * p.consolidate_tolerance) +
+                        " %) after consolidate.max_time_s = " + format(p.consolidate_max_time_s) +
+                        " s; raise consolidate.max_time_s (the lid must travel to the bed and compress it)");
+    }
+    if (phase_end) phase_end(world, "consolidation");
+    if (checkpoint.write) {
+      checkpoint.write(
+          {write_checkpoint(result, servo, world, std::chrono::duration<double>(Clock::now() - start).count())});
+    }
+  }  // fill, settle and consolidate, or their state from the checkpoint
 
   // Phase 3: shear. The ring speed ramps up linearly over shear_ramp_time_s.
   result.n_particles = world.particles().size();
@@ -610,16 +704,17 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
         observe.record(unload, t, ring.displacement().x - x0);
         const auto& sigma = unload.normal_stress_pa;
         if (t >= p.failure_unload_min_time_s && sigma.size() >= 4) {
-          const double window = (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] +
-                                 sigma[sigma.size() - 4]) / 4.0;
+          const double window =
+              (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] + sigma[sigma.size() - 4]) /
+              4.0;
           settled_at_set_point = std::abs(window - sigma_set) < p.consolidate_tolerance * sigma_set;
         }
         return !settled_at_set_point && t < p.failure_unload_max_time_s;
       });
       if (!settled_at_set_point) {
-        throw CaseFailure("the lid did not settle at the " + phase + " within failure.unload_max_time_s = " +
-                          format(p.failure_unload_max_time_s) + " s (sigma " + format(unload.normal_stress_pa.back()) +
-                          " Pa); raise failure.unload_max_time_s");
+        throw CaseFailure("the lid did not settle at the " + phase +
+                          " within failure.unload_max_time_s = " + format(p.failure_unload_max_time_s) + " s (sigma " +
+                          format(unload.normal_stress_pa.back()) + " Pa); raise failure.unload_max_time_s");
       }
       // Shear until tau has passed its peak (or the stage's displacement limit).
       PhaseSeries& s_stage = result.failure.emplace_back();
@@ -660,7 +755,8 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
                                      .peak_passed = passed});
       if (progress) {
         progress({.phase = "failure",
-                  .phase_fraction = static_cast<double>(stage + 1) / static_cast<double>(p.failure_normal_stresses_pa.size()),
+                  .phase_fraction =
+                      static_cast<double>(stage + 1) / static_cast<double>(p.failure_normal_stresses_pa.size()),
                   .time_s = world.time_s(),
                   .sigma_pa = result.yield_points.back().sigma_pa,
                   .tau_pa = result.yield_points.back().tau_pa});
@@ -671,7 +767,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   result.final_packing = capture_packing(world);
   result.steps = result.settle_timing.steps + result.consolidation_timing.steps + result.shear_timing.steps +
                  result.failure_timing.steps;
-  result.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  result.wall_s = wall_before + std::chrono::duration<double>(Clock::now() - start).count();
   return result;
 }
 

@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <string>
 
 #include "shear/case_parameters.h"
 #include "shear/case_result.h"
@@ -68,9 +69,24 @@ void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p);
 // The lid's servo of a case: sigma_pre on the cell's area, the servo.* settings.
 servo::ServoSettings lid_servo_settings(const CaseParameters& p);
 
-// Runs the three phases. Throws InvalidCase or CaseFailure.
+// A case's state at the end of its consolidation (docs/physics.md section 5.5): the
+// world, the lid's servo and the result so far, as opaque bytes. A case run from it
+// continues bit for bit as the case that wrote it; what a killed long case (a Slurm time
+// limit, SIGTERM) resumes from instead of filling and consolidating again. Valid only for
+// the same parameters and the same cofsweep build (ensemble/case_execution.cpp checks).
+struct ProtocolCheckpoint {
+  std::string bytes;
+};
+struct CheckpointOptions {
+  std::function<void(const ProtocolCheckpoint&)> write;  // called once, after consolidation
+  const ProtocolCheckpoint* resume = nullptr;             // continue from this, skipping fill and consolidation
+};
+
+// Runs the three phases. Throws InvalidCase or CaseFailure; std::runtime_error for a
+// checkpoint that does not belong to this case.
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {},
-                          const PhaseHook& phase_end = {}, const ShearWatch& during_shear = {});
+                          const PhaseHook& phase_end = {}, const ShearWatch& during_shear = {},
+                          const CheckpointOptions& checkpoint = {});
 
 
 }  // namespace cofsweep::shear

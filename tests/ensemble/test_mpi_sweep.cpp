@@ -9,11 +9,11 @@
 
 namespace {
 
-using cofsweep::test::MpiSweep;
-using cofsweep::test::expect_same_results;
-using cofsweep::test::kTinySweep;
 using cofsweep::store::ArchiveReader;
 using cofsweep::store::CaseStatus;
+using cofsweep::test::expect_same_results;
+using cofsweep::test::kTinySweep;
+using cofsweep::test::MpiSweep;
 namespace fs = std::filesystem;
 
 TEST_F(MpiSweep, ResultsAreBitIdenticalForOneTwoAndThreeWorkers) {
@@ -31,8 +31,8 @@ TEST_F(MpiSweep, ResultsAreBitIdenticalForOneTwoAndThreeWorkers) {
 // (tests/app/check_snapshots.py).
 TEST_F(MpiSweep, WorkersWriteSnapshotsAndTheFinalPackingReachesTheArchive) {
   ASSERT_EQ(run(3, "'" + kTinySweep + "' -q -o s.h5 --set sweep.seeds=1 --snapshots"), 0) << err();
-  const std::string stl = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' export-mesh '" + kTinySweep +
-                          "' -o stl >/dev/null";
+  const std::string stl =
+      "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' export-mesh '" + kTinySweep + "' -o stl >/dev/null";
   ASSERT_EQ(std::system(stl.c_str()), 0);
   const ArchiveReader archive(path("s.h5"));
   ASSERT_EQ(archive.rows().size(), 2u);
@@ -42,8 +42,9 @@ TEST_F(MpiSweep, WorkersWriteSnapshotsAndTheFinalPackingReachesTheArchive) {
     ids += " " + row.case_id;
     EXPECT_TRUE(archive.read_final_packing(row.case_id).has_value()) << row.case_id;
   }
-  const std::string check = "cd '" + dir_.string() + "' && '" COFSWEEP_SYSTEM_PYTHON "' '" COFSWEEP_SNAPSHOT_CHECKER
-                            "' s.h5 stl 0" + ids + " >check.out 2>&1";
+  const std::string check = "cd '" + dir_.string() +
+                            "' && '" COFSWEEP_SYSTEM_PYTHON "' '" COFSWEEP_SNAPSHOT_CHECKER "' s.h5 stl 0" + ids +
+                            " >check.out 2>&1";
   EXPECT_EQ(std::system(check.c_str()), 0) << cofsweep::test::slurp(dir_ / "check.out");
   // A snapshot folder that cannot be made stops every rank before anything runs.
   std::ofstream(dir_ / "blocked.snapshots") << "a file where the folder goes";
@@ -117,9 +118,12 @@ TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
   const ArchiveReader r(path("term.h5"));
   std::size_t done = 0, left = 0;
   for (const auto& row : r.rows()) {
-    if (row.status == CaseStatus::Done) ++done;
-    else if (row.status == CaseStatus::Pending) ++left;
-    else ADD_FAILURE() << row.case_id << " is " << cofsweep::store::status_name(row.status);
+    if (row.status == CaseStatus::Done)
+      ++done;
+    else if (row.status == CaseStatus::Pending)
+      ++left;
+    else
+      ADD_FAILURE() << row.case_id << " is " << cofsweep::store::status_name(row.status);
   }
   EXPECT_EQ(done + left, 6u);
   if (left > 0) {
@@ -130,12 +134,49 @@ TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
   ASSERT_EQ(run(3, "'" + kTinySweep + "' -q --resume -o term.h5"), 0) << err();
 }
 
+// A case killed in its shear continues on --resume from the state its consolidation left
+// (ARCHIVE.checkpoints/CASE_ID.ckpt) instead of filling and consolidating again, and ends
+// bit for bit as the case that ran through; the checkpoints are gone once all is done.
+TEST_F(MpiSweep, ACaseKilledInItsShearContinuesFromItsCheckpointOnResume) {
+  // Two cases with a slow ring: seconds of shear after a consolidation of about one.
+  const std::string sweep = "'" + kTinySweep + "' -q --set sweep.seeds=1 --set shear.v_ring_m_s=0.005";
+  ASSERT_EQ(run(3, sweep + " -o whole.h5"), 0) << err();
+  EXPECT_FALSE(fs::exists(path("whole.h5.checkpoints"))) << "a sweep that ended leaves no checkpoint";
+
+  const pid_t job = start(3, sweep + " -o killed.h5");
+  const fs::path folder = path("killed.h5.checkpoints");
+  const auto count = [&] {
+    std::size_t n = 0;
+    if (fs::exists(folder)) {
+      for (const auto& e : fs::directory_iterator(folder)) n += e.path().extension() == ".ckpt";
+    }
+    return n;
+  };
+  for (int k = 0; k < 6000 && count() < 2; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(count(), 2u) << "both cases write their checkpoint after consolidation";
+  signal_mpirun(job, SIGTERM);
+  EXPECT_NE(wait_for(job), 0);
+  {
+    const ArchiveReader r(path("killed.h5"));
+    std::size_t pending = 0;
+    for (const auto& row : r.rows()) pending += row.status == CaseStatus::Pending;
+    ASSERT_GE(pending, 1u) << "the kill came during the shear";
+  }
+  EXPECT_GE(count(), 1u) << "an interrupted case keeps its checkpoint";
+
+  ASSERT_EQ(run(3, sweep + " --resume -o killed.h5"), 0) << err();
+  EXPECT_NE(err().find("continued from its checkpoint"), std::string::npos) << err();
+  expect_same_results(path("killed.h5"), path("whole.h5"));
+  EXPECT_FALSE(fs::exists(folder)) << "all done: no checkpoint left";
+}
+
 // Two masters on one archive would swap files under each other: while a run writes it,
 // another (a --resume typed while the ranks of a killed mpirun still live, a --force)
 // is refused, and the first finishes undisturbed.
 TEST_F(MpiSweep, ASecondRunIsRefusedWhileTheArchiveIsBeingWritten) {
   const pid_t job = start(3, "'" + kTinySweep + "' -q -o busy.h5");
-  for (int k = 0; k < 400 && !fs::exists(path("busy.h5")); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  for (int k = 0; k < 400 && !fs::exists(path("busy.h5")); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
   ASSERT_TRUE(fs::exists(path("busy.h5")));
   EXPECT_EQ(run(1, "'" + kTinySweep + "' -q --resume -o busy.h5"), 2);
   EXPECT_NE(err().find("another cofsweep run is writing this archive"), std::string::npos) << err();
@@ -213,12 +254,14 @@ TEST_F(MpiSweep, ShardsMergeIntoTheWholeSweep) {
   ASSERT_EQ(run(2, "'" + kTinySweep + "' -q --shard 0/2 -o s0.h5"), 0) << err();
   ASSERT_EQ(run(2, "'" + kTinySweep + "' -q --shard 1/2 -o s1.h5"), 0) << err();
   EXPECT_EQ(ArchiveReader(path("s0.h5")).rows().size(), 3u);
-  const std::string merge = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' merge -o merged.h5 s0.h5 s1.h5 >stdout 2>stderr";
+  const std::string merge =
+      "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' merge -o merged.h5 s0.h5 s1.h5 >stdout 2>stderr";
   ASSERT_EQ(std::system(merge.c_str()), 0) << err();
   expect_same_results(path("whole.h5"), path("merged.h5"));
   // Shards of different sweeps do not merge.
   ASSERT_EQ(run(1, "'" + kTinySweep + "' -q --shard 1/2 --set servo.sigma_pre_pa=1500 -o other.h5"), 0) << err();
-  const std::string bad = "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' merge -o bad.h5 s0.h5 other.h5 >stdout 2>stderr";
+  const std::string bad =
+      "cd '" + dir_.string() + "' && '" COFSWEEP_BINARY "' merge -o bad.h5 s0.h5 other.h5 >stdout 2>stderr";
   const int status = std::system(bad.c_str());
   EXPECT_EQ(WEXITSTATUS(status), 2);
   EXPECT_NE(err().find("not a shard of the same sweep"), std::string::npos) << err();

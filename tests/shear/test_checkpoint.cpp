@@ -82,5 +82,51 @@ TEST(Checkpoint, AStateOfAnotherCaseIsRefused) {
   EXPECT_THROW(a.world->load_state(state.substr(0, state.size() / 2)), std::runtime_error) << "truncated";
 }
 
+void expect_same_series(const PhaseSeries& a, const PhaseSeries& b, const char* phase) {
+  EXPECT_EQ(a.time_s, b.time_s) << phase;
+  EXPECT_EQ(a.displacement_m, b.displacement_m) << phase;
+  EXPECT_EQ(a.shear_force_n, b.shear_force_n) << phase;
+  EXPECT_EQ(a.normal_force_n, b.normal_force_n) << phase;
+  EXPECT_EQ(a.lid_position_m, b.lid_position_m) << phase;
+  EXPECT_EQ(a.kinetic_energy_j, b.kinetic_energy_j) << phase;
+}
+
+// The protocol's own checkpoint (docs/physics.md section 5.5): written once after the
+// consolidation; a case continued from it skips fill, settle and consolidation and ends
+// bit for bit as the case that ran through, series, scalars and shear-to-failure stage.
+TEST(Checkpoint, ACaseContinuedFromItsConsolidationIsTheCaseThatRanThrough) {
+  CaseParameters p = small_cell();
+  p.shear_displacement_m = 6e-4;
+  p.failure_normal_stresses_pa = {1000.0};
+  const CaseResult whole = run_shear_test(p);
+  ProtocolCheckpoint saved;
+  int writes = 0;
+  const CaseResult writing =
+      run_shear_test(p, {}, {}, {}, {.write = [&](const ProtocolCheckpoint& c) { saved = c, ++writes; }});
+  EXPECT_EQ(writes, 1);
+  EXPECT_GT(saved.bytes.size(), 350u * 100u) << "the world's state is in it";
+  expect_same_series(whole.shear, writing.shear, "shear (writing the checkpoint changes nothing)");
+
+  int phases = 0;
+  const CaseResult continued = run_shear_test(p, {}, [&](World&, const char*) { ++phases; }, {}, {.resume = &saved});
+  EXPECT_EQ(phases, 2) << "only the shear and the stage ran: no settle, no consolidation";
+  expect_same_series(whole.settle, continued.settle, "settle (from the checkpoint)");
+  expect_same_series(whole.consolidation, continued.consolidation, "consolidation (from the checkpoint)");
+  expect_same_series(whole.shear, continued.shear, "shear");
+  EXPECT_EQ(whole.tau_steady_pa, continued.tau_steady_pa);
+  EXPECT_EQ(whole.sigma_steady_pa, continued.sigma_steady_pa);
+  EXPECT_EQ(whole.consolidated, continued.consolidated);
+  EXPECT_EQ(whole.consolidation_timing.steps, continued.consolidation_timing.steps);
+  ASSERT_EQ(whole.yield_points.size(), 1u);
+  ASSERT_EQ(continued.yield_points.size(), 1u);
+  EXPECT_EQ(whole.yield_points[0].tau_pa, continued.yield_points[0].tau_pa);
+
+  CaseParameters other = p;
+  other.time_step_s = 0.5 * p.time_step_s;
+  EXPECT_THROW((void)run_shear_test(other, {}, {}, {}, {.resume = &saved}), std::runtime_error);
+  ProtocolCheckpoint cut{saved.bytes.substr(0, saved.bytes.size() / 2)};
+  EXPECT_THROW((void)run_shear_test(p, {}, {}, {}, {.resume = &cut}), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace cofsweep::shear
