@@ -3,6 +3,7 @@
 // with VTK's reader is in tests/app (Cli.SnapshotsReadBackWithVtkAndMatchTheArchive).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -10,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "dem/contact/pair_constants.h"
+#include "dem/material.h"
 #include "dem/world.h"
 #include "store/snapshots.h"
 #include "test_files.h"
@@ -31,7 +34,12 @@ std::vector<double> array_values(const std::string& vtu, const std::string& name
 }
 
 TEST(Snapshots, ParticlesAndMeshesWithTheirValuesAndTheCollection) {
+  // Contact constants of soft glass (the defaults are zero: no contact force at all, and
+  // a test on them would see only rounding, which differs with FMA contraction).
   dem::WorldSettings settings;
+  const dem::ElasticMaterial glass{.youngs_modulus_pa = 5e6, .poisson_ratio = 0.45};
+  settings.particle_particle = dem::derive_pair_constants(glass, glass, {});
+  settings.particle_wall = settings.particle_particle;
   dem::World world(settings);
   // Two touching particles (a contact force) and a free one (none: only its weight).
   world.particles().add({0.0, 0.0, 0.01}, 5e-4, 2500);
@@ -49,7 +57,9 @@ TEST(Snapshots, ParticlesAndMeshesWithTheirValuesAndTheCollection) {
   EXPECT_EQ(array_values(particles, "radius_m"), (std::vector<double>{static_cast<float>(5e-4), static_cast<float>(5e-4), static_cast<float>(4e-4)}));
   const std::vector<double> force = array_values(particles, "contact_force_n");
   ASSERT_EQ(force.size(), 3u);
-  EXPECT_GT(force[0], 0.0);
+  // Hertz: F = 4/3 Y* sqrt(R*) d^1.5 at R* = 0.25 mm, d = 50 um (no relative velocity).
+  const double y_eff = settings.particle_particle.youngs_modulus_eff_pa;
+  EXPECT_NEAR(force[0], 4.0 / 3.0 * y_eff * std::sqrt(2.5e-4) * std::pow(5e-5, 1.5), 1e-5 * force[0]);
   EXPECT_NEAR(force[0], force[1], 1e-6 * force[0]) << "equal and opposite";
   EXPECT_NEAR(force[2], 0.0, 1e-12) << "a free particle has no contact force, only its weight";
   const std::vector<double> v = array_values(particles, "velocity_m_s");
