@@ -413,17 +413,23 @@ namespace {
 // servo (trivially copyable: its bytes), the world's own state.
 constexpr std::uint32_t kCheckpointVersion = 1;
 
-void put_series(dem::StateWriter& out, const PhaseSeries& s) {
-  for (const auto* v :
-       {&s.time_s, &s.displacement_m, &s.shear_force_n, &s.shear_stress_pa, &s.contact_area_m2, &s.normal_force_n,
-        &s.normal_stress_pa, &s.lid_position_m, &s.kinetic_energy_j, &s.particle_count}) {
-    out.put(*v);
-  }
-}
-void get_series(dem::StateReader& in, PhaseSeries& s) {
-  for (auto* v : {&s.time_s, &s.displacement_m, &s.shear_force_n, &s.shear_stress_pa, &s.contact_area_m2,
-                  &s.normal_force_n, &s.normal_stress_pa, &s.lid_position_m, &s.kinetic_energy_j, &s.particle_count}) {
-    in.get(*v);
+// Every field of the checkpoint but the servo and the world, in one order for writing
+// and reading: `io` is called with each (const for writing).
+template <class Result, class Wall, class IO>
+void checkpoint_fields(Result& r, Wall& wall_s, IO&& io) {
+  io(r.time_step_s);
+  io(r.rayleigh_time_s);
+  io(r.settled);
+  io(r.consolidated);
+  io(r.settle_timing);
+  io(r.consolidation_timing);
+  io(wall_s);
+  for (auto* s : {&r.settle, &r.consolidation}) {
+    for (auto* v :
+         {&s->time_s, &s->displacement_m, &s->shear_force_n, &s->shear_stress_pa, &s->contact_area_m2,
+          &s->normal_force_n, &s->normal_stress_pa, &s->lid_position_m, &s->kinetic_energy_j, &s->particle_count}) {
+      io(*v);
+    }
   }
 }
 
@@ -434,15 +440,7 @@ std::string write_checkpoint(const CaseResult& r, const servo::ServoWall& servo,
   dem::StateWriter out;
   out.put_tag("CSCK");
   out.put(kCheckpointVersion);
-  out.put(r.time_step_s);
-  out.put(r.rayleigh_time_s);
-  out.put(r.settled);
-  out.put(r.consolidated);
-  out.put(r.settle_timing);
-  out.put(r.consolidation_timing);
-  out.put(wall_s);
-  put_series(out, r.settle);
-  put_series(out, r.consolidation);
+  checkpoint_fields(r, wall_s, [&](const auto& v) { out.put(v); });
   out.put(servo);
   const std::string state = world.save_state();
   out.put(std::vector<char>(state.begin(), state.end()));
@@ -457,16 +455,8 @@ double read_checkpoint(const std::string& bytes, CaseResult& r, servo::ServoWall
   std::uint32_t version = 0;
   in.get(version);
   if (version != kCheckpointVersion) throw std::runtime_error("case checkpoint: version " + std::to_string(version));
-  in.get(r.time_step_s);
-  in.get(r.rayleigh_time_s);
-  in.get(r.settled);
-  in.get(r.consolidated);
-  in.get(r.settle_timing);
-  in.get(r.consolidation_timing);
   double wall_s = 0;
-  in.get(wall_s);
-  get_series(in, r.settle);
-  get_series(in, r.consolidation);
+  checkpoint_fields(r, wall_s, [&](auto& v) { in.get(v); });
   in.get(servo);
   std::vector<char> state;
   in.get(state);

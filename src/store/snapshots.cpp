@@ -77,6 +77,19 @@ const char* kFooter =
     "  </UnstructuredGrid>\n"
     "</VTKFile>\n";
 
+// The offsets and types arrays of `cells` cells of `corners` points each, and the end of
+// the Cells element (after its connectivity) and of the file.
+void finish_cells(std::string& out, std::size_t cells, std::size_t corners, const char* vtk_type) {
+  open_array(out, "Int64", "offsets", 1);
+  for (std::size_t k = 0; k < cells; ++k) append_integer(out, corners * (k + 1));
+  close_array(out);
+  open_array(out, "UInt8", "types", 1);
+  for (std::size_t k = 0; k < cells; ++k) (out += vtk_type) += ' ';
+  close_array(out);
+  out += "      </Cells>\n";
+  out += kFooter;
+}
+
 std::string indexed_name(const char* stem, std::size_t k) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%s_%03zu.vtu", stem, k);
@@ -87,11 +100,20 @@ std::string xml_escaped(const std::string& s) {
   std::string out;
   for (const char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -161,14 +183,7 @@ std::string particles_vtu(const dem::World& world) {
   open_array(out, "Int64", "connectivity", 1);
   for (std::size_t k = 0; k < n; ++k) append_integer(out, k);
   close_array(out);
-  open_array(out, "Int64", "offsets", 1);
-  for (std::size_t k = 0; k < n; ++k) append_integer(out, k + 1);
-  close_array(out);
-  open_array(out, "UInt8", "types", 1);
-  for (std::size_t k = 0; k < n; ++k) out += "1 ";  // VTK_VERTEX
-  close_array(out);
-  out += "      </Cells>\n";
-  out += kFooter;
+  finish_cells(out, n, 1, "1");  // VTK_VERTEX
   return out;
 }
 
@@ -211,14 +226,7 @@ std::string meshes_vtu(const dem::World& world) {
     first += mesh.vertex_count();
   }
   close_array(out);
-  open_array(out, "Int64", "offsets", 1);
-  for (std::size_t k = 0; k < triangles; ++k) append_integer(out, 3 * (k + 1));
-  close_array(out);
-  open_array(out, "UInt8", "types", 1);
-  for (std::size_t k = 0; k < triangles; ++k) out += "5 ";  // VTK_TRIANGLE
-  close_array(out);
-  out += "      </Cells>\n";
-  out += kFooter;
+  finish_cells(out, triangles, 3, "5");  // VTK_TRIANGLE
   return out;
 }
 
@@ -228,8 +236,8 @@ SnapshotWriter::SnapshotWriter(std::string folder, std::string case_id)
   std::error_code ec;
   fs::create_directories(case_folder, ec);
   if (ec || !fs::is_directory(case_folder)) {
-    throw std::runtime_error(case_folder.string() + ": cannot create the snapshot folder: " +
-                             (ec ? ec.message() : "not a folder"));
+    throw std::runtime_error(case_folder.string() +
+                             ": cannot create the snapshot folder: " + (ec ? ec.message() : "not a folder"));
   }
   // What an earlier run of this case left: a shorter run must not show its stale steps.
   for (const auto& entry : fs::directory_iterator(case_folder, ec)) {
@@ -253,15 +261,16 @@ void SnapshotWriter::write(const dem::World& world, const std::string& phase) {
   // The collection: part 0 the particles, part 1 the meshes of each time step.
   std::string pvd =
       "<?xml version=\"1.0\"?>\n"
-      "<!-- cofsweep snapshots of case " + xml_escaped(case_id_) + ": part 0 particles, part 1 meshes -->\n"
+      "<!-- cofsweep snapshots of case " +
+      xml_escaped(case_id_) +
+      ": part 0 particles, part 1 meshes -->\n"
       "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
       "  <Collection>\n";
   for (const Entry& s : entries_) {
-    for (const auto& [part, name, file] : {std::tuple{0, "particles", &s.particles_file},
-                                           std::tuple{1, "meshes", &s.meshes_file}}) {
+    for (const auto& [part, name, file] :
+         {std::tuple{0, "particles", &s.particles_file}, std::tuple{1, "meshes", &s.meshes_file}}) {
       pvd += "    <DataSet timestep=\"" + full_precision(s.time_s) + "\" group=\"\" part=\"" + std::to_string(part) +
-             "\" name=\"" + name + "\" phase=\"" + xml_escaped(s.phase) + "\" file=\"" + xml_escaped(*file) +
-             "\"/>\n";
+             "\" name=\"" + name + "\" phase=\"" + xml_escaped(s.phase) + "\" file=\"" + xml_escaped(*file) + "\"/>\n";
     }
   }
   pvd += "  </Collection>\n</VTKFile>\n";

@@ -8,21 +8,10 @@
 
 #include "dem/world.h"
 #include "shear/protocol.h"
+#include "shear/small_case.h"
 
 namespace cofsweep::shear {
 namespace {
-
-CaseParameters small_cell() {
-  CaseParameters p;
-  p.cell.cell_diameter_m = 5e-3;
-  p.cell.ring_height_m = 1.25e-3;
-  p.cell.top_ring_top_m = 10e-3;
-  p.cell.flange_width_m = 1e-3;
-  p.cell.lid_start_height_m = 8e-3;
-  p.cell.segments = 32;
-  p.particle_count = 350;
-  return p;
-}
 
 void expect_same_state(const dem::World& a, const dem::World& b) {
   const auto& p = a.particles();
@@ -47,7 +36,7 @@ void expect_same_state(const dem::World& a, const dem::World& b) {
 // The bed falls, touches the walls and itself (pair and wall histories, rebuilds), then
 // the ring moves and the lid presses: the saved state holds all of it.
 TEST(Checkpoint, ARunContinuedFromASavedStateIsTheRunThatWasNeverStopped) {
-  const CaseParameters p = small_cell();
+  const CaseParameters p = small_case();
   ShearCell run = build_shear_cell(p);
   dem::World& w = *run.world;
   w.run(40000);  // settling: contacts everywhere
@@ -68,14 +57,14 @@ TEST(Checkpoint, ARunContinuedFromASavedStateIsTheRunThatWasNeverStopped) {
 }
 
 TEST(Checkpoint, AStateOfAnotherCaseIsRefused) {
-  CaseParameters p = small_cell();
+  CaseParameters p = small_case();
   ShearCell a = build_shear_cell(p);
   a.world->run(10);
   const std::string state = a.world->save_state();
   p.cell.segments = 48;  // other meshes
   ShearCell b = build_shear_cell(p);
   EXPECT_THROW(b.world->load_state(state), std::runtime_error);
-  p = small_cell();
+  p = small_case();
   p.rolling_model = "cdt";  // another contact model
   ShearCell c = build_shear_cell(p);
   EXPECT_THROW(c.world->load_state(state), std::runtime_error);
@@ -95,8 +84,7 @@ void expect_same_series(const PhaseSeries& a, const PhaseSeries& b, const char* 
 // consolidation; a case continued from it skips fill, settle and consolidation and ends
 // bit for bit as the case that ran through, series, scalars and shear-to-failure stage.
 TEST(Checkpoint, ACaseContinuedFromItsConsolidationIsTheCaseThatRanThrough) {
-  CaseParameters p = small_cell();
-  p.shear_displacement_m = 6e-4;
+  CaseParameters p = small_case();
   p.failure_normal_stresses_pa = {1000.0};
   const CaseResult whole = run_shear_test(p);
   ProtocolCheckpoint saved;

@@ -14,30 +14,12 @@
 #include "dem/packing.h"
 #include "dem/world.h"
 #include "shear/protocol.h"
+#include "shear/small_case.h"
 
 namespace cofsweep::shear {
 namespace {
 
 using namespace cofsweep::dem;
-
-// 10 d_p cell, ~350 particles, 0.6 mm of shear: a few seconds.
-CaseParameters small_case() {
-  CaseParameters p;
-  p.cell.cell_diameter_m = 5e-3;
-  p.cell.ring_height_m = 1.25e-3;
-  p.cell.top_ring_top_m = 10e-3;
-  p.cell.flange_width_m = 1e-3;
-  p.cell.lid_start_height_m = 8e-3;
-  p.cell.segments = 32;
-  p.particle_count = 350;
-  p.settle_min_time_s = 0.01;
-  p.settle_max_time_s = 0.2;
-  p.consolidate_min_time_s = 0.005;
-  p.consolidate_max_time_s = 0.05;
-  p.shear_displacement_m = 6e-4;
-  p.sample_interval_m = 2e-5;
-  return p;
-}
 
 TEST(ShearTest, SameSeedGivesBitIdenticalSeries) {
   const CaseParameters p = small_case();
@@ -126,8 +108,9 @@ TEST_P(ServoAcrossStresses, HoldsSigmaWithoutJitter) {
   p.particle_material.youngs_modulus_pa = GetParam().youngs_pa;
   p.time_step_s = GetParam().time_step_s;
   const CaseResult r = run_shear_test(p);
-  std::printf("sigma_pre %5.0f Pa  Y %.0e Pa: sigma_steady / sigma_pre %.4f, lid force jitter %.3f %%\n", p.sigma_pre_pa,
-              p.particle_material.youngs_modulus_pa, r.sigma_steady_pa / p.sigma_pre_pa, 100 * r.lid_force_jitter);
+  std::printf("sigma_pre %5.0f Pa  Y %.0e Pa: sigma_steady / sigma_pre %.4f, lid force jitter %.3f %%\n",
+              p.sigma_pre_pa, p.particle_material.youngs_modulus_pa, r.sigma_steady_pa / p.sigma_pre_pa,
+              100 * r.lid_force_jitter);
   EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.02 * p.sigma_pre_pa);
   EXPECT_LT(r.lid_force_jitter, 0.05);
 }
@@ -262,11 +245,13 @@ TEST(ShearToFailure, YieldPointsLieAtTheirSetPointsAndRiseWithTheNormalStress) {
                 y.sigma_pa, y.tau_pa, y.force_ratio, 1e3 * y.displacement_m, y.peak_passed);
     EXPECT_NEAR(y.sigma_pa, y.sigma_set_pa, 0.05 * y.sigma_set_pa) << "the servo holds the stage's set point";
   }
-  std::printf("preshear: sigma %.1f tau %.1f (F ratio %.3f)\n", r.sigma_steady_pa, r.tau_steady_pa, r.force_ratio_steady);
+  std::printf("preshear: sigma %.1f tau %.1f (F ratio %.3f)\n", r.sigma_steady_pa, r.tau_steady_pa,
+              r.force_ratio_steady);
   EXPECT_LT(r.yield_points[0].tau_pa, r.yield_points[1].tau_pa);
   EXPECT_LT(r.yield_points[1].tau_pa, r.tau_steady_pa * 1.1);
   EXPECT_GT(r.yield_points[0].force_ratio, 0.9 * r.force_ratio_steady);
-  EXPECT_EQ(r.steps, r.settle_timing.steps + r.consolidation_timing.steps + r.shear_timing.steps + r.failure_timing.steps);
+  EXPECT_EQ(r.steps,
+            r.settle_timing.steps + r.consolidation_timing.steps + r.shear_timing.steps + r.failure_timing.steps);
   // Without stages the same case is the plain shear test, bit for bit.
   CaseParameters plain = small_case();
   const CaseResult q = run_shear_test(plain);
@@ -282,13 +267,12 @@ TEST(ShearTest, HooksDoNotChangeTheRunAndTheFinalPackingIsTheLastPhaseEnd) {
   std::vector<std::string> phases;
   std::vector<double> watched;
   ParticlePacking last;
-  const CaseResult hooked = run_shear_test(
-      p, {},
-      [&](World& w, const char* phase) {
-        phases.emplace_back(phase);
-        last = capture_packing(w);
-      },
-      {.every_m = 2e-4, .at = [&](World&, double d) { watched.push_back(d); }});
+  const CaseResult hooked = run_shear_test(p, {},
+                                           [&](World& w, const char* phase) {
+                                             phases.emplace_back(phase);
+                                             last = capture_packing(w);
+                                           },
+                                           {.every_m = 2e-4, .at = [&](World&, double d) { watched.push_back(d); }});
   const CaseResult plain = run_shear_test(p);
   EXPECT_EQ(hooked.shear.shear_force_n, plain.shear.shear_force_n);
   EXPECT_EQ(hooked.steps, plain.steps);
