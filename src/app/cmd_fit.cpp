@@ -37,12 +37,6 @@ struct FitOptions {
   bool resume = false, force = false, quiet = false;
 };
 
-FitObjective parse_objective(const std::string& name) {
-  if (name == "steady") return FitObjective::Steady;
-  if (name == "yield-locus") return FitObjective::YieldLocus;
-  throw InputError("--objective", 0, "'" + name + "' is not one of: steady, yield-locus");
-}
-
 // The measured levels of every file, checked against the base case.
 std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const shear::CaseParameters& base,
                                                   FitObjective objective) {
@@ -67,6 +61,26 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
                          "test " + level.test +
                              " has no shear-to-failure points: the yield-locus objective needs them "
                              "(or use --objective steady)");
+      }
+      if (objective == FitObjective::Curve) {
+        if (level.curve_ratio.empty()) {
+          throw InputError(path, 0,
+                           "test " + level.test +
+                               " has no displacement column: the curve objective compares tau/sigma along the "
+                               "displacement (use --objective steady or peak)");
+        }
+        for (std::size_t k = 0; k < level.curve_ratio.size(); ++k) {
+          if (!(level.curve_ratio_variance[k] > 0)) {
+            throw InputError(path, 0,
+                             "test " + level.test + ": bin " + std::to_string(k + 1) + " of " +
+                                 std::to_string(observe::kCurveBins) +
+                                 " of its first preshear interval's displacement holds no sample, or the "
+                                 "interval has no measurable noise (3 samples or more)");
+          }
+        }
+      }
+      if (objective == FitObjective::Peak && !(level.preshear_peak_variance > 0)) {
+        throw InputError(path, 0, "test " + level.test + " has too few preshear samples for a peak (3 or more)");
       }
       if (!(level.preshear_ratio_variance > 0)) {
         throw InputError(
@@ -137,13 +151,32 @@ store::ResultGroup fit_group(const FitSource& source, const fit::Result& r) {
   g.datasets.push_back({.name = "seed_scatter_sd", .unit = "1", .values = r.seed_scatter_sd});
   // The normal stress of each feature (a level's sigma_pre, a point's sigma_S), in the
   // features' order: with the ratios it gives the yield locus in Pa (plot fit.h5).
+  // With the curve objective, each feature's bin centre (feature_displacement_m): the
+  // measured and the best-fit curve.
   store::ResultGroup::Dataset stress{.name = "feature_normal_stress_pa", .unit = "Pa"};
+  store::ResultGroup::Dataset where{.name = "feature_displacement_m", .unit = "m"};
   for (const auto& level : source.levels()) {
-    stress.values.push_back(level.sigma_pre_pa);
-    if (source.objective() != FitObjective::YieldLocus) continue;
-    stress.values.insert(stress.values.end(), level.failure_sigma_pa.begin(), level.failure_sigma_pa.end());
+    switch (source.objective()) {
+      case FitObjective::Curve:
+        for (std::size_t k = 0; k + 1 < level.curve_edges_m.size(); ++k) {
+          stress.values.push_back(level.sigma_pre_pa);
+          where.values.push_back(0.5 * (level.curve_edges_m[k] + level.curve_edges_m[k + 1]));
+        }
+        break;
+      case FitObjective::Peak:
+        stress.values.insert(stress.values.end(), 2, level.sigma_pre_pa);
+        break;
+      case FitObjective::Steady:
+        stress.values.push_back(level.sigma_pre_pa);
+        break;
+      case FitObjective::YieldLocus:
+        stress.values.push_back(level.sigma_pre_pa);
+        stress.values.insert(stress.values.end(), level.failure_sigma_pa.begin(), level.failure_sigma_pa.end());
+        break;
+    }
   }
   if (stress.values.size() == source.measured().value.size()) g.datasets.push_back(std::move(stress));
+  if (where.values.size() == source.measured().value.size()) g.datasets.push_back(std::move(where));
   // The surrogate at the estimate: the best fit of every feature, mean and sd.
   if (!r.parameters.empty()) {
     std::vector<double> estimate;
@@ -268,8 +301,10 @@ Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
       ->delimiter(',')
       ->capture_default_str();
   c->add_option("--objective", o->objective,
-                "what is compared: steady (the steady preshear ratio of each test) or yield-locus (also the ratios "
-                "of its shear-to-failure points, run as the tester does)")
+                "what is compared: steady (the steady preshear ratio of each test), peak (that and the preshear's "
+                "peak), curve (the preshear's tau/sigma in 8 bins of its displacement; needs the measured "
+                "displacement) or yield-locus (the steady ratio and the ratios of the shear-to-failure points, run "
+                "as the tester does)")
       ->capture_default_str();
   c->add_option("--confidence", o->confidence, "of the interval")->capture_default_str();
   c->add_option("--max-simulations", o->max_simulations, "budget (0: 20 for one parameter, 120 for more)")

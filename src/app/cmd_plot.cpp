@@ -239,15 +239,46 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
   // stress (the yield locus for --objective yield-locus), the measured sd and the best
   // fit's (surrogate and seed scatter), a hair apart so that both error bars show.
   const auto* stress = find_dataset(*fit, "feature_normal_stress_pa");
+  const auto* along = find_dataset(*fit, "feature_displacement_m");
   const auto* best = find_dataset(*fit, "best_fit_mean");
   const auto* best_sd = find_dataset(*fit, "best_fit_sd");
   const auto* scatter = find_dataset(*fit, "seed_scatter_sd");
+  std::string objective;
+  for (const auto& [n, v] : fit->texts) {
+    if (n == "objective") objective = v;
+  }
+  // The curve objective: the measured and the best-fit tau/sigma along the displacement.
+  if (along && best && best_sd && along->values.size() == k && best->values.size() == k &&
+      best_sd->values.size() == k) {
+    plot::PlotPanel p{.title = prefix + "measured and best-fit preshear curve",
+                      .x_label = "displacement (mm)",
+                      .y_label = "tau/sigma (F_s/F_n simulated), bin means"};
+    plot::PlotSeries meas{
+        .label = "measured +- sd", .key = "measured curve " + prefix, .color = "#000000", .markers = true};
+    plot::PlotSeries sim{.label = "best fit +- sd (surrogate and seed scatter)",
+                         .key = "best fit curve " + prefix,
+                         .color = "#d62728",
+                         .markers = true};
+    for (std::size_t f = 0; f < k; ++f) {
+      const double seed = scatter && f < scatter->values.size() ? scatter->values[f] : 0.0;
+      meas.x.push_back(1e3 * along->values[f]);
+      meas.y.push_back(measured->values[f]);
+      meas.y_error.push_back(variance && f < variance->values.size() ? std::sqrt(variance->values[f]) : 0.0);
+      sim.x.push_back(1e3 * along->values[f]);
+      sim.y.push_back(best->values[f]);
+      sim.y_error.push_back(std::hypot(best_sd->values[f], seed));
+    }
+    p.series = {std::move(meas), std::move(sim)};
+    panels.push_back(std::move(p));
+    return panels;
+  }
   if (stress && best && best_sd && stress->values.size() == k && best->values.size() == k &&
       best_sd->values.size() == k) {
-    plot::PlotPanel p{
-        .title = prefix + (k > 1 ? "measured and best-fit yield points" : "measured and best-fit preshear"),
-        .x_label = "sigma (Pa)",
-        .y_label = "tau (Pa)"};
+    plot::PlotPanel p{.title = prefix + (objective == "yield-locus" ? "measured and best-fit yield points"
+                                         : objective == "peak"      ? "measured and best-fit preshear, steady and peak"
+                                                                    : "measured and best-fit preshear"),
+                      .x_label = "sigma (Pa)",
+                      .y_label = "tau (Pa)"};
     plot::PlotSeries meas{.label = "measured +- sd",
                           .key = "measured points " + prefix,
                           .color = "#000000",
@@ -636,7 +667,8 @@ Runner add_plot_command(CLI::App& app) {
       "the parameter where the simulated F_s/F_n crosses it (or a note that it never does, or more than once).\n"
       "A fit archive (cofsweep fit) also gets the posterior of each fitted parameter and, for one parameter,\n"
       "the surrogate's mean +- sd of each feature with the measured target band and the simulated points, and\n"
-      "the measured against the best-fit stresses (the yield locus with --objective yield-locus).\n"
+      "the measured against the best-fit stresses (the yield locus with --objective yield-locus; the\n"
+      "curve along the displacement with --objective curve).\n"
       "The legend is outside the plot areas (beside the last panel or below the panels).\n"
       "Example: cofsweep plot sweep.h5 --mean --measured lab.csv -o sweep.svg");
   c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);

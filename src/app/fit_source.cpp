@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "common/input_error.h"
@@ -30,13 +31,34 @@ double parse_number(const std::string& text, const std::string& entry) {
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used != text.size() || !std::isfinite(v)) throw InputError("--params", 0, "'" + entry + "': '" + text + "' is not a number");
+  if (used != text.size() || !std::isfinite(v))
+    throw InputError("--params", 0, "'" + entry + "': '" + text + "' is not a number");
   return v;
 }
 
 }  // namespace
 
-const char* objective_name(FitObjective o) { return o == FitObjective::Steady ? "steady" : "yield-locus"; }
+const char* objective_name(FitObjective o) {
+  switch (o) {
+    case FitObjective::Steady:
+      return "steady";
+    case FitObjective::Peak:
+      return "peak";
+    case FitObjective::Curve:
+      return "curve";
+    case FitObjective::YieldLocus:
+      return "yield-locus";
+  }
+  return "";
+}
+
+FitObjective parse_objective(const std::string& name) {
+  for (const FitObjective o :
+       {FitObjective::Steady, FitObjective::Peak, FitObjective::Curve, FitObjective::YieldLocus}) {
+    if (name == objective_name(o)) return o;
+  }
+  throw InputError("--objective", 0, "'" + name + "' is not one of: steady, peak, curve, yield-locus");
+}
 
 std::vector<FittedParameter> parse_fitted_parameters(const std::vector<std::string>& entries) {
   std::vector<FittedParameter> out;
@@ -87,9 +109,25 @@ FitSource::FitSource(shear::CaseParameters base, std::vector<FittedParameter> pa
         fit::Measured m;
         for (std::size_t l = 0; l < levels_.size(); ++l) {
           const auto& t = levels_[l];
+          if (objective_ == FitObjective::Curve) {
+            for (std::size_t k = 0; k < t.curve_ratio.size(); ++k) {
+              m.value.push_back(t.curve_ratio[k]);
+              m.variance.push_back(t.curve_ratio_variance[k]);
+              char bin[64];
+              std::snprintf(bin, sizeof bin, " curve %.3g-%.3g mm", 1e3 * t.curve_edges_m[k],
+                            1e3 * t.curve_edges_m[k + 1]);
+              feature_names_.push_back("test " + t.test + bin);
+            }
+            continue;
+          }
           m.value.push_back(t.preshear_ratio);
           m.variance.push_back(t.preshear_ratio_variance);
           feature_names_.push_back("test " + t.test + " preshear");
+          if (objective_ == FitObjective::Peak) {
+            m.value.push_back(t.preshear_peak_ratio);
+            m.variance.push_back(t.preshear_peak_variance);
+            feature_names_.push_back("test " + t.test + " preshear peak");
+          }
           if (objective_ != FitObjective::YieldLocus) continue;
           for (std::size_t k = 0; k < t.failure_ratio.size(); ++k) {
             m.value.push_back(t.failure_ratio[k]);
@@ -115,6 +153,8 @@ shear::CaseParameters FitSource::case_parameters(const std::vector<double>& thet
   p.sigma_pre_pa = levels_[level].sigma_pre_pa;
   p.failure_normal_stresses_pa.clear();
   if (objective_ == FitObjective::YieldLocus) p.failure_normal_stresses_pa = levels_[level].failure_sigma_pa;
+  // The whole curve: sheared as far as the measured one, binned as it is.
+  if (objective_ == FitObjective::Curve) p.shear_displacement_m = levels_[level].curve_edges_m.back() / (1 + 1e-9);
   p.seed = seed;
   return p;
 }
@@ -125,7 +165,8 @@ std::vector<config::SweepCase> FitSource::more_cases(std::size_t first_index, st
   std::vector<config::SweepCase> cases;
   for (const auto& theta : calibration_.propose(wanted)) {
     const std::size_t point = points_.size();
-    points_.push_back({.theta = theta, .level_features = std::vector<std::vector<double>>(per_point), .missing = per_point});
+    points_.push_back(
+        {.theta = theta, .level_features = std::vector<std::vector<double>>(per_point), .missing = per_point});
     for (std::size_t level = 0; level < per_point; ++level) {
       config::SweepCase c;
       c.index = first_index + cases.size();
@@ -139,13 +180,23 @@ std::vector<config::SweepCase> FitSource::more_cases(std::size_t first_index, st
   return cases;
 }
 
-std::vector<double> FitSource::level_features(std::size_t level, double preshear_ratio,
-                                              const std::vector<double>& failure_ratios) const {
-  std::vector<double> f{preshear_ratio};
+std::vector<double> FitSource::level_features(std::size_t level, const CaseOutcome& outcome) const {
+  const auto& failure_ratios = outcome.failure_ratios;
+  if (objective_ == FitObjective::Curve) {
+    std::vector<double> bins = observe::binned_ratios(outcome.displacement_m, outcome.shear_force_n,
+                                                      outcome.normal_force_n, levels_[level].curve_edges_m);
+    for (const double b : bins) {
+      if (!std::isfinite(b)) throw std::runtime_error("a fit case has no shear sample in a bin of the measured curve");
+    }
+    return bins;
+  }
+  std::vector<double> f{outcome.steady_ratio};
+  if (objective_ == FitObjective::Peak) f.push_back(observe::peak_ratio(outcome.shear_force_n, outcome.normal_force_n));
   if (objective_ == FitObjective::YieldLocus) {
     if (failure_ratios.size() != levels_[level].failure_ratio.size()) {
       throw std::runtime_error("a fit case has " + std::to_string(failure_ratios.size()) +
-                               " shear-to-failure points, its level " + std::to_string(levels_[level].failure_ratio.size()));
+                               " shear-to-failure points, its level " +
+                               std::to_string(levels_[level].failure_ratio.size()));
     }
     f.insert(f.end(), failure_ratios.begin(), failure_ratios.end());
   }
@@ -167,9 +218,12 @@ void FitSource::on_done(const config::SweepCase& c, const shear::CaseResult& res
   const auto it = case_point_.find(c.index);
   if (it == case_point_.end()) return;
   const auto [point, level] = it->second;
-  std::vector<double> failure;
-  for (const auto& y : result.yield_points) failure.push_back(y.force_ratio);
-  level_done(point, level, level_features(level, result.force_ratio_steady, failure));
+  CaseOutcome outcome{.steady_ratio = result.force_ratio_steady,
+                      .displacement_m = result.shear.displacement_m,
+                      .shear_force_n = result.shear.shear_force_n,
+                      .normal_force_n = result.shear.normal_force_n};
+  for (const auto& y : result.yield_points) outcome.failure_ratios.push_back(y.force_ratio);
+  level_done(point, level, level_features(level, outcome));
 }
 
 void FitSource::on_failed(const config::SweepCase& c, const std::string& /*message*/) {
@@ -187,7 +241,8 @@ void FitSource::replay(const store::ArchiveReader& archive) {
   const auto& columns = archive.layout().parameter_columns;
   auto column_of = [&](const std::string& name) {
     const auto it = std::find(columns.begin(), columns.end(), name);
-    if (it == columns.end()) throw InputError(archive.path(), 0, "the archive has no column '" + name + "': not this fit's");
+    if (it == columns.end())
+      throw InputError(archive.path(), 0, "the archive has no column '" + name + "': not this fit's");
     return static_cast<std::size_t>(it - columns.begin());
   };
   std::vector<std::size_t> theta_columns;
@@ -211,9 +266,18 @@ void FitSource::replay(const store::ArchiveReader& archive) {
                         .level_features = std::vector<std::vector<double>>(levels_.size()),
                         .missing = levels_.size()};
     }
-    std::vector<double> failure;
-    for (const auto& y : archive.read_yield_points(row.case_id)) failure.push_back(y.force_ratio);
-    level_done(point, level, level_features(level, row.force_ratio_steady, failure));
+    CaseOutcome outcome{.steady_ratio = row.force_ratio_steady};
+    store::SeriesData shear;
+    if (objective_ == FitObjective::Peak || objective_ == FitObjective::Curve) {
+      shear = archive.read_series(row.case_id, "shear");
+      const auto* x = shear.find("displacement_m");
+      const auto* fs = shear.find("shear_force_n");
+      const auto* fn = shear.find("normal_force_n");
+      if (!x || !fs || !fn) throw InputError(archive.path(), 0, "case " + row.case_id + " has no shear forces");
+      outcome.displacement_m = *x, outcome.shear_force_n = *fs, outcome.normal_force_n = *fn;
+    }
+    for (const auto& y : archive.read_yield_points(row.case_id)) outcome.failure_ratios.push_back(y.force_ratio);
+    level_done(point, level, level_features(level, outcome));
   }
 }
 

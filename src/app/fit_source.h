@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <map>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -21,10 +22,13 @@ class ArchiveReader;
 
 namespace cofsweep::app {
 
-// What is compared: the steady preshear ratio of each level (default), or that and the
-// yield ratios of its shear-to-failure points (the yield locus).
-enum class FitObjective { Steady, YieldLocus };
+// What is compared (docs/fit.md, "Objectives"): the steady preshear ratio of each level
+// (default); that and the preshear's peak ratio; the whole preshear curve as bin means;
+// the steady ratio and the yield ratios of the shear-to-failure points (the yield locus).
+enum class FitObjective { Steady, Peak, Curve, YieldLocus };
 const char* objective_name(FitObjective o);
+// From its name; throws InputError("--objective") for another.
+FitObjective parse_objective(const std::string& name);
 
 // A calibrated parameter: its config key (a real number of the schema), the column of the
 // archive's case table that holds it, and its prior.
@@ -74,8 +78,14 @@ class FitSource : public ensemble::CaseSource {
     std::size_t missing = 0;
     bool abandoned = false;
   };
-  [[nodiscard]] std::vector<double> level_features(std::size_t level, double preshear_ratio,
-                                                   const std::vector<double>& failure_ratios) const;
+  // The simulated features of a level's case: its steady ratio, its shear series (the
+  // displacement and the forces: peak and curve) and its yield points' ratios.
+  struct CaseOutcome {
+    double steady_ratio = 0;
+    std::span<const double> displacement_m, shear_force_n, normal_force_n;
+    std::vector<double> failure_ratios;
+  };
+  [[nodiscard]] std::vector<double> level_features(std::size_t level, const CaseOutcome& outcome) const;
   void level_done(std::size_t point, std::size_t level, std::vector<double> features);
   [[nodiscard]] shear::CaseParameters case_parameters(const std::vector<double>& theta, std::size_t level,
                                                       std::uint64_t seed) const;

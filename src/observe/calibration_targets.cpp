@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "observe/measured_csv.h"
+#include "observe/shear_curve.h"
 #include "observe/statistics.h"
 #include "observe/yield_locus.h"
 
@@ -28,7 +30,8 @@ Steady steady_of(const std::vector<MeasuredSample>& samples) {
     while (from < samples.size() && samples[from].displacement_m < half) ++from;
   }
   double tau = 0, sigma = 0;
-  for (std::size_t k = from; k < samples.size(); ++k) tau += samples[k].shear_stress_pa, sigma += samples[k].normal_stress_pa;
+  for (std::size_t k = from; k < samples.size(); ++k)
+    tau += samples[k].shear_stress_pa, sigma += samples[k].normal_stress_pa;
   Steady s;
   s.ratio = tau / sigma;
   s.sigma = sigma / static_cast<double>(samples.size() - from);
@@ -49,7 +52,75 @@ Steady steady_of(const std::vector<MeasuredSample>& samples) {
   return s;
 }
 
+// The peak and the curve of a level's first preshear interval (LevelTarget).
+void first_preshear_features(const std::vector<MeasuredSample>& samples, LevelTarget& t) {
+  std::vector<double> tau, sigma, ratio, x;
+  bool has_displacement = true;
+  for (const auto& m : samples) {
+    tau.push_back(m.shear_stress_pa);
+    sigma.push_back(m.normal_stress_pa);
+    ratio.push_back(m.shear_stress_pa / m.normal_stress_pa);
+    x.push_back(m.displacement_m);
+    has_displacement = has_displacement && std::isfinite(m.displacement_m);
+  }
+  const double noise = white_noise_variance(ratio);
+  t.preshear_peak_ratio = peak_ratio(tau, sigma);
+  t.preshear_peak_variance = noise / static_cast<double>(peak_window(samples.size()));
+  if (!has_displacement || !(x.back() > 0)) return;
+  t.curve_edges_m = curve_bin_edges(x.back());
+  t.curve_ratio = binned_ratios(x, tau, sigma, t.curve_edges_m);
+  for (std::size_t k = 0; k + 1 < t.curve_edges_m.size(); ++k) {
+    std::size_t in_bin = 0;
+    for (const double d : x) in_bin += d >= t.curve_edges_m[k] && d < t.curve_edges_m[k + 1];
+    t.curve_ratio_variance.push_back(in_bin > 0 ? noise / static_cast<double>(in_bin)
+                                                : std::numeric_limits<double>::quiet_NaN());
+  }
+}
+
 }  // namespace
+
+std::size_t peak_window(std::size_t samples) {
+  const auto w = static_cast<std::size_t>(std::lround(kPeakWindowFraction * static_cast<double>(samples)));
+  return std::min(samples, std::max(kPeakWindowMin, w));
+}
+
+double peak_ratio(std::span<const double> numerator, std::span<const double> denominator) {
+  const std::size_t n = std::min(numerator.size(), denominator.size());
+  if (n == 0) return std::numeric_limits<double>::quiet_NaN();
+  const std::size_t w = peak_window(n);
+  double a = 0, b = 0, best = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < n; ++k) {
+    a += numerator[k], b += denominator[k];
+    if (k >= w) a -= numerator[k - w], b -= denominator[k - w];
+    if (k + 1 >= w && b != 0) best = std::max(best, a / b);
+  }
+  return std::isfinite(best) ? best : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::vector<double> curve_bin_edges(double last_displacement_m) {
+  std::vector<double> edges;
+  for (std::size_t k = 0; k <= kCurveBins; ++k) {
+    edges.push_back(last_displacement_m * static_cast<double>(k) / static_cast<double>(kCurveBins));
+  }
+  edges.back() = last_displacement_m * (1 + 1e-9) + 1e-15;  // the last sample belongs to the last bin
+  return edges;
+}
+
+std::vector<double> binned_ratios(std::span<const double> displacement_m, std::span<const double> numerator,
+                                  std::span<const double> denominator, std::span<const double> edges) {
+  std::vector<double> out;
+  for (std::size_t k = 0; k + 1 < edges.size(); ++k) {
+    out.push_back(window_ratio(displacement_m, numerator, denominator, edges[k], edges[k + 1]));
+  }
+  return out;
+}
+
+double white_noise_variance(std::span<const double> values) {
+  if (values.size() < 3) return 0.0;
+  double ss = 0;
+  for (std::size_t k = 1; k + 1 < values.size(); ++k) ss += std::pow(values[k + 1] - 2 * values[k] + values[k - 1], 2);
+  return ss / (6.0 * static_cast<double>(values.size() - 2));
+}
 
 std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
   std::vector<LevelTarget> levels;
@@ -63,6 +134,7 @@ std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
       failures.emplace_back();
     }
     if (run.phase == "preshear" || run.phase.empty()) {
+      if (preshear.back().empty()) first_preshear_features(run.samples, levels.back());
       preshear.back().push_back(steady_of(run.samples));
     } else {
       std::vector<StressPoint> points;
@@ -96,7 +168,8 @@ std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
       ms /= static_cast<double>(points.size());
       mt /= static_cast<double>(points.size());
       double sxy = 0, sxx = 0;
-      for (const auto& p : points) sxy += (p.sigma_pa - ms) * (p.tau_pa - mt), sxx += (p.sigma_pa - ms) * (p.sigma_pa - ms);
+      for (const auto& p : points)
+        sxy += (p.sigma_pa - ms) * (p.tau_pa - mt), sxx += (p.sigma_pa - ms) * (p.sigma_pa - ms);
       const double b = sxx > 0 ? sxy / sxx : 0.0;
       double ss = 0;
       for (const auto& p : points) ss += std::pow(p.tau_pa - (mt + b * (p.sigma_pa - ms)), 2);

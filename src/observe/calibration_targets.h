@@ -10,6 +10,9 @@
 // the measured sigma_pre and shear-to-failure stresses, so ratios compare like with like.
 #pragma once
 
+#include <cstddef>
+#include <limits>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -24,7 +27,34 @@ struct LevelTarget {
   std::size_t preshear_intervals = 0;
   std::vector<double> failure_sigma_pa;  // normal stress of each shear-to-failure point
   std::vector<double> failure_ratio, failure_ratio_variance;
+  // The level's first preshear interval (the one from the fresh packing): its peak ratio
+  // (peak_ratio) and, where the file has its displacement, its whole curve as bin means
+  // (binned_ratios over curve_edges_m, from 0 to its last displacement); empty without.
+  double preshear_peak_ratio = std::numeric_limits<double>::quiet_NaN(), preshear_peak_variance = 0;
+  std::vector<double> curve_edges_m, curve_ratio, curve_ratio_variance;
 };
+
+// The peak of a curve as the objectives compare it: the largest ratio
+// sum(numerator) / sum(denominator) over a running window of kPeakWindowFraction of its
+// samples (at least kPeakWindowMin). Sample by sample the peak of a noisy curve would be
+// the largest excursion of its noise; a window of the same fraction of both curves
+// compares a measured and a simulated curve sampled at different rates.
+inline constexpr double kPeakWindowFraction = 0.05;
+inline constexpr std::size_t kPeakWindowMin = 3;
+std::size_t peak_window(std::size_t samples);
+double peak_ratio(std::span<const double> numerator, std::span<const double> denominator);
+
+// The whole-curve objective: sum(numerator) / sum(denominator) in kCurveBins equal bins
+// of the displacement from 0 to the last displacement (the last edge just past it).
+inline constexpr std::size_t kCurveBins = 8;
+std::vector<double> curve_bin_edges(double last_displacement_m);
+std::vector<double> binned_ratios(std::span<const double> displacement_m, std::span<const double> numerator,
+                                  std::span<const double> denominator, std::span<const double> edges);
+
+// The variance of one sample's white measurement noise in a series, from its second
+// differences (a smooth trend, the curve's rise, cancels): sum (y[i+1] - 2 y[i] + y[i-1])^2
+// / (6 (n - 2)). 0 for fewer than 3 values.
+double white_noise_variance(std::span<const double> values);
 
 // Per level, in the file's order. The steady part of a preshear interval is the second
 // half of its displacement where the file has one (a simulated or converted curve), else
@@ -33,8 +63,12 @@ struct LevelTarget {
 // when it has several; else by batch means (five batches of the steady part: the samples
 // of one curve are correlated, the batch means nearly not). The yield ratios' variance is
 // the residual variance of the level's linear locus (three or more points), converted to
-// the ratio; with fewer points the preshear ratio's relative variance. Throws
-// std::invalid_argument for a level without a preshear interval.
+// the ratio; with fewer points the preshear ratio's relative variance. The peak's and
+// the curve bins' variance is the white noise of the first preshear interval's
+// tau/sigma samples (white_noise_variance) over the samples averaged (the window, the
+// bin): the granular system's own fluctuation is the seed scatter, which the
+// calibration adds from its replicas. Throws std::invalid_argument for a level without
+// a preshear interval.
 std::vector<LevelTarget> calibration_targets(const MeasuredData& data);
 
 }  // namespace cofsweep::observe

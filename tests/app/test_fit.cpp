@@ -104,19 +104,75 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   }
 }
 
+// The peak and the whole-curve objectives on one synthetic truth: the interval holds it,
+// /fit names the objective and holds its features (steady and peak; 8 bins with their
+// displacement), and plot draws the measured and best-fit curve.
+TEST_F(Fit, PeakAndCurveObjectivesHoldTheTruth) {
+  make_measurement(0.25, 303, "synthetic.csv");
+  struct Objective {
+    std::string name;
+    std::size_t features;
+    const char* panel;
+  };
+  for (const Objective& o : {Objective{"peak", 2, "measured and best-fit preshear, steady and peak"},
+                             Objective{"curve", 8, "measured and best-fit preshear curve"}}) {
+    const CommandResult r = fit("--measured synthetic.csv --objective " + o.name + " -o " + o.name + ".h5");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    double mu = 0, lo = 0, hi = 0;
+    int simulations = 0;
+    ASSERT_TRUE(parse_result(r.out, mu, lo, hi, simulations)) << r.out;
+    std::printf("objective %s, truth 0.25: mu = %.3f [%.3f, %.3f], %d simulations\n", o.name.c_str(), mu, lo, hi,
+                simulations);
+    EXPECT_LE(lo, 0.25) << o.name;
+    EXPECT_GE(hi, 0.25) << o.name;
+    EXPECT_LE(simulations, 20);
+    const auto group = cofsweep::store::read_result_group((dir_ / (o.name + ".h5")).string(), "fit");
+    ASSERT_TRUE(group.has_value());
+    std::string objective;
+    for (const auto& [key, value] : group->texts) {
+      if (key == "objective") objective = value;
+    }
+    EXPECT_EQ(objective, o.name);
+    std::map<std::string, std::vector<double>> data;
+    for (const auto& d : group->datasets) data[d.name] = d.values;
+    EXPECT_EQ(data["measured_features"].size(), o.features) << o.name;
+    EXPECT_EQ(data["best_fit_mean"].size(), o.features) << o.name;
+    if (o.name == "curve") {
+      ASSERT_EQ(data["feature_displacement_m"].size(), o.features);
+      EXPECT_NEAR(data["feature_displacement_m"].back(), 0.0006 * 15.0 / 16.0, 1e-9);  // the last bin's centre
+      // The simulations sheared as far as the measured curve: 0.6 mm, the truth's.
+      const cofsweep::store::ArchiveReader archive((dir_ / "curve.h5").string());
+      const auto s = archive.read_series(archive.rows().front().case_id);
+      EXPECT_NEAR(s.find("displacement_m")->back(), 0.0006, 2e-5);
+    } else {
+      // Steady below peak, in the measurement as in the best fit.
+      EXPECT_LT(data["measured_features"][0], data["measured_features"][1]);
+    }
+    const CommandResult plot = run("plot " + o.name + ".h5 -o " + o.name + ".svg");
+    ASSERT_EQ(plot.exit_code, 0) << plot.err;
+    EXPECT_NE(cofsweep::test::slurp(dir_ / (o.name + ".svg")).find(o.panel), std::string::npos) << o.panel;
+  }
+}
+
 TEST_F(Fit, BadInputIsExitTwoAndWritesNothing) {
   make_measurement(0.25, 7, "synthetic.csv");
   std::string csv = cofsweep::test::slurp(dir_ / "synthetic.csv");
   csv = std::regex_replace(csv, std::regex("particle_diameter_m: [0-9.e-]+"), "particle_diameter_m: 0.002");
   write("other-beads.csv", csv);
+  // An instrument export: point numbers, no displacement (its particles those of the
+  // small case).
+  fs::copy_file(std::string(COFSWEEP_TEST_DATA_DIR) + "/glass-beads-0.5mm-mineral-oil.csv", dir_ / "beads.csv");
   struct Bad {
     std::string args, message;
   };
-  for (const Bad& b : {Bad{"--measured other-beads.csv", "does not match the config's particles.diameter_m"},
-                       Bad{"--measured synthetic.csv --params nonsense", "'nonsense' is not a config key"},
-                       Bad{"--measured synthetic.csv --params mu=0.5:20", "must be in [0, 10]"},
-                       Bad{"--measured synthetic.csv --params seed", "is not a real number"},
-                       Bad{"--measured synthetic.csv --objective yield-locus", "has no shear-to-failure points"}}) {
+  for (const Bad& b :
+       {Bad{"--measured other-beads.csv", "does not match the config's particles.diameter_m"},
+        Bad{"--measured synthetic.csv --params nonsense", "'nonsense' is not a config key"},
+        Bad{"--measured synthetic.csv --params mu=0.5:20", "must be in [0, 10]"},
+        Bad{"--measured synthetic.csv --params seed", "is not a real number"},
+        Bad{"--measured synthetic.csv --objective yield-locus", "has no shear-to-failure points"},
+        Bad{"--measured synthetic.csv --objective wobble", "'wobble' is not one of: steady, peak, curve"},
+        Bad{"--measured beads.csv --objective curve", "has no displacement column"}}) {
     const CommandResult r = fit(b.args + " -o bad.h5");
     EXPECT_EQ(r.exit_code, 2) << b.args << "\n" << r.err;
     EXPECT_NE(r.err.find(b.message), std::string::npos) << b.args << "\n" << r.err;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 #include <string>
 
 #include "observe/calibration_targets.h"
@@ -25,7 +26,8 @@ MeasuredTest run(const std::string& test, const std::string& phase, std::vector<
 TEST(CalibrationTargets, ReplicatePreshearIntervalsGiveTheVarianceOfTheirMean) {
   MeasuredData d;
   // Three preshear intervals of a level (ratios 0.40, 0.42, 0.44 over their last samples).
-  for (double ratio : {0.40, 0.42, 0.44}) d.tests.push_back(run("1", "preshear", {{1000, 999 * ratio}, {1000, 1000 * ratio}}));
+  for (double ratio : {0.40, 0.42, 0.44})
+    d.tests.push_back(run("1", "preshear", {{1000, 999 * ratio}, {1000, 1000 * ratio}}));
   // Three failure intervals: peaks (500, 260), (600, 300), (700, 345): a line with residuals.
   d.tests.push_back(run("1", "shear", {{500, 200}, {500, 260}, {500, 250}}));
   d.tests.push_back(run("1", "shear", {{600, 300}, {600, 280}}));
@@ -56,6 +58,85 @@ TEST(CalibrationTargets, OneSimulatedCurveUsesItsSecondHalfAndBatchMeans) {
   EXPECT_GT(t[0].preshear_ratio_variance, 0.0);
   EXPECT_LT(std::sqrt(t[0].preshear_ratio_variance), 0.005);
   EXPECT_TRUE(t[0].failure_ratio.empty());
+}
+
+// The peak as the objectives take it: the largest mean ratio of a running window of 5 %
+// of the samples (3 at least), not a single sample's excursion.
+TEST(CalibrationTargets, ThePeakIsTheLargestRunningWindowRatio) {
+  // 100 samples: the window is 5. A plateau at 0.5 with one spike of 0.9 and a broad bump
+  // of 0.7 over 6 samples: the spike's window mean is 0.58, the bump's 0.7.
+  std::vector<double> tau(100, 500.0), sigma(100, 1000.0);
+  tau[20] = 900;
+  for (int k = 60; k < 66; ++k) tau[k] = 700;
+  EXPECT_EQ(peak_window(100), 5u);
+  EXPECT_EQ(peak_window(10), 3u);
+  EXPECT_EQ(peak_window(2), 2u);
+  EXPECT_NEAR(peak_ratio(tau, sigma), 0.7, 1e-12);
+  // A ratio of sums: the window's forces, not the mean of the per-sample ratios.
+  const std::vector<double> a{1, 1, 1}, b{1, 2, 3};
+  EXPECT_NEAR(peak_ratio(a, b), 3.0 / 6.0, 1e-12);
+  EXPECT_TRUE(std::isnan(peak_ratio({}, {})));
+}
+
+TEST(CalibrationTargets, CurveBinsCoverTheDisplacementAndHoldItsLastSample) {
+  const auto edges = curve_bin_edges(0.003);
+  ASSERT_EQ(edges.size(), kCurveBins + 1);
+  EXPECT_EQ(edges.front(), 0.0);
+  EXPECT_NEAR(edges[1], 0.003 / kCurveBins, 1e-15);
+  EXPECT_GT(edges.back(), 0.003);
+  // 0, 0.1 .. 3 mm: ratio k/10 of displacement k; each bin's ratio of sums, by hand.
+  std::vector<double> x, num, den;
+  for (int k = 0; k <= 30; ++k) x.push_back(1e-4 * k), num.push_back(k), den.push_back(10);
+  const auto bins = binned_ratios(x, num, den, edges);
+  ASSERT_EQ(bins.size(), kCurveBins);
+  // Bin 0 is [0, 0.375) mm: samples 0..3, mean ratio 0.15; the last bin [2.625, 3] mm:
+  // samples 27..30, 2.85.
+  EXPECT_NEAR(bins.front(), (0 + 1 + 2 + 3) / 40.0, 1e-12);
+  EXPECT_NEAR(bins.back(), (27 + 28 + 29 + 30) / 40.0, 1e-12);
+}
+
+// The white-noise estimate from second differences: a smooth rise cancels, Gaussian noise
+// of known sd is found within its sampling error (2000 samples: about 3 % in the variance).
+TEST(CalibrationTargets, WhiteNoiseVarianceIgnoresASmoothTrend) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::vector<double> y;
+  for (int k = 0; k < 2000; ++k) y.push_back(0.6 * (1 - std::exp(-k / 300.0)) + noise(rng));
+  EXPECT_NEAR(white_noise_variance(y), 1e-4, 0.1e-4);
+  std::vector<double> smooth;
+  for (int k = 0; k < 100; ++k) smooth.push_back(0.3 + 0.002 * k);
+  EXPECT_NEAR(white_noise_variance(smooth), 0.0, 1e-20);
+  EXPECT_EQ(white_noise_variance(std::vector<double>{1.0, 2.0}), 0.0);
+}
+
+TEST(CalibrationTargets, TheFirstPreshearIntervalGivesThePeakAndTheCurve) {
+  MeasuredData d;
+  // A curve with displacement (1 mm in 81 samples): a rise to a peak of 0.8 at 0.1 mm, then
+  // 0.5; a second preshear interval without a peak must not change the level's peak.
+  std::vector<std::pair<double, double>> first, second;
+  for (int k = 0; k <= 80; ++k) {
+    const double x = k / 80.0;
+    first.push_back({1000, 1000 * (x < 0.1 ? 8 * x : x < 0.2 ? 0.8 : 0.5)});
+    second.push_back({1000, 500});
+  }
+  d.tests.push_back(run("1", "preshear", first, 1e-3 / 80));
+  d.tests.push_back(run("1", "preshear", second, 1e-3 / 80));
+  const auto t = calibration_targets(d);
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_NEAR(t[0].preshear_peak_ratio, 0.8, 1e-12);  // the window (4 samples) fits in the plateau
+  ASSERT_EQ(t[0].curve_ratio.size(), kCurveBins);
+  EXPECT_NEAR(t[0].curve_edges_m.back(), 1e-3, 1e-11);  // just past the last sample
+  EXPECT_NEAR(t[0].curve_ratio.back(), 0.5, 1e-12);
+  // A noiseless curve: its kinks are all the estimate sees as noise: second differences
+  // -0.1 at the peak's start, -0.3 and +0.3 at the drop, over 6 x 79; the last bin's mean
+  // is over its 11 samples (0.875 .. 1 mm).
+  EXPECT_NEAR(t[0].curve_ratio_variance.back(), 0.19 / (6 * 79) / 11, 1e-15);
+  // Without displacement (an instrument export): a peak but no curve.
+  MeasuredData e;
+  e.tests.push_back(run("1", "preshear", first));
+  const auto u = calibration_targets(e);
+  EXPECT_NEAR(u[0].preshear_peak_ratio, 0.8, 1e-12);
+  EXPECT_TRUE(u[0].curve_ratio.empty());
 }
 
 TEST(CalibrationTargets, TheGlassBeadMeasurementHasOneLevelAtNineKilopascal) {
