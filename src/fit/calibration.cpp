@@ -453,17 +453,17 @@ Result Calibration::result() const {
                 format("%.0f %%", 100 * p.width_fraction) + " of the prior range " + number(q.lo) + " .. " +
                 number(q.hi) + "; the features do not determine it\n";
     } else if (p.high_end_is_prior && !p.low_end_is_prior) {
-      r.text += q.name + ": not identifiable above " + number(p.ci_low) + ": the features barely change there; " +
-                q.name + " >= " + number(p.ci_low) + " (" + percent + "), the upper end is the prior's " +
-                number(q.hi) + "\n";
+      r.text += q.name + ": not identifiable above " + number(p.ci_low) +
+                ": the features change too little there against their scatter; " + q.name + " >= " + number(p.ci_low) +
+                " (" + percent + "), the upper end is the prior's " + number(q.hi) + "\n";
     } else if (p.low_end_is_prior && !p.high_end_is_prior) {
-      r.text += q.name + ": not identifiable below " + number(p.ci_high) + ": the features barely change there; " +
-                q.name + " <= " + number(p.ci_high) + " (" + percent + "), the lower end is the prior's " +
-                number(q.lo) + "\n";
+      r.text += q.name + ": not identifiable below " + number(p.ci_high) +
+                ": the features change too little there against their scatter; " + q.name + " <= " + number(p.ci_high) +
+                " (" + percent + "), the lower end is the prior's " + number(q.lo) + "\n";
     } else {
       r.text += q.name + ": not identifiable around " + number(p.estimate) +
-                ": the features barely change there; the " + percent + " interval " + interval +
-                " is what the data allow, not a confident point\n";
+                ": the features change too little there against their scatter; the " + percent + " interval " +
+                interval + " is what the data allow, not a confident point\n";
     }
     r.parameters.push_back(std::move(p));
   }

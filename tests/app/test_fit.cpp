@@ -154,6 +154,41 @@ TEST_F(Fit, PeakAndCurveObjectivesHoldTheTruth) {
   }
 }
 
+// Two parameters (the budget is then 120 simulations): mu and one the features cannot
+// see (a fault limit far above anything the case reaches, so its posterior is its
+// prior). The blind parameter must be flagged as not identifiable, in /fit and in the
+// result's text, with an interval of nearly 90 % of its prior; mu must stay identified.
+// (Whether single intervals hold their truth is the panels' question: the ten draws
+// below, the benchmark in docs/fit.md.)
+TEST_F(Fit, WithTwoParametersTheOneTheDataDoNotSeeIsFlagged) {
+  make_measurement(0.3, 505, "synthetic.csv");
+  const CommandResult r = fit("--measured synthetic.csv --params mu,limits.max_rms_speed_m_s=10:20 -o two.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::smatch m;
+  const std::regex line(
+      R"(mu = ([0-9.e+-]+) \[([0-9.e+-]+), ([0-9.e+-]+)\] \(90 %\), limits\.max_rms_speed_m_s = [0-9.e+-]+ \[([0-9.e+-]+), ([0-9.e+-]+)\] \(90 %\), ([0-9]+) simulations\n$)");
+  ASSERT_TRUE(std::regex_search(r.out, m, line)) << r.out;
+  const double lo = std::stod(m[2]), hi = std::stod(m[3]), blind_lo = std::stod(m[4]), blind_hi = std::stod(m[5]);
+  const int simulations = std::stoi(m[6]);
+  std::printf("truth mu 0.3: mu = %s [%.3f, %.3f], blind [%.2f, %.2f] of [10, 20], %d simulations\n",
+              m[1].str().c_str(), lo, hi, blind_lo, blind_hi, simulations);
+  EXPECT_LE(simulations, 120);
+  EXPECT_GT(blind_hi - blind_lo, 0.8 * (20 - 10) * 0.9) << "nearly the 90 % of a flat prior";
+  EXPECT_LT(hi - lo, 0.5 * (0.8 - 0.02)) << "mu is still pinned down";
+  const auto group = cofsweep::store::read_result_group((dir_ / "two.h5").string(), "fit");
+  ASSERT_TRUE(group.has_value());
+  std::map<std::string, double> numbers(group->numbers.begin(), group->numbers.end());
+  std::map<std::string, std::string> texts(group->texts.begin(), group->texts.end());
+  EXPECT_EQ(numbers["mu_identifiable"], 1.0);
+  EXPECT_EQ(numbers["limits.max_rms_speed_m_s_identifiable"], 0.0);
+  EXPECT_NE(texts["text"].find("limits.max_rms_speed_m_s: not identifiable"), std::string::npos) << texts["text"];
+  // plot draws a posterior for each.
+  ASSERT_EQ(run("plot two.h5 -o two.svg").exit_code, 0);
+  const std::string svg = cofsweep::test::slurp(dir_ / "two.svg");
+  EXPECT_NE(svg.find("posterior of mu"), std::string::npos);
+  EXPECT_NE(svg.find("posterior of limits.max_rms_speed_m_s"), std::string::npos);
+}
+
 TEST_F(Fit, BadInputIsExitTwoAndWritesNothing) {
   make_measurement(0.25, 7, "synthetic.csv");
   std::string csv = cofsweep::test::slurp(dir_ / "synthetic.csv");
