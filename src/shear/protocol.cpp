@@ -70,6 +70,18 @@ class Observer {
     steps_ = 0;
   }
 
+  // The interval's accumulators so far (a checkpoint inside a phase carries them).
+  struct Sums {
+    double shear_force_n = 0, normal_force_n = 0;
+    std::uint64_t steps = 0;
+  };
+  [[nodiscard]] Sums sums() const { return {shear_force_sum_n_, normal_force_sum_n_, steps_}; }
+  void set_sums(const Sums& s) {
+    shear_force_sum_n_ = s.shear_force_n;
+    normal_force_sum_n_ = s.normal_force_n;
+    steps_ = s.steps;
+  }
+
   void record(PhaseSeries& s, double t, double displacement) {
     if (steps_ == 0) accumulate();
     const double f_shear = shear_force_sum_n_ / static_cast<double>(steps_);
@@ -409,14 +421,45 @@ ParticlePacking capture_packing(const World& world) {
 
 namespace {
 
-// The checkpoint's bytes (ProtocolCheckpoint): a tag and version, the result so far, the
-// servo (trivially copyable: its bytes), the world's own state.
-constexpr std::uint32_t kCheckpointVersion = 1;
+// The checkpoint's bytes (ProtocolCheckpoint): a tag and version, where it stands, the
+// result so far, the shear loop's bookkeeping, the servo (trivially copyable: its
+// bytes), the world's own state. Version 1 (written only after the consolidation, before
+// the mid-shear checkpoints) is read as the "consolidated" stage.
+constexpr std::uint32_t kCheckpointVersion = 2;
+
+using Stage = CheckpointPosition::Stage;
+
+// Where a checkpoint stands and what the shear loop carries from step to step.
+struct LoopState {
+  CheckpointPosition at;
+  // The shear loop (also kept between the failure stages: x0 is their origin).
+  double x0 = 0, t_shear0 = 0;  // the ring's x and the clock at the shear's start
+  double next_sample_m = 0, next_watch_m = 0;
+  bool in_steady_half = false;
+  Observer::Sums sums;
+  // The shear's run so far (the phase's step index and its timing before it is added up).
+  std::uint64_t next_k = 0, steps = 0;
+  double particle_steps = 0, wall_s = 0;
+};
 
 // Every field of the checkpoint but the servo and the world, in one order for writing
-// and reading: `io` is called with each (const for writing).
-template <class Result, class Wall, class IO>
-void checkpoint_fields(Result& r, Wall& wall_s, IO&& io) {
+// and reading: `io` is called with each (const for writing). `version` says which
+// fields a file has.
+template <class Result, class Wall, class Loop, class IO>
+void checkpoint_fields(std::uint32_t version, Result& r, Wall& wall_s, Loop& loop, IO&& io) {
+  constexpr bool reading = !std::is_const_v<Result>;
+  const auto series = [&](auto& s) {
+    for (auto* v :
+         {&s.time_s, &s.displacement_m, &s.shear_force_n, &s.shear_stress_pa, &s.contact_area_m2, &s.normal_force_n,
+          &s.normal_stress_pa, &s.lid_position_m, &s.kinetic_energy_j, &s.particle_count}) {
+      io(*v);
+    }
+  };
+  if (version >= 2) {  // first, for checkpoint_position
+    io(loop.at.stage);
+    io(loop.at.shear_displacement_m);
+    io(loop.at.failure_stages_done);
+  }
   io(r.time_step_s);
   io(r.rayleigh_time_s);
   io(r.settled);
@@ -424,39 +467,72 @@ void checkpoint_fields(Result& r, Wall& wall_s, IO&& io) {
   io(r.settle_timing);
   io(r.consolidation_timing);
   io(wall_s);
-  for (auto* s : {&r.settle, &r.consolidation}) {
-    for (auto* v :
-         {&s->time_s, &s->displacement_m, &s->shear_force_n, &s->shear_stress_pa, &s->contact_area_m2,
-          &s->normal_force_n, &s->normal_stress_pa, &s->lid_position_m, &s->kinetic_energy_j, &s->particle_count}) {
-      io(*v);
-    }
+  series(r.settle);
+  series(r.consolidation);
+  if (version < 2) return;
+  io(r.n_particles);
+  io(r.shear_timing);
+  io(r.failure_timing);
+  series(r.shear);
+  std::uint64_t stages = r.failure.size();
+  io(stages);
+  if constexpr (reading) {
+    if (stages > 1000000) throw std::runtime_error("case checkpoint: damaged");
+    r.failure.resize(stages);
   }
+  for (auto& s : r.failure) series(s);
+  io(r.yield_points);
+  io(loop.x0);
+  io(loop.t_shear0);
+  io(loop.next_sample_m);
+  io(loop.next_watch_m);
+  io(loop.in_steady_half);
+  io(loop.sums.shear_force_n);
+  io(loop.sums.normal_force_n);
+  io(loop.sums.steps);
+  io(loop.next_k);
+  io(loop.steps);
+  io(loop.particle_steps);
+  io(loop.wall_s);
 }
 
 static_assert(std::is_trivially_copyable_v<servo::ServoWall>, "the checkpoint stores the servo's bytes");
 static_assert(std::is_trivially_copyable_v<PhaseTiming>);
+static_assert(std::is_trivially_copyable_v<YieldPoint>);
 
-std::string write_checkpoint(const CaseResult& r, const servo::ServoWall& servo, const World& world, double wall_s) {
+std::string write_checkpoint(const CaseResult& r, const LoopState& loop, const servo::ServoWall& servo,
+                             const std::string& world_state, double wall_s) {
   dem::StateWriter out;
   out.put_tag("CSCK");
   out.put(kCheckpointVersion);
-  checkpoint_fields(r, wall_s, [&](const auto& v) { out.put(v); });
+  checkpoint_fields(kCheckpointVersion, r, wall_s, loop, [&](const auto& v) { out.put(v); });
   out.put(servo);
-  const std::string state = world.save_state();
-  out.put(std::vector<char>(state.begin(), state.end()));
+  out.put(std::vector<char>(world_state.begin(), world_state.end()));
   return out.take();
+}
+
+std::uint32_t read_version(dem::StateReader& in) {
+  in.expect_tag("CSCK");
+  std::uint32_t version = 0;
+  in.get(version);
+  if (version < 1 || version > kCheckpointVersion) {
+    throw std::runtime_error("case checkpoint: version " + std::to_string(version) + ", this build reads 1 to " +
+                             std::to_string(kCheckpointVersion));
+  }
+  return version;
 }
 
 // Restores what write_checkpoint wrote into a freshly built cell's world; returns the
 // wall time the case had spent.
-double read_checkpoint(const std::string& bytes, CaseResult& r, servo::ServoWall& servo, World& world) {
+double read_checkpoint(const std::string& bytes, CaseResult& r, LoopState& loop, servo::ServoWall& servo,
+                       World& world) {
   dem::StateReader in(bytes);
-  in.expect_tag("CSCK");
-  std::uint32_t version = 0;
-  in.get(version);
-  if (version != kCheckpointVersion) throw std::runtime_error("case checkpoint: version " + std::to_string(version));
+  const std::uint32_t version = read_version(in);
   double wall_s = 0;
-  checkpoint_fields(r, wall_s, [&](auto& v) { in.get(v); });
+  checkpoint_fields(version, r, wall_s, loop, [&](auto& v) { in.get(v); });
+  if (static_cast<std::uint32_t>(loop.at.stage) > static_cast<std::uint32_t>(Stage::FailureStages)) {
+    throw std::runtime_error("case checkpoint: damaged (unknown stage)");
+  }
   in.get(servo);
   std::vector<char> state;
   in.get(state);
@@ -467,10 +543,34 @@ double read_checkpoint(const std::string& bytes, CaseResult& r, servo::ServoWall
 
 }  // namespace
 
+CheckpointPosition checkpoint_position(const ProtocolCheckpoint& checkpoint) {
+  dem::StateReader in(checkpoint.bytes);
+  CheckpointPosition at;
+  if (read_version(in) >= 2) {
+    in.get(at.stage);
+    in.get(at.shear_displacement_m);
+    in.get(at.failure_stages_done);
+  }
+  return at;
+}
+
+std::string describe(const CheckpointPosition& at) {
+  switch (at.stage) {
+    case Stage::Consolidated:
+      return "after its consolidation";
+    case Stage::Shear:
+      return "at " + format(1e3 * at.shear_displacement_m) + " mm of its shear";
+    case Stage::FailureStages:
+      return "before its shear-to-failure stage " + std::to_string(at.failure_stages_done + 1);
+  }
+  return "at an unknown stage";
+}
+
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end,
                           const ShearWatch& during_shear, const CheckpointOptions& checkpoint) {
   validate(p);
   const auto start = Clock::now();
+  const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
   const double dp = p.particle_diameter_m;
   const double r_cell = p.cell.radius_m();
   const double dt = resolved_time_step_s(p);
@@ -486,42 +586,77 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   result.rayleigh_time_s = case_rayleigh_time_s(p);
   // The generated lid is built at z = 0 and translated, so its displacement is its height.
   Observer observe(world, i_top, i_lid, r_cell, lid_z0);
-  const FailureWatch watch(p, cell, n_target, start);
   const double mean_mass = p.particle_density_kg_m3 * particle_volume_m3(dp);
   const double energy_scale = static_cast<double>(n_target) * mean_mass * p.gravity_m_s2 * dp;
   const std::uint64_t check_every = 100;
   const auto progress_every = static_cast<std::uint64_t>(std::max(1.0, 2e-3 / dt));
 
-  auto run_phase = [&](PhaseTiming& timing, auto&& body) {
+  // A phase's run so far: its body's next step index and its timing before run_phase
+  // adds it up (a checkpoint inside the shear carries it; a run continued from one
+  // starts from it).
+  struct PhaseRun {
+    std::uint64_t k = 0, steps = 0;
+    double particle_steps = 0, wall_s = 0;
+  };
+  // body(k, so_far) after each step; so_far() is the PhaseRun after step k.
+  auto run_phase = [&](PhaseTiming& timing, auto&& body, const PhaseRun& from = {}) {
     const auto t0 = Clock::now();
-    const std::uint64_t s0 = world.step_count();
-    double particle_steps = 0;
-    for (std::uint64_t k = 0;; ++k) {
+    const std::uint64_t s0 = world.step_count() - from.steps;
+    double particle_steps = from.particle_steps;
+    for (std::uint64_t k = from.k;; ++k) {
       world.step();
       observe.accumulate();
       particle_steps += static_cast<double>(world.particles().size());
-      if (!body(k)) break;
+      const auto so_far = [&] {
+        return PhaseRun{.k = k + 1,
+                        .steps = world.step_count() - s0,
+                        .particle_steps = particle_steps,
+                        .wall_s = from.wall_s + since(t0)};
+      };
+      if (!body(k, so_far)) break;
     }
     // Added up: the shear-to-failure stages run one phase body after the other.
     timing.steps += world.step_count() - s0;
-    timing.wall_s += std::chrono::duration<double>(Clock::now() - t0).count();
+    timing.wall_s += from.wall_s + since(t0);
     timing.particle_steps += particle_steps;
   };
 
   servo::ServoWall servo(i_lid, {0.0, 0.0, -1.0}, lid_servo_settings(p));
   const auto consolidate_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(2.5e-4 / dt)));
   double wall_before = 0;  // of a case continued from its checkpoint
+  LoopState resumed;       // where it continues (Consolidated when it runs from the start)
   if (checkpoint.resume) {
     const double expected_dt = result.time_step_s;
-    wall_before = read_checkpoint(checkpoint.resume->bytes, result, servo, world);
+    wall_before = read_checkpoint(checkpoint.resume->bytes, result, resumed, servo, world);
     if (result.time_step_s != expected_dt) {
       throw std::runtime_error("case checkpoint: written for another case (its time step differs)");
     }
-  } else {
+  }
+  // The wall-time limit counts the case's time before its checkpoint too (as wall_s does).
+  const FailureWatch watch(
+      p, cell, n_target,
+      start - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wall_before)));
+
+  // Checkpoints (CheckpointOptions): the triggers and the writing.
+  auto last_checkpoint = Clock::now();
+  bool request_served = false;
+  const auto requested = [&] {
+    if (request_served || !checkpoint.requested || !checkpoint.requested()) return false;
+    request_served = true;
+    return true;
+  };
+  const auto clock_due = [&] { return checkpoint.every_s > 0 && since(last_checkpoint) >= checkpoint.every_s; };
+  const auto write_checkpoint_now = [&](const LoopState& loop, const servo::ServoWall& servo_state,
+                                        const std::string& world_state) {
+    checkpoint.write({write_checkpoint(result, loop, servo_state, world_state, wall_before + since(start))});
+    last_checkpoint = Clock::now();
+  };
+
+  if (!checkpoint.resume) {
     // Phase 1: settle with the lid parked above the fill.
     const auto settle_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(5e-4 / dt)));
     const double t_settle0 = world.time_s();
-    run_phase(result.settle_timing, [&](std::uint64_t k) {
+    run_phase(result.settle_timing, [&](std::uint64_t k, auto&&) {
       const double t = world.time_s() - t_settle0;
       if (k % check_every == 0) watch.check(world, "settle");
       if (progress && k % progress_every == 0)
@@ -545,7 +680,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     // Phase 2: consolidate with the servo lid.
     const double t_cons0 = world.time_s();
     observe.restart();
-    run_phase(result.consolidation_timing, [&](std::uint64_t k) {
+    run_phase(result.consolidation_timing, [&](std::uint64_t k, auto&&) {
       servo.update(world, dt);
       watch.check_servo(servo, world, "consolidation");
       const double t = world.time_s() - t_cons0;
@@ -584,57 +719,104 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
                         " s; raise consolidate.max_time_s (the lid must travel to the bed and compress it)");
     }
     if (phase_end) phase_end(world, "consolidation");
-    if (checkpoint.write) {
-      checkpoint.write(
-          {write_checkpoint(result, servo, world, std::chrono::duration<double>(Clock::now() - start).count())});
-    }
+    if (checkpoint.write) write_checkpoint_now(LoopState{}, servo, world.save_state());
   }  // fill, settle and consolidate, or their state from the checkpoint
 
   // Phase 3: shear. The ring speed ramps up linearly over shear_ramp_time_s.
-  result.n_particles = world.particles().size();
   TriangleMesh& ring = world.mesh(i_bottom);
-  const double x0 = ring.displacement().x;
-  const double t_shear0 = world.time_s();
-  observe.restart();
-  observe.record(result.shear, 0.0, 0.0);
-  double next_sample = p.sample_interval_m;
   const bool watching = during_shear.at && during_shear.every_m > 0;
-  double next_watch = watching ? during_shear.every_m : std::numeric_limits<double>::infinity();
-  // The lid's jitter is taken over the steady half, as the steady means are.
-  bool in_steady_half = false;
-  run_phase(result.shear_timing, [&](std::uint64_t k) {
-    servo.update(world, dt);
-    watch.check_servo(servo, world, "shear");
-    const double t = world.time_s() - t_shear0;
-    const double ramp = p.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt) / p.shear_ramp_time_s) : 1.0;
-    ring.velocity = {p.v_ring_m_s * ramp, 0.0, 0.0};
-    if (k % check_every == 0) watch.check(world, "shear");
-    const double displacement = ring.displacement().x - x0;
-    if (!in_steady_half && displacement >= 0.5 * p.shear_displacement_m) {
-      in_steady_half = true;
-      servo.steps().reset_maximum();
+  // The next multiple of `every` past the displacement d (a schedule continued from a
+  // checkpoint that did not keep it).
+  const auto next_multiple = [](double every, double d) {
+    return every * (std::floor(d / every * (1.0 + 1e-9)) + 1.0);
+  };
+  LoopState loop = resumed;  // the shear loop's bookkeeping
+  if (resumed.at.stage == Stage::Consolidated) {
+    result.n_particles = world.particles().size();
+    loop.x0 = ring.displacement().x;
+    loop.t_shear0 = world.time_s();
+    observe.restart();
+    observe.record(result.shear, 0.0, 0.0);
+    loop.next_sample_m = p.sample_interval_m;
+    loop.next_watch_m = watching ? during_shear.every_m : std::numeric_limits<double>::infinity();
+    // The lid's jitter is taken over the steady half, as the steady means are.
+    loop.in_steady_half = false;
+  } else {
+    observe.set_sums(resumed.sums);
+    // Snapshots switched on or off for the continued run.
+    if (!watching) {
+      loop.next_watch_m = std::numeric_limits<double>::infinity();
+    } else if (!std::isfinite(loop.next_watch_m)) {
+      loop.next_watch_m = next_multiple(during_shear.every_m, resumed.at.shear_displacement_m);
     }
-    const bool done = displacement >= p.shear_displacement_m * (1.0 - 1e-9);
-    if (displacement >= next_watch * (1.0 - 1e-9) && !done) {
-      during_shear.at(world, displacement);
-      while (next_watch <= displacement * (1.0 + 1e-9)) next_watch += during_shear.every_m;
-    }
-    if (displacement >= next_sample * (1.0 - 1e-9) || done) {
-      observe.record(result.shear, t, displacement);
-      next_sample += p.sample_interval_m;
-      if (progress && k % progress_every < 50) {
-        progress({.phase = "shear",
-                  .phase_fraction = displacement / p.shear_displacement_m,
-                  .time_s = t,
-                  .sigma_pa = result.shear.normal_stress_pa.back(),
-                  .tau_pa = result.shear.shear_stress_pa.back()});
-      }
-    }
-    return !done;
-  });
-  ring.velocity = {};
-  watch.check(world, "shear");
-  if (phase_end) phase_end(world, "shear");
+  }
+  const double x0 = loop.x0;
+  if (resumed.at.stage != Stage::FailureStages) {
+    double next_checkpoint_m = checkpoint.every_m > 0
+                                   ? next_multiple(checkpoint.every_m, resumed.at.shear_displacement_m)
+                                   : std::numeric_limits<double>::infinity();
+    const PhaseRun from{
+        .k = loop.next_k, .steps = loop.steps, .particle_steps = loop.particle_steps, .wall_s = loop.wall_s};
+    run_phase(
+        result.shear_timing,
+        [&](std::uint64_t k, auto&& so_far) {
+          servo.update(world, dt);
+          watch.check_servo(servo, world, "shear");
+          const double t = world.time_s() - loop.t_shear0;
+          const double ramp = p.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt) / p.shear_ramp_time_s) : 1.0;
+          ring.velocity = {p.v_ring_m_s * ramp, 0.0, 0.0};
+          if (k % check_every == 0) watch.check(world, "shear");
+          const double displacement = ring.displacement().x - x0;
+          if (!loop.in_steady_half && displacement >= 0.5 * p.shear_displacement_m) {
+            loop.in_steady_half = true;
+            servo.steps().reset_maximum();
+          }
+          const bool done = displacement >= p.shear_displacement_m * (1.0 - 1e-9);
+          if (displacement >= loop.next_watch_m * (1.0 - 1e-9) && !done) {
+            during_shear.at(world, displacement);
+            while (loop.next_watch_m <= displacement * (1.0 + 1e-9)) loop.next_watch_m += during_shear.every_m;
+          }
+          bool report = false;
+          if (displacement >= loop.next_sample_m * (1.0 - 1e-9) || done) {
+            observe.record(result.shear, t, displacement);
+            loop.next_sample_m += p.sample_interval_m;
+            report = progress && k % progress_every < 50;
+          }
+          // A checkpoint after the step's sample and before its progress report (which
+          // throws when the case is interrupted).
+          if (checkpoint.write && !done) {
+            bool due = requested();
+            if (displacement >= next_checkpoint_m * (1.0 - 1e-9)) {
+              due = true;
+              while (next_checkpoint_m <= displacement * (1.0 + 1e-9)) next_checkpoint_m += checkpoint.every_m;
+            }
+            if (k % check_every == 0 && clock_due()) due = true;
+            if (due) {
+              const PhaseRun run = so_far();
+              LoopState state = loop;
+              state.at = {.stage = Stage::Shear, .shear_displacement_m = displacement};
+              state.sums = observe.sums();
+              state.next_k = run.k;
+              state.steps = run.steps;
+              state.particle_steps = run.particle_steps;
+              state.wall_s = run.wall_s;
+              write_checkpoint_now(state, servo, world.save_state());
+            }
+          }
+          if (report) {
+            progress({.phase = "shear",
+                      .phase_fraction = displacement / p.shear_displacement_m,
+                      .time_s = t,
+                      .sigma_pa = result.shear.normal_stress_pa.back(),
+                      .tau_pa = result.shear.shear_stress_pa.back()});
+          }
+          return !done;
+        },
+        from);
+    ring.velocity = {};
+    watch.check(world, "shear");
+    if (phase_end) phase_end(world, "shear");
+  }  // the shear, or its end state from a checkpoint between failure stages
 
   // Scalars (the steady window and its means: observe/shear_curve.h).
   const PhaseSeries& s = result.shear;
@@ -671,7 +853,25 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     const servo::ServoWall preshear_servo = servo;
     const double lid_area = std::numbers::pi * r_cell * r_cell;
     const auto unload_sample = consolidate_sample;
-    for (std::size_t stage = 0; stage < p.failure_normal_stresses_pa.size(); ++stage) {
+    const std::size_t n_stages = p.failure_normal_stresses_pa.size();
+    // Between stages the state is the preshear's: the checkpoint holds it, the stages so
+    // far and the shear (not a stage's inside).
+    const auto stage_checkpoint = [&](std::size_t stages_done) {
+      if (!checkpoint.write) return;
+      bool due = checkpoint.at_stages;
+      if (requested()) due = true;
+      if (clock_due()) due = true;
+      if (!due) return;
+      LoopState state = loop;
+      state.at = {.stage = Stage::FailureStages,
+                  .shear_displacement_m = s.displacement_m.back(),
+                  .failure_stages_done = stages_done};
+      write_checkpoint_now(state, preshear_servo, preshear_state);
+    };
+    const std::size_t first_stage =
+        resumed.at.stage == Stage::FailureStages ? static_cast<std::size_t>(resumed.at.failure_stages_done) : 0;
+    if (resumed.at.stage != Stage::FailureStages) stage_checkpoint(0);
+    for (std::size_t stage = first_stage; stage < n_stages; ++stage) {
       if (stage > 0) {
         world.load_state(preshear_state);
         servo = preshear_servo;
@@ -685,7 +885,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
       const double t_unload0 = world.time_s();
       bool settled_at_set_point = false;
       observe.restart();
-      run_phase(result.failure_timing, [&](std::uint64_t k) {
+      run_phase(result.failure_timing, [&](std::uint64_t k, auto&&) {
         servo.update(world, dt);
         watch.check_servo(servo, world, phase.c_str());
         const double t = world.time_s() - t_unload0;
@@ -715,7 +915,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
       double next = p.sample_interval_m;
       std::size_t peak = 0, below = 0;
       bool passed = false;
-      run_phase(result.failure_timing, [&](std::uint64_t k) {
+      run_phase(result.failure_timing, [&](std::uint64_t k, auto&&) {
         servo.update(world, dt);
         watch.check_servo(servo, world, phase.c_str());
         const double t = world.time_s() - t_stage0;
@@ -743,10 +943,10 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
                                      .force_ratio = s_stage.shear_force_n[peak] / s_stage.normal_force_n[peak],
                                      .displacement_m = s_stage.displacement_m[peak] - s_stage.displacement_m.front(),
                                      .peak_passed = passed});
+      if (stage + 1 < n_stages) stage_checkpoint(stage + 1);
       if (progress) {
         progress({.phase = "failure",
-                  .phase_fraction =
-                      static_cast<double>(stage + 1) / static_cast<double>(p.failure_normal_stresses_pa.size()),
+                  .phase_fraction = static_cast<double>(stage + 1) / static_cast<double>(n_stages),
                   .time_s = world.time_s(),
                   .sigma_pa = result.yield_points.back().sigma_pa,
                   .tau_pa = result.yield_points.back().tau_pa});
@@ -757,7 +957,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   result.final_packing = capture_packing(world);
   result.steps = result.settle_timing.steps + result.consolidation_timing.steps + result.shear_timing.steps +
                  result.failure_timing.steps;
-  result.wall_s = wall_before + std::chrono::duration<double>(Clock::now() - start).count();
+  result.wall_s = wall_before + since(start);
   return result;
 }
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
@@ -69,17 +70,47 @@ void check_lid_mesh(const TriangleSoup& soup, const CaseParameters& p);
 // The lid's servo of a case: sigma_pre on the cell's area, the servo.* settings.
 servo::ServoSettings lid_servo_settings(const CaseParameters& p);
 
-// A case's state at the end of its consolidation (docs/physics.md section 5.5): the
-// world, the lid's servo and the result so far, as opaque bytes. A case run from it
-// continues bit for bit as the case that wrote it; what a killed long case (a Slurm time
-// limit, SIGTERM) resumes from instead of filling and consolidating again. Valid only for
-// the same parameters and the same cofsweep build (ensemble/case_execution.cpp checks).
+// A case's state at one of its checkpoints (docs/physics.md section 5.5): after the
+// consolidation, in the middle of the shear, or between shear-to-failure stages; the
+// world, the lid's servo, the result so far and the shear loop's bookkeeping, as opaque
+// bytes. A case run from it continues bit for bit as the case that wrote it; what a
+// killed long case (a Slurm time limit, SIGTERM) resumes from instead of starting again.
+// Valid only for the same parameters and the same cofsweep build
+// (ensemble/case_execution.cpp checks).
 struct ProtocolCheckpoint {
   std::string bytes;
 };
+
+// Where a checkpoint stands.
+struct CheckpointPosition {
+  enum class Stage : std::uint32_t { Consolidated = 0, Shear = 1, FailureStages = 2 };
+  Stage stage = Stage::Consolidated;
+  double shear_displacement_m = 0;        // Shear: the ring's displacement so far; FailureStages: the whole shear's
+  std::uint64_t failure_stages_done = 0;  // FailureStages: the stages before it
+};
+// Reads it from the checkpoint's first bytes; std::runtime_error for bytes that are not
+// a checkpoint.
+CheckpointPosition checkpoint_position(const ProtocolCheckpoint& checkpoint);
+// "after its consolidation", "at 0.31 mm of its shear", "before its shear-to-failure stage 2".
+std::string describe(const CheckpointPosition& position);
+
+// When checkpoints are written: after the consolidation, then during the shear and
+// between shear-to-failure stages (not inside a stage) whenever one of the triggers
+// fires. Writing one changes nothing in the simulation.
 struct CheckpointOptions {
-  std::function<void(const ProtocolCheckpoint&)> write;  // called once, after consolidation
-  const ProtocolCheckpoint* resume = nullptr;             // continue from this, skipping fill and consolidation
+  std::function<void(const ProtocolCheckpoint&)> write;  // each checkpoint; off when empty
+  // Wall-clock interval: also whenever this long has passed since the last one (what a
+  // time limit needs; `cofsweep run --checkpoint-every`). 0: no periodic ones.
+  double every_s = 0;
+  // Deterministic (tests): also each time the ring's displacement in the shear has passed
+  // another multiple of every_m, and (at_stages) before each shear-to-failure stage.
+  double every_m = 0;
+  bool at_stages = false;
+  // Also once, at the next step of the shear or stage boundary, after this returned true
+  // (polled every step of the shear; execute_case: SIGTERM/SIGINT, so that a case stopped
+  // cleanly loses nothing).
+  std::function<bool()> requested;
+  const ProtocolCheckpoint* resume = nullptr;  // continue from this, skipping what it has done
 };
 
 // Runs the three phases. Throws InvalidCase or CaseFailure; std::runtime_error for a
@@ -87,6 +118,5 @@ struct CheckpointOptions {
 CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress = {},
                           const PhaseHook& phase_end = {}, const ShearWatch& during_shear = {},
                           const CheckpointOptions& checkpoint = {});
-
 
 }  // namespace cofsweep::shear
