@@ -31,6 +31,7 @@ struct RunCommandOptions {
   bool dry_run = false;
   bool snapshots = false;
   double snapshot_every_mm = 0;
+  double checkpoint_every_s = ensemble::kDefaultCheckpointEveryS;
 };
 
 struct Shard {
@@ -131,9 +132,9 @@ int run_command(const RunCommandOptions& o, const RunHooks& hooks, const boost::
     }
   }
   ensemble::set_case_snapshots({.enabled = o.snapshots, .every_m = 1e-3 * o.snapshot_every_mm}, snapshots);
-  // Each case's consolidated state, for a --resume after a kill (ensemble/case_execution.h).
+  // Each running case's state, for a --resume after a kill (ensemble/case_execution.h).
   const std::string checkpoints = options.output + ".checkpoints";
-  ensemble::set_case_checkpoints(checkpoints, o.resume);
+  ensemble::set_case_checkpoints(checkpoints, o.resume, o.checkpoint_every_s);
   ensemble::RunSummary summary;
   try {
     summary = ensemble::run_sweep(world, spec, options);
@@ -188,6 +189,14 @@ Runner add_run_command(CLI::App& app, const RunHooks& hooks) {
       ->type_name("K/N");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr, no table at the end");
   add_snapshot_options(*c, o->snapshots, o->snapshot_every_mm);
+  c->add_option(
+       "--checkpoint-every", o->checkpoint_every_s,
+       "save each running case's state (ARCHIVE.checkpoints/) every SECONDS of wall time during its shear and\n"
+       "between its shear-to-failure stages, so that a killed case continues on --resume from there; it is\n"
+       "also saved after the consolidation and when SIGTERM stops the run. 0: those two only")
+      ->check(CLI::NonNegativeNumber)
+      ->type_name("SECONDS")
+      ->capture_default_str();
   c->add_flag("--dry-run", o->dry_run,
               "list the cases (this shard's; with --resume their status in the archive) and run nothing; no MPI");
   return [o, hooks] {

@@ -52,6 +52,10 @@ bool& checkpoint_resume() {
   static bool resume = false;
   return resume;
 }
+double& checkpoint_every_s() {
+  static double every_s = kDefaultCheckpointEveryS;
+  return every_s;
+}
 
 constexpr const char* kCheckpointHeader = "cofsweep-case-checkpoint 1\n";
 
@@ -96,9 +100,10 @@ void write_case_checkpoint(const std::string& path, const std::string& key, cons
 
 }  // namespace
 
-void set_case_checkpoints(const std::string& folder, bool resume) {
+void set_case_checkpoints(const std::string& folder, bool resume, double every_s) {
   checkpoint_folder() = folder;
   checkpoint_resume() = resume;
+  checkpoint_every_s() = every_s;
 }
 
 std::string case_checkpoint_path(const std::string& folder, const std::string& case_id) {
@@ -142,11 +147,13 @@ CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const 
       if (checkpoint_resume()) saved = read_case_checkpoint(checkpoint_path, key);
       if (saved) {
         checkpoint.resume = &*saved;
-        std::cerr << "case " << case_id << ": continued from its checkpoint (the consolidated state of "
-                  << checkpoint_path << ")\n";
-      } else {
-        checkpoint.write = [&](const shear::ProtocolCheckpoint& c) { write_case_checkpoint(checkpoint_path, key, c); };
+        std::cerr << "case " << case_id << ": continued from its checkpoint "
+                  << shear::describe(shear::checkpoint_position(*saved)) << " (" << checkpoint_path << ")\n";
       }
+      // A continued case goes on writing them: it may be killed again.
+      checkpoint.write = [&](const shear::ProtocolCheckpoint& c) { write_case_checkpoint(checkpoint_path, key, c); };
+      checkpoint.every_s = checkpoint_every_s();
+      checkpoint.requested = [] { return interrupt_flag().load(); };
     }
     if (snapshots.options.enabled) {
       store::SnapshotWriter writer(snapshots.folder, case_id);

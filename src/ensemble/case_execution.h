@@ -13,6 +13,10 @@
 
 namespace cofsweep::ensemble {
 
+// `cofsweep run --checkpoint-every`'s default: a case loses at most this much wall time
+// to a kill (Slurm sends its warning 120 s before the limit, docs/physics.md 5.5).
+inline constexpr double kDefaultCheckpointEveryS = 300.0;
+
 struct CaseOutcome {
   std::uint64_t index = 0;
   bool ok = false;
@@ -37,15 +41,17 @@ void install_interrupt_handlers();
 // with the message naming the file. Off unless set.
 void set_case_snapshots(const store::SnapshotOptions& options, const std::string& folder);
 
-// Checkpoints of the cases this process runs (`cofsweep run` and `fit` set them to
-// ARCHIVE.checkpoints/): after its consolidation a case writes `folder/CASE_ID.ckpt`
-// (shear::ProtocolCheckpoint with the case's resolved parameters); a case that finds its
-// own there (the same parameters) continues from it instead of filling and consolidating
-// again, and says so on stderr; a finished or failed case removes it, an interrupted one
-// keeps it for --resume. Only a resumed run reads them (`resume`): a fresh one, which may
-// run another build, writes its own. A checkpoint that cannot be written costs only the
-// shortcut (a line on stderr). Off while the folder is empty.
-void set_case_checkpoints(const std::string& folder, bool resume);
+// Checkpoints of the cases this process runs (`cofsweep run` sets them to
+// ARCHIVE.checkpoints/): a case writes `folder/CASE_ID.ckpt` (shear::ProtocolCheckpoint
+// with the case's resolved parameters) after its consolidation, then during its shear
+// and between its shear-to-failure stages every `every_s` seconds of wall time (0: no
+// periodic ones) and once more when SIGTERM/SIGINT stops it; each replaces the last. A
+// case that finds its own there (the same parameters) continues from it instead of
+// starting again, and says on stderr from where; a finished or failed case removes it,
+// an interrupted one keeps it for --resume. Only a resumed run reads them (`resume`): a
+// fresh one, which may run another build, writes its own. A checkpoint that cannot be
+// written costs only the shortcut (a line on stderr). Off while the folder is empty.
+void set_case_checkpoints(const std::string& folder, bool resume, double every_s = kDefaultCheckpointEveryS);
 // The checkpoint file of a case in `folder`.
 std::string case_checkpoint_path(const std::string& folder, const std::string& case_id);
 

@@ -3,7 +3,9 @@
 // job at a random moment followed by --resume, config mismatch refused, SIGTERM.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <random>
+#include <regex>
 
 #include "ensemble/mpi_fixture.h"
 
@@ -134,16 +136,27 @@ TEST_F(MpiSweep, SigtermLeavesPendingCasesThatResumeFinishes) {
   ASSERT_EQ(run(3, "'" + kTinySweep + "' -q --resume -o term.h5"), 0) << err();
 }
 
-// A case killed in its shear continues on --resume from the state its consolidation left
-// (ARCHIVE.checkpoints/CASE_ID.ckpt) instead of filling and consolidating again, and ends
-// bit for bit as the case that ran through; the checkpoints are gone once all is done.
-TEST_F(MpiSweep, ACaseKilledInItsShearContinuesFromItsCheckpointOnResume) {
+// Where each case of a run's stderr says it continued from: case id -> mm of its shear
+// ("case 000001: continued from its checkpoint at 0.31 mm of its shear (...)").
+std::map<std::string, double> continued_in_shear(const std::string& err) {
+  static const std::regex line(R"(case (\w+): continued from its checkpoint at ([0-9.e+-]+) mm of its shear)");
+  std::map<std::string, double> out;
+  for (std::sregex_iterator m(err.begin(), err.end(), line), end; m != end; ++m) out[(*m)[1]] = std::stod((*m)[2]);
+  return out;
+}
+
+// A case killed late in its shear continues on --resume from its last checkpoint
+// (ARCHIVE.checkpoints/CASE_ID.ckpt), not from its start or its consolidation, and ends
+// bit for bit as the case that ran through: killed with SIGKILL (a scheduler's hard
+// kill) it continues from the last of the checkpoints written every --checkpoint-every
+// seconds; stopped with SIGTERM it continues from the step it was at (the checkpoint
+// written on the signal). The checkpoints are gone once all is done.
+TEST_F(MpiSweep, ACaseKilledInItsShearContinuesFromItsLastCheckpointOnResume) {
   // Two cases with a slow ring: seconds of shear after a consolidation of about one.
   const std::string sweep = "'" + kTinySweep + "' -q --set sweep.seeds=1 --set shear.v_ring_m_s=0.005";
   ASSERT_EQ(run(3, sweep + " -o whole.h5"), 0) << err();
   EXPECT_FALSE(fs::exists(path("whole.h5.checkpoints"))) << "a sweep that ended leaves no checkpoint";
 
-  const pid_t job = start(3, sweep + " -o killed.h5");
   const fs::path folder = path("killed.h5.checkpoints");
   const auto count = [&] {
     std::size_t n = 0;
@@ -152,20 +165,40 @@ TEST_F(MpiSweep, ACaseKilledInItsShearContinuesFromItsCheckpointOnResume) {
     }
     return n;
   };
+  const pid_t job = start(3, sweep + " --checkpoint-every 0.2 -o killed.h5");
   for (int k = 0; k < 6000 && count() < 2; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_EQ(count(), 2u) << "both cases write their checkpoint after consolidation";
-  signal_mpirun(job, SIGTERM);
-  EXPECT_NE(wait_for(job), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // into the shear, checkpoints every 0.2 s
+  signal_job(job, SIGKILL);
+  wait_for(job);
+  ASSERT_TRUE(fs::exists(path("killed.h5")));
+  EXPECT_EQ(count(), 2u) << "a killed case keeps its checkpoint";
+
+  // Resumed without periodic checkpoints, and stopped by SIGTERM once both cases run.
+  const pid_t resumed = start(3, sweep + " --checkpoint-every 0 --resume -o killed.h5");
+  for (int k = 0; k < 2000 && continued_in_shear(err()).size() < 2; ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const std::map<std::string, double> after_kill = continued_in_shear(err());
+  ASSERT_EQ(after_kill.size(), 2u) << "both continue in their shear, from the clock's checkpoints: " << err();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  signal_mpirun(resumed, SIGTERM);
+  EXPECT_NE(wait_for(resumed), 0);
   {
     const ArchiveReader r(path("killed.h5"));
     std::size_t pending = 0;
     for (const auto& row : r.rows()) pending += row.status == CaseStatus::Pending;
-    ASSERT_GE(pending, 1u) << "the kill came during the shear";
+    std::string statuses;
+    for (const auto& row : r.rows()) statuses += " " + std::string(cofsweep::store::status_name(row.status));
+    ASSERT_EQ(pending, 2u) << "the SIGTERM came during the shear:" << statuses << "\n" << err();
   }
-  EXPECT_GE(count(), 1u) << "an interrupted case keeps its checkpoint";
 
   ASSERT_EQ(run(3, sweep + " --resume -o killed.h5"), 0) << err();
-  EXPECT_NE(err().find("continued from its checkpoint"), std::string::npos) << err();
+  const std::map<std::string, double> after_term = continued_in_shear(err());
+  ASSERT_EQ(after_term.size(), 2u) << err();
+  for (const auto& [id, mm] : after_kill) {
+    EXPECT_GT(mm, 0.0) << id;
+    EXPECT_GT(after_term.at(id), mm) << id << ": continued from where SIGTERM stopped it, further on";
+  }
   expect_same_results(path("killed.h5"), path("whole.h5"));
   EXPECT_FALSE(fs::exists(folder)) << "all done: no checkpoint left";
 }
