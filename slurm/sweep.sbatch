@@ -18,7 +18,8 @@
 # (--signal below: 120 s before the limit, or up to a minute earlier), the script stops
 # the sweep cleanly (SIGTERM to mpirun: done cases committed, running ones back to
 # pending) and calls scontrol requeue; the job starts again and resumes. Cases that
-# were running when it stopped run again from their start.
+# were running when it stopped continue from the checkpoint they wrote on the SIGTERM
+# (in their shear; before the end of their consolidation they run again from the start).
 #
 # Environment (sbatch exports the submitting shell's environment by default):
 #   COFSWEEP    the binary; default: cofsweep from PATH, else build/src/app/cofsweep of
