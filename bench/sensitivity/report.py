@@ -58,6 +58,7 @@ def read(path):
                 "fsfn": float(a["force_ratio_steady"]),
                 "ts": float(a["tau_steady_pa"]) / float(a["sigma_steady_pa"]),
                 "steady": int(a["steady"]),
+                "drift": float(a["force_ratio_drift"]),
                 "fluct": statistics.stdev(ratios),
                 "particles": int(a["n_particles"]),
                 "seed": int(a["fill.seed"]),
@@ -101,6 +102,7 @@ def summarise(order, groups, base):
             row[q + "_diff"] = m - mb
             row[q + "_2se"] = 2 * math.sqrt(s * s / len(runs) + sb * sb / len(b)) if len(runs) > 1 and len(b) > 1 else float("nan")
         row["steady"] = sum(r["steady"] for r in runs)
+        row["drift"] = [r["drift"] for r in runs]
         row["fluct"] = statistics.mean(r["fluct"] for r in runs)
         row["particles"] = runs[0]["particles"]
         row["wall"] = statistics.mean(r["wall"] for r in runs)
@@ -108,16 +110,35 @@ def summarise(order, groups, base):
     return rows
 
 
+def size_rows(rows, base):
+    """The groups that differ from the base in the cell size only, by size."""
+    return sorted((r for r in rows if all(v == b for v, b in zip(r["key"][1:], base[1:]))), key=lambda r: r["key"][0])
+
+
+def wall_fit(rows, q):
+    """Least squares of the group means on 1/D: ratio = a + b d_p/D (a wall share that falls as
+    perimeter over area); a is the ratio of a cell without walls. None with fewer than 3 sizes."""
+    if len(rows) < 3:
+        return None
+    x = [1 / r["key"][0] for r in rows]
+    y = [r[q][0] for r in rows]
+    mx, my = statistics.mean(x), statistics.mean(y)
+    b = sum((xi - mx) * (yi - my) for xi, yi in zip(x, y)) / sum((xi - mx) ** 2 for xi in x)
+    a = my - b * mx
+    res = math.sqrt(sum((yi - a - b * xi) ** 2 for xi, yi in zip(x, y)) / (len(x) - 2)) if len(x) > 2 else float("nan")
+    return a, b, res
+
+
 def print_table(rows):
-    print("| variant | seeds | particles | F_s/F_n | diff (2 SE) | tau/sigma | diff (2 SE) | steady | fluctuation | wall s/case |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| variant | seeds | particles | F_s/F_n | diff (2 SE) | tau/sigma | diff (2 SE) | steady | drift (%) | fluctuation | wall s/case |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         cells = [r["label"], str(r["n"]), str(r["particles"])]
         for q in ("fsfn", "ts"):
             m, s = r[q]
             cells.append(f"{m:.3f} +- {s:.3f}")
             cells.append("" if r["label"] == "base" else f"{r[q + '_diff']:+.3f} ({r[q + '_2se']:.3f})")
-        cells += [f"{r['steady']}/{r['n']}", f"{r['fluct']:.3f}", f"{r['wall']:.0f}"]
+        cells += [f"{r['steady']}/{r['n']}", " ".join(f"{100 * d:+.0f}" for d in r["drift"]), f"{r['fluct']:.3f}", f"{r['wall']:.0f}"]
         print("| " + " | ".join(cells) + " |")
 
 
@@ -141,7 +162,7 @@ def nice_ticks(lo, hi, n=5):
     return out
 
 
-def panel(ox, oy, title, note, x_label, y_label, xs, series, categories=None, band=None):
+def panel(ox, oy, title, note, x_label, y_label, xs, series, categories=None, band=None, curves=()):
     """series: list of (quantity, [(x, mean, sd)]); categories: tick labels at x = 0, 1, ..."""
     series = [(q, [(x, m, s if s == s else 0.0) for x, m, s in pts]) for q, pts in series]  # one seed: no bar
     W, H, L, R, T, B = 560, 380, 70, 20, 56, 52
@@ -180,6 +201,9 @@ def panel(ox, oy, title, note, x_label, y_label, xs, series, categories=None, ba
             c = COLORS[q]
             o.append(f"<rect class='base-band' x='{ox + L}' y='{Y(m + s):.3f}' width='{pw}' height='{Y(m - s) - Y(m + s):.3f}' fill='{c}' fill-opacity='0.08'/>")
             o.append(f"<line class='base-mean' x1='{ox + L}' y1='{Y(m):.3f}' x2='{ox + L + pw}' y2='{Y(m):.3f}' stroke='{c}' stroke-dasharray='4 3' stroke-opacity='0.6'/>")
+    for q, pts in curves:
+        path = " ".join(f"{X(x):.3f},{Y(y):.3f}" for x, y in pts)
+        o.append(f"<polyline class='fit' points='{path}' fill='none' stroke='{COLORS[q]}' stroke-dasharray='5 4' stroke-opacity='0.7'/>")
     for k, (q, pts) in enumerate(series):
         c = COLORS[q]
         shift = (k - (len(series) - 1) / 2) * (0.12 if categories is not None else 0.012 * (xhi - xlo))
@@ -200,24 +224,27 @@ def panel(ox, oy, title, note, x_label, y_label, xs, series, categories=None, ba
 
 
 def figure(rows, base):
-    size_rows = sorted((r for r in rows if all(v == b for v, b in zip(r["key"][1:], base[1:]))), key=lambda r: r["key"][0])
+    sizes = size_rows(rows, base)
     oat = [r for r in rows if r["key"][0] == base[0]]
     oat = [r for r in oat if r["label"] == "base"] + [r for r in oat if r["label"] != "base"]
     quantities = ("fsfn", "ts")
     out = []
-    xs = [r["key"][0] for r in size_rows]
-    out += panel(0, 0, "steady ratios vs cell size", "mean +- seed sd; bed 6 d_p, 3 mm of shear at every size",
-                 "cell diameter (particle diameters)", "steady ratio",
-                 xs, [(q, [(r["key"][0], *r[q]) for r in size_rows]) for q in quantities])
+    xs = [r["key"][0] for r in sizes]
+    fits = [(q, wall_fit(sizes, q)) for q in quantities]
+    curves = [(q, [(x, f[0] + f[1] / x) for x in range(int(min(xs)), int(max(xs)) + 1)]) for q, f in fits if f]
+    out += panel(0, 0, "steady ratios vs cell size", "mean +- seed sd; dashed: a + b d_p/D; 3 mm of shear at every size",
+                 "cell diameter D (particle diameters)", "steady ratio",
+                 xs, [(q, [(r["key"][0], *r[q]) for r in sizes]) for q in quantities], curves=curves)
     out += panel(560, 0, "signal smoothness vs cell size", "per-sample F_s/F_n over the steady half: sd within a run, seed mean",
                  "cell diameter (particle diameters)", "within-run sd of F_s/F_n",
-                 xs, [("fluct", [(r["key"][0], r["fluct"], 0.0) for r in size_rows])])
+                 xs, [("fluct", [(r["key"][0], r["fluct"], 0.0) for r in sizes])])
     cats = [r["label"].replace(" kg/m^3", "") for r in oat]
     b = next(r for r in oat if r["label"] == "base")
-    out += panel(0, 380, "one at a time around the base (30 d_p)", "mean +- seed sd; dashed: the base's mean, band: its seed sd",
-                 "variant", "steady ratio", list(range(len(oat))),
-                 [(q, [(i, *r[q]) for i, r in enumerate(oat)]) for q in quantities], categories=cats,
-                 band=(b["fsfn"][0], 0, [(q, *b[q]) for q in quantities]))
+    for k, q in enumerate(quantities):
+        out += panel(560 * k, 380, f"{NAMES[q].split(' (')[0]}: one at a time around the base ({base[0]:g} d_p)",
+                     "mean +- seed sd; dashed: the base's mean, band: its seed sd", "variant", f"steady {NAMES[q]}",
+                     list(range(len(oat))), [(q, [(i, *r[q]) for i, r in enumerate(oat)])], categories=cats,
+                     band=(b[q][0], 0, [(q, *b[q])]))
     # legend below the panels
     ly = 380 * 2 + 18
     out.append("<g class='legend'>")
@@ -248,6 +275,18 @@ def main(argv):
     print_table(rows)
     print()
     print("base: " + ", ".join(f"{name} {fmt.format(v)}" for (k, name, fmt), v in zip(KEYS, base)))
+    same_cell = [groups[k] for k in order if k[0] == base[0]]
+    for q in ("fsfn", "ts"):
+        dof = sum(len(g) - 1 for g in same_cell)
+        if dof > 0:
+            sp = math.sqrt(sum(sum((r[q] - statistics.mean(x[q] for x in g)) ** 2 for r in g) for g in same_cell) / dof)
+            n = len(groups[base])
+            print(f"{NAMES[q]}: single-run sd pooled over the {len(same_cell)} groups of the {base[0]:g} d_p cell {sp:.4f} "
+                  f"({dof} degrees of freedom); two standard errors of a difference of two {n}-seed means {2 * sp * math.sqrt(2 / n):.3f}")
+    for q in ("fsfn", "ts"):
+        f = wall_fit(size_rows(rows, base), q)
+        if f:
+            print(f"{NAMES[q]} over the cell sizes: {f[0]:.3f} + {f[1]:.2f} d_p/D (residual sd {f[2]:.3f})")
     print(f"total wall time of the cases: {sum(wall.values()):.0f} s ({len(wall)} cases)")
     for cid, key, msg in failed:
         print(f"failed: case {cid} ({label(key, base)}): {msg}")
