@@ -1,7 +1,7 @@
 #!/bin/bash
 # The seed study's sensitivity claim, at the size a 2-core machine affords (docs/sensitivity.md):
 # runs bench/sensitivity/affordable.toml (cell 25..100 d_p, and Y, e, nu, rho one at a time
-# around a 30 d_p cell; 3 seeds each, 39 cases, about 20 minutes on one worker), then prints the
+# around a 30 d_p cell; 3 seeds each, 39 cases, 18 minutes on one worker here), then prints the
 # table (steady F_s/F_n and tau/sigma, mean +- seed sd per variant, the difference from the base
 # with two standard errors, the steady check, the within-run fluctuation, particles, wall time)
 # and writes the figure.
