@@ -36,14 +36,17 @@ import re, sys
 import h5py, numpy as np
 path, truth, line = sys.argv[1], float(sys.argv[2]), sys.argv[3]
 m = re.match(r"mu = (\S+) \[(\S+), (\S+)\] \(90 %\), (\d+) simulations", line)
-est, lo, hi, n = float(m[1]), float(m[2]), float(m[3]), int(m[4])
+assert m, "not a fit's last line: " + line
 with h5py.File(path, "r") as f:
     g = f["fit"]
+    # Full precision from /fit (the printed line has 3 digits: a truth at an end would
+    # be decided by its rounding).
+    est, lo, hi, n = g.attrs["mu"], g.attrs["mu_ci_low"], g.attrs["mu_ci_high"], int(g.attrs["n_simulations"])
     theta = g["surrogate/theta"][()]
     mean = g["surrogate/mean"][()][:, 0]  # the first feature: the steady ratio of the test
     slope = np.interp(truth, theta, np.gradient(mean, theta))
     ident = int(g.attrs["mu_identifiable"])
-print(f"{truth:.4f}\t{est:.4f}\t{lo:.4f}\t{hi:.4f}\t{n}\t{slope:.3f}\t{ident}")
+print(f"{truth:.4f}\t{est:.6f}\t{lo:.6f}\t{hi:.6f}\t{n}\t{slope:.3f}\t{ident}")
 PY
 )
     printf '%d\t%s\t%d\n' "$draw" "$row" $((SECONDS - t0)) | tee -a "$table"
