@@ -182,15 +182,14 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
   const auto* measured = find_dataset(*fit, "measured_features");
   const auto* variance = find_dataset(*fit, "measured_variance");
   const auto* simulated = find_dataset(*fit, "simulated");
-  if (!surrogate || !measured || parameters.size() != 1) return panels;
-  const auto* theta = find_dataset(*surrogate, "theta");
-  const auto* mean = find_dataset(*surrogate, "mean");
-  const auto* sd = find_dataset(*surrogate, "sd");
+  if (!measured || measured->values.empty()) return panels;
   const std::size_t k = measured->values.size();
-  if (!theta || !mean || !sd || k == 0 || mean->values.size() != theta->values.size() * k ||
-      sd->values.size() != mean->values.size()) {
-    return panels;
-  }
+  // The surrogate along the parameter: for one parameter only.
+  const auto* theta = surrogate && parameters.size() == 1 ? find_dataset(*surrogate, "theta") : nullptr;
+  const auto* mean = theta ? find_dataset(*surrogate, "mean") : nullptr;
+  const auto* sd = theta ? find_dataset(*surrogate, "sd") : nullptr;
+  const bool has_surrogate = theta && mean && sd && mean->values.size() == theta->values.size() * k &&
+                             sd->values.size() == mean->values.size();
   std::vector<std::string> names;
   for (const auto& [n, v] : fit->texts) {
     if (n != "features") continue;
@@ -200,8 +199,8 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
       at = end + 2;
     }
   }
-  const std::string& name = parameters.front();
-  for (std::size_t j = 0; j < k && j < 4; ++j) {
+  const std::string name = parameters.empty() ? std::string() : parameters.front();
+  for (std::size_t j = 0; has_surrogate && j < k && j < 4; ++j) {
     plot::PlotPanel p{
         .title = prefix + "surrogate: " + (j < names.size() ? names[j] : "feature " + std::to_string(j + 1)),
         .x_label = name,
@@ -391,9 +390,16 @@ int run_plot(const PlotOptions& o) {
       if (c == axis) continue;
       std::map<double, std::set<double>> per_axis_value;
       for (const auto& v : values) per_axis_value[v[axis]].insert(v[c]);
-      const bool follows_axis =
+      const bool one_to_one =
           std::all_of(per_axis_value.begin(), per_axis_value.end(), [](const auto& p) { return p.second.size() == 1; });
-      if (!follows_axis) series_columns.push_back(c);
+      // ... and monotone along it (an inherited or zipped axis); a second fitted
+      // parameter is one to one by chance, in no order.
+      bool rising = true, falling = true;
+      for (auto it = per_axis_value.begin(); one_to_one && std::next(it) != per_axis_value.end(); ++it) {
+        rising = rising && *std::next(it)->second.begin() >= *it->second.begin();
+        falling = falling && *std::next(it)->second.begin() <= *it->second.begin();
+      }
+      if (!(one_to_one && (rising || falling))) series_columns.push_back(c);
     }
     std::map<std::vector<double>, SteadySeries> by_series;
     for (const observe::Group& group : groups) {
@@ -413,6 +419,18 @@ int run_plot(const PlotOptions& o) {
         series.stress_ratios[first[axis]].push_back(
             observe::stress_ratio(done[m]->tau_steady_pa, done[m]->sigma_steady_pa));
       }
+    }
+    // Points that vary several parameters at once (a fit over two or more): every series
+    // a single point, no line to draw through them.
+    const bool scattered = by_series.size() > 1 && std::all_of(by_series.begin(), by_series.end(), [](const auto& kv) {
+                             return kv.second.force_ratios.size() <= 1;
+                           });
+    if (scattered) {
+      std::string names;
+      for (std::size_t c : varying) names += (names.empty() ? "" : ", ") + columns[c];
+      steady_notes.push_back(path + " varies " + names +
+                             " together: no steady line against one of them (a fit: see its posterior panels)");
+      continue;
     }
     for (auto& [key, series] : by_series) steady.push_back(std::move(series));
   }

@@ -418,20 +418,28 @@ Result Calibration::result() const {
   for (std::size_t j = 0; j < s.dimension; ++j) {
     const Parameter& q = s.parameters[j];
     const Eigen::VectorXd m = fit.posterior.marginal(j);
-    // The surrogate's gradient along this parameter at the estimate (unit coordinates).
-    constexpr double h = 1e-3;
-    Eigen::MatrixXd ends(static_cast<Eigen::Index>(s.dimension), 2);
-    ends.col(0) = x_hat;
-    ends.col(1) = x_hat;
-    ends(static_cast<Eigen::Index>(j), 0) = std::max(0.0, x_hat(static_cast<Eigen::Index>(j)) - h);
-    ends(static_cast<Eigen::Index>(j), 1) = std::min(1.0, x_hat(static_cast<Eigen::Index>(j)) + h);
-    Eigen::VectorXd gradient(static_cast<Eigen::Index>(s.features));
-    for (std::size_t k = 0; k < s.features; ++k) {
-      const Eigen::VectorXd f2 = fit.surrogate[k].predict(ends).mean;
-      gradient(static_cast<Eigen::Index>(k)) =
-          (f2(1) - f2(0)) / (ends(static_cast<Eigen::Index>(j), 1) - ends(static_cast<Eigen::Index>(j), 0));
-    }
-    const double information = gradient.dot(cov_ldlt.solve(gradient));
+    // The data's information on this parameter from the surrogate's gradient along it
+    // (unit coordinates, the others at their estimates), at the estimate and at both ends
+    // of its interval: the coarsest of the three decides. At the estimate alone a
+    // surrogate that rises a little inside a saturated range would look resolved there
+    // while the interval's end lies where the features are flat.
+    auto information_at = [&](double xj) {
+      constexpr double h = 1e-3;
+      Eigen::MatrixXd ends(static_cast<Eigen::Index>(s.dimension), 2);
+      ends.col(0) = x_hat;
+      ends.col(1) = x_hat;
+      ends(static_cast<Eigen::Index>(j), 0) = std::max(0.0, xj - h);
+      ends(static_cast<Eigen::Index>(j), 1) = std::min(1.0, xj + h);
+      Eigen::VectorXd gradient(static_cast<Eigen::Index>(s.features));
+      for (std::size_t k = 0; k < s.features; ++k) {
+        const Eigen::VectorXd f2 = fit.surrogate[k].predict(ends).mean;
+        gradient(static_cast<Eigen::Index>(k)) =
+            (f2(1) - f2(0)) / (ends(static_cast<Eigen::Index>(j), 1) - ends(static_cast<Eigen::Index>(j), 0));
+      }
+      return gradient.dot(cov_ldlt.solve(gradient));
+    };
+    const double information =
+        std::min({information_at(fit.median[j]), information_at(fit.low[j]), information_at(fit.high[j])});
     ParameterResult p{.name = q.name,
                       .estimate = s.from_unit(j, fit.median[j]),
                       .ci_low = s.from_unit(j, fit.low[j]),

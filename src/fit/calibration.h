@@ -52,7 +52,8 @@ struct Options {
   double surrogate_sd_fraction = 0.25;
   // Not identifiable: an interval wider than `max_width_fraction` of the prior range (a
   // flat posterior's 0.9 interval covers 0.9 of it), or features so flat at the estimate
-  // that the data's local resolution there, z / sqrt(g^T C^-1 g) (g the surrogate's
+  // or at either end of its interval that the data's local resolution there (the
+  // coarsest of the three), z / sqrt(g^T C^-1 g) (g the surrogate's
   // gradient, C the likelihood covariance, z the normal quantile of the interval), is
   // coarser than `max_resolution_fraction` of the prior range: the features saturate.
   double max_width_fraction = 0.8;
@@ -71,7 +72,7 @@ struct ParameterResult {
   // the normal quantile of the interval): the data do not bound the parameter there.
   bool low_end_is_prior = false, high_end_is_prior = false;
   double width_fraction = 0;       // interval width / prior width (of log(theta) with log_scale)
-  double resolution_fraction = 0;  // the data's local 90 % resolution at the estimate / prior width
+  double resolution_fraction = 0;  // the data's local 90 % resolution (coarsest of estimate and ends) / prior width
 };
 
 struct Result {
