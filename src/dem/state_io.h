@@ -25,7 +25,7 @@ class StateWriter {
   void put(const std::vector<T>& values) {
     static_assert(std::is_trivially_copyable_v<T>);
     put(static_cast<std::uint64_t>(values.size()));
-    bytes_.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
+    if (!values.empty()) bytes_.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
   }
   void put_tag(const char (&tag)[5]) { bytes_.append(tag, 4); }  // marks a section
   [[nodiscard]] const std::string& bytes() const { return bytes_; }
@@ -52,9 +52,10 @@ class StateReader {
     static_assert(std::is_trivially_copyable_v<T>);
     std::uint64_t n = 0;
     get(n);
-    if (n > (bytes_.size() - at_) / (sizeof(T) ? sizeof(T) : 1)) throw std::runtime_error("simulation state: truncated");
+    if (n > (bytes_.size() - at_) / (sizeof(T) ? sizeof(T) : 1))
+      throw std::runtime_error("simulation state: truncated");
     values.resize(n);
-    std::memcpy(values.data(), bytes_.data() + at_, n * sizeof(T));
+    if (n > 0) std::memcpy(values.data(), bytes_.data() + at_, n * sizeof(T));  // data() may be null when empty
     at_ += n * sizeof(T);
   }
   void expect_tag(const char (&tag)[5]) {
