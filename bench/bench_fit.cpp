@@ -55,6 +55,8 @@ void one_parameter_panel(double seed_sd, double measurement_sd, int draws) {
   double bin_width[10] = {};
   std::map<StopReason, int> stops;
   std::vector<double> error, half_width, simulations, simulations_all, scatter_ratio, ratio_to_bound;
+  std::vector<double> first_feature_ratio, replicate_dof;
+  int extended = 0;
   for (int d = 0; d < draws; ++d) {
     const double mu = random.uniform();
     const synthetic::Draw draw = synthetic::draw(model, {mu}, 10000 + d);
@@ -75,6 +77,12 @@ void one_parameter_panel(double seed_sd, double measurement_sd, int draws) {
     for (const double s : draw.result.seed_scatter_sd)
       s2 += s * s / static_cast<double>(draw.result.seed_scatter_sd.size());
     scatter_ratio.push_back(std::sqrt(s2) / seed_sd);
+    first_feature_ratio.push_back(draw.result.seed_scatter_sd[0] / seed_sd);
+    replicate_dof.push_back(draw.result.seed_scatter_dof);
+    // The likelihood-ratio interval reaches beyond the equal-tailed one by more than a
+    // tenth of its width at either end.
+    const double w = p.credible_high - p.credible_low;
+    extended += p.credible_low - p.ci_low > 0.1 * w || p.ci_high - p.credible_high > 0.1 * w;
     if (mu <= mu_steep) {
       ++steep;
       covered_steep += c;
@@ -109,6 +117,14 @@ void one_parameter_panel(double seed_sd, double measurement_sd, int draws) {
   std::printf("\n| all draws | mean | median | 90 %% | max |\n|---|---|---|---|---|\n");
   distribution("simulations", simulations_all);
   distribution("seed sd estimate / true", scatter_ratio);
+  distribution("the same, first feature alone", first_feature_ratio);
+  distribution("replicate degrees of freedom", replicate_dof);
+  std::printf("\nthe first feature's seed sd within 25 %% of the true one in %.1f %% of the draws\n",
+              100.0 *
+                  static_cast<double>(std::count_if(first_feature_ratio.begin(), first_feature_ratio.end(),
+                                                    [](double r) { return std::abs(r - 1) <= 0.25; })) /
+                  draws);
+  std::printf("the likelihood-ratio interval widened the equal-tailed one by > 10 %% in %d draws\n", extended);
   std::printf(
       "\nrms error (slope >= 0.5): %.4f; seed sd estimate within 25 %% of the true one in %.1f %% of the draws\n",
       std::sqrt(std::inner_product(error.begin(), error.end(), error.begin(), 0.0) / static_cast<double>(error.size())),

@@ -142,6 +142,11 @@ store::ResultGroup fit_group(const FitSource& source, const fit::Result& r) {
     g.numbers.emplace_back(p.name + "_ci_low", p.ci_low);
     g.numbers.emplace_back(p.name + "_ci_high", p.ci_high);
     g.numbers.emplace_back(p.name + "_identifiable", p.identifiable ? 1.0 : 0.0);
+    // The two intervals the reported one is the hull of (docs/fit.md section 1).
+    g.numbers.emplace_back(p.name + "_credible_low", p.credible_low);
+    g.numbers.emplace_back(p.name + "_credible_high", p.credible_high);
+    g.numbers.emplace_back(p.name + "_likelihood_low", p.likelihood_low);
+    g.numbers.emplace_back(p.name + "_likelihood_high", p.likelihood_high);
   }
   std::string names;
   for (const auto& n : source.feature_names()) names += (names.empty() ? "" : "; ") + n;

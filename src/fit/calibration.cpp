@@ -48,7 +48,8 @@ struct Fit {
   std::vector<GaussianProcess> surrogate;  // per feature, of the site means
   SeedScatter scatter;
   GridPosterior posterior;
-  std::vector<double> low, median, high;  // per parameter, unit coordinates
+  std::vector<double> low, median, high;  // per parameter, unit coordinates; low, high: the reported interval
+  std::vector<std::pair<double, double>> credible, likelihood_ratio;  // the two it is the hull of
   std::vector<double> surrogate_share;    // per feature: posterior mean of var_gp / (v + s^2)
 };
 
@@ -80,6 +81,7 @@ struct Calibration::State {
   Eigen::VectorXd measured, variance;
   Options options;
   std::size_t dimension = 0, features = 0, budget = 0, initial_runs = 0;
+  double final_dof = 0;  // Options::final_replicate_dof, capped at half the budget
   UnitGrid grid;
   Eigen::MatrixXd centres;
   std::deque<Theta> initial;  // initial design not yet proposed
@@ -127,6 +129,7 @@ Calibration::State::State(std::vector<Parameter> p, Measured m, Options o)
   for (const Eigen::VectorXd& x : initial_design(dimension, options.initial_replicas, options.seed))
     initial.push_back(value(x));
   initial_runs = initial.size();
+  final_dof = std::min(options.final_replicate_dof, 0.5 * static_cast<double>(budget));
   if (budget < initial_runs)
     throw std::invalid_argument("calibration: max_simulations is below the initial design's " +
                                 std::to_string(initial_runs) + " runs");
@@ -228,11 +231,14 @@ std::optional<Fit> Calibration::State::fit_model() const {
         (g.row(static_cast<Eigen::Index>(k)).transpose().array() / t_cell[k].array().max(1e-300)).matrix());
 
   const double tail = 0.5 * (1 - options.confidence);
-  Fit fit{std::move(sites), std::move(surrogate), std::move(scatter), std::move(posterior), {}, {}, {}, share};
+  Fit fit{std::move(sites), std::move(surrogate), std::move(scatter), std::move(posterior), {}, {}, {}, {}, {}, share};
   for (std::size_t j = 0; j < dimension; ++j) {
-    fit.low.push_back(fit.posterior.quantile(j, tail));
+    const auto [low, high] = fit.posterior.interval(j, options.confidence);
+    fit.low.push_back(low);
     fit.median.push_back(fit.posterior.quantile(j, 0.5));
-    fit.high.push_back(fit.posterior.quantile(j, 1 - tail));
+    fit.high.push_back(high);
+    fit.credible.emplace_back(fit.posterior.quantile(j, tail), fit.posterior.quantile(j, 1 - tail));
+    fit.likelihood_ratio.push_back(fit.posterior.profile_interval(j, options.confidence));
   }
   return fit;
 }
@@ -261,6 +267,7 @@ void Calibration::State::update() {
   }
   for (const double s : fit->surrogate_share)
     if (std::sqrt(s) > options.surrogate_sd_fraction) return;
+  if (fit->scatter.dof < final_dof) return;
   stop = StopReason::converged;
 }
 
@@ -333,7 +340,9 @@ std::vector<std::vector<double>> Calibration::propose(std::size_t n) {
       .sites = Eigen::MatrixXd(static_cast<Eigen::Index>(s.dimension), static_cast<Eigen::Index>(site_theta.size())),
       .in_flight = Eigen::MatrixXd(static_cast<Eigen::Index>(s.dimension), static_cast<Eigen::Index>(s.pending.size())),
       .dof = dof,
-      .min_dof = s.options.min_replicate_dof};
+      .min_dof = s.options.min_replicate_dof,
+      .final_dof = s.final_dof,
+      .runs_left = s.budget - std::min(s.budget, s.runs.size() + s.pending.size())};
   for (std::size_t i = 0; i < site_theta.size(); ++i)
     in.sites.col(static_cast<Eigen::Index>(i)) = s.unit(site_theta[i]);
   for (std::size_t i = 0; i < s.pending.size(); ++i)
@@ -444,6 +453,10 @@ Result Calibration::result() const {
                       .estimate = s.from_unit(j, fit.median[j]),
                       .ci_low = s.from_unit(j, fit.low[j]),
                       .ci_high = s.from_unit(j, fit.high[j]),
+                      .credible_low = s.from_unit(j, fit.credible[j].first),
+                      .credible_high = s.from_unit(j, fit.credible[j].second),
+                      .likelihood_low = s.from_unit(j, fit.likelihood_ratio[j].first),
+                      .likelihood_high = s.from_unit(j, fit.likelihood_ratio[j].second),
                       .low_end_is_prior = m(0) >= edge * m.maxCoeff(),
                       .high_end_is_prior = m(m.size() - 1) >= edge * m.maxCoeff(),
                       .width_fraction = fit.high[j] - fit.low[j],

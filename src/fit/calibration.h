@@ -42,6 +42,11 @@ struct Options {
   std::size_t max_simulations = 0;   // 0: 20 for one parameter, 120 for more
   std::size_t initial_replicas = 2;  // extra runs at the centre of the initial design (>= 1)
   double min_replicate_dof = 4;      // replicas first until the seed scatter has this many degrees of freedom
+  // The last runs of the budget are replicas if the seed scatter has fewer degrees of
+  // freedom than this, and the calibration does not count as converged before it has
+  // them: an sd from 5 degrees of freedom is uncertain by -30 % / +60 % (90 %), from 10 by
+  // -25 % / +35 %. Capped at half the budget.
+  double final_replicate_dof = 10;
   ScatterModel scatter = ScatterModel::constant;
   std::size_t grid_points = 0;  // of the posterior, per dimension; 0: 2000, 200, 60 for 1, 2, 3 parameters
   // Converged when, over the last `stable_additions` results, no end of any interval
@@ -66,7 +71,14 @@ enum class StopReason { running, converged, budget };
 struct ParameterResult {
   std::string name;
   double estimate = 0;             // posterior median
-  double ci_low = 0, ci_high = 0;  // equal-tailed interval at Options::confidence
+  // The interval at Options::confidence: the hull of the posterior's equal-tailed interval
+  // and the likelihood-ratio interval (both also given). Where the posterior is nearly
+  // normal the two agree; where the features saturate over a long range of the prior, the
+  // posterior's mass follows that range's volume and its equal-tailed interval can leave
+  // out a truth at the shoulder, which the likelihood-ratio interval keeps (docs/fit.md).
+  double ci_low = 0, ci_high = 0;
+  double credible_low = 0, credible_high = 0;
+  double likelihood_low = 0, likelihood_high = 0;
   bool identifiable = false;
   // The posterior density at the prior's bound is at least exp(-z^2 / 2) of its peak (z
   // the normal quantile of the interval): the data do not bound the parameter there.

@@ -134,7 +134,9 @@ std::vector<DesignChoice> choose_batch(const DesignInput& in, std::size_t n, std
     const double q_more = t_factor(dof + 1, seed_share, in.confidence);
     Eigen::Index best = 0;
     double best_gain = -std::numeric_limits<double>::infinity();
-    const Eigen::Index searched = dof < in.min_dof ? sites.cols() : candidates.cols();
+    const double left = static_cast<double>(in.runs_left) - static_cast<double>(pick);
+    const bool replicate_only = dof < in.min_dof || left <= in.final_dof - dof;
+    const Eigen::Index searched = replicate_only ? sites.cols() : candidates.cols();
     for (Eigen::Index i = 0; i < searched; ++i) {
       const double gain =
           i < sites.cols() ? q_now * (1 + share) - q_more * (1 + share - reduction(i)) : q_now * reduction(i);

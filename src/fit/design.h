@@ -29,6 +29,11 @@ struct DesignInput {
   Eigen::MatrixXd in_flight;  // d x p: the runs issued whose results are to come (repeats allowed)
   double dof;                 // replicate degrees of freedom once the runs in flight are back
   double min_dof;             // below this, only replicates are chosen
+  // And once the runs the budget has left (this batch included) are only just enough to
+  // bring the degrees of freedom to final_dof: the seed scatter the interval rests on is
+  // estimated from at least final_dof of them (0: no such reserve).
+  double final_dof = 0;
+  std::size_t runs_left = 0;
 };
 
 struct DesignChoice {

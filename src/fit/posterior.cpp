@@ -4,6 +4,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "fit/distributions.h"
 #include "fit/random.h"
 
 namespace cofsweep::fit {
@@ -70,6 +71,37 @@ double GridPosterior::quantile(std::size_t j, double p) const {
     below += m(i);
   }
   return 1.0;
+}
+
+std::pair<double, double> GridPosterior::profile_interval(std::size_t j, double confidence) const {
+  const auto n = static_cast<Eigen::Index>(grid_.points(j));
+  Eigen::VectorXd profile = Eigen::VectorXd::Zero(n);
+  for (std::size_t i = 0; i < grid_.size(); ++i) {
+    const auto k = static_cast<Eigen::Index>(grid_.index(i, j));
+    profile(k) = std::max(profile(k), p_(static_cast<Eigen::Index>(i)));
+  }
+  const double z = normal_quantile(0.5 * (1 + confidence));
+  const Eigen::ArrayXd log_profile = profile.array().log();
+  const double threshold = log_profile.maxCoeff() - 0.5 * z * z;
+  Eigen::Index first = 0, last = n - 1;
+  while (log_profile(first) < threshold) ++first;
+  while (log_profile(last) < threshold) --last;
+  const double width = 1.0 / static_cast<double>(n);
+  // Where the density crosses the threshold between two centres (1: at the inner one,
+  // when the outer density is zero in double precision).
+  auto crossing = [&](Eigen::Index outer, Eigen::Index inner) {
+    const double a = log_profile(outer), b = log_profile(inner);
+    return std::isfinite(a) && b > a ? (threshold - a) / (b - a) : 1.0;
+  };
+  const double low = first == 0 ? 0.0 : (static_cast<double>(first) - 0.5 + crossing(first - 1, first)) * width;
+  const double high = last == n - 1 ? 1.0 : (static_cast<double>(last) + 1.5 - crossing(last + 1, last)) * width;
+  return {low, high};
+}
+
+std::pair<double, double> GridPosterior::interval(std::size_t j, double confidence) const {
+  const double tail = 0.5 * (1 - confidence);
+  const auto [low, high] = profile_interval(j, confidence);
+  return {std::min(quantile(j, tail), low), std::max(quantile(j, 1 - tail), high)};
 }
 
 Eigen::MatrixXd GridPosterior::sample(std::size_t n, std::uint64_t seed) const {

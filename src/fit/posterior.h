@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace cofsweep::fit {
@@ -48,6 +49,17 @@ class GridPosterior {
   // The p-quantile of the marginal of dimension j, in unit coordinates (the density
   // constant within cells, so the distribution function is linear in each).
   double quantile(std::size_t j, double p) const;
+  // The likelihood-ratio interval of dimension j at `confidence` (the prior is flat, so the
+  // density is the likelihood): the theta_j whose profile, the largest density over the
+  // other dimensions, is at least exp(-chi^2_1(confidence) / 2) of the largest, from the
+  // lowest to the highest (ends interpolated in log density between cell centres; a cell
+  // at the border above the threshold takes the interval to the prior's bound). Unit
+  // coordinates. Its coverage holds at every truth (Wilks), also where the likelihood is
+  // flat over a long range and the posterior's mass follows the prior's volume there.
+  std::pair<double, double> profile_interval(std::size_t j, double confidence) const;
+  // The interval reported for dimension j: the hull of the equal-tailed posterior interval
+  // and the likelihood-ratio one (docs/fit.md, section 1, "The interval").
+  std::pair<double, double> interval(std::size_t j, double confidence) const;
   // n points spread over the posterior: stratified resampling of the cells, each point
   // uniform within its cell. Deterministic in the seed.
   Eigen::MatrixXd sample(std::size_t n, std::uint64_t seed) const;

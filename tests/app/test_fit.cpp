@@ -78,10 +78,15 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   const auto group = cofsweep::store::read_result_group((dir_ / "fit.h5").string(), "fit");
   ASSERT_TRUE(group.has_value());
   double stored_mu = -1;
+  std::map<std::string, double> numbers;
   for (const auto& [key, value] : group->numbers) {
     if (key == "mu") stored_mu = value;
+    numbers[key] = value;
   }
   EXPECT_NEAR(stored_mu, mu, 0.0005 * mu + 1e-3);  // the printed line has 3 digits
+  // The interval is the hull of the posterior's equal-tailed and the likelihood-ratio one.
+  EXPECT_EQ(numbers.at("mu_ci_low"), std::min(numbers.at("mu_credible_low"), numbers.at("mu_likelihood_low")));
+  EXPECT_EQ(numbers.at("mu_ci_high"), std::max(numbers.at("mu_credible_high"), numbers.at("mu_likelihood_high")));
   std::map<std::string, std::vector<double>> data;
   for (const auto& d : group->datasets) data[d.name] = d.values;
   ASSERT_EQ(data["best_fit_mean"].size(), 1u);

@@ -171,9 +171,8 @@ inline std::vector<std::pair<double, double>> exact_interval(const Model& m, con
   std::vector<std::pair<double, double>> out;
   for (std::size_t j = 0; j < d; ++j) {
     const Parameter& q = m.parameters[j];
-    const double tail = 0.5 * (1 - confidence);
-    out.emplace_back(q.lo + posterior.quantile(j, tail) * (q.hi - q.lo),
-                     q.lo + posterior.quantile(j, 1 - tail) * (q.hi - q.lo));
+    const auto [low, high] = posterior.interval(j, confidence);  // as the calibration reports it
+    out.emplace_back(q.lo + low * (q.hi - q.lo), q.lo + high * (q.hi - q.lo));
   }
   return out;
 }

@@ -71,6 +71,53 @@ TEST(GridPosterior, MarginalsAndSamplesFollowTheDensity) {
   EXPECT_TRUE(s.isApprox(posterior.sample(400, 5)));  // deterministic in the seed
 }
 
+// A correlated 2-D normal: the profile likelihood of x is normal with the marginal's
+// variance, so its likelihood-ratio interval is the marginal's mean +- z sd, as is the
+// equal-tailed one; the reported interval (their hull) is the same.
+TEST(GridPosterior, ProfileIntervalOfACorrelatedNormalIsTheMarginalOne) {
+  const double mx = 0.45, my = 0.55, sx = 0.06, sy = 0.09, rho = 0.8;
+  const UnitGrid grid({400, 400});
+  const Eigen::MatrixXd x = grid.centres();
+  Eigen::VectorXd log_density(x.cols());
+  for (Eigen::Index i = 0; i < x.cols(); ++i) {
+    const double u = (x(0, i) - mx) / sx, v = (x(1, i) - my) / sy;
+    log_density(i) = -0.5 * (u * u - 2 * rho * u * v + v * v) / (1 - rho * rho);
+  }
+  const GridPosterior posterior(grid, log_density);
+  const double half = normal_quantile(0.95) * sx;
+  const auto [low, high] = posterior.profile_interval(0, 0.9);
+  // 400 cells: a cell is 0.0025, the profile's maximum over y is taken on the grid.
+  EXPECT_NEAR(low, mx - half, 0.02 * half);
+  EXPECT_NEAR(high, mx + half, 0.02 * half);
+  const auto [hull_low, hull_high] = posterior.interval(0, 0.9);
+  EXPECT_NEAR(hull_low, mx - half, 0.02 * half);
+  EXPECT_NEAR(hull_high, mx + half, 0.02 * half);
+}
+
+// A likelihood that rises to a plateau: N(0.3, 0.05) below 0.3, flat above it to the
+// prior's bound 1 (features that saturate). The posterior's mass lies on the plateau and
+// its equal-tailed interval starts at 0.3 + 0.05 x 0.7 / 0.0627 ~ 0.32 (5 % of the mass,
+// 0.0627 of which sits in the half-normal shoulder); the truth 0.25 lies outside it. The
+// likelihood ratio at 0.25 is exp(-0.5), inside the 90 % threshold exp(-1.353): the
+// likelihood-ratio interval is [0.3 - 1.645 x 0.05, 1], and so is the reported one.
+TEST(GridPosterior, OnAPlateauTheLikelihoodRatioIntervalKeepsTheShoulder) {
+  const double shoulder = 0.3, sd = 0.05;
+  const UnitGrid grid({2000});
+  const Eigen::MatrixXd x = grid.centres();
+  Eigen::VectorXd log_density(x.cols());
+  for (Eigen::Index i = 0; i < x.cols(); ++i)
+    log_density(i) = x(0, i) < shoulder ? -0.5 * std::pow((x(0, i) - shoulder) / sd, 2) : 0.0;
+  const GridPosterior posterior(grid, log_density);
+  EXPECT_GT(posterior.quantile(0, 0.05), 0.3);
+  const auto [low, high] = posterior.profile_interval(0, 0.9);
+  EXPECT_NEAR(low, shoulder - normal_quantile(0.95) * sd, 1e-3);
+  EXPECT_EQ(high, 1.0);
+  const auto [hull_low, hull_high] = posterior.interval(0, 0.9);
+  EXPECT_EQ(hull_low, low);
+  EXPECT_EQ(hull_high, 1.0);
+  EXPECT_LT(hull_low, 0.25);
+}
+
 // The whole calibration on a linear model whose seed scatter is tiny against the
 // measurement noise: the surrogate is exact (a linear mean, runs nearly noise-free) and
 // the t-correction vanishes, so the interval is the analytic m -+ z sqrt(v + s^2) / b.
