@@ -50,7 +50,7 @@ struct Fit {
   GridPosterior posterior;
   std::vector<double> low, median, high;  // per parameter, unit coordinates; low, high: the reported interval
   std::vector<std::pair<double, double>> credible, likelihood_ratio;  // the two it is the hull of
-  std::vector<double> surrogate_share;    // per feature: posterior mean of var_gp / (v + s^2)
+  std::vector<double> surrogate_share;  // per feature: posterior mean of var_gp / (v + s^2)
 };
 
 std::string format(const char* fmt, double a) {

@@ -70,7 +70,7 @@ enum class StopReason { running, converged, budget };
 
 struct ParameterResult {
   std::string name;
-  double estimate = 0;             // posterior median
+  double estimate = 0;  // posterior median
   // The interval at Options::confidence: the hull of the posterior's equal-tailed interval
   // and the likelihood-ratio interval (both also given). Where the posterior is nearly
   // normal the two agree; where the features saturate over a long range of the prior, the
