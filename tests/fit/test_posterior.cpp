@@ -94,28 +94,32 @@ TEST(GridPosterior, ProfileIntervalOfACorrelatedNormalIsTheMarginalOne) {
   EXPECT_NEAR(hull_high, mx + half, 0.02 * half);
 }
 
-// A likelihood that rises to a plateau: N(0.3, 0.05) below 0.3, flat above it to the
-// prior's bound 1 (features that saturate). The posterior's mass lies on the plateau and
-// its equal-tailed interval starts at 0.3 + 0.05 x 0.7 / 0.0627 ~ 0.32 (5 % of the mass,
-// 0.0627 of which sits in the half-normal shoulder); the truth 0.25 lies outside it. The
-// likelihood ratio at 0.25 is exp(-0.5), inside the 90 % threshold exp(-1.353): the
-// likelihood-ratio interval is [0.3 - 1.645 x 0.05, 1], and so is the reported one.
+// A likelihood that rises to a plateau: N(0.1, 0.02) below 0.1, flat above it to the
+// prior's bound 1 (features that saturate). The shoulder holds 0.02 sqrt(pi / 2) = 0.0251
+// of the unnormalised mass, the plateau 0.9: the posterior's 5 % quantile lies on the
+// plateau at 0.1 + 0.05 x 0.9251 - 0.0251 = 0.121, and the truth 0.08 is outside the
+// equal-tailed interval. The likelihood ratio at 0.08 is exp(-0.5), inside the 90 %
+// threshold exp(-1.353): the likelihood-ratio interval is [0.1 - 1.645 x 0.02, 1], and so
+// is the reported one.
 TEST(GridPosterior, OnAPlateauTheLikelihoodRatioIntervalKeepsTheShoulder) {
-  const double shoulder = 0.3, sd = 0.05;
+  const double shoulder = 0.1, sd = 0.02;
   const UnitGrid grid({2000});
   const Eigen::MatrixXd x = grid.centres();
   Eigen::VectorXd log_density(x.cols());
   for (Eigen::Index i = 0; i < x.cols(); ++i)
     log_density(i) = x(0, i) < shoulder ? -0.5 * std::pow((x(0, i) - shoulder) / sd, 2) : 0.0;
   const GridPosterior posterior(grid, log_density);
-  EXPECT_GT(posterior.quantile(0, 0.05), 0.3);
+  EXPECT_NEAR(posterior.quantile(0, 0.05),
+              shoulder + 0.05 * (0.9 + sd * std::sqrt(std::acos(-1.0) / 2)) - sd * std::sqrt(std::acos(-1.0) / 2),
+              1e-3);
   const auto [low, high] = posterior.profile_interval(0, 0.9);
   EXPECT_NEAR(low, shoulder - normal_quantile(0.95) * sd, 1e-3);
   EXPECT_EQ(high, 1.0);
   const auto [hull_low, hull_high] = posterior.interval(0, 0.9);
   EXPECT_EQ(hull_low, low);
   EXPECT_EQ(hull_high, 1.0);
-  EXPECT_LT(hull_low, 0.25);
+  EXPECT_LT(hull_low, 0.08);
+  EXPECT_GT(posterior.quantile(0, 0.05), 0.08);
 }
 
 // The whole calibration on a linear model whose seed scatter is tiny against the
