@@ -230,15 +230,14 @@ std::optional<Fit> Calibration::State::fit_model() const {
     share[k] = posterior.probability().dot(
         (g.row(static_cast<Eigen::Index>(k)).transpose().array() / t_cell[k].array().max(1e-300)).matrix());
 
-  const double tail = 0.5 * (1 - options.confidence);
   Fit fit{std::move(sites), std::move(surrogate), std::move(scatter), std::move(posterior), {}, {}, {}, {}, {}, share};
   for (std::size_t j = 0; j < dimension; ++j) {
-    const auto [low, high] = fit.posterior.interval(j, options.confidence);
-    fit.low.push_back(low);
+    const GridPosterior::Interval interval = fit.posterior.interval(j, options.confidence);
+    fit.low.push_back(interval.low);
     fit.median.push_back(fit.posterior.quantile(j, 0.5));
-    fit.high.push_back(high);
-    fit.credible.emplace_back(fit.posterior.quantile(j, tail), fit.posterior.quantile(j, 1 - tail));
-    fit.likelihood_ratio.push_back(fit.posterior.profile_interval(j, options.confidence));
+    fit.high.push_back(interval.high);
+    fit.credible.push_back(interval.credible);
+    fit.likelihood_ratio.push_back(interval.likelihood_ratio);
   }
   return fit;
 }

@@ -98,10 +98,11 @@ std::pair<double, double> GridPosterior::profile_interval(std::size_t j, double 
   return {low, high};
 }
 
-std::pair<double, double> GridPosterior::interval(std::size_t j, double confidence) const {
+GridPosterior::Interval GridPosterior::interval(std::size_t j, double confidence) const {
   const double tail = 0.5 * (1 - confidence);
-  const auto [low, high] = profile_interval(j, confidence);
-  return {std::min(quantile(j, tail), low), std::max(quantile(j, 1 - tail), high)};
+  const std::pair<double, double> credible{quantile(j, tail), quantile(j, 1 - tail)};
+  const std::pair<double, double> ratio = profile_interval(j, confidence);
+  return {std::min(credible.first, ratio.first), std::max(credible.second, ratio.second), credible, ratio};
 }
 
 Eigen::MatrixXd GridPosterior::sample(std::size_t n, std::uint64_t seed) const {

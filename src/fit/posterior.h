@@ -58,8 +58,12 @@ class GridPosterior {
   // flat over a long range and the posterior's mass follows the prior's volume there.
   std::pair<double, double> profile_interval(std::size_t j, double confidence) const;
   // The interval reported for dimension j: the hull of the equal-tailed posterior interval
-  // and the likelihood-ratio one (docs/fit.md, section 1, "The interval").
-  std::pair<double, double> interval(std::size_t j, double confidence) const;
+  // and the likelihood-ratio one (docs/fit.md, section 1, "The interval"), with both.
+  struct Interval {
+    double low, high;
+    std::pair<double, double> credible, likelihood_ratio;
+  };
+  Interval interval(std::size_t j, double confidence) const;
   // n points spread over the posterior: stratified resampling of the cells, each point
   // uniform within its cell. Deterministic in the seed.
   Eigen::MatrixXd sample(std::size_t n, std::uint64_t seed) const;

@@ -171,8 +171,8 @@ inline std::vector<std::pair<double, double>> exact_interval(const Model& m, con
   std::vector<std::pair<double, double>> out;
   for (std::size_t j = 0; j < d; ++j) {
     const Parameter& q = m.parameters[j];
-    const auto [low, high] = posterior.interval(j, confidence);  // as the calibration reports it
-    out.emplace_back(q.lo + low * (q.hi - q.lo), q.lo + high * (q.hi - q.lo));
+    const GridPosterior::Interval interval = posterior.interval(j, confidence);  // as the calibration reports it
+    out.emplace_back(q.lo + interval.low * (q.hi - q.lo), q.lo + interval.high * (q.hi - q.lo));
   }
   return out;
 }

@@ -89,7 +89,8 @@ TEST(GridPosterior, ProfileIntervalOfACorrelatedNormalIsTheMarginalOne) {
   // 400 cells: a cell is 0.0025, the profile's maximum over y is taken on the grid.
   EXPECT_NEAR(low, mx - half, 0.02 * half);
   EXPECT_NEAR(high, mx + half, 0.02 * half);
-  const auto [hull_low, hull_high] = posterior.interval(0, 0.9);
+  const GridPosterior::Interval hull = posterior.interval(0, 0.9);
+  const double hull_low = hull.low, hull_high = hull.high;
   EXPECT_NEAR(hull_low, mx - half, 0.02 * half);
   EXPECT_NEAR(hull_high, mx + half, 0.02 * half);
 }
@@ -115,7 +116,8 @@ TEST(GridPosterior, OnAPlateauTheLikelihoodRatioIntervalKeepsTheShoulder) {
   const auto [low, high] = posterior.profile_interval(0, 0.9);
   EXPECT_NEAR(low, shoulder - normal_quantile(0.95) * sd, 1e-3);
   EXPECT_EQ(high, 1.0);
-  const auto [hull_low, hull_high] = posterior.interval(0, 0.9);
+  const GridPosterior::Interval hull = posterior.interval(0, 0.9);
+  const double hull_low = hull.low, hull_high = hull.high;
   EXPECT_EQ(hull_low, low);
   EXPECT_EQ(hull_high, 1.0);
   EXPECT_LT(hull_low, 0.08);
