@@ -345,7 +345,8 @@ int run_plot(const PlotOptions& o) {
         const store::SeriesData s = reader.read_series(row.case_id);
         Curve c;
         c.parameters = parameters;
-        c.label = prefix + row.case_id + parameters;
+        // A case whose steady window is not steady says so where it is drawn.
+        c.label = prefix + row.case_id + parameters + (row.steady ? "" : " (not steady)");
         c.key = "case " + prefix + row.case_id;
         for (double d : *s.find("displacement_m")) c.x.push_back(1e3 * d);
         c.tau_pa = *s.find("shear_stress_pa");

@@ -47,12 +47,13 @@ void print_case_report(std::ostream& out, const std::string& case_id, const shea
                 r.n_particles ? peak_mb * 1048576.0 / static_cast<double>(r.n_particles) : 0.0);
   out << buf;
   std::snprintf(buf, sizeof buf,
-                "  steady state: %s (force ratio drift %+.1f %%, lid drift %+.2f d_p across the second half; "
-                "limits %.0f %%, %.2f d_p)%s\n"
+                "  steady state: %s (force ratio drift %+.1f +- %.1f %%, lid drift %+.2f d_p across the second half; "
+                "not steady where the drift is shown beyond %.0f %% or the lid moves %.2f d_p)%s\n"
                 "  inertial number %.2g (shear band %.0f d_p; quasi-static below ~1e-3)\n",
-                r.steady ? "yes" : "NO", 100.0 * r.force_ratio_drift, r.lid_drift_dp, 100.0 * observe::kSteadyRatioDrift,
-                observe::kSteadyLidDriftDp, r.peak_at_end ? "; the peak is at the end of the shear" : "",
-                r.inertial_number, shear::kShearBandWidthDp);
+                r.steady ? "yes" : "NO", 100.0 * r.force_ratio_drift, 100.0 * r.force_ratio_drift_se, r.lid_drift_dp,
+                100.0 * observe::kSteadyRatioDrift, observe::kSteadyLidDriftDp,
+                r.peak_at_end ? "; the peak is at the end of the shear" : "", r.inertial_number,
+                shear::kShearBandWidthDp);
   out << buf;
   for (const auto& y : r.yield_points) {
     std::snprintf(buf, sizeof buf, "  shear to failure at %.0f Pa: tau_y %.1f Pa at sigma %.1f Pa (F_s/F_n %.4f)%s\n",

@@ -53,7 +53,7 @@ void print_summary_csv(std::ostream& out, const std::string& path) {
   out << "case_id,status";
   for (const auto& c : columns) out << "," << c;
   out << ",n_particles,steps,tau_peak_pa,tau_steady_pa,sigma_steady_pa,tau_over_sigma,force_ratio_steady,wall_s,"
-         "steady,force_ratio_drift,lid_drift_dp,inertial_number,message\n";
+         "steady,force_ratio_drift,force_ratio_drift_se,lid_drift_dp,inertial_number,message\n";
   for (const auto& r : reader.rows()) {
     // The case id quoted: it is text ("000042"), not the number 42.
     out << csv_text(r.case_id) << "," << store::status_name(r.status);
@@ -63,7 +63,9 @@ void print_summary_csv(std::ostream& out, const std::string& path) {
       out << "," << csv_number(v);
     }
     out << "," << (r.steady ? 1 : 0);
-    for (double v : {r.force_ratio_drift, r.lid_drift_dp, r.inertial_number}) out << "," << csv_number(v);
+    for (double v : {r.force_ratio_drift, r.force_ratio_drift_se, r.lid_drift_dp, r.inertial_number}) {
+      out << "," << csv_number(v);
+    }
     out << "," << csv_text(r.message) << "\n";
   }
 }
@@ -102,8 +104,10 @@ void print_summary_table(std::ostream& out, const std::string& path) {
   }
   // F_s/F_n first: it needs no sheared area, while tau/sigma divides by an overlap that
   // shrinks as the rings separate (docs/physics.md section 6).
-  std::snprintf(line, sizeof line, " %10s %9s %10s %10s %8s %8s %8s %7s %8s\n", "seed", "particles", "tau_peak",
-                "tau_steady", "sigma", "Fs/Fn", "tau/sig", "steady", "wall_s");
+  // The drift of F_s/F_n across the steady window with its standard error, in %: a case
+  // is not steady where it is shown to exceed 5 % (docs/physics.md section 5.3).
+  std::snprintf(line, sizeof line, " %10s %9s %10s %10s %8s %8s %8s %12s %7s %8s\n", "seed", "particles", "tau_peak",
+                "tau_steady", "sigma", "Fs/Fn", "tau/sig", "drift %", "steady", "wall_s");
   out << line;
   for (const observe::Group& group : observe::group_rows(values, varying)) {
     std::vector<double> ratios, tau_ratios;
@@ -118,9 +122,13 @@ void print_summary_table(std::ostream& out, const std::string& path) {
       }
       const double seed = seed_column < columns.size() ? r->parameters[seed_column] : 0.0;
       if (r->status == store::CaseStatus::Done) {
-        std::snprintf(line, sizeof line, " %10.0f %9lld %10.1f %10.1f %8.1f %8.4f %8.4f %7s %8.1f\n", seed,
+        const std::string drift =
+            std::isfinite(r->force_ratio_drift_se)
+                ? fmt("%+.1f", 100 * r->force_ratio_drift) + "+-" + fmt("%.1f", 100 * r->force_ratio_drift_se)
+                : fmt("%+.1f", 100 * r->force_ratio_drift);
+        std::snprintf(line, sizeof line, " %10.0f %9lld %10.1f %10.1f %8.1f %8.4f %8.4f %12s %7s %8.1f\n", seed,
                       static_cast<long long>(r->n_particles), r->tau_peak_pa, r->tau_steady_pa, r->sigma_steady_pa,
-                      r->force_ratio_steady, ratio(*r), r->steady ? "yes" : "NO", r->wall_s);
+                      r->force_ratio_steady, ratio(*r), drift.c_str(), r->steady ? "yes" : "NO", r->wall_s);
         ratios.push_back(r->force_ratio_steady);
         tau_ratios.push_back(ratio(*r));
         unsteady += !r->steady;

@@ -49,6 +49,28 @@ double fitted_slope(std::span<const double> x, std::span<const double> y) {
   return sxx > 0 ? sxy / sxx : 0.0;
 }
 
+double fitted_slope_error(std::span<const double> x, std::span<const double> y) {
+  const std::size_t n = std::min(x.size(), y.size());
+  if (n < 4) return std::numeric_limits<double>::quiet_NaN();
+  const double b = fitted_slope(x, y);
+  double mx = 0, my = 0;
+  for (std::size_t k = 0; k < n; ++k) mx += x[k], my += y[k];
+  mx /= static_cast<double>(n);
+  my /= static_cast<double>(n);
+  double sxx = 0, ss = 0, lag = 0, previous = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double dx = x[k] - mx;
+    const double residual = y[k] - my - b * dx;
+    sxx += dx * dx;
+    ss += residual * residual;
+    if (k > 0) lag += residual * previous;
+    previous = residual;
+  }
+  if (sxx <= 0) return std::numeric_limits<double>::quiet_NaN();
+  const double rho = ss > 0 ? std::clamp(lag / ss, 0.0, kMaxDriftAutocorrelation) : 0.0;
+  return std::sqrt(ss / static_cast<double>(n - 2) / sxx * (1 + rho) / (1 - rho));
+}
+
 SteadyCheck check_steady(const ShearCurve& c, double particle_diameter_m) {
   SteadyCheck s;
   const std::size_t from = steady_window_start(c.displacement_m);
@@ -62,12 +84,18 @@ SteadyCheck check_steady(const ShearCurve& c, double particle_diameter_m) {
   for (double r : ratio) mean_ratio += r;
   mean_ratio /= static_cast<double>(ratio.size());
   s.force_ratio_drift = mean_ratio != 0 ? fitted_slope(x, ratio) * width / mean_ratio : 0.0;
-  if (!c.lid_position_m.empty()) s.lid_drift_dp = fitted_slope(x, c.lid_position_m.subspan(from)) * width / particle_diameter_m;
+  s.force_ratio_drift_se = mean_ratio != 0 ? fitted_slope_error(x, ratio) * width / std::abs(mean_ratio)
+                                           : std::numeric_limits<double>::quiet_NaN();
+  if (!c.lid_position_m.empty())
+    s.lid_drift_dp = fitted_slope(x, c.lid_position_m.subspan(from)) * width / particle_diameter_m;
   if (!c.shear_stress_pa.empty()) {
     const auto peak = std::max_element(c.shear_stress_pa.begin(), c.shear_stress_pa.end()) - c.shear_stress_pa.begin();
     s.peak_at_end = c.displacement_m[static_cast<std::size_t>(peak)] >= 0.95 * c.displacement_m.back();
   }
-  s.steady = std::abs(s.force_ratio_drift) < kSteadyRatioDrift && std::abs(s.lid_drift_dp) < kSteadyLidDriftDp;
+  // An unknown error (a window of three samples) counts as none: the drift itself decides.
+  const double se = std::isfinite(s.force_ratio_drift_se) ? s.force_ratio_drift_se : 0.0;
+  s.steady = std::abs(s.force_ratio_drift) < kSteadyRatioDrift + kSteadyDriftZ * se &&
+             std::abs(s.lid_drift_dp) < kSteadyLidDriftDp;
   return s;
 }
 

@@ -85,6 +85,7 @@ struct CaseResult {
   // at the very end (still rising when the shear stopped).
   bool steady = false;
   double force_ratio_drift = 0;
+  double force_ratio_drift_se = 0;  // the drift's standard error (NaN: not known, e.g. a journal of version 1)
   double lid_drift_dp = 0;
   bool peak_at_end = false;
   // Inertial number of the shear, with the shear rate v_ring / (kShearBandWidthDp d_p).

@@ -841,6 +841,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
                                                                 dp);
   result.steady = steadiness.steady;
   result.force_ratio_drift = steadiness.force_ratio_drift;
+  result.force_ratio_drift_se = steadiness.force_ratio_drift_se;
   result.lid_drift_dp = steadiness.lid_drift_dp;
   result.peak_at_end = steadiness.peak_at_end;
   result.inertial_number = observe::inertial_number(p.v_ring_m_s / (kShearBandWidthDp * dp), dp,

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <optional>
 #include <stdexcept>
@@ -38,11 +39,21 @@ namespace {
 
 // The members of /cases that are not parameters.
 const std::vector<std::string>& result_columns() {
-  static const std::vector<std::string> names = {
-      "case_id",      "status",         "n_particles",     "steps",
-      "tau_peak_pa",  "tau_steady_pa",  "sigma_steady_pa", "force_ratio_steady",
-      "wall_s",       "message",        "steady",          "force_ratio_drift",
-      "lid_drift_dp", "inertial_number"};
+  static const std::vector<std::string> names = {"case_id",
+                                                 "status",
+                                                 "n_particles",
+                                                 "steps",
+                                                 "tau_peak_pa",
+                                                 "tau_steady_pa",
+                                                 "sigma_steady_pa",
+                                                 "force_ratio_steady",
+                                                 "wall_s",
+                                                 "message",
+                                                 "steady",
+                                                 "force_ratio_drift",
+                                                 "lid_drift_dp",
+                                                 "inertial_number",
+                                                 "force_ratio_drift_se"};
   return names;
 }
 
@@ -188,21 +199,22 @@ std::string utc_now() {
 struct RowLayout {
   int version = kArchiveFormatVersion;
   std::size_t n_parameters = 0;
-  std::vector<bool> integer;  // per parameter: stored as int64 (version 2 writing)
+  std::vector<bool> integer;  // per parameter: stored as int64 (version 2 and later, writing)
   std::size_t off_id = 0, off_status = 0, off_params = 0, off_n = 0, off_steps = 0, off_scalars = 0, off_message = 0;
   std::size_t size = 0;
-  // Version 1 has the first five; version 2 adds the steady check and the inertial number.
-  static constexpr const char* scalar_names[] = {"tau_peak_pa",        "tau_steady_pa", "sigma_steady_pa",
-                                                 "force_ratio_steady", "wall_s",        "steady",
-                                                 "force_ratio_drift",  "lid_drift_dp",  "inertial_number"};
-  static constexpr std::size_t kMaxScalars = 9;
+  // Version 1 has the first five; version 2 adds the steady check and the inertial
+  // number, version 3 the drift's standard error.
+  static constexpr const char* scalar_names[] = {
+      "tau_peak_pa", "tau_steady_pa",     "sigma_steady_pa", "force_ratio_steady", "wall_s",
+      "steady",      "force_ratio_drift", "lid_drift_dp",    "inertial_number",    "force_ratio_drift_se"};
+  static constexpr std::size_t kMaxScalars = 10;
   std::size_t n_scalars = kMaxScalars;
 
   RowLayout(int format_version, std::size_t n_params, std::vector<bool> integer_columns = {})
       : version(format_version), n_parameters(n_params), integer(std::move(integer_columns)) {
     integer.resize(n_parameters, false);
     const bool fixed = version == 1;
-    n_scalars = fixed ? 5 : kMaxScalars;
+    n_scalars = fixed ? 5 : version == 2 ? 9 : kMaxScalars;
     off_id = 0;
     off_status = off_id + (fixed ? kIdSize : sizeof(char*));
     off_params = off_status + (fixed ? kStatusSize : sizeof(char*));
@@ -256,9 +268,10 @@ struct RowLayout {
     }
     std::memcpy(out + off_n, &row.n_particles, 8);
     std::memcpy(out + off_steps, &row.steps, 8);
-    const double scalars[kMaxScalars] = {row.tau_peak_pa,        row.tau_steady_pa, row.sigma_steady_pa,
-                                         row.force_ratio_steady, row.wall_s,        row.steady ? 1.0 : 0.0,
-                                         row.force_ratio_drift,  row.lid_drift_dp,  row.inertial_number};
+    const double scalars[kMaxScalars] = {row.tau_peak_pa,         row.tau_steady_pa, row.sigma_steady_pa,
+                                         row.force_ratio_steady,  row.wall_s,        row.steady ? 1.0 : 0.0,
+                                         row.force_ratio_drift,   row.lid_drift_dp,  row.inertial_number,
+                                         row.force_ratio_drift_se};
     std::memcpy(out + off_scalars, scalars, 8 * n_scalars);
   }
 
@@ -281,6 +294,7 @@ struct RowLayout {
     std::memcpy(&row.n_particles, in + off_n, 8);
     std::memcpy(&row.steps, in + off_steps, 8);
     double scalars[kMaxScalars] = {};
+    scalars[9] = std::numeric_limits<double>::quiet_NaN();  // not in a version 1 or 2 archive: not known
     std::memcpy(scalars, in + off_scalars, 8 * n_scalars);
     row.tau_peak_pa = scalars[0];
     row.tau_steady_pa = scalars[1];
@@ -291,6 +305,7 @@ struct RowLayout {
     row.force_ratio_drift = scalars[6];
     row.lid_drift_dp = scalars[7];
     row.inertial_number = scalars[8];
+    row.force_ratio_drift_se = scalars[9];
     row.message = text(off_message, kMessageSize);
     return row;
   }
@@ -505,6 +520,7 @@ void set_result_scalars(CaseRow& row, const shear::CaseResult& r) {
   row.force_ratio_drift = r.force_ratio_drift;
   row.lid_drift_dp = r.lid_drift_dp;
   row.inertial_number = r.inertial_number;
+  row.force_ratio_drift_se = r.force_ratio_drift_se;
 }
 
 ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
@@ -730,6 +746,7 @@ void ArchiveWriter::write_case(std::size_t index, const CaseRow& row_in, const s
     a.number(group, "lid_force_jitter", result.lid_force_jitter);
     a.number<std::int64_t>(group, "steady", result.steady);
     a.number(group, "force_ratio_drift", result.force_ratio_drift);
+    a.number(group, "force_ratio_drift_se", result.force_ratio_drift_se);
     a.number(group, "lid_drift_dp", result.lid_drift_dp);
     a.number<std::int64_t>(group, "peak_at_end", result.peak_at_end);
     a.number(group, "inertial_number", result.inertial_number);
@@ -889,12 +906,12 @@ ArchiveReader::ArchiveReader(const std::string& path, Rows rows) : path_(path) {
     throw InputError(path, 0, "not a cofsweep archive (root attribute format is '" + format + "')");
   }
   const long long version = read_integer_attribute(file, "format_version", -1);
-  if (version != 1 && version != kArchiveFormatVersion) {
+  if (version < 1 || version > kArchiveFormatVersion) {
     H5Fclose(file);
     file_ = -1;
     throw InputError(path, 0,
                      "archive format version " + std::to_string(version) +
-                         " is not supported (this cofsweep reads versions 1 and " +
+                         " is not supported (this cofsweep reads versions 1 to " +
                          std::to_string(kArchiveFormatVersion) + ")");
   }
   format_version_ = static_cast<int>(version);

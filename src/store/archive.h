@@ -1,4 +1,4 @@
-// The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 2
+// The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 3
 // (docs/formats.md, "Ensemble archive"), readable with h5py, pandas and h5dump without project code.
 //
 //   /                 attrs format, format_version, creator, created_utc, config
@@ -9,8 +9,9 @@
 //                     subgroups with the datasets that exist before the shear;
 //                     final_packing/ (optional): the particles the case ended with
 //
-// Version 1 archives (fixed-length strings, every parameter a double, no scale) are
-// read as well; only version 2 is written, continued and merged.
+// Version 1 archives (fixed-length strings, every parameter a double, no scale) and
+// version 2 (no force_ratio_drift_se) are read as well; only version 3 is written,
+// continued and merged.
 //
 // The writer adds a case completely (group, datasets, attributes), flushes, and only
 // then marks its row `done`, so a reader never sees a `done` row without its data.
@@ -29,7 +30,7 @@ namespace cofsweep::store {
 struct WriteLog;
 
 inline constexpr const char* kArchiveFormat = "cofsweep-archive";
-inline constexpr int kArchiveFormatVersion = 2;
+inline constexpr int kArchiveFormatVersion = 3;
 
 enum class CaseStatus { Pending, Running, Done, Failed };
 
@@ -51,11 +52,13 @@ struct CaseRow {
   double sigma_steady_pa = 0;
   double force_ratio_steady = 0;
   double wall_s = 0;
-  // The steady check (observe::check_steady) and the inertial number (format 2).
+  // The steady check (observe::check_steady) and the inertial number (format 2), the
+  // drift's standard error (format 3; NaN read from older archives: not known).
   bool steady = false;
   double force_ratio_drift = 0;
   double lid_drift_dp = 0;
   double inertial_number = 0;
+  double force_ratio_drift_se = 0;
   std::string message;
 };
 

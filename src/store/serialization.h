@@ -10,6 +10,7 @@
 #include <boost/serialization/version.hpp>
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -40,7 +41,8 @@ void serialize(Archive& ar, cofsweep::shear::ParticlePacking& f, unsigned /*vers
   ar & f.time_s & f.id & f.position_m & f.radius_m & f.velocity_m_s & f.angular_velocity_rad_s;
 }
 
-// Version 1 added the final packing; a journal record of version 0 reads without it.
+// Version 1 added the final packing, version 2 the drift's standard error; a journal
+// record of an older version reads without them (the error then NaN: not known).
 template <class Archive>
 void serialize(Archive& ar, cofsweep::shear::CaseResult& r, unsigned version) {
   ar & r.settle & r.consolidation & r.shear & r.settle_timing & r.consolidation_timing & r.shear_timing;
@@ -49,13 +51,24 @@ void serialize(Archive& ar, cofsweep::shear::CaseResult& r, unsigned version) {
   ar & r.tau_peak_pa & r.tau_steady_pa & r.sigma_steady_pa & r.force_ratio_steady & r.lid_rise_m;
   ar & r.lid_force_jitter & r.steady & r.force_ratio_drift & r.lid_drift_dp & r.peak_at_end & r.inertial_number;
   if (version >= 1) ar & r.final_packing;
+  if (version >= 2) {
+    ar & r.force_ratio_drift_se;
+  } else if constexpr (Archive::is_loading::value) {
+    r.force_ratio_drift_se = std::numeric_limits<double>::quiet_NaN();
+  }
 }
 
+// Version 1 added the drift's standard error (archive format 3).
 template <class Archive>
-void serialize(Archive& ar, cofsweep::store::CaseRow& r, unsigned /*version*/) {
+void serialize(Archive& ar, cofsweep::store::CaseRow& r, unsigned version) {
   ar & r.case_id & r.status & r.parameters & r.n_particles & r.steps & r.tau_peak_pa & r.tau_steady_pa &
       r.sigma_steady_pa & r.force_ratio_steady & r.wall_s & r.message;
   ar & r.steady & r.force_ratio_drift & r.lid_drift_dp & r.inertial_number;
+  if (version >= 1) {
+    ar & r.force_ratio_drift_se;
+  } else if constexpr (Archive::is_loading::value) {
+    r.force_ratio_drift_se = std::numeric_limits<double>::quiet_NaN();
+  }
 }
 
 namespace detail {
@@ -141,4 +154,5 @@ void load(Archive& ar, cofsweep::shear::CaseParameters& p, unsigned /*version*/)
 }  // namespace boost::serialization
 
 BOOST_SERIALIZATION_SPLIT_FREE(cofsweep::shear::CaseParameters)
-BOOST_CLASS_VERSION(cofsweep::shear::CaseResult, 1)
+BOOST_CLASS_VERSION(cofsweep::shear::CaseResult, 2)
+BOOST_CLASS_VERSION(cofsweep::store::CaseRow, 1)

@@ -46,6 +46,7 @@ struct SyntheticCase {
   std::uint64_t seed = 1;
   double ratio = 0.5;                  // the steady F_s/F_n; tau/sigma is kAreaExcess more
   std::vector<double> failure_set_pa;  // shear-to-failure stages
+  bool steady = true;                  // what the steady check said
 };
 
 constexpr int kSamples = 51;
@@ -83,7 +84,7 @@ cofsweep::shear::CaseResult result_of(const SyntheticCase& c) {
   r.tau_steady_pa = (c.ratio + kAreaExcess) * c.sigma_pre_pa;
   r.sigma_steady_pa = c.sigma_pre_pa;
   r.force_ratio_steady = c.ratio;
-  r.steady = true;
+  r.steady = c.steady;
   return r;
 }
 
@@ -162,6 +163,22 @@ void expect_legend_clear_of_the_data(const std::string& out) {
   EXPECT_TRUE(legend.inside(view));
   for (const auto& area : svg::tags_of_class(out, "plot-area")) EXPECT_FALSE(legend.overlaps(svg::rect(area)));
   for (const auto& t : svg::legend_texts(out)) EXPECT_TRUE(t.box.inside(legend)) << t.text;
+}
+
+// A case whose steady window is not steady says so in the legend; the others do not.
+TEST_F(Plot, ACaseThatIsNotSteadySaysSoInTheLegend) {
+  std::vector<SyntheticCase> cases = mu_sweep({2000});
+  cases[3].steady = false;
+  write_archive((dir_ / "unsteady.h5").string(), cases);
+  const CommandResult r = run("plot unsteady.h5 -o u.svg");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::size_t flagged = 0;
+  for (const auto& t : svg::legend_texts(slurp(dir_ / "u.svg"))) {
+    if (t.text.find("(not steady)") == std::string::npos) continue;
+    ++flagged;
+    EXPECT_NE(t.text.find("000003"), std::string::npos) << t.text;
+  }
+  EXPECT_EQ(flagged, 1u);
 }
 
 TEST_F(Plot, EveryPanelHoldsItsSeriesAxesSetPointsBandAndCrossing) {

@@ -111,8 +111,8 @@ class Corpus : public ::testing::Test {
     }
     f = H5Fopen((g / "archive-wrong-version.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);
-    const long long three = 3;
-    H5Awrite(attr, H5T_NATIVE_LLONG, &three);
+    const long long unknown = 99;
+    H5Awrite(attr, H5T_NATIVE_LLONG, &unknown);
     H5Aclose(attr);
     H5Fclose(f);
     fs::resize_file(g / "archive-truncated.h5", fs::file_size(g / "archive-truncated.h5") / 3);

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <random>
 #include <vector>
 
 #include "observe/grouping.h"
@@ -23,9 +25,12 @@ TEST(SteadyWindow, IsTheSecondHalfOfTheDisplacement) {
 TEST(SteadyState, MeansOverTheWindowPeakOverTheCurveForceRatioOfMeans) {
   const std::vector<double> d{0, 1, 2, 3, 4}, tau{10, 30, 20, 22, 24}, sigma{100, 100, 100, 110, 90};
   const std::vector<double> fs{1, 3, 2, 2, 4}, fn{10, 10, 10, 10, 30}, lid{5.0, 5.1, 5.2, 5.3, 5.5};
-  const SteadyState s = steady_state(
-      {.displacement_m = d, .shear_stress_pa = tau, .normal_stress_pa = sigma, .shear_force_n = fs, .normal_force_n = fn,
-       .lid_position_m = lid});
+  const SteadyState s = steady_state({.displacement_m = d,
+                                      .shear_stress_pa = tau,
+                                      .normal_stress_pa = sigma,
+                                      .shear_force_n = fs,
+                                      .normal_force_n = fn,
+                                      .lid_position_m = lid});
   EXPECT_EQ(s.tau_peak_pa, 30.0);
   EXPECT_DOUBLE_EQ(s.tau_steady_pa, 22.0);  // samples 2, 3, 4
   EXPECT_DOUBLE_EQ(s.sigma_steady_pa, 100.0);
@@ -97,7 +102,10 @@ TEST(SteadyCheck, DriftsOfTheForceRatioAndTheLidAcrossTheWindow) {
     lid_rising.push_back(0.004 + 0.6 * dp * k / 100.0);
     tau.push_back(100.0 + k);
   }
-  ShearCurve c{.displacement_m = d, .shear_stress_pa = fs, .shear_force_n = fs, .normal_force_n = fn,
+  ShearCurve c{.displacement_m = d,
+               .shear_stress_pa = fs,
+               .shear_force_n = fs,
+               .normal_force_n = fn,
                .lid_position_m = lid_flat};
   const SteadyCheck flat = check_steady(c, dp);
   EXPECT_TRUE(flat.steady);
@@ -115,6 +123,64 @@ TEST(SteadyCheck, DriftsOfTheForceRatioAndTheLidAcrossTheWindow) {
   c.shear_stress_pa = tau;
   EXPECT_TRUE(check_steady(c, dp).peak_at_end);
   EXPECT_NEAR(fitted_slope(std::vector<double>{0, 1, 2}, std::vector<double>{1, 3, 5}), 2.0, 1e-12);
+}
+
+// The fitted drift's standard error against the drift's actual scatter over realisations
+// of stationary AR(1) noise (sd 5 % of the ratio) about a flat ratio: the fraction of
+// windows whose drift is within 1.645 standard errors of zero is the nominal 90 % where
+// the window holds many correlation lengths (white noise; rho 0.5 over 300 samples),
+// within 4 binomial sd of 1000 draws (+-0.04; the numpy prototype: 0.911 and 0.881). A
+// short window of a slow swing (rho 0.9, 75 samples, like the DEM's 30 d_p cell) has its
+// error underestimated (docs/physics.md section 5.3; numpy: 70 % within), and the check
+// must still call such noise steady in at least 88 % of windows while flagging a real
+// 30 % rise in at least 93 % (numpy: 91.3 % and 97.2 %).
+struct Ar1Panel {
+  double within_nominal = 0;  // |drift| < 1.645 se
+  double steady = 0;          // check_steady's verdict on the noise alone
+  double flagged = 0;         // ... and with a 30 % rise across the window added
+};
+Ar1Panel ar1_panel(double rho, int n, int draws, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal;
+  Ar1Panel out;
+  const double dp = 5e-4;
+  for (int t = 0; t < draws; ++t) {
+    std::vector<double> d, fs, fs_rising, fn, lid;
+    double e = normal(rng) / std::sqrt(1 - rho * rho);
+    for (int k = 0; k < 2 * n; ++k) {  // the window is the second half
+      if (k > 0) e = rho * e + normal(rng);
+      const double x = static_cast<double>(k) / (2 * n - 1);
+      d.push_back(1e-3 * x);
+      const double noise = 0.05 * std::sqrt(1 - rho * rho) * e;
+      fs.push_back(0.5 * (1 + noise));
+      fs_rising.push_back(0.5 * (1 + noise + 0.6 * (x - 0.75)));  // 0.3 across the second half
+      fn.push_back(1.0);
+      lid.push_back(0.004);
+    }
+    ShearCurve c{.displacement_m = d, .shear_force_n = fs, .normal_force_n = fn, .lid_position_m = lid};
+    const SteadyCheck flat = check_steady(c, dp);
+    out.within_nominal += std::abs(flat.force_ratio_drift) < 1.645 * flat.force_ratio_drift_se;
+    out.steady += flat.steady;
+    c.shear_force_n = fs_rising;
+    out.flagged += !check_steady(c, dp).steady;
+  }
+  out.within_nominal /= draws;
+  out.steady /= draws;
+  out.flagged /= draws;
+  return out;
+}
+
+TEST(SteadyCheck, TheDriftErrorMatchesTheScatterOfCorrelatedNoise) {
+  const Ar1Panel white = ar1_panel(0.0, 75, 1000, 11);
+  EXPECT_NEAR(white.within_nominal, 0.90, 0.04);
+  EXPECT_GT(white.steady, 0.99);
+  EXPECT_GT(white.flagged, 0.99);
+  const Ar1Panel medium = ar1_panel(0.5, 300, 1000, 12);
+  EXPECT_NEAR(medium.within_nominal, 0.88, 0.04);
+  const Ar1Panel slow = ar1_panel(0.9, 75, 1000, 13);
+  EXPECT_LT(slow.within_nominal, 0.80) << "the underestimate the docs state";
+  EXPECT_GT(slow.steady, 0.88);
+  EXPECT_GT(slow.flagged, 0.93);
 }
 
 TEST(InertialNumber, IsShearRateTimesDiameterOverTheConfinementTime) {

@@ -4,20 +4,20 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <hdf5_hl.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <optional>
 #include <thread>
 
+#include "common/input_error.h"
 #include "config/sweep_config.h"
 #include "store/archive.h"
-#include "common/input_error.h"
 #include "store/sweep_archive.h"
 #include "test_files.h"
 
@@ -235,15 +235,15 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
   { auto w = ArchiveWriter::create(versioned.string(), "", standard_layout(), {}, true); }
   f = H5Fopen(versioned.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   hid_t attr = H5Aopen(f, "format_version", H5P_DEFAULT);
-  const long long three = 3;
-  H5Awrite(attr, H5T_NATIVE_LLONG, &three);
+  const long long unknown = 99;
+  H5Awrite(attr, H5T_NATIVE_LLONG, &unknown);
   H5Aclose(attr);
   H5Fclose(f);
   try {
     ArchiveReader r(versioned.string());
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("version 3 is not supported (this cofsweep reads versions 1 and 2)"),
+    EXPECT_NE(std::string(e.what()).find("version 99 is not supported (this cofsweep reads versions 1 to 3)"),
               std::string::npos)
         << e.what();
   }
@@ -260,10 +260,10 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
   for (const auto& p : {text, foreign, versioned, truncated}) std::filesystem::remove(p);
 }
 
-// What pandas, h5py and h5dump see without cofsweep (docs/formats.md, version 2): text
-// as variable-length UTF-8 (no length limit, no padding), integer parameters and counts
-// as int64, the shear series with the displacement as their dimension scale.
-TEST(Archive, Version2HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
+// What pandas, h5py and h5dump see without cofsweep (docs/formats.md, versions 2 and 3):
+// text as variable-length UTF-8 (no length limit, no padding), integer parameters and
+// counts as int64, the shear series with the displacement as their dimension scale.
+TEST(Archive, Version3HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
   const auto path = temp_path("v2");
   const ArchiveLayout layout = standard_layout({"fill.particle_count"});
   std::vector<CaseRow> rows(1);
@@ -274,6 +274,8 @@ TEST(Archive, Version2HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
     auto writer = ArchiveWriter::create(path.string(), "", layout, rows, true);
     CaseRow row = rows[0];
     row.message = "µ = 0.2: " + long_message;  // UTF-8, and longer than version 1's 255 bytes
+    row.force_ratio_drift = 0.07;
+    row.force_ratio_drift_se = 0.031;  // version 3's column
     writer.write_case(0, row, shear::CaseParameters{}, fake_result(60));
     writer.close();
   }
@@ -283,7 +285,7 @@ TEST(Archive, Version2HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
   const hid_t version_attr = H5Aopen(file, "format_version", H5P_DEFAULT);
   H5Aread(version_attr, H5T_NATIVE_LLONG, &version);
   H5Aclose(version_attr);
-  EXPECT_EQ(version, 2);
+  EXPECT_EQ(version, 3);
   const hid_t cases = H5Dopen2(file, "cases", H5P_DEFAULT);
   const hid_t type = H5Dget_type(cases);
   auto member = [&](const char* name) {
@@ -324,8 +326,10 @@ TEST(Archive, Version2HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
   H5Fclose(file);
   // And cofsweep reads it back as it wrote it.
   const ArchiveReader reader(path.string());
-  EXPECT_EQ(reader.format_version(), 2);
+  EXPECT_EQ(reader.format_version(), 3);
   EXPECT_EQ(reader.rows()[0].message, "µ = 0.2: " + long_message);
+  EXPECT_EQ(reader.rows()[0].force_ratio_drift, 0.07);
+  EXPECT_EQ(reader.rows()[0].force_ratio_drift_se, 0.031);
   EXPECT_EQ(reader.rows()[0].parameters[6], 1.0) << "seed";
   EXPECT_EQ(reader.layout().integer_columns, layout.integer_columns);
   EXPECT_EQ(reader.read_series("000000").find("particle_count")->front(), 3342.0);
@@ -364,6 +368,39 @@ TEST(Archive, Version1IsReadButNotContinuedOrMerged) {
     EXPECT_NE(std::string(e.what()).find(refusal), std::string::npos) << e.what();
   }
   EXPECT_FALSE(std::filesystem::exists(temp_path("v1-merged")));
+  std::filesystem::remove(copy);
+}
+
+// A version 2 archive (tests/corpus/archive-v2.h5: the tiny sweep's first case, written
+// by cofsweep at a568427) reads with every column it has and the drift's standard error
+// not known (NaN); it is not continued or merged.
+TEST(Archive, Version2IsReadWithoutTheDriftErrorButNotContinued) {
+  const std::string v2 = std::string(COFSWEEP_TEST_DATA_DIR) + "/../corpus/archive-v2.h5";
+  const ArchiveReader reader(v2);
+  EXPECT_EQ(reader.format_version(), 2);
+  ASSERT_EQ(reader.rows().size(), 1u);
+  const CaseRow& row = reader.rows()[0];
+  EXPECT_EQ(row.case_id, "000000");
+  EXPECT_EQ(row.status, CaseStatus::Done);
+  EXPECT_EQ(row.parameters[0], 0.1);
+  EXPECT_EQ(row.n_particles, 350);
+  // The values h5py reads from that file's table.
+  EXPECT_NEAR(row.force_ratio_steady, 0.60689472, 1e-8);
+  EXPECT_NEAR(row.force_ratio_drift, 0.11502496, 1e-8);
+  EXPECT_NEAR(row.lid_drift_dp, 0.1019479, 1e-7);
+  EXPECT_NEAR(row.inertial_number, 0.01117782, 1e-8);
+  EXPECT_FALSE(row.steady);
+  EXPECT_TRUE(std::isnan(row.force_ratio_drift_se));
+  EXPECT_GT(reader.read_series("000000").find("shear_stress_pa")->size(), 10u);
+
+  const auto copy = temp_path("v2-copy");
+  std::filesystem::copy_file(v2, copy, std::filesystem::copy_options::overwrite_existing);
+  try {
+    SweepArchive::resume(copy.string(), reader.config_text(), 1e9);
+    ADD_FAILURE() << "resumed a version 2 archive";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is an archive of format version 2"), std::string::npos) << e.what();
+  }
   std::filesystem::remove(copy);
 }
 
