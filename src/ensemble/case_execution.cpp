@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include <iterator>
 #include <optional>
 #include <stdexcept>
+#include <string>
 
 #include "config/schema.h"
 
@@ -24,6 +26,20 @@ class CaseInterrupted : public std::runtime_error {
 };
 
 extern "C" void on_interrupt(int) { interrupt_flag().store(true); }
+
+// A worker's line to stderr in one write(): the workers share their launcher's stderr, and
+// a line streamed piece by piece interleaves with another rank's (a test once read "case
+// case 000000: ...\n000001: ..."). One write of at most PIPE_BUF bytes to a pipe is atomic.
+void print_line(const std::string& line) {
+  std::cerr.flush();
+  std::size_t done = 0;
+  while (done < line.size()) {
+    const ssize_t w = ::write(STDERR_FILENO, line.data() + done, line.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return;
+    done += static_cast<std::size_t>(w);
+  }
+}
 
 bool all_finite(const shear::PhaseSeries& s) {
   for (const auto* v : {&s.time_s, &s.displacement_m, &s.shear_force_n, &s.shear_stress_pa, &s.normal_force_n,
@@ -93,8 +109,8 @@ void write_case_checkpoint(const std::string& path, const std::string& key, cons
   if (written) std::filesystem::rename(partial, path, error);
   if (!written || error) {
     std::filesystem::remove(partial, error);
-    std::cerr << "cofsweep: could not write the case checkpoint " << path
-              << " (the case goes on; a --resume would start it anew)\n";
+    print_line("cofsweep: could not write the case checkpoint " + path +
+               " (the case goes on; a --resume would start it anew)\n");
   }
 }
 
@@ -147,8 +163,8 @@ CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const 
       if (checkpoint_resume()) saved = read_case_checkpoint(checkpoint_path, key);
       if (saved) {
         checkpoint.resume = &*saved;
-        std::cerr << "case " << case_id << ": continued from its checkpoint "
-                  << shear::describe(shear::checkpoint_position(*saved)) << " (" << checkpoint_path << ")\n";
+        print_line("case " + case_id + ": continued from its checkpoint " +
+                   shear::describe(shear::checkpoint_position(*saved)) + " (" + checkpoint_path + ")\n");
       }
       // A continued case goes on writing them: it may be killed again.
       checkpoint.write = [&](const shear::ProtocolCheckpoint& c) { write_case_checkpoint(checkpoint_path, key, c); };
