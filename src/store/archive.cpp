@@ -11,6 +11,7 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <optional>
@@ -208,13 +209,15 @@ struct RowLayout {
       "tau_peak_pa", "tau_steady_pa",     "sigma_steady_pa", "force_ratio_steady", "wall_s",
       "steady",      "force_ratio_drift", "lid_drift_dp",    "inertial_number",    "force_ratio_drift_se"};
   static constexpr std::size_t kMaxScalars = 10;
+  static constexpr std::size_t kScalarsOfVersion[] = {0, 5, 9, kMaxScalars};  // by format version
+  static_assert(std::size(kScalarsOfVersion) == kArchiveFormatVersion + 1, "one entry per format version");
   std::size_t n_scalars = kMaxScalars;
 
   RowLayout(int format_version, std::size_t n_params, std::vector<bool> integer_columns = {})
       : version(format_version), n_parameters(n_params), integer(std::move(integer_columns)) {
     integer.resize(n_parameters, false);
     const bool fixed = version == 1;
-    n_scalars = fixed ? 5 : version == 2 ? 9 : kMaxScalars;
+    n_scalars = kScalarsOfVersion[version];
     off_id = 0;
     off_status = off_id + (fixed ? kIdSize : sizeof(char*));
     off_params = off_status + (fixed ? kStatusSize : sizeof(char*));
