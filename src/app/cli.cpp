@@ -9,10 +9,12 @@
 #include <cstring>
 #include <iostream>
 #include <map>
+#include <stdexcept>
 #include <string_view>
 
 #include "app/commands.h"
 #include "common/input_error.h"
+#include "dem/world.h"
 #include "shear/protocol.h"
 
 #ifndef COFSWEEP_VERSION
@@ -102,7 +104,16 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
       "  cofsweep locus measured.csv [--json FILE]  the yield locus of each preshear level (also of an archive)\n"
       "  cofsweep export-measured case.h5 -o m.csv  simulated cases as a measured file (--noise: synthetic truth)\n",
       "cofsweep"};
-  app.set_version_flag("-V,--version", std::string("cofsweep ") + COFSWEEP_VERSION);
+  // The contact loop's code path (dem/world.h): a wrong COFSWEEP_SIMD is bad input.
+  const char* contact_loop = nullptr;
+  try {
+    contact_loop = dem::contact_loop_code_path();
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "cofsweep: error: " << e.what() << "\n";
+    return 2;
+  }
+  app.set_version_flag("-V,--version", std::string("cofsweep ") + COFSWEEP_VERSION + " (contact loop: " +
+                                           contact_loop + "; COFSWEEP_SIMD=default forces the baseline)");
   app.require_subcommand(1);
   std::map<CLI::App*, Runner> runners;
   auto add_command = [&](Runner r) { runners[app.get_subcommands({}).back()] = std::move(r); };

@@ -4,13 +4,17 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <cstdlib>
 #include <stdexcept>
+#include <string>
+#include <string_view>
 
 #include "dem/contact/compose.h"
 
 namespace cofsweep::dem {
 
 World::World(const WorldSettings& settings) : settings_(settings), neighbours_(std::make_unique<NeighbourList>()) {
+  (void)contact_loop_code_path();  // a wrong COFSWEEP_SIMD is an error here, not in the first step
   cohesion_model_ = model_index<CohesionModels>(settings.cohesion_model);
   rolling_model_ = model_index<RollingModels>(settings.rolling_model);
   if (cohesion_model_ == CohesionModels::size) {
@@ -229,51 +233,114 @@ struct ContactBatch {
   double px[kDoubles], py[kDoubles], pz[kDoubles];  // walls: contact point in the mesh frame
 };
 
-// `pp` by value on purpose: as a reference the compiler must assume the stores to the
-// batch may change it, and the loop does not vectorise. Built twice on x86-64: for
-// AVX-512 (8 lanes) and the baseline (AVX2 with the default -march), chosen at load time
-// by the CPU it runs on.
+// The contact loop, built twice on x86-64 (GCC): for AVX-512 (arch=x86-64-v4, 8 lanes)
+// and for the baseline of the build (-march, x86-64-v3 by default: AVX2). The first
+// runs where the CPU has AVX-512, unless COFSWEEP_SIMD=default in the environment forces
+// the baseline on any CPU (CI runs the physics and fit tests once so). This is what
+// target_clones did before, with the choice made here instead of by the loader, so that
+// it can be forced. The two round differently: on one CPU every result is bit-identical
+// across rank counts, but not across the code paths (docs/validation.md).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define COFSWEEP_WIDE_SIMD __attribute__((target_clones("arch=x86-64-v4", "default")))
+#define COFSWEEP_HAS_WIDE_SIMD 1
 #else
-#define COFSWEEP_WIDE_SIMD
+#define COFSWEEP_HAS_WIDE_SIMD 0
 #endif
+namespace {
+
+bool read_forced_baseline() {
+  const char* v = std::getenv("COFSWEEP_SIMD");
+  if (v == nullptr || *v == '\0' || std::string_view(v) == "auto") return false;
+  if (std::string_view(v) == "default") return true;
+  throw std::invalid_argument("COFSWEEP_SIMD='" + std::string(v) +
+                              "': expected 'default' (the baseline contact loop on any CPU) or 'auto'");
+}
+
+bool choose_wide_loop() {
+  if (read_forced_baseline()) return false;
+#if COFSWEEP_HAS_WIDE_SIMD
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("x86-64-v4");
+#else
+  return false;
+#endif
+}
+
+bool contact_loop_is_wide() {
+  static const bool wide = choose_wide_loop();
+  return wide;
+}
+
+}  // namespace
+
+const char* contact_loop_code_path() { return contact_loop_is_wide() ? "x86-64-v4" : "default"; }
+
+// The loop is one text in two functions, a macro on purpose: a function of the default
+// target called from one of arch=x86-64-v4 is not inlined into it (tried), so the two
+// copies could not share it otherwise. It expects b, n, pp, dt and Model, Wall in scope.
+// `pp` by value on purpose: as a reference the compiler must assume the stores to the
+// batch may change it, and the loop does not vectorise.
+#define COFSWEEP_EVALUATE_BATCH_LOOP \
+  for (std::uint32_t a = 0; a < n; ++a) {                                                           \
+    const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};                                                        \
+    const double r = std::sqrt(norm2(d));                                                           \
+    ContactData c;                                                                                  \
+    c.normal = d * (1.0 / r);                                                                       \
+    c.overlap_m = b.ri[a] + b.rj[a] - r;                                                            \
+    c.distance_m = r;                                                                               \
+    c.radius_i_m = b.ri[a];                                                                         \
+    c.radius_j_m = b.rj[a];                                                                         \
+    c.contact_radius_i_m = b.ri[a] - 0.5 * c.overlap_m;                                             \
+    c.contact_radius_j_m = Wall ? 0.0 : b.rj[a] - 0.5 * c.overlap_m;                                \
+    c.radius_eff_m = b.r_eff[a];                                                                    \
+    c.mass_eff_kg = b.m_eff[a];                                                                     \
+    c.v_rel = {b.vx[a], b.vy[a], b.vz[a]};                                                          \
+    c.w_i = {b.wix[a], b.wiy[a], b.wiz[a]};                                                         \
+    c.w_j = {b.wjx[a], b.wjy[a], b.wjz[a]};                                                         \
+    c.dt_s = dt;                                                                                    \
+    c.wall = Wall;                                                                                  \
+    constexpr int kHistory = Model::history_size;                                                   \
+    std::array<double, kHistory> h;                                                                 \
+    for_each_slot<kHistory>([&](auto s) { h[s] = b.history[s][a]; });                               \
+    Model::evaluate(pp, c, h.data());                                                               \
+    b.fx[a] = c.force.x;                                                                            \
+    b.fy[a] = c.force.y;                                                                            \
+    b.fz[a] = c.force.z;                                                                            \
+    b.tix[a] = c.torque_i.x;                                                                        \
+    b.tiy[a] = c.torque_i.y;                                                                        \
+    b.tiz[a] = c.torque_i.z;                                                                        \
+    b.tjx[a] = c.torque_j.x;                                                                        \
+    b.tjy[a] = c.torque_j.y;                                                                        \
+    b.tjz[a] = c.torque_j.z;                                                                        \
+    for_each_slot<kHistory>([&](auto s) { b.history[s][a] = h[s]; });                               \
+    b.overlap[a] = c.overlap_m;                                                                     \
+  }                                                                                                 \
+  /* end of COFSWEEP_EVALUATE_BATCH_LOOP */
+
+#if COFSWEEP_HAS_WIDE_SIMD
 template <class Model, bool Wall>
-COFSWEEP_WIDE_SIMD void evaluate_batch(ContactBatch& b, std::uint32_t n, const PairConstants pp, double dt) {  // NOLINT
-  for (std::uint32_t a = 0; a < n; ++a) {
-    const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};
-    const double r = std::sqrt(norm2(d));
-    ContactData c;
-    c.normal = d * (1.0 / r);
-    c.overlap_m = b.ri[a] + b.rj[a] - r;
-    c.distance_m = r;
-    c.radius_i_m = b.ri[a];
-    c.radius_j_m = b.rj[a];
-    c.contact_radius_i_m = b.ri[a] - 0.5 * c.overlap_m;
-    c.contact_radius_j_m = Wall ? 0.0 : b.rj[a] - 0.5 * c.overlap_m;
-    c.radius_eff_m = b.r_eff[a];
-    c.mass_eff_kg = b.m_eff[a];
-    c.v_rel = {b.vx[a], b.vy[a], b.vz[a]};
-    c.w_i = {b.wix[a], b.wiy[a], b.wiz[a]};
-    c.w_j = {b.wjx[a], b.wjy[a], b.wjz[a]};
-    c.dt_s = dt;
-    c.wall = Wall;
-    constexpr int kHistory = Model::history_size;
-    std::array<double, kHistory> h;
-    for_each_slot<kHistory>([&](auto s) { h[s] = b.history[s][a]; });
-    Model::evaluate(pp, c, h.data());
-    b.fx[a] = c.force.x;
-    b.fy[a] = c.force.y;
-    b.fz[a] = c.force.z;
-    b.tix[a] = c.torque_i.x;
-    b.tiy[a] = c.torque_i.y;
-    b.tiz[a] = c.torque_i.z;
-    b.tjx[a] = c.torque_j.x;
-    b.tjy[a] = c.torque_j.y;
-    b.tjz[a] = c.torque_j.z;
-    for_each_slot<kHistory>([&](auto s) { b.history[s][a] = h[s]; });
-    b.overlap[a] = c.overlap_m;
+[[gnu::target("arch=x86-64-v4"), gnu::noinline]] void evaluate_batch_wide(ContactBatch& b, std::uint32_t n,  // NOLINT
+                                                                          const PairConstants pp, double dt) {
+  COFSWEEP_EVALUATE_BATCH_LOOP
+}
+#endif
+
+template <class Model, bool Wall>
+[[gnu::noinline]] void evaluate_batch_baseline(ContactBatch& b, std::uint32_t n, const PairConstants pp,  // NOLINT
+                                               double dt) {
+  COFSWEEP_EVALUATE_BATCH_LOOP
+}
+
+#undef COFSWEEP_EVALUATE_BATCH_LOOP
+
+template <class Model, bool Wall>
+void evaluate_batch(ContactBatch& b, std::uint32_t n, const PairConstants pp, double dt) {  // NOLINT
+#if COFSWEEP_HAS_WIDE_SIMD
+  if (contact_loop_is_wide()) {
+    evaluate_batch_wide<Model, Wall>(b, n, pp, dt);
+    return;
   }
+#endif
+  evaluate_batch_baseline<Model, Wall>(b, n, pp, dt);
 }
 
 template <class Model, bool Uniform>

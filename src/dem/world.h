@@ -21,6 +21,13 @@ namespace cofsweep::dem {
 
 struct ContactBatch;
 
+// Which build of the contact loop this process runs: "x86-64-v4" (AVX-512, chosen where
+// the CPU has it) or "default" (the build's baseline; forced on any CPU by
+// COFSWEEP_SIMD=default in the environment, read once). Results are bit-identical
+// across rank counts on one code path, not across the two. Throws
+// std::invalid_argument for a COFSWEEP_SIMD other than "default" or "auto".
+[[nodiscard]] const char* contact_loop_code_path();
+
 struct WorldSettings {
   double time_step_s = 2e-6;
   Vec3 gravity_m_s2{0.0, 0.0, -9.81};

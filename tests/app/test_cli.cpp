@@ -210,6 +210,15 @@ TEST_F(Cli, VersionWithDashVAndExitCodesInTheHelp) {
   EXPECT_EQ(v.exit_code, 0);
   EXPECT_EQ(v.out, version.out);
   EXPECT_EQ(v.out.rfind("cofsweep ", 0), 0u) << v.out;
+  EXPECT_NE(v.out.find("(contact loop: "), std::string::npos) << v.out;
+  // COFSWEEP_SIMD=default forces the contact loop's baseline code path; another value is
+  // bad input.
+  const std::string binary = std::string("'") + COFSWEEP_BINARY + "'";
+  const CommandResult forced = cofsweep::test::run_in(dir_.path(), "env", "COFSWEEP_SIMD=default " + binary + " -V");
+  EXPECT_NE(forced.out.find("(contact loop: default;"), std::string::npos) << forced.out;
+  const CommandResult bad = cofsweep::test::run_in(dir_.path(), "env", "COFSWEEP_SIMD=wide " + binary + " -V");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("COFSWEEP_SIMD='wide': expected 'default'"), std::string::npos) << bad.err;
   const CommandResult help = run("--help");
   EXPECT_EQ(help.exit_code, 0);
   for (const char* code :
