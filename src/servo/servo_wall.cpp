@@ -61,6 +61,11 @@ double ServoWall::step_response_n_s_m(const dem::World& world, double dt_s) cons
   return dt_s * mesh.contact_stiffness_n_m.along(axis_) + 2.0 * mesh.contact_damping_n_s_m.along(axis_);
 }
 
+double ServoWall::loop_gain(const dem::World& world, double dt_s) const {
+  const PidSettings& p = controller_.settings();
+  return std::abs(p.scale * p.kp) * step_response_n_s_m(world, dt_s);
+}
+
 void ServoWall::update(dem::World& world, double dt_s) {
   const double force = process_value(world);
   steps_.add(force);
@@ -68,6 +73,8 @@ void ServoWall::update(dem::World& world, double dt_s) {
     controller_.set_scale(adaptive_scale_m_s_n(settings_.loop_gain, step_response_n_s_m(world, dt_s),
                                                settings_.max_speed_m_s, settings_.target_force_n));
   }
+  gain_sum_ += loop_gain(world, dt_s);
+  gain_steps_ += 1;
   const double speed = controller_.update(settings_.target_force_n, force, dt_s);
   world.mesh(mesh_index_).velocity = axis_ * speed;
 }

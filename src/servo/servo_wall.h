@@ -69,6 +69,17 @@ class ServoWall {
   // alternating wall speed, from the stiffness k and damping gamma of the wall's
   // contacts along the axis in the last force evaluation.
   [[nodiscard]] double step_response_n_s_m(const dem::World& world, double dt_s) const;
+  // The loop gain g G of the proportional term (g = scale kp, m/s per N) on the step
+  // response of the last force evaluation: the one-step model's stability number,
+  // stable below 2, a period-2 limit cycle above (docs/servo.md). The adaptive mode
+  // holds it at loop_gain while the wall has contacts.
+  [[nodiscard]] double loop_gain(const dem::World& world, double dt_s) const;
+  // Its mean over the updates since reset_loop_gain() (0 before the first).
+  [[nodiscard]] double mean_loop_gain() const { return gain_steps_ > 0 ? gain_sum_ / gain_steps_ : 0.0; }
+  void reset_loop_gain() {
+    gain_sum_ = 0;
+    gain_steps_ = 0;
+  }
   // Reads the wall load of the last force evaluation and sets the wall velocity.
   void update(dem::World& world, double dt_s);
   void stop(dem::World& world);
@@ -87,6 +98,8 @@ class ServoWall {
   ServoSettings settings_;
   PidController controller_;
   StepChangeMonitor steps_;
+  double gain_sum_ = 0;
+  double gain_steps_ = 0;
 };
 
 // The adaptive mode's scale (m/s per N) for a step response G (N s/m): loop_gain / G,

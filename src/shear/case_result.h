@@ -81,6 +81,9 @@ struct CaseResult {
   // Largest step-to-step change of the lid force over the steady half, / F_set (the
   // servo's jitter; a period-2 limit cycle shows as tens of %).
   double lid_force_jitter = 0;
+  // The servo's mean loop gain g G over the steady half (ServoWall::loop_gain: stable
+  // below 2). Kept in memory for tests and reports; not in the archive or the journal.
+  double lid_loop_gain = 0;
   // Is the steady window steady (observe::check_steady)? The drifts across it, and a peak
   // at the very end (still rising when the shear stopped).
   bool steady = false;

@@ -166,7 +166,8 @@ class FailureWatch {
                       format(100.0 * p_.max_lid_force_alternation) + " % of the set point for " +
                       std::to_string(servo.steps().alternating_steps()) + " steps in a row (last change " +
                       format(100.0 * std::abs(servo.steps().last_change_n() / servo.target_force_n())) +
-                      " %), a period-2 limit cycle; " +
+                      " %), a period-2 limit cycle (loop gain g G = " +
+                      format(servo.loop_gain(w, resolved_time_step_s(p_))) + " in the last step, stable below 2); " +
                       (adaptive ? "lower servo.loop_gain" : "use servo.mode = \"adaptive\" or lower servo.kp"));
   }
 
@@ -770,6 +771,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
           if (!loop.in_steady_half && displacement >= 0.5 * p.shear_displacement_m) {
             loop.in_steady_half = true;
             servo.steps().reset_maximum();
+            servo.reset_loop_gain();
           }
           const bool done = displacement >= p.shear_displacement_m * (1.0 - 1e-9);
           if (displacement >= loop.next_watch_m * (1.0 - 1e-9) && !done) {
@@ -832,6 +834,7 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
   result.force_ratio_steady = steady.force_ratio_steady;
   result.lid_rise_m = steady.lid_rise_m;
   result.lid_force_jitter = servo.steps().max_change_n() / servo.target_force_n();
+  result.lid_loop_gain = servo.mean_loop_gain();
   const observe::SteadyCheck steadiness = observe::check_steady({.displacement_m = s.displacement_m,
                                                                  .shear_stress_pa = s.shear_stress_pa,
                                                                  .normal_stress_pa = s.normal_stress_pa,

@@ -167,11 +167,18 @@ TEST(ShearTest, DivergenceAndTimeLimitAreReportedAsFailures) {
   EXPECT_NE(e.find("wall-time limit"), std::string::npos) << e;
 }
 
-// LIGGGHTS' servo (P only, kp 5 on v_max / F_set: the seed's gain) at 1 kPa.
+// LIGGGHTS' servo (P only, g = kp v_max / F_set) at 1 kPa, with a gain far past the
+// period-2 boundary g G = 2 (docs/servo.md). The seed's kp 5 puts the small cell's
+// loop gain at about 2, on the boundary, where whether the lid falls into the cycle is
+// a draw of the round-off (it did on a CPU with AVX-512 and not on one without); kp 15
+// puts it at 5-6, where every trajectory cycles.
+constexpr double kKpCycle = 15;
+constexpr double kCertainCycleGain = 4;  // asserted: twice the boundary at least
+
 CaseParameters liggghts_servo_at_1kpa() {
   CaseParameters p = small_case();
   p.servo_mode = servo::ServoMode::Liggghts;
-  p.servo_kp = 5;
+  p.servo_kp = kKpCycle;
   p.servo_ki_per_s = 0;
   p.sigma_pre_pa = 1000;
   return p;
@@ -183,20 +190,57 @@ TEST(ShearTest, LiggghtsServoLimitCycleAtLowStressFailsTheCase) {
   const CaseParameters p = liggghts_servo_at_1kpa();
   const std::string e = error_of<CaseFailure>(p);
   EXPECT_NE(e.find("the servo lid oscillates step to step"), std::string::npos) << e;
-  EXPECT_NE(e.find("period-2 limit cycle"), std::string::npos) << e;
+  EXPECT_NE(e.find("period-2 limit cycle (loop gain g G = "), std::string::npos) << e;
   EXPECT_NE(e.find("servo.mode = \"adaptive\""), std::string::npos) << e;
 }
 
 // The samples are means over their interval: with the watch off, the same limit cycle
-// (the force alternating by about 40 % of the set point every step, symmetric about
-// it) still records the set point within 3 %, where samples of single steps catch one
-// phase of it (the reference cell: 0.78 to 1.2 of it).
+// (the force alternating by tens of % of the set point every step) is recorded as its
+// mean, steady from sample to sample, where samples of single steps would catch one
+// phase of it (off by half the swing) or alternate between phases (scattered by it);
+// the reference cell's single-step samples spread over 0.78 to 1.2 of the set point.
+// The saturated cycle's own mean is not the set point (0.9 of it in consolidation, 1.1 in
+// shear here), so the consolidation tolerance is widened to let the case run.
+// The loop gain, printed, is asserted well past the boundary, so that the cycle is
+// certain on every CPU. Measured on 12 draws (seeds 2-7, each on both contact-loop code
+// paths): gain 5.0-6.2 (asserted > 4), jitter 0.34-0.45 (> 0.2), the samples' sd over
+// the steady half 0.005-0.041 (< 0.25 jitter, >= 0.085), their mean's offset from the
+// set point 0.22-0.31 of the jitter (< 0.5). Each bound lies 3.7 or more of the draws'
+// sd beyond their mean (the sd's tail: twice the largest drawn), below 1e-3 together.
 TEST(ShearTest, SamplesAreIntervalMeansSoALimitCycleDoesNotAlias) {
   CaseParameters p = liggghts_servo_at_1kpa();
   p.max_lid_force_alternation = 100;  // the watch never fires
+  p.consolidate_tolerance = 0.2;
   const CaseResult r = run_shear_test(p);
+  const PhaseSeries& s = r.shear;
+  std::vector<double> steady;
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    if (s.displacement_m[k] >= 0.5 * p.shear_displacement_m) steady.push_back(s.normal_stress_pa[k] / p.sigma_pre_pa);
+  }
+  ASSERT_GE(steady.size(), 10u);
+  double mean = 0, var = 0;
+  for (double v : steady) mean += v / static_cast<double>(steady.size());
+  for (double v : steady) var += (v - mean) * (v - mean) / static_cast<double>(steady.size() - 1);
+  std::printf("LIGGGHTS law, kp %.0f, 1 kPa: mean loop gain g G %.2f over the steady half, jitter %.3f; %zu samples "
+              "there: sigma / sigma_pre %.4f +- %.4f (sd)\n",
+              p.servo_kp, r.lid_loop_gain, r.lid_force_jitter, steady.size(), mean, std::sqrt(var));
+  EXPECT_GT(r.lid_loop_gain, kCertainCycleGain) << "the gain must be far past the period-2 boundary 2";
   EXPECT_GT(r.lid_force_jitter, 0.2) << "the lid must be in the limit cycle for this test to mean anything";
-  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.03 * p.sigma_pre_pa);
+  EXPECT_LT(std::sqrt(var), 0.25 * r.lid_force_jitter) << "samples scattered by the cycle";
+  EXPECT_LT(std::abs(r.sigma_steady_pa / p.sigma_pre_pa - 1.0), 0.5 * r.lid_force_jitter)
+      << "samples stuck at one phase of the cycle";
+}
+
+// The adaptive law on the same case holds its loop gain at servo.loop_gain (0.5), a
+// factor 4 inside the boundary, and the lid does not alternate.
+TEST(ShearTest, AdaptiveServoHoldsItsLoopGainFarInsideTheBoundary) {
+  CaseParameters p = small_case();
+  p.sigma_pre_pa = 1000;
+  const CaseResult r = run_shear_test(p);
+  std::printf("adaptive law, 1 kPa: mean loop gain g G %.3f over the steady half, jitter %.4f\n", r.lid_loop_gain,
+              r.lid_force_jitter);
+  EXPECT_NEAR(r.lid_loop_gain, p.servo_loop_gain, 0.02 * p.servo_loop_gain);
+  EXPECT_LT(r.lid_force_jitter, 0.05);
 }
 
 // A consolidation that does not reach sigma_pre in time is a failed case with sigma
