@@ -5,19 +5,25 @@
 // Quantities: the force ratio F_shear / F_normal (means over the second half; this is
 // what the issue's LIGGGHTS numbers 0.591 and 0.564 are) and tau/sigma with the
 // circle-overlap area correction (both codes' data post-processed the same way).
-// Tolerances:
+// Our runs are a chaotic draw (each change of round-off, e.g. the contact loop's code
+// path, draws anew), LIGGGHTS' files are fixed. Each bound is set so that it fails by
+// chance less than 1e-3 per test (docs/validation.md, "False failures"): four standard
+// errors of the difference (two-sided normal tail 6e-5 per assertion, a test has up to
+// nine), each code's single-run scatter at least the largest measured for its speed
+// (kOurScatterFloor: the pooled estimate from 2 to 4 degrees of freedom can come out
+// small by chance, and would make the bound a draw too).
 //   mu = 0.2, v = 0.1 m/s: our seed mean within 5 % of the mean of LIGGGHTS' two seeds
-//     of the issue (0.591, 0.564);
-//   other mu and v: the difference of the seed means within the combined seed scatter,
-//     2 sqrt(s_ours^2/n_ours + s_liggghts^2/n_liggghts) (two standard errors; s is each
-//     code's single-run scatter pooled over the mu values of one speed; 5 seeds of ours
-//     at 0.7 m/s, 3 at 0.1 m/s);
+//     of the issue (0.591, 0.564), or four standard errors of ours where that is larger;
+//   other mu and v: the difference of the seed means within four standard errors,
+//     4 sqrt(s_ours^2/n_ours + s_liggghts^2/n_liggghts) (s each code's single-run
+//     scatter pooled over the mu values of one speed; 5 seeds of ours at 0.7 m/s, 3 at
+//     0.1 m/s);
 //   curve shape: seed-mean tau/sigma in two 0.75 mm windows of the steady half (1.5 to
-//     3 mm), each within 10 % of LIGGGHTS' or three standard errors of the difference,
+//     3 mm), each within 10 % of LIGGGHTS' or four standard errors of the difference,
 //     whichever is larger (0.5 mm bins over the whole curve are printed; the rise and
 //     the peak depend on the initial packing, which the codes prepare differently).
-// Every run is written to validation-*.h5 in the build folder; docs/validation.md is
-// made from those archives (bench/validation_report.sh).
+// Every run is written to validation-*.h5 in the build folder; docs/validation.md's
+// tables are made from what this test prints.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -40,6 +46,11 @@ namespace cofsweep {
 namespace {
 
 constexpr double kRadius = 0.005;
+// Standard errors per bound (see the header).
+constexpr double kZ = 4.0;
+// The largest single-run sd of our F_s/F_n measured per speed (docs/validation.md: 0.019
+// at mu 0.2, 0.1 m/s; 0.032 at mu 0.3, 0.7 m/s; 0.016 at 1 and 4 kPa, below 0.019).
+double our_scatter_floor(double v_ring) { return v_ring > 0.4 ? 0.032 : 0.019; }
 constexpr int kBins = 6;
 
 struct Metrics {
@@ -200,7 +211,7 @@ void compare(double mu, double v_ring, const std::vector<Metrics>& reference, co
                 mean(pick(our.runs, [&](const Metrics& m) { return m.bins[b]; })),
                 mean(pick(reference, [&](const Metrics& m) { return m.bins[b]; })));
   }
-  // Shape of the steady half: two 0.75 mm windows, within 10 % or three standard errors
+  // Shape of the steady half: two 0.75 mm windows, within 10 % or four standard errors
   // of the difference (single-run scatter pooled over both windows and both codes),
   // whichever is larger. The rise and the peak (first 1.5 mm) depend on the initial
   // packing, which the two codes prepare differently: reported above, not asserted.
@@ -217,7 +228,7 @@ void compare(double mu, double v_ring, const std::vector<Metrics>& reference, co
   for (int b = 0; b < 2; ++b) {
     const auto ob = pick(our.runs, [&](const Metrics& m) { return m.steady_bins[b]; });
     const auto rb = pick(reference, [&](const Metrics& m) { return m.steady_bins[b]; });
-    const double tol = std::max(0.1 * mean(rb), 3 * std::sqrt(variance / ob.size() + variance / rb.size()));
+    const double tol = std::max(0.1 * mean(rb), kZ * std::sqrt(variance / ob.size() + variance / rb.size()));
     std::printf("  window %s mm: ours %.4f LIGGGHTS %.4f (tolerance %.4f)\n", b ? "2.25-3.0" : "1.5-2.25", mean(ob),
                 mean(rb), tol);
     EXPECT_NEAR(mean(ob), mean(rb), tol) << "curve shape, window " << b << ", mu " << mu << " v " << v_ring;
@@ -228,11 +239,16 @@ TEST(Validation, Mu02WithinFivePercentOfLiggghts) {
   const OurRuns our = ours(0.2, 0.1, {1, 2, 3, 4});
   const double reference = 0.5 * (0.591 + 0.564);
   const auto ref_runs = liggghts_runs_v01().at(0.2);
-  compare(0.2, 0.1, {ref_runs[0], ref_runs[1]}, our, 0.05 * reference, "5 % of the issue's mean");
+  // 5 % is 3 standard errors of our 4-seed mean at the largest measured scatter: the
+  // bound is 5 % or four of them, whichever is larger (6.6 %; measured +0.1 %).
+  const double se = our_scatter_floor(0.1) / std::sqrt(4.0);
+  compare(0.2, 0.1, {ref_runs[0], ref_runs[1]}, our, std::max(0.05 * reference, kZ * se),
+          "5 % of the issue's mean or 4 standard errors");
 }
 
-// Runs the given mu values at one speed and compares each with LIGGGHTS within the
-// combined seed scatter: both codes' single-run scatter pooled over the mu values.
+// Runs the given mu values at one speed and compares each with LIGGGHTS within four
+// standard errors of the difference: both codes' single-run scatter pooled over the mu
+// values (ours at least its floor).
 void compare_within_scatter(double v_ring, const std::map<double, std::vector<Metrics>>& reference,
                             const std::vector<double>& mus, const std::vector<int>& seeds) {
   std::vector<std::vector<Metrics>> ref_groups, our_groups;
@@ -242,12 +258,14 @@ void compare_within_scatter(double v_ring, const std::map<double, std::vector<Me
     our[mu] = ours(mu, v_ring, seeds);
     our_groups.push_back(our[mu].runs);
   }
-  const double s_ref = pooled_scatter(ref_groups), s_ours = pooled_scatter(our_groups);
-  std::printf("v %.1f: pooled single-run scatter of F_s/F_n: ours %.4f, LIGGGHTS %.4f\n", v_ring, s_ours, s_ref);
+  const double s_ref = pooled_scatter(ref_groups), s_pooled = pooled_scatter(our_groups);
+  const double s_ours = std::max(s_pooled, our_scatter_floor(v_ring));
+  std::printf("v %.1f: pooled single-run scatter of F_s/F_n: ours %.4f (bound taken with %.4f), LIGGGHTS %.4f\n",
+              v_ring, s_pooled, s_ours, s_ref);
   for (double mu : mus) {
     const auto& ref = reference.at(mu);
-    const double tol = 2 * std::sqrt(s_ours * s_ours / seeds.size() + s_ref * s_ref / ref.size());
-    compare(mu, v_ring, ref, our[mu], tol, "combined seed scatter");
+    const double tol = kZ * std::sqrt(s_ours * s_ours / seeds.size() + s_ref * s_ref / ref.size());
+    compare(mu, v_ring, ref, our[mu], tol, "4 standard errors of the difference");
   }
 }
 
@@ -266,12 +284,13 @@ TEST(Validation, FastRingWithinTheCombinedSeedScatter) {
 
 // Below and above the validated 2 kPa (mu 0.2, 0.1 m/s): LIGGGHTS run with servo gain
 // kp 2, at which it holds 1 kPa (with kp 5 it falls into a period-2 limit cycle there,
-// docs/servo.md). 4 kPa: within the combined seed scatter, each code's single-run
-// scatter pooled over the two stresses. 1 kPa: ours lies 4 to 6 % above LIGGGHTS in
-// every variant tried (our servo, LIGGGHTS' servo law in our DEM, LIGGGHTS' fixed
-// settle and consolidation times; five seeds each, 2 to 3.4 standard errors of the
-// difference), a difference of the codes not explained yet (docs/validation.md); the
-// test bounds it at 10 % of LIGGGHTS' value so that a change of it shows.
+// docs/servo.md). 4 kPa: within four standard errors of the difference, each code's
+// single-run scatter pooled over the two stresses (ours at least its floor). 1 kPa:
+// ours lies 4 to 6 % above LIGGGHTS in every variant tried (our servo, LIGGGHTS' servo
+// law in our DEM, LIGGGHTS' fixed settle and consolidation times; five seeds each, 2 to
+// 3.4 standard errors of the difference), a difference of the codes not explained yet
+// (docs/validation.md); the test bounds it at the measured gap (5.9 % of LIGGGHTS'
+// value) plus four standard errors, so that a change of it shows.
 TEST(Validation, OneAndFourKilopascal) {
   const std::map<double, std::vector<int>> seeds = {{1000, {1, 2, 3, 4, 5}}, {4000, {1, 2, 3}}};
   const std::map<double, std::vector<const char*>> liggghts_seeds = {
@@ -288,15 +307,19 @@ TEST(Validation, OneAndFourKilopascal) {
     our[sigma] = ours(0.2, 0.1, seeds.at(sigma), sigma);
   }
   const double s_ref = pooled_scatter({reference[1000], reference[4000]});
-  const double s_ours = pooled_scatter({our[1000].runs, our[4000].runs});
-  std::printf("sigma 1 and 4 kPa: pooled single-run scatter of F_s/F_n: ours %.4f, LIGGGHTS %.4f\n", s_ours, s_ref);
+  const double s_pooled = pooled_scatter({our[1000].runs, our[4000].runs});
+  const double s_ours = std::max(s_pooled, our_scatter_floor(0.1));
+  std::printf("sigma 1 and 4 kPa: pooled single-run scatter of F_s/F_n: ours %.4f (bound taken with %.4f), "
+              "LIGGGHTS %.4f\n",
+              s_pooled, s_ours, s_ref);
+  constexpr double kKnownGapAt1kPa = 0.059;  // of LIGGGHTS' mean (docs/validation.md)
   for (const auto& [sigma, list] : seeds) {
-    const double scatter = 2 * std::sqrt(s_ours * s_ours / list.size() + s_ref * s_ref / reference[sigma].size());
+    const double se = std::sqrt(s_ours * s_ours / list.size() + s_ref * s_ref / reference[sigma].size());
     const double ref_mean = mean(pick(reference[sigma], [](const Metrics& m) { return m.force_ratio; }));
     const bool low = sigma == 1000;
-    std::printf("sigma %.0f Pa (combined seed scatter %.4f):\n", sigma, scatter);
-    compare(0.2, 0.1, reference[sigma], our[sigma], low ? 0.1 * ref_mean : scatter,
-            low ? "10 % of LIGGGHTS' mean: the known gap" : "combined seed scatter");
+    std::printf("sigma %.0f Pa (standard error of the difference %.4f):\n", sigma, se);
+    compare(0.2, 0.1, reference[sigma], our[sigma], low ? kKnownGapAt1kPa * ref_mean + kZ * se : kZ * se,
+            low ? "the known gap + 4 standard errors" : "4 standard errors of the difference");
   }
 }
 
