@@ -75,4 +75,30 @@ class StateReader {
   std::size_t at_ = 0;
 };
 
+// A fingerprint of the byte layout of the records a checkpoint stores as raw bytes: the
+// size and alignment of each record type and the offset and size of each member, mixed
+// (FNV-1a). Builds that lay the records out alike give the same number; a member added,
+// removed, resized or moved changes it, and a checkpoint of another layout is not read
+// back (shear/protocol.cpp: the case starts again). Not a hash of the source or of the
+// git commit: a change of the code that keeps the layout keeps the number.
+class LayoutFingerprint {
+ public:
+  template <class T>
+  LayoutFingerprint& type() {
+    return mix(sizeof(T)).mix(alignof(T));
+  }
+  LayoutFingerprint& member(std::size_t offset, std::size_t size) { return mix(offset).mix(size); }
+  LayoutFingerprint& mix(std::uint64_t v) {
+    for (int b = 0; b < 8; ++b) {
+      hash_ ^= (v >> (8 * b)) & 0xffu;
+      hash_ *= 0x100000001b3ull;
+    }
+    return *this;
+  }
+  [[nodiscard]] std::uint64_t value() const { return hash_; }
+
+ private:
+  std::uint64_t hash_ = 0xcbf29ce484222325ull;
+};
+
 }  // namespace cofsweep::dem

@@ -162,6 +162,13 @@ CaseOutcome execute_case(std::uint64_t index, const std::string& case_id, const 
       key = config::to_toml(p);
       if (checkpoint_resume()) saved = read_case_checkpoint(checkpoint_path, key);
       if (saved) {
+        if (const std::string why = shear::checkpoint_unreadable_because(*saved); !why.empty()) {
+          print_line("case " + case_id + ": its checkpoint " + checkpoint_path + " cannot be continued (" + why +
+                     "): the case starts again from scratch\n");
+          saved.reset();
+        }
+      }
+      if (saved) {
         checkpoint.resume = &*saved;
         print_line("case " + case_id + ": continued from its checkpoint " +
                    shear::describe(shear::checkpoint_position(*saved)) + " (" + checkpoint_path + ")\n");

@@ -1,9 +1,28 @@
 #include "servo/pid.h"
 
+#include <cstddef>
+
 #include <algorithm>
 #include <cmath>
 
 namespace cofsweep::servo {
+
+void PidController::byte_layout(dem::LayoutFingerprint& f) {
+  f.type<PidSettings>()
+      .member(offsetof(PidSettings, kp), sizeof(PidSettings::kp))
+      .member(offsetof(PidSettings, ki), sizeof(PidSettings::ki))
+      .member(offsetof(PidSettings, kd), sizeof(PidSettings::kd))
+      .member(offsetof(PidSettings, scale), sizeof(PidSettings::scale))
+      .member(offsetof(PidSettings, output_limit), sizeof(PidSettings::output_limit))
+      .member(offsetof(PidSettings, anti_windup), sizeof(PidSettings::anti_windup));
+  f.type<PidController>()
+      .member(offsetof(PidController, settings_), sizeof(settings_))
+      .member(offsetof(PidController, integral_), sizeof(integral_))
+      .member(offsetof(PidController, previous_measurement_), sizeof(previous_measurement_))
+      .member(offsetof(PidController, has_previous_), sizeof(has_previous_))
+      .member(offsetof(PidController, output_), sizeof(output_))
+      .member(offsetof(PidController, saturated_), sizeof(saturated_));
+}
 
 double PidController::update(double setpoint, double measurement, double dt) {
   const PidSettings& s = settings_;

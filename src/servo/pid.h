@@ -11,6 +11,8 @@
 // point and of the error (LIGGGHTS' back-calculation is only right for one sign).
 #pragma once
 
+#include "dem/state_io.h"
+
 namespace cofsweep::servo {
 
 enum class AntiWindup {
@@ -41,6 +43,10 @@ class PidController {
   [[nodiscard]] double output() const { return output_; }
   [[nodiscard]] bool saturated() const { return saturated_; }
   [[nodiscard]] const PidSettings& settings() const { return settings_; }
+
+ // Mixes the byte layout of the controller (and of its settings) into `f`: a checkpoint
+  // stores it as raw bytes (dem::LayoutFingerprint).
+  static void byte_layout(dem::LayoutFingerprint& f);
 
  private:
   PidSettings settings_;

@@ -1,6 +1,7 @@
 #include "servo/servo_wall.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cmath>
 #include <stdexcept>
 
@@ -38,6 +39,41 @@ void StepChangeMonitor::add(double force_n) {
   }
   previous_force_n_ = force_n;
   has_previous_ = true;
+}
+
+void StepChangeMonitor::byte_layout(dem::LayoutFingerprint& f) {
+  f.type<StepChangeMonitor>()
+      .member(offsetof(StepChangeMonitor, threshold_n_), sizeof(threshold_n_))
+      .member(offsetof(StepChangeMonitor, previous_force_n_), sizeof(previous_force_n_))
+      .member(offsetof(StepChangeMonitor, last_change_n_), sizeof(last_change_n_))
+      .member(offsetof(StepChangeMonitor, max_change_n_), sizeof(max_change_n_))
+      .member(offsetof(StepChangeMonitor, has_previous_), sizeof(has_previous_))
+      .member(offsetof(StepChangeMonitor, alternating_steps_), sizeof(alternating_steps_));
+}
+
+void ServoWall::byte_layout(dem::LayoutFingerprint& f) {
+  f.type<ServoSettings>()
+      .member(offsetof(ServoSettings, mode), sizeof(ServoSettings::mode))
+      .member(offsetof(ServoSettings, target_force_n), sizeof(ServoSettings::target_force_n))
+      .member(offsetof(ServoSettings, max_speed_m_s), sizeof(ServoSettings::max_speed_m_s))
+      .member(offsetof(ServoSettings, loop_gain), sizeof(ServoSettings::loop_gain))
+      .member(offsetof(ServoSettings, kp), sizeof(ServoSettings::kp))
+      .member(offsetof(ServoSettings, ki_per_s), sizeof(ServoSettings::ki_per_s))
+      .member(offsetof(ServoSettings, kd_s), sizeof(ServoSettings::kd_s))
+      .member(offsetof(ServoSettings, anti_windup), sizeof(ServoSettings::anti_windup))
+      .member(offsetof(ServoSettings, alternation_fraction), sizeof(ServoSettings::alternation_fraction))
+      .member(offsetof(ServoSettings, limit_cycle_steps), sizeof(ServoSettings::limit_cycle_steps));
+  PidController::byte_layout(f);
+  StepChangeMonitor::byte_layout(f);
+  f.type<dem::Vec3>();
+  f.type<ServoWall>()
+      .member(offsetof(ServoWall, mesh_index_), sizeof(mesh_index_))
+      .member(offsetof(ServoWall, axis_), sizeof(axis_))
+      .member(offsetof(ServoWall, settings_), sizeof(settings_))
+      .member(offsetof(ServoWall, controller_), sizeof(controller_))
+      .member(offsetof(ServoWall, steps_), sizeof(steps_))
+      .member(offsetof(ServoWall, gain_sum_), sizeof(gain_sum_))
+      .member(offsetof(ServoWall, gain_steps_), sizeof(gain_steps_));
 }
 
 double adaptive_scale_m_s_n(double loop_gain, double step_response_n_s_m, double max_speed_m_s, double target_force_n) {

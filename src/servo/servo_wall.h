@@ -48,6 +48,7 @@ class StepChangeMonitor {
   [[nodiscard]] double max_change_n() const { return max_change_n_; }
   [[nodiscard]] double last_change_n() const { return last_change_n_; }
   [[nodiscard]] std::uint64_t alternating_steps() const { return alternating_steps_; }
+  static void byte_layout(dem::LayoutFingerprint& f);  // as PidController's
 
  private:
   double threshold_n_;
@@ -91,6 +92,9 @@ class ServoWall {
   [[nodiscard]] const StepChangeMonitor& steps() const { return steps_; }
   StepChangeMonitor& steps() { return steps_; }
   [[nodiscard]] bool in_limit_cycle() const { return steps_.alternating_steps() >= settings_.limit_cycle_steps; }
+  // The fingerprint of the servo's byte layout, with its members' (a checkpoint stores
+  // it as raw bytes: dem::LayoutFingerprint).
+  static void byte_layout(dem::LayoutFingerprint& f);
 
  private:
   std::size_t mesh_index_;

@@ -1,5 +1,7 @@
 #include "shear/protocol.h"
 
+#include <cstddef>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -422,11 +424,13 @@ ParticlePacking capture_packing(const World& world) {
 
 namespace {
 
-// The checkpoint's bytes (ProtocolCheckpoint): a tag and version, where it stands, the
-// result so far, the shear loop's bookkeeping, the servo (trivially copyable: its
-// bytes), the world's own state. Version 1 (written only after the consolidation, before
-// the mid-shear checkpoints) is read as the "consolidated" stage.
-constexpr std::uint32_t kCheckpointVersion = 2;
+// The checkpoint's bytes (ProtocolCheckpoint): a tag and version, the fingerprint of the
+// raw records' layout (version 3 on), where it stands, the result so far, the shear
+// loop's bookkeeping, the servo (trivially copyable: its bytes), the world's own state.
+// Version 1 (written only after the consolidation, before the mid-shear checkpoints) is
+// read as the "consolidated" stage. Versions 1 and 2 carry no fingerprint: their raw
+// records cannot be checked, and checkpoint_readable() refuses them.
+constexpr std::uint32_t kCheckpointVersion = 3;
 
 using Stage = CheckpointPosition::Stage;
 
@@ -501,11 +505,32 @@ static_assert(std::is_trivially_copyable_v<servo::ServoWall>, "the checkpoint st
 static_assert(std::is_trivially_copyable_v<PhaseTiming>);
 static_assert(std::is_trivially_copyable_v<YieldPoint>);
 
+// The layout of every record the checkpoint stores as raw bytes: the servo (with its
+// controller, settings and monitor), the phase timings, the yield points, the stage.
+std::uint64_t raw_record_layout() {
+  dem::LayoutFingerprint f;
+  servo::ServoWall::byte_layout(f);
+  f.type<PhaseTiming>()
+      .member(offsetof(PhaseTiming, steps), sizeof(PhaseTiming::steps))
+      .member(offsetof(PhaseTiming, wall_s), sizeof(PhaseTiming::wall_s))
+      .member(offsetof(PhaseTiming, particle_steps), sizeof(PhaseTiming::particle_steps));
+  f.type<YieldPoint>()
+      .member(offsetof(YieldPoint, sigma_set_pa), sizeof(YieldPoint::sigma_set_pa))
+      .member(offsetof(YieldPoint, sigma_pa), sizeof(YieldPoint::sigma_pa))
+      .member(offsetof(YieldPoint, tau_pa), sizeof(YieldPoint::tau_pa))
+      .member(offsetof(YieldPoint, force_ratio), sizeof(YieldPoint::force_ratio))
+      .member(offsetof(YieldPoint, displacement_m), sizeof(YieldPoint::displacement_m))
+      .member(offsetof(YieldPoint, peak_passed), sizeof(YieldPoint::peak_passed));
+  f.type<Stage>();
+  return f.value();
+}
+
 std::string write_checkpoint(const CaseResult& r, const LoopState& loop, const servo::ServoWall& servo,
                              const std::string& world_state, double wall_s) {
   dem::StateWriter out;
   out.put_tag("CSCK");
   out.put(kCheckpointVersion);
+  out.put(raw_record_layout());
   checkpoint_fields(kCheckpointVersion, r, wall_s, loop, [&](const auto& v) { out.put(v); });
   out.put(servo);
   out.put(std::vector<char>(world_state.begin(), world_state.end()));
@@ -519,6 +544,13 @@ std::uint32_t read_version(dem::StateReader& in) {
   if (version < 1 || version > kCheckpointVersion) {
     throw std::runtime_error("case checkpoint: version " + std::to_string(version) + ", this build reads 1 to " +
                              std::to_string(kCheckpointVersion));
+  }
+  if (version >= 3) {
+    std::uint64_t layout = 0;
+    in.get(layout);
+    if (layout != raw_record_layout()) {
+      throw std::runtime_error("case checkpoint: written by a build whose raw records are laid out otherwise");
+    }
   }
   return version;
 }
@@ -543,6 +575,16 @@ double read_checkpoint(const std::string& bytes, CaseResult& r, LoopState& loop,
 }
 
 }  // namespace
+
+std::string checkpoint_unreadable_because(const ProtocolCheckpoint& checkpoint) {
+  try {
+    dem::StateReader in(checkpoint.bytes);
+    if (read_version(in) < 3) return "it was written by an older build, whose raw records cannot be checked";
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
 
 CheckpointPosition checkpoint_position(const ProtocolCheckpoint& checkpoint) {
   dem::StateReader in(checkpoint.bytes);

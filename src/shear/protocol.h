@@ -75,8 +75,8 @@ servo::ServoSettings lid_servo_settings(const CaseParameters& p);
 // world, the lid's servo, the result so far and the shear loop's bookkeeping, as opaque
 // bytes. A case run from it continues bit for bit as the case that wrote it; what a
 // killed long case (a Slurm time limit, SIGTERM) resumes from instead of starting again.
-// Valid only for the same parameters and the same cofsweep build
-// (ensemble/case_execution.cpp checks).
+// Valid only for the same parameters (ensemble/case_execution.cpp checks) and a build
+// that lays the raw records out alike (checkpoint_unreadable_because).
 struct ProtocolCheckpoint {
   std::string bytes;
 };
@@ -88,6 +88,12 @@ struct CheckpointPosition {
   double shear_displacement_m = 0;        // Shear: the ring's displacement so far; FailureStages: the whole shear's
   std::uint64_t failure_stages_done = 0;  // FailureStages: the stages before it
 };
+// Why this build cannot continue from the checkpoint ("" when it can): bytes that are
+// not a checkpoint, a version it does not know, or raw records (the servo, the timings,
+// the yield points) laid out otherwise than in this build (their fingerprint,
+// dem::LayoutFingerprint, differs; versions 1 and 2 carry none). The case then starts
+// again from scratch.
+std::string checkpoint_unreadable_because(const ProtocolCheckpoint& checkpoint);
 // Reads it from the checkpoint's first bytes; std::runtime_error for bytes that are not
 // a checkpoint.
 CheckpointPosition checkpoint_position(const ProtocolCheckpoint& checkpoint);

@@ -126,18 +126,31 @@ TEST(Checkpoint, ACaseContinuedFromItsConsolidationIsTheCaseThatRanThrough) {
     const std::size_t v1_fields =
         8 + 8 + 1 + 1 + 2 * sizeof(PhaseTiming) + 8 + series_bytes(whole.settle) + series_bytes(whole.consolidation);
     const std::size_t tail = sizeof(servo::ServoWall) + 8 + consolidated_world.size();
-    const std::size_t head = 4 + 4 + 4 + 8 + 8;  // tag, version, position
+    const std::size_t head = 4 + 4 + 8 + 4 + 8 + 8;  // tag, version, layout fingerprint, position
     ASSERT_GT(saved.bytes.size(), head + v1_fields + tail);
     const std::uint32_t v1 = 1;
     ProtocolCheckpoint old{saved.bytes.substr(0, 4) + std::string(reinterpret_cast<const char*>(&v1), 4) +
                            saved.bytes.substr(head, v1_fields) + saved.bytes.substr(saved.bytes.size() - tail)};
     ASSERT_EQ(saved.bytes.substr(saved.bytes.size() - consolidated_world.size()), consolidated_world);
     EXPECT_EQ(checkpoint_position(old).stage, CheckpointPosition::Stage::Consolidated);
+    // It reads, but carries no fingerprint of its raw records: a sweep starts such a
+    // case again (ensemble/case_execution.cpp).
+    EXPECT_NE(checkpoint_unreadable_because(old).find("older build"), std::string::npos);
     const CaseResult from_v1 = run_shear_test(p, {}, {}, {}, {.resume = &old});
     expect_same_series(whole.shear, from_v1.shear, "shear (from a version 1 checkpoint)");
     ASSERT_EQ(from_v1.yield_points.size(), 1u);
     EXPECT_EQ(whole.yield_points[0].tau_pa, from_v1.yield_points[0].tau_pa);
   }
+
+  // The fingerprint of the raw records' layout (after tag and version): this build's
+  // reads; another one (a build whose servo has another member) is refused, and a sweep
+  // starts the case again.
+  EXPECT_EQ(checkpoint_unreadable_because(saved), "");
+  ProtocolCheckpoint other_layout = saved;
+  other_layout.bytes[8] = static_cast<char>(other_layout.bytes[8] ^ 1);
+  EXPECT_NE(checkpoint_unreadable_because(other_layout).find("laid out otherwise"), std::string::npos)
+      << checkpoint_unreadable_because(other_layout);
+  EXPECT_THROW((void)run_shear_test(p, {}, {}, {}, {.resume = &other_layout}), std::runtime_error);
 
   CaseParameters other = p;
   other.time_step_s = 0.5 * p.time_step_s;
@@ -272,12 +285,12 @@ TEST(Checkpoint, ACaseContinuedFromTheMiddleOfItsShearOrBetweenItsStagesIsTheCas
   }
 
   ProtocolCheckpoint newer = *picked[0];
-  newer.bytes[4] = 3;  // the version after the tag
+  newer.bytes[4] = 4;  // the version after the tag
   try {
     (void)run_shear_test(p, {}, {}, {}, {.resume = &newer});
     ADD_FAILURE() << "a checkpoint of an unknown version was read";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("version 3, this build reads 1 to 2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("version 4, this build reads 1 to 3"), std::string::npos) << e.what();
   }
 }
 
