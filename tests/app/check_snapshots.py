@@ -20,6 +20,15 @@ import vtk
 from vtk.util.numpy_support import vtk_to_numpy
 
 failures = []
+# The chaotic quantities the checks bound, their worst values over the files read
+# (printed, so that their scatter can be measured: docs/validation.md).
+margins = {}
+
+
+def worst(name, value, larger_is_worse=True):
+    old = margins.get(name)
+    if old is None or (value > old if larger_is_worse else value < old):
+        margins[name] = value
 
 
 def check(condition, message):
@@ -150,20 +159,37 @@ def check_case(archive, stl_dir, intermediate, case_id):
             ring_x = 1e-3 * float(phase.split()[2])
             check(0 < ring_x < displacement, f"{where}: not within the shear")
         radial = np.minimum(np.hypot(x[:, 0], x[:, 1]), np.hypot(x[:, 0] - ring_x, x[:, 1]))
-        check(bool(np.all(radial + radius <= r_cell + 0.05 * d_p)), f"{where}: a particle outside the ring")
-        check(bool(np.all(x[:, 2] - radius >= -0.05 * d_p)) and bool(np.all(x[:, 2] + radius <= top)),
+        worst("beyond the ring (d_p)", float(np.max(radial + radius - r_cell)) / d_p)
+        worst("below the floor (d_p)", float(np.max(radius - x[:, 2])) / d_p)
+        if phase in lid:
+            worst("above the lid (d_p)", float(np.max(x[:, 2] + radius - lid[phase])) / d_p)
+        # The bound, 0.15 d_p, is an overlap with the wall, not an escape (that is a whole
+        # d_p or more). Measured on 16 cases (small case, seeds 1-8, both contact-loop code
+        # paths), the largest over each case's files: beyond the ring 0.006-0.014 d_p,
+        # below the floor 0.026-0.042, above the lid 0.030-0.045 (sd 0.005): the bound
+        # lies 20 sd beyond the mean. (0.05 d_p, the bound before, was 3 sd from it.)
+        reach = 0.15 * d_p
+        check(bool(np.all(radial + radius <= r_cell + reach)), f"{where}: a particle outside the ring")
+        check(bool(np.all(x[:, 2] - radius >= -reach)) and bool(np.all(x[:, 2] + radius <= top)),
               f"{where}: a particle below the floor or above the top ring")
         if phase in lid:
-            check(bool(np.all(x[:, 2] + radius <= lid[phase] + 0.05 * d_p)), f"{where}: a particle above the lid")
+            check(bool(np.all(x[:, 2] + radius <= lid[phase] + reach)), f"{where}: a particle above the lid")
         force = point_array(grid, "contact_force_n")
         check(bool(np.all(np.isfinite(force)) and np.all(force >= 0)), f"{where}: contact forces not finite")
         if phase == "settle":
             # The settled bed at rest: each particle's contacts carry about its weight.
+            # Measured on the 16 cases above: the median 0.99-1.13 (mean 1.03, sd 0.03);
+            # the bounds (0.75, 1.4; 0.8 and 1.25 before) lie 9 and 12 sd from the mean, and
+            # the largest seen is 2.4 times nearer the mean than the upper bound.
             weight = rho * 4.0 / 3.0 * math.pi * radius ** 3 * g
             ratio = float(np.median(force / weight))
-            check(0.8 < ratio < 1.25, f"{where}: median contact force / weight = {ratio:g}, not about 1")
+            worst("settled median force / weight, high", ratio)
+            worst("settled median force / weight, low", ratio, larger_is_worse=False)
+            check(0.75 < ratio < 1.4, f"{where}: median contact force / weight = {ratio:g}, not about 1")
         if phase == "consolidation":
             weight = rho * 4.0 / 3.0 * math.pi * radius ** 3 * g
+            # Measured on the 16 cases above: 13.7-43.4 at 2 kPa.
+            worst("consolidated median force / weight", float(np.median(force / weight)), larger_is_worse=False)
             check(float(np.median(force / weight)) > 2, f"{where}: the consolidated bed carries no more than its weight")
         if phase == last:
             check(abs(time_s - final_time) <= 1e-12 * final_time, f"{where}: time is final_packing's time_s")
@@ -224,6 +250,7 @@ def main():
             failures.append(f"{case_id}: {type(e).__name__}: {e}")
     for f in failures:
         print("FAIL:", f)
+    print("margins: " + ", ".join(f"{k} {v:.4g}" for k, v in sorted(margins.items())))
     print(f"{len(sys.argv) - 4} case(s) checked, {len(failures)} failure(s)")
     return 1 if failures else 0
 

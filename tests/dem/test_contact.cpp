@@ -123,7 +123,9 @@ double elastic_energy(const World& w) {
 }
 
 // e = 1, mu = 0: a gas of spheres keeps its total energy (velocity Verlet: bounded
-// error of order dt^2, here below 1e-4 relative over ~100 collisions).
+// error of order dt^2). The gas is chaotic, so the error is a draw: measured on 24 draws
+// (Random seeds 1-12, both contact-loop code paths), |error| 1e-9 to 8e-8 relative over
+// 15,800-26,800 contact-steps; the bound 1e-4 lies a factor 1000 beyond.
 TEST(Conservation, EnergyOfElasticFrictionlessGas) {
   WorldSettings s = test::settings(1.0, 0.0);
   s.time_step_s = 2e-7;
