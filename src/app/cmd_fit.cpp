@@ -34,16 +34,35 @@ struct FitOptions {
   double confidence = 0.9;
   std::size_t max_simulations = 0;
   std::uint64_t design_seed = 1;
+  std::vector<std::string> tests;  // --test: the tests to fit (by test name or level id); empty: all
   bool resume = false, force = false, quiet = false;
 };
 
+// A level id "<Test>/level k" (several tests in one export) belongs to the test "<Test>";
+// a name also selects a level by its own id.
+bool level_chosen(const std::string& id, const std::vector<std::string>& names) {
+  if (names.empty()) return true;
+  const std::size_t slash = id.rfind("/level ");
+  for (const std::string& name : names) {
+    if (name == id || (slash != std::string::npos && id.compare(0, slash, name) == 0 && slash == name.size())) return true;
+  }
+  return false;
+}
+
 // The measured levels of every file, checked against the base case.
+// `notes` gets what the fit took from elsewhere than the files (the config's particle
+// diameter where a file has none), for stderr and the /fit text.
 std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const shear::CaseParameters& base,
-                                                  FitObjective objective) {
+                                                  FitObjective objective, std::vector<std::string>& notes) {
   std::vector<observe::LevelTarget> levels;
+  std::vector<std::string> all_tests, used_tests;
+  std::vector<bool> name_matched(o.tests.size(), false);
   for (const std::string& path : o.measured) {
     const observe::MeasuredData data = observe::read_measured_csv(path);
-    if (std::abs(data.particle_diameter_m - base.particle_diameter_m) > 0.01 * base.particle_diameter_m) {
+    if (!data.has_particle_diameter()) {
+      notes.push_back(path + " has no particle_diameter_m: the config's particles.diameter_m = " +
+                      config::format_value(base.particle_diameter_m) + " m is taken");
+    } else if (std::abs(data.particle_diameter_m - base.particle_diameter_m) > 0.01 * base.particle_diameter_m) {
       throw InputError(path, 0,
                        "particle_diameter_m " + config::format_value(data.particle_diameter_m) +
                            " m does not match the config's particles.diameter_m = " +
@@ -56,6 +75,10 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
       throw InputError(path, 0, e.what());
     }
     for (auto& level : file_levels) {
+      all_tests.push_back(level.test);
+      if (!level_chosen(level.test, o.tests)) continue;
+      for (std::size_t n = 0; n < o.tests.size(); ++n) name_matched[n] = name_matched[n] || level_chosen(level.test, {o.tests[n]});
+      used_tests.push_back(level.test);
       if (objective == FitObjective::YieldLocus && level.failure_ratio.empty()) {
         throw InputError(path, 0,
                          "test " + level.test +
@@ -91,7 +114,17 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
       levels.push_back(std::move(level));
     }
   }
+  for (std::size_t n = 0; n < o.tests.size(); ++n) {
+    if (name_matched[n]) continue;
+    std::string known;
+    for (const std::string& t : all_tests) known += (known.empty() ? "'" : ", '") + t + "'";
+    throw InputError("--test", 0, "'" + o.tests[n] + "' names no test of the measured data (its tests: " + known + ")");
+  }
   if (levels.empty()) throw InputError(o.measured.front(), 0, "no measured test to fit");
+  std::string used;
+  for (const std::string& t : used_tests) used += (used.empty() ? "'" : ", '") + t + "'";
+  notes.push_back("fitted to " + std::to_string(used_tests.size()) + " of " + std::to_string(all_tests.size()) +
+                  " measured tests: " + used + (o.tests.empty() ? " (all; --test chooses)" : " (chosen by --test)"));
   return levels;
 }
 
@@ -107,7 +140,20 @@ std::string fit_config_text(const FitOptions& o, const shear::CaseParameters& ba
     out << (k ? ", " : "") << "\"" << parameters[k].spec->key << "=" << config::format_value(parameters[k].prior.lo)
         << ":" << config::format_value(parameters[k].prior.hi) << "\"";
   }
-  out << "]\nmeasured_sigma_pre_pa = [";
+  out << "]\n";
+  if (!o.tests.empty()) {  // only when chosen, so that the text of a fit without --test is as it was
+    out << "tests = [";
+    for (std::size_t k = 0; k < o.tests.size(); ++k) {
+      std::string quoted;
+      for (const char ch : o.tests[k]) {
+        if (ch == '"' || ch == '\\') quoted += '\\';
+        quoted += ch;
+      }
+      out << (k ? ", " : "") << "\"" << quoted << "\"";
+    }
+    out << "]\n";
+  }
+  out << "measured_sigma_pre_pa = [";
   for (std::size_t k = 0; k < levels.size(); ++k)
     out << (k ? ", " : "") << config::format_value(levels[k].sigma_pre_pa);
   out << "]\nmeasured_preshear_ratio = [";
@@ -126,7 +172,7 @@ std::string interval_text(const fit::ParameterResult& p, double confidence) {
 
 // The /fit group: the result, the measured and simulated features, the surrogate and the
 // posterior on grids (for `plot` and for readers without cofsweep).
-store::ResultGroup fit_group(const FitSource& source, const fit::Result& r) {
+store::ResultGroup fit_group(const FitSource& source, const fit::Result& r, const std::vector<std::string>& notes) {
   store::ResultGroup g{.name = "fit"};
   g.numbers = {{"confidence", r.confidence},
                {"n_simulations", static_cast<double>(r.n_simulations)},
@@ -136,7 +182,11 @@ store::ResultGroup fit_group(const FitSource& source, const fit::Result& r) {
              {"stop_reason", r.stop_reason == fit::StopReason::converged ? "converged"
                              : r.stop_reason == fit::StopReason::budget  ? "budget"
                                                                          : "running"},
-             {"text", r.text}};
+             {"text", r.text + [&] {
+                std::string t;
+                for (const std::string& note : notes) t += "\nnote: " + note;
+                return t;
+              }()}};
   for (const auto& p : r.parameters) {
     g.numbers.emplace_back(p.name, p.estimate);
     g.numbers.emplace_back(p.name + "_ci_low", p.ci_low);
@@ -234,7 +284,11 @@ int run_fit(const FitOptions& o, const RunHooks& hooks, const boost::mpi::commun
   const config::CaseConfig base = config::load_case_config(o.config, o.overrides);
   const FitObjective objective = parse_objective(o.objective);
   const std::vector<FittedParameter> parameters = parse_fitted_parameters(o.params);
-  const std::vector<observe::LevelTarget> levels = measured_levels(o, base.parameters, objective);
+  std::vector<std::string> notes;
+  const std::vector<observe::LevelTarget> levels = measured_levels(o, base.parameters, objective, notes);
+  if (root && !o.quiet) {  // also in the /fit text
+    for (const std::string& note : notes) std::cerr << "cofsweep: " << note << "\n";
+  }
 
   config::SweepSpec spec;
   spec.path = o.config;
@@ -266,7 +320,7 @@ int run_fit(const FitOptions& o, const RunHooks& hooks, const boost::mpi::commun
     return 3;
   }
   const fit::Result result = source.calibration().result();
-  store::add_result_group(o.output, fit_group(source, result));
+  store::add_result_group(o.output, fit_group(source, result, notes));
   if (!o.quiet) std::cout << result.text << "\n";
   if (result.parameters.empty()) {
     std::cerr << "cofsweep: the fit has no result: too few simulations succeeded (" << summary.failed << " failed)\n";
@@ -311,6 +365,10 @@ Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
                 "displacement) or yield-locus (the steady ratio and the ratios of the shear-to-failure points, run "
                 "as the tester does)")
       ->capture_default_str();
+  c->add_option("--test", o->tests,
+                "fit only these measured tests, by test name (a name '<Test>' takes every level '<Test>/level k' of\n"
+                "an export of several tests, e.g. a sample and the same sample consolidated) or level id; default: all")
+      ->expected(1, -1);
   c->add_option("--confidence", o->confidence, "of the interval")->capture_default_str();
   c->add_option("--max-simulations", o->max_simulations, "budget (0: 20 for one parameter, 120 for more)")
       ->capture_default_str();

@@ -24,19 +24,22 @@ Runner add_import_command(CLI::App& app) {
   auto o = std::make_shared<Options>();
   CLI::App* c = app.add_subcommand(
       "import",
-      "Convert Anton Paar RheoCompass exports of a powder shear cell into one cofsweep-measured CSV (version 2,\n"
+      "Convert Anton Paar RheoCompass exports of a powder shear cell into one cofsweep-measured CSV (version 3,\n"
       "docs/formats.md): interval exports (UTF-8 or UTF-16, tab-separated 'Interval and data points:' blocks) and\n"
       "'Yield locus function' analysis texts. One test per preshear level, every sample with its interval; the\n"
       "phase of an interval from the analysis that goes with the export (it names the export's test), otherwise\n"
-      "from the interval pattern; an analysis alone gives its own points. Provenance and the instrument's own\n"
-      "results go into the metadata. Anything not understood: exit 2 naming file and line, nothing written.\n"
+      "from the interval pattern; an analysis alone gives its own points. An export of several tests gives each\n"
+      "level a test '<Test>/level k'. NaN, 'infinite' or '-' where the instrument has no value: samples left out\n"
+      "and counted, its results kept as 'none'. Provenance and the instrument's own results (with the bulk\n"
+      "density) go into the metadata. The particle diameter is optional. Anything not understood: exit 2 naming\n"
+      "file and line, nothing written.\n"
       "  Example: cofsweep import 'beads.csv' 'beads.txt' --particle-diameter 0.0005 -o beads-measured.csv\n"
       "  (docs/measured-data.md)");
   c->add_option("exports", o->exports, "interval exports and analysis texts")->required()->check(CLI::ExistingFile);
   c->add_option("-o,--output", o->output, "measured CSV to write")->required();
   c->add_option("--particle-diameter", o->particle_diameter_m,
-                "particle diameter (m), which the exports do not hold; goes into the metadata")
-      ->required()
+                "particle diameter (m), which the exports do not hold; goes into the metadata. Optional: a yield\n"
+                "locus does not need it; cofsweep fit then takes the config's particles.diameter_m")
       ->check(CLI::PositiveNumber);
   c->add_option("--name", o->name, "the data's name in the metadata (default: the export's test name)");
   c->add_flag("--force", o->force, "overwrite an existing output file");

@@ -22,8 +22,12 @@ Runner add_measured_command(CLI::App& app) {
   c->add_option("csv", *path, "measured data (CSV)")->required();
   return [path] {
     const observe::MeasuredData d = observe::read_measured_csv(*path);
-    std::cout << *path << ": cofsweep-measured version " << d.version << ", " << d.tests.size()
-              << " runs, particle diameter " << d.particle_diameter_m << " m\n";
+    std::cout << *path << ": cofsweep-measured version " << d.version << ", " << d.tests.size() << " runs, ";
+    if (d.particle_diameter_m > 0) {
+      std::cout << "particle diameter " << d.particle_diameter_m << " m\n";
+    } else {
+      std::cout << "no particle diameter (fit takes the config's)\n";
+    }
     for (const auto& [key, value] : d.metadata) std::cout << "  " << key << ": " << value << "\n";
     for (const auto& key : d.unknown_metadata_keys) std::cout << "  note: metadata key '" << key << "' is not a known one (kept)\n";
     for (const auto& column : d.extra_columns) std::cout << "  note: extra column '" << column << "' (kept)\n";

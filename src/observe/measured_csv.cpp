@@ -239,11 +239,11 @@ class MeasuredCsvParser {
     }
     metadata_line_.emplace(key, line);
     if (key == "cofsweep-measured") {
-      if (value != "1" && value != "2") {
-        fail(line,
-             "unsupported cofsweep-measured version '" + shown(value) + "': only versions 1 and 2 are supported");
+      if (value != "1" && value != "2" && value != "3") {
+        fail(line, "unsupported cofsweep-measured version '" + shown(value) +
+                       "': only versions 1, 2 and 3 are supported");
       }
-      data_.version = value == "1" ? 1 : 2;
+      data_.version = value == "1" ? 1 : value == "2" ? 2 : 3;
     } else if (key == "particle_diameter_m") {
       double d = 0.0;
       const NumberStatus status = parse_double(value, d);
@@ -260,11 +260,14 @@ class MeasuredCsvParser {
   void check_required_metadata(bool empty_file) const {
     if (!metadata_line_.contains("cofsweep-measured")) {
       fail(1, std::string(empty_file ? "empty file: " : "") +
-                  "missing the metadata line '# cofsweep-measured: 2' (or '# cofsweep-measured: 1') that marks a "
+                  "missing the metadata line '# cofsweep-measured: 3' (or '# cofsweep-measured: 2', '# cofsweep-measured: 1') "
+                  "that marks a "
                   "cofsweep-measured CSV file");
     }
-    if (!metadata_line_.contains("particle_diameter_m")) {
-      fail(1, "missing required metadata '# particle_diameter_m: <metres>' before the header");
+    // Optional from version 3 on (a yield locus does not need it); versions 1 and 2 require it.
+    if (data_.version < 3 && !metadata_line_.contains("particle_diameter_m")) {
+      fail(1, "missing required metadata '# particle_diameter_m: <metres>' before the header (required in version " +
+                  std::to_string(data_.version) + "; optional from version 3)");
     }
   }
 
@@ -480,19 +483,22 @@ void check_single_line(std::string_view what, std::string_view text) {
 }
 
 std::string measured_csv_text(const MeasuredData& data) {
-  std::string out = "# cofsweep-measured: 2\n";
+  std::string out = "# cofsweep-measured: 3\n";
   auto put_metadata = [&out](const std::string& key, const std::string& value) {
     check_single_line("metadata '" + key + "'", value);
     out.append("# ").append(key).append(": ").append(value).append("\n");
   };
   std::map<std::string, std::string> rest = data.metadata;
   rest.erase("cofsweep-measured");
-  if (!(data.particle_diameter_m > 0.0) || !std::isfinite(data.particle_diameter_m)) {
-    throw std::invalid_argument("particle_diameter_m must be a positive finite number");
+  if (data.particle_diameter_m < 0.0 || !std::isfinite(data.particle_diameter_m)) {
+    throw std::invalid_argument("particle_diameter_m must be a positive finite number (or 0: not known)");
   }
-  std::string diameter;
-  append_number(diameter, data.particle_diameter_m);
-  rest["particle_diameter_m"] = diameter;
+  rest.erase("particle_diameter_m");
+  if (data.particle_diameter_m > 0.0) {  // version 3: absent where it is not known
+    std::string diameter;
+    append_number(diameter, data.particle_diameter_m);
+    rest["particle_diameter_m"] = diameter;
+  }
   for (const std::string_view key : kKnownMetadataKeys) {
     if (const auto it = rest.find(std::string(key)); it != rest.end()) {
       put_metadata(it->first, it->second);

@@ -1,6 +1,6 @@
 // Reader and writer for measured shear-test data, the `cofsweep-measured` CSV
-// (docs/formats.md): version 2 (interval and gap columns) is written; versions 1 and 2
-// are read. Bad input throws InputError with the file, the 1-based line and what is
+// (docs/formats.md): version 3 (version 2, the interval and gap columns, with an optional
+// particle diameter) is written; versions 1, 2 and 3 are read. Bad input throws InputError with the file, the 1-based line and what is
 // wrong; nothing is partially returned.
 #pragma once
 
@@ -34,11 +34,12 @@ struct MeasuredTest {
 
 struct MeasuredData {
   std::string path;
-  int version = 2;                                 // the file's `cofsweep-measured` version
+  int version = 3;                                 // the file's `cofsweep-measured` version
   std::map<std::string, std::string> metadata;     // every key: value, values trimmed but otherwise verbatim
   std::vector<std::string> unknown_metadata_keys;  // in file order; kept and reported, not an error
   std::vector<std::string> extra_columns;          // in header order
-  double particle_diameter_m = 0.0;
+  double particle_diameter_m = 0.0;  // 0: not in the file (version 3 only)
+  [[nodiscard]] bool has_particle_diameter() const { return particle_diameter_m > 0.0; }
   std::vector<MeasuredTest> tests;                               // one entry per run in file order
   std::map<std::string, std::vector<std::string>> extra_values;  // extra column -> one value per data row
 };
@@ -52,7 +53,8 @@ MeasuredData read_measured_csv(const std::string& path);
 // or is larger than kMaxMeasuredCsvBytes.
 std::string read_input_bytes(const std::string& path);
 
-// Writes `data` as version 2: the metadata (version first, then the known keys in the
+// Writes `data` as version 3 (particle_diameter_m only when it is > 0): the metadata
+// (version first, then the known keys in the
 // order of docs/formats.md, then the others in their order), and the columns the data
 // has (`interval` when every run has one, `point`, `time_s`, `displacement_m` and
 // `lid_height_m` when every sample has one, `gap_m` when any has one), then the extra

@@ -207,11 +207,9 @@ bool all_empty(const std::vector<std::string_view>& cells) {
 
 class ExportParser {
  public:
-  ExportParser(const std::string& path, std::string_view text) : path_(path), lines_(split_lines(text)) {
-    export_.path = path;
-  }
+  ExportParser(const std::string& path, std::string_view text) : path_(path), lines_(split_lines(text)) {}
 
-  IntervalExport parse() {
+  std::vector<IntervalExport> parse() {
     for (std::size_t i = 0; i < lines_.size(); ++i) {
       const long line = static_cast<long>(i) + 1;
       const std::vector<std::string_view> cells = split_tabs(lines_[i]);
@@ -221,6 +219,10 @@ class ExportParser {
         continue;
       }
       const std::string_view first = cells[0];
+      if (result_block_ && first != "Test:" && first != "Result:") {
+        result_line(cells, line);
+        continue;
+      }
       if (first.empty()) {
         row(cells, line);
         continue;
@@ -238,29 +240,164 @@ class ExportParser {
       }
     }
     finish_interval();
-    if (export_.intervals.empty()) fail(1, "no 'Interval and data points:' block");
-    return std::move(export_);
+    finish_result_table();
+    if (tests_.empty()) fail(1, "no 'Interval and data points:' block");
+    for (const IntervalExport& t : tests_) {
+      if (t.intervals.empty()) {
+        fail(t.line > 0 ? t.line : 1, "no 'Interval and data points:' block" +
+                                          (t.test.empty() ? std::string() : " in test '" + t.test + "'"));
+      }
+    }
+    return std::move(tests_);
   }
 
  private:
   [[noreturn]] void fail(long line, const std::string& what) const { throw InputError(path_, line, what); }
 
+  // The test being read; the file's first one is made when its first line comes.
+  IntervalExport& current_test() {
+    if (tests_.empty()) new_test(1);
+    return tests_.back();
+  }
+
+  void new_test(long line) {
+    IntervalExport t;
+    t.path = path_;
+    t.project = project_;
+    t.line = line;
+    tests_.push_back(std::move(t));
+    seen_intervals_.clear();
+  }
+
+  // The instrument's own evaluations of the measurements ("Yield locus function",
+  // "Flowability"), which follow the tests' measurements.
+  static bool is_instrument_result(const std::string& name) {
+    const std::string n = lower(name);
+    return n.find("yield locus") != std::string::npos || n.find("flowability") != std::string::npos;
+  }
+
   void header_value(std::string_view key, const std::vector<std::string_view>& cells, long line) {
     const std::string value = cells.size() > 1 ? std::string(cells[1]) : std::string();
     if (key == "Project:") {
-      export_.project = value;
-    } else if (key == "Test:") {
-      export_.test = value;
-    } else if (key == "Result:") {
-      if (!export_.result.empty() || !export_.intervals.empty()) {
-        fail(line, "a second 'Result:' in one export; export one result per file");
+      project_ = value;
+      for (IntervalExport& t : tests_) {
+        if (t.project.empty()) t.project = value;
       }
-      export_.result = value;
+    } else if (key == "Test:") {
+      finish_interval();
+      finish_result_table();
+      result_block_ = false;
+      result_target_.reset();
+      // A test named again after its measurement: the instrument's results that follow are its.
+      for (std::size_t k = 0; k < tests_.size(); ++k) {
+        if (!value.empty() && tests_[k].test == value && !tests_[k].intervals.empty()) {
+          result_target_ = k;
+          return;
+        }
+      }
+      // A `Test:` line before any interval names the test being read (whatever came before it).
+      if (tests_.empty() || !tests_.back().intervals.empty()) new_test(line);
+      tests_.back().test = value;
+      tests_.back().line = line;
+    } else if (key == "Result:") {
+      finish_interval();
+      finish_result_table();
+      if (is_instrument_result(value)) {
+        if (tests_.empty() || (tests_.back().intervals.empty() && !result_target_)) {
+          fail(line, "the instrument's result '" + shown(value) + "' before any measured interval");
+        }
+        result_block_ = true;
+        result_is_locus_ = lower(value).find("yield locus") != std::string::npos;
+        IntervalExport& target = tests_[result_target_.value_or(tests_.size() - 1)];
+        target.instrument_results.push_back(value);
+        return;
+      }
+      if (result_block_ || result_target_) {
+        fail(line, "a measurement result '" + shown(value) +
+                       "' after the instrument's results without its own 'Test:' line");
+      }
+      IntervalExport& t = current_test();
+      if (!t.result.empty() || !t.intervals.empty()) {
+        fail(line, "a second 'Result:' in one test" + (t.test.empty() ? std::string() : " ('" + t.test + "')") +
+                       "; each test holds one measurement, the next one starts with its 'Test:' line");
+      }
+      t.result = value;
     }  // other "Key:" lines (instrument, date, temperature, ...) say nothing about the stresses
+  }
+
+  // --- the instrument's result blocks: their tables of yield points are kept, the rest read past.
+  void result_line(const std::vector<std::string_view>& cells, long line) {
+    const std::string_view first = cells[0];
+    if (first == "Interval and data points:") {
+      finish_result_table();
+      result_table_ = std::vector<StressPoint>{};
+      result_sigma_.reset();
+      result_tau_.reset();
+      result_units_ = false;
+      return;
+    }
+    if (!result_table_ || !result_is_locus_) return;  // a Flowability block, or text between tables
+    if (first == "Interval data:") {
+      for (std::size_t c = 1; c < cells.size(); ++c) {
+        std::string_view name = cells[c];
+        std::string unit;
+        if (const std::size_t open = name.rfind('['); open != std::string_view::npos && name.back() == ']') {
+          unit = *bracketed(name.substr(open));
+          name = trim(name.substr(0, open));
+        }
+        const std::string n = lower(name);
+        if (n.find("preshear") != std::string::npos) continue;
+        if (n.find("normal stress") != std::string::npos && !result_sigma_) result_sigma_ = Column{Quantity::NormalStress, c, std::string(name), unit, 1.0};
+        else if (n.find("shear stress") != std::string::npos && !result_tau_) result_tau_ = Column{Quantity::ShearStress, c, std::string(name), unit, 1.0};
+      }
+      result_heading_line_ = line;
+      return;
+    }
+    if (!first.empty() || !result_sigma_ || !result_tau_) return;
+    const bool unit_line = std::all_of(cells.begin(), cells.end(), [](std::string_view c) {
+      return c.empty() || bracketed(c).has_value();
+    });
+    if (unit_line) {
+      for (Column* c : {&*result_sigma_, &*result_tau_}) {
+        if (c->cell < cells.size() && !cells[c->cell].empty()) c->unit = *bracketed(cells[c->cell]);
+      }
+      return;
+    }
+    if (!result_units_) {
+      for (Column* c : {&*result_sigma_, &*result_tau_}) {
+        const std::optional<double> scale = unit_scale(c->quantity, c->unit);
+        if (!scale) fail(result_heading_line_, "the instrument's yield locus: column '" + c->heading + "': unknown unit '" + shown(c->unit) + "'");
+        c->scale = *scale;
+      }
+      result_units_ = true;
+    }
+    double v[2] = {0, 0};
+    int k = 0;
+    for (const Column* c : {&*result_sigma_, &*result_tau_}) {
+      const std::string_view cell = c->cell < cells.size() ? cells[c->cell] : std::string_view();
+      if (is_undefined_instrument_value(cell)) return;  // a point the instrument did not evaluate
+      const std::optional<double> value = parse_number(cell);
+      if (!value) fail(line, "the instrument's yield locus: column '" + c->heading + "': '" + shown(cell) + "' is not a number");
+      v[k++] = *value * c->scale;
+    }
+    result_table_->push_back({v[0], v[1]});
+  }
+
+  void finish_result_table() {
+    if (!result_table_) return;
+    if (!result_table_->empty() && !tests_.empty()) {
+      tests_[result_target_.value_or(tests_.size() - 1)].instrument_points.push_back(std::move(*result_table_));
+    }
+    result_table_.reset();
   }
 
   void start_interval(const std::vector<std::string_view>& cells, long line) {
     finish_interval();
+    if (result_target_) {
+      fail(line, "measured intervals after 'Test:\t" + shown(tests_[*result_target_].test) +
+                     "', a test measured before (a new measurement starts with a new test name)");
+    }
+    current_test();
     const std::optional<long> number = cells.size() > 1 ? parse_integer(cells[1]) : std::nullopt;
     if (!number || *number < 0) {
       fail(line, "'Interval and data points:' must be followed by the interval number, got '" +
@@ -287,7 +424,7 @@ class ExportParser {
                                std::to_string(announced_points_) + " data points but has " + std::to_string(rows_) +
                                " (file cut short?)");
     }
-    export_.intervals.push_back(std::move(*current_));
+    current_test().intervals.push_back(std::move(*current_));
     current_.reset();
   }
 
@@ -354,9 +491,14 @@ class ExportParser {
     ExportSample s;
     s.line = line;
     double normal = std::numeric_limits<double>::quiet_NaN(), preshear_normal = normal;
+    long undefined = 0;  // NaN, infinite or '-' cells of this row: the instrument has no value there
     for (const Column& c : columns_) {
       const std::string_view cell = c.cell < cells.size() ? cells[c.cell] : std::string_view();
       if (cell.empty()) continue;  // not recorded at this point
+      if (c.quantity != Quantity::Point && is_undefined_instrument_value(cell)) {
+        ++undefined;  // read as an empty cell, and counted
+        continue;
+      }
       if (c.quantity == Quantity::Point) {
         if (!point(cell, s.point, line)) {
           ++current_->invalid_rows;
@@ -382,9 +524,10 @@ class ExportParser {
     // Preshear points may carry their normal stress in the preshear column only.
     s.normal_stress_pa = std::isfinite(normal) ? normal : preshear_normal;
     if (!std::isfinite(s.normal_stress_pa) || !std::isfinite(s.shear_stress_pa)) {
-      ++current_->rows_without_stress;
+      ++(undefined > 0 ? current_->rows_undefined : current_->rows_without_stress);
       return;
     }
+    current_->undefined_cells += undefined;
     current_->samples.push_back(s);
   }
 
@@ -411,7 +554,13 @@ class ExportParser {
 
   const std::string& path_;
   std::vector<std::string_view> lines_;
-  IntervalExport export_;
+  std::vector<IntervalExport> tests_;
+  std::string project_;
+  bool result_block_ = false, result_is_locus_ = false, result_units_ = false;
+  std::optional<std::size_t> result_target_;  // the test the instrument's results belong to (default: the last)
+  std::optional<std::vector<StressPoint>> result_table_;
+  std::optional<Column> result_sigma_, result_tau_;
+  long result_heading_line_ = 0;
   std::optional<ExportInterval> current_;
   std::set<long> seen_intervals_;
   std::vector<Column> columns_;
@@ -424,7 +573,9 @@ class ExportParser {
 struct Value {
   double number = 0.0;
   std::string unit;
-  bool infinite = false;
+  bool infinite = false;   // "infinite"
+  bool undefined = false;  // NaN, infinite, '-' or nothing: the instrument gives none
+  std::string text;        // the number as written
 };
 
 class ReportParser {
@@ -538,28 +689,59 @@ class ReportParser {
       number.remove_suffix(kDegree.size());
       v.unit = "deg";
     }
-    if (number == "infinite") {
-      v.infinite = true;
+    if (is_undefined_instrument_value(number)) {
+      v.infinite = lower(number).find("inf") != std::string::npos;
+      v.undefined = true;
       return v;
     }
     const std::optional<double> n = parse_number(number);
     if (!n) fail(line, "'" + std::string(key) + "': '" + shown(text) + "' is not a number");
     v.number = *n;
+    v.text = std::string(number);
     return v;
   }
 
-  double stress(std::string_view text, long line, std::string_view key) const {
+  // A stress in Pa; nullopt where the instrument gives none.
+  std::optional<double> stress(std::string_view text, long line, std::string_view key) const {
     const Value v = value(text, line, key);
-    if (v.infinite) fail(line, "'" + std::string(key) + "' is not finite");
-    if (v.unit == "Pa") return v.number;
-    if (v.unit == "kPa") return v.number * 1e3;
+    if (v.undefined && (v.unit.empty() || v.unit == "Pa" || v.unit == "kPa")) return std::nullopt;
+    if (v.unit == "Pa" && !v.undefined) return v.number;
+    if (v.unit == "kPa" && !v.undefined) return v.number * 1e3;
     fail(line, "'" + std::string(key) + "': unknown stress unit '" + shown(v.unit) + "'");
   }
 
-  double angle(std::string_view text, long line, std::string_view key) const {
+  // A stress the level cannot do without (its preshear point).
+  double measured_stress(std::string_view text, long line, std::string_view key) const {
+    const std::optional<double> v = stress(text, line, key);
+    if (!v) fail(line, "'" + std::string(key) + "': the instrument gives no value ('" + shown(text) + "'), and a level needs it");
+    return *v;
+  }
+
+  std::optional<double> angle(std::string_view text, long line, std::string_view key) const {
     const Value v = value(text, line, key);
-    if (v.infinite || v.unit != "deg") fail(line, "'" + std::string(key) + "': '" + shown(text) + "' is not an angle in degrees");
+    if (v.undefined && (v.unit.empty() || v.unit == "deg")) return std::nullopt;
+    if (v.undefined || v.unit != "deg") fail(line, "'" + std::string(key) + "': '" + shown(text) + "' is not an angle in degrees");
     return v.number;
+  }
+
+  // A value in SI from the units of `table` (unit -> power of ten), scaled in its decimal text
+  // so that 12.77 mm is the double nearest 0.01277 m; nullopt where the instrument gives none.
+  std::optional<double> scaled(std::string_view text, long line, std::string_view key,
+                               const std::map<std::string, int>& table, const char* what) const {
+    const Value v = value(text, line, key);
+    const auto it = table.find(v.unit);
+    if (v.undefined && (v.unit.empty() || it != table.end())) return std::nullopt;
+    if (it == table.end() || v.undefined) fail(line, "'" + std::string(key) + "': unknown " + what + " unit '" + shown(v.unit) + "'");
+    const std::string_view number = v.text;
+    const bool has_exponent = number.find_first_of("eE") != std::string_view::npos;
+    const std::optional<double> si = has_exponent ? std::nullopt : parse_number(v.text + "e" + std::to_string(it->second));
+    return si.value_or(v.number * std::pow(10.0, it->second));
+  }
+
+  // An optional result: its value, or the instrument's "none" remembered under `metadata_key`.
+  void result(std::optional<double>& field, std::optional<double> v, const char* metadata_key) {
+    field = v;
+    if (!v) level_->given_none.insert(metadata_key);
   }
 
   void key_value(std::string_view t, long line) {
@@ -588,39 +770,50 @@ class ReportParser {
     }
     ReportLevel& l = *level_;
     auto is = [key](std::string_view prefix) { return key.starts_with(prefix); };
+    static const std::map<std::string, int> kDensity = {
+        {"kg/m\xC2\xB3", 0}, {"kg/m3", 0}, {"g/cm\xC2\xB3", 3}, {"g/cm3", 3}, {"g/ml", 3}, {"g/l", 0}};
+    static const std::map<std::string, int> kLength = {
+        {"m", 0}, {"cm", -2}, {"mm", -3}, {"\xC2\xB5m", -6}, {"\xCE\xBCm", -6}, {"um", -6}};
     if (is("Preshear normal stress")) {
-      l.preshear.sigma_pa = stress(text, line, key);
+      l.preshear.sigma_pa = measured_stress(text, line, key);
       have_sigma_pre_ = true;
     } else if (is("Preshear stress")) {
-      l.preshear.tau_pa = stress(text, line, key);
+      l.preshear.tau_pa = measured_stress(text, line, key);
       have_tau_pre_ = true;
     } else if (is("Shear-to-failure normal stress")) {
       if (pending_sigma_) fail(line, "shear-to-failure normal stress twice without a yield shear stress between");
-      pending_sigma_ = stress(text, line, key);
+      pending_sigma_ = stress(text, line, key).value_or(std::numeric_limits<double>::quiet_NaN());
       pending_line_ = line;
     } else if (is("Yield shear stress")) {
       if (!pending_sigma_) fail(line, "yield shear stress without a shear-to-failure normal stress before it");
-      l.points.push_back({*pending_sigma_, stress(text, line, key)});
+      const std::optional<double> tau = stress(text, line, key);
+      // A point the instrument has no stress for is left out and counted.
+      if (tau && std::isfinite(*pending_sigma_)) l.points.push_back({*pending_sigma_, *tau});
+      else ++l.points_undefined;
       pending_sigma_.reset();
     } else if (is("Cohesion")) {
-      l.cohesion_pa = stress(text, line, key);
+      result(l.cohesion_pa, stress(text, line, key), "c_pa");
     } else if (is("Tensile strength")) {
-      l.tensile_strength_pa = stress(text, line, key);
+      result(l.tensile_strength_pa, stress(text, line, key), "sigma_t_pa");
     } else if (is("Unconfined yield strength")) {
-      l.sigma_c_pa = stress(text, line, key);
+      result(l.sigma_c_pa, stress(text, line, key), "sigma_c_pa");
     } else if (is("Major principle stress") || is("Major principal stress")) {
-      l.sigma_1_pa = stress(text, line, key);
+      result(l.sigma_1_pa, stress(text, line, key), "sigma_1_pa");
     } else if (is("Coefficient of flowability")) {
-      const Value v = value(text, line, key);  // "2.3     cohesive", "infinite     free-flowing"
-      if (!v.infinite) l.ff_c = v.number;
+      const Value v = value(text, line, key);  // "2.3     cohesive", "infinite     free-flowing", "NaN"
+      if (v.infinite) l.ff_c_infinite = true;
+      else if (v.undefined) l.given_none.insert("ff_c");
+      else l.ff_c = v.number;
     } else if (is("Angle of internal friction")) {
-      l.phi_sf_deg = angle(text, line, key);
+      result(l.phi_sf_deg, angle(text, line, key), "phi_sf_deg");
     } else if (is("Effective angle of internal friction")) {
-      l.phi_e_deg = angle(text, line, key);
+      result(l.phi_e_deg, angle(text, line, key), "phi_e_deg");
     } else if (is("Slope angle of linearized yield locus")) {
-      l.phi_lin_deg = angle(text, line, key);
-    } else if (is("Sample height") || is("Bulk solid density")) {
-      // the bed, not the locus
+      result(l.phi_lin_deg, angle(text, line, key), "phi_lin_deg");
+    } else if (is("Sample height")) {
+      result(l.sample_height_m, scaled(text, line, key, kLength, "length"), "sample_height_m");
+    } else if (is("Bulk solid density")) {
+      result(l.bulk_density_kg_m3, scaled(text, line, key, kDensity, "density"), "rho_b_kg_m3");
     } else {
       fail(line, "not understood in a preshear level: '" + shown(key) + "'");
     }
@@ -836,7 +1029,15 @@ std::string reported_values(const ReportLevel& l) {
       {"phi_e_deg", &l.phi_e_deg},      {"phi_lin_deg", &l.phi_lin_deg}};
   for (const auto& [key, value] : fields) {
     if (*value) s += std::string(" ") + key + "=" + format_value(**value);
-    else if (std::string_view(key) == "ff_c") s += " ff_c=infinite";
+    else if (std::string_view(key) == "ff_c" && l.ff_c_infinite) s += " ff_c=infinite";
+    else if (l.given_none.contains(key)) s += std::string(" ") + key + "=none";
+  }
+  // The bed: its bulk density and the sample height it was taken at.
+  const std::pair<const char*, const std::optional<double>*> bed[] = {{"rho_b_kg_m3", &l.bulk_density_kg_m3},
+                                                                       {"sample_height_m", &l.sample_height_m}};
+  for (const auto& [key, value] : bed) {
+    if (*value) s += std::string(" ") + key + "=" + format_value(**value);
+    else if (l.given_none.contains(key)) s += std::string(" ") + key + "=none";
   }
   return s;
 }
@@ -857,6 +1058,13 @@ std::string report_test_name(const YieldLocusReport& r) {
 
 }  // namespace
 
+bool is_undefined_instrument_value(std::string_view text) {
+  const std::string t = lower(trim(text));
+  return t.empty() || t == "nan" || t == "-nan" || t == "+nan" || t == "infinite" || t == "-infinite" ||
+         t == "inf" || t == "-inf" || t == "+inf" || t == "infinity" || t == "-infinity" || t == "-" || t == "--" ||
+         t == "\xE2\x88\x9E" || t == "-\xE2\x88\x9E";  // and the sign of infinity
+}
+
 std::string decode_export_text(const std::string& path, const std::string& bytes) {
   const std::string_view b = bytes;
   if (b.starts_with("\xFF\xFE")) return decode_utf16(path, b.substr(2), false);
@@ -870,8 +1078,12 @@ std::string decode_export_text(const std::string& path, const std::string& bytes
   return out;
 }
 
-IntervalExport parse_interval_export(const std::string& path, std::string_view text) {
+std::vector<IntervalExport> parse_interval_exports(const std::string& path, std::string_view text) {
   return ExportParser(path, text).parse();
+}
+
+IntervalExport parse_interval_export(const std::string& path, std::string_view text) {
+  return std::move(ExportParser(path, text).parse().front());
 }
 
 YieldLocusReport parse_yield_locus_report(const std::string& path, std::string_view text) {
@@ -879,10 +1091,11 @@ YieldLocusReport parse_yield_locus_report(const std::string& path, std::string_v
 }
 
 MeasuredData import_rheocompass(const std::vector<std::string>& paths, const ImportOptions& options) {
-  if (!(options.particle_diameter_m > 0.0) || !std::isfinite(options.particle_diameter_m)) {
-    throw std::invalid_argument("the particle diameter must be a positive finite number of metres");
+  if (options.particle_diameter_m < 0.0 || !std::isfinite(options.particle_diameter_m)) {
+    throw std::invalid_argument("the particle diameter must be a positive finite number of metres (or 0: not known)");
   }
-  std::vector<IntervalExport> exports;
+  std::vector<IntervalExport> exports;  // one per test: an export file can hold several
+  std::vector<std::size_t> tests_in_file;  // of each export's file
   std::vector<YieldLocusReport> reports;
   for (const std::string& path : paths) {
     const std::string text = decode_export_text(path, read_input_bytes(path));
@@ -892,7 +1105,13 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
       is_export = is_export || line.starts_with("Interval and data points:");
     }
     if (is_report) reports.push_back(parse_yield_locus_report(path, text));
-    else if (is_export) exports.push_back(parse_interval_export(path, text));
+    else if (is_export) {
+      std::vector<IntervalExport> tests = parse_interval_exports(path, text);
+      for (IntervalExport& t : tests) {
+        tests_in_file.push_back(tests.size());
+        exports.push_back(std::move(t));
+      }
+    }
     else {
       throw InputError(path, 1,
                        "neither a RheoCompass interval export (no 'Interval and data points:' line) nor a "
@@ -930,34 +1149,68 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
   };
   std::string name = options.name;
   int next_test = 1;
+  for (const YieldLocusReport& r : reports) {
+    long undefined = 0;
+    for (const ReportLevel& l : r.levels) undefined += l.points_undefined;
+    if (undefined > 0) {
+      notes.push_back(file_name(r.path) + ": " + std::to_string(undefined) +
+                      " shear-to-failure points the instrument gives no stress for (NaN, infinite, '-') left out");
+    }
+  }
 
+  std::set<std::string> used_ids;
   for (std::size_t k = 0; k < exports.size(); ++k) {
     const IntervalExport& e = exports[k];
+    const bool several = tests_in_file[k] > 1;
+    // Messages and notes name the test where the file holds several.
+    const std::string label = file_name(e.path) + (several ? " test '" + e.test + "'" : "");
     const Plan plan = report_of[k] ? plan_from_report(e, *report_of[k]) : plan_from_pattern(e);
+    std::string results;
+    for (const std::string& r : e.instrument_results) results += ", the instrument's '" + r + "'";
     sources.push_back(file_name(e.path) + " (interval export" + (e.test.empty() ? "" : ", test '" + e.test + "'") +
-                      (e.result.empty() ? "" : ", result '" + e.result + "'") + ")");
+                      (e.result.empty() ? "" : ", result '" + e.result + "'") + results + ")");
     if (report_of[k]) sources.push_back(file_name(report_of[k]->path) + " (yield locus analysis)");
     add_project(e.project);
     if (name.empty()) name = e.test;
-    phase_sources.push_back(plan.phase_source);
-    long without_stress = 0, invalid = 0;
+    phase_sources.push_back(several ? label + plan.phase_source.substr(file_name(e.path).size()) : plan.phase_source);
+    long without_stress = 0, invalid = 0, undefined_rows = 0, undefined_cells = 0;
     for (const ExportInterval& i : e.intervals) {
       without_stress += i.rows_without_stress;
       invalid += i.invalid_rows;
+      undefined_rows += i.rows_undefined;
+      undefined_cells += i.undefined_cells;
+    }
+    if (undefined_rows > 0) {
+      notes.push_back(label + ": " + std::to_string(undefined_rows) +
+                      " points whose stress the instrument gives as NaN, infinite or '-' left out");
+    }
+    if (undefined_cells > 0) {
+      notes.push_back(label + ": " + std::to_string(undefined_cells) +
+                      " other NaN, infinite or '-' cells read as not recorded");
     }
     if (!plan.left_out.empty()) {
-      notes.push_back(file_name(e.path) + ": intervals " + join(plan.left_out) +
+      notes.push_back(label + ": intervals " + join(plan.left_out) +
                       " left out (neither preshear nor shear to failure)");
     }
     if (without_stress > 0) {
-      notes.push_back(file_name(e.path) + ": " + std::to_string(without_stress) +
+      notes.push_back(label + ": " + std::to_string(without_stress) +
                       " points without a normal or shear stress left out");
     }
     if (invalid > 0) {
-      notes.push_back(file_name(e.path) + ": " + std::to_string(invalid) + " points marked invalid left out");
+      notes.push_back(label + ": " + std::to_string(invalid) + " points marked invalid left out");
     }
-    for (const PlannedLevel& level : plan.levels) {
-      const std::string id = std::to_string(next_test++);
+    std::vector<std::string> level_ids;
+    for (std::size_t n = 0; n < plan.levels.size(); ++n) {
+      const PlannedLevel& level = plan.levels[n];
+      // Several tests in one file: '<Test>/level k', its intervals numbered within the test.
+      std::string id = std::to_string(next_test++);
+      if (several) {
+        const std::string test = e.test.empty() ? "test " + std::to_string(k + 1) : e.test;
+        id = test + "/level " + std::to_string(n + 1);
+        if (used_ids.contains(id)) id = file_name(e.path) + ":" + id;
+      }
+      used_ids.insert(id);
+      level_ids.push_back(id);
       std::vector<PlannedRun> runs = level.runs;
       std::sort(runs.begin(), runs.end(),
                 [](const PlannedRun& a, const PlannedRun& b) { return a.interval->number < b.interval->number; });
@@ -981,6 +1234,33 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
         data.tests.push_back(std::move(t));
       }
       if (level.reported) data.metadata["instrument_level_" + id] = reported_values(*level.reported);
+    }
+    // The yield points the instrument evaluated in the export itself ("Result: Yield locus
+    // function"): one table per level, or all of them for a test of one level.
+    if (!e.instrument_points.empty()) {
+      auto points_text = [](const std::vector<StressPoint>& points) {
+        std::string t;
+        for (const StressPoint& p : points) t += (t.empty() ? "" : ",") + format_value(p.sigma_pa) + ":" + format_value(p.tau_pa);
+        return t;
+      };
+      std::vector<std::vector<StressPoint>> per_level = e.instrument_points;
+      if (per_level.size() != level_ids.size() && level_ids.size() == 1) {
+        std::vector<StressPoint> all;
+        for (const auto& table : per_level) all.insert(all.end(), table.begin(), table.end());
+        per_level = {all};
+      }
+      if (per_level.size() == level_ids.size()) {
+        for (std::size_t n = 0; n < level_ids.size(); ++n) {
+          std::string& kept = data.metadata["instrument_level_" + level_ids[n]];
+          kept += (kept.empty() ? "" : " ") + std::string("yield_points_pa=") + points_text(per_level[n]);
+        }
+      } else {
+        std::string tables;
+        for (const auto& table : e.instrument_points) tables += (tables.empty() ? "" : "; ") + points_text(table);
+        notes.push_back(label + ": the instrument's yield locus has " + std::to_string(e.instrument_points.size()) +
+                        " tables of yield points for " + std::to_string(level_ids.size()) +
+                        " levels, kept here unmatched: " + tables);
+      }
     }
   }
 

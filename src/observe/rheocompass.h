@@ -6,6 +6,7 @@
 
 #include <limits>
 #include <optional>
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -35,13 +36,27 @@ struct ExportInterval {
   std::vector<ExportSample> samples;  // the rows with both a normal and a shear stress
   long rows_without_stress = 0;       // rows with an empty normal or shear stress, left out
   long invalid_rows = 0;              // rows whose point number the instrument marked "(invalid)"
+  long rows_undefined = 0;            // rows left out because a stress was NaN, infinite or '-'
+  long undefined_cells = 0;           // other NaN / infinite / '-' cells, read as not recorded
 };
 
+// One test of an export: its `Test:` line, its measurement (`Result:`), its intervals, and
+// the instrument's own result blocks that evaluated it.
 struct IntervalExport {
   std::string path, project, test, result;
+  long line = 0;                          // of its `Test:` line (1 without one)
   std::vector<ExportInterval> intervals;  // in file order
+  std::vector<std::string> instrument_results;  // "Yield locus function", "Flowability", ...
+  // The yield points of each table of its "Yield locus function" result (per preshear level).
+  std::vector<std::vector<StressPoint>> instrument_points;
 };
 
+// Every test of an export, in file order: `Test:` ... `Result:` ... interval blocks, one
+// test after the other, then (optionally) the instrument's result blocks (`Result:` with
+// "Yield locus" or "Flowability" in its name), which belong to the test named by the
+// `Test:` line before them, or else to the last test.
+std::vector<IntervalExport> parse_interval_exports(const std::string& path, std::string_view text);
+// The first test of an export.
 IntervalExport parse_interval_export(const std::string& path, std::string_view text);
 
 // One level of the analysis as the instrument reports it.
@@ -50,7 +65,14 @@ struct ReportLevel {
   StressPoint preshear;
   std::vector<StressPoint> points;
   std::optional<double> cohesion_pa, tensile_strength_pa, sigma_c_pa, sigma_1_pa, ff_c, phi_sf_deg, phi_e_deg,
-      phi_lin_deg;  // ff_c empty: "infinite"
+      phi_lin_deg;  // empty: not in the report, or the instrument gives none (then in `given_none`)
+  bool ff_c_infinite = false;  // "infinite     free-flowing"
+  // The bed the level was measured on: "Bulk solid density rho_b" and "Sample height for bulk solid density".
+  std::optional<double> bulk_density_kg_m3, sample_height_m;
+  // The metadata keys (c_pa, phi_e_deg, rho_b_kg_m3, ...) whose value the instrument left undefined
+  // (NaN, infinite, '-' or nothing after the colon).
+  std::set<std::string> given_none;
+  long points_undefined = 0;  // shear-to-failure points with an undefined stress, left out
 };
 
 struct YieldLocusReport {
@@ -62,8 +84,11 @@ struct YieldLocusReport {
 
 YieldLocusReport parse_yield_locus_report(const std::string& path, std::string_view text);
 
+// NaN, infinite, '-' (and an empty text): where the instrument writes that it has no value.
+bool is_undefined_instrument_value(std::string_view text);
+
 struct ImportOptions {
-  double particle_diameter_m = 0.0;  // the export does not hold it
+  double particle_diameter_m = 0.0;  // the export does not hold it; 0: not known (format version 3)
   std::string name;                  // empty: the export's test name
 };
 

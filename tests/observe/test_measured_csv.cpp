@@ -255,7 +255,7 @@ TEST_F(MeasuredCsvTest, VersionTwoRejectsBadIntervalsAndGaps) {
   expect("1,preshear,2,100,5,\n1,shear,2,100,5,\n", 5, {"test '1' interval 2 appears again"});
 }
 
-TEST_F(MeasuredCsvTest, WriterWritesVersionTwoThatReadsBackTheSame) {
+TEST_F(MeasuredCsvTest, WriterWritesVersionThreeThatReadsBackTheSame) {
   MeasuredData data;
   data.particle_diameter_m = 0.0005;
   data.metadata = {{"name", "beads, \"wet\""}, {"source", "x.txt"}, {"zeta", "last"}, {"instrument_level_1", "c_pa=1"}};
@@ -273,7 +273,7 @@ TEST_F(MeasuredCsvTest, WriterWritesVersionTwoThatReadsBackTheSame) {
   cofsweep::observe::write_measured_csv(path, data);
   EXPECT_EQ(std::distance(fs::directory_iterator(dir_.path()), fs::directory_iterator()), 1) << "a temporary file is left";
   const MeasuredData back = read_measured_csv(path);
-  EXPECT_EQ(back.version, 2);
+  EXPECT_EQ(back.version, 3);
   EXPECT_EQ(back.metadata.at("name"), "beads, \"wet\"");
   EXPECT_EQ(back.metadata.at("instrument_level_1"), "c_pa=1");
   EXPECT_EQ(back.unknown_metadata_keys, std::vector<std::string>{"zeta"});
@@ -295,7 +295,7 @@ TEST_F(MeasuredCsvTest, WriterWritesVersionTwoThatReadsBackTheSame) {
     std::ifstream in(path);
     return std::string(std::istreambuf_iterator<char>(in), {});
   }();
-  EXPECT_EQ(text.rfind("# cofsweep-measured: 2\n# name: beads, \"wet\"\n# source: x.txt\n# particle_diameter_m: 0.0005\n", 0), 0U)
+  EXPECT_EQ(text.rfind("# cofsweep-measured: 3\n# name: beads, \"wet\"\n# source: x.txt\n# particle_diameter_m: 0.0005\n", 0), 0U)
       << text;
   EXPECT_NE(text.find("test,phase,interval,point,normal_stress_pa,shear_stress_pa,gap_m\n"), std::string::npos) << text;
 }
@@ -334,10 +334,42 @@ TEST_F(MeasuredCsvTest, RequiresTheVersionLine) {
                1, {"missing", "'# cofsweep-measured: 1'"});
   expect_error(write("no-metadata.csv", "test,normal_stress_pa,shear_stress_pa\n1,1,1\n"), 1,
                {"'# cofsweep-measured: 1'"});
-  expect_error(write("v3.csv",
-                     "# name: x\n# cofsweep-measured: 3\n# particle_diameter_m: 0.0005\n"
+  expect_error(write("v4.csv",
+                     "# name: x\n# cofsweep-measured: 4\n# particle_diameter_m: 0.0005\n"
                      "test,normal_stress_pa,shear_stress_pa\n1,1,1\n"),
-               2, {"version '3'", "only versions 1 and 2 are supported"});
+               2, {"version '4'", "only versions 1, 2 and 3 are supported"});
+}
+
+// Version 3: the particle diameter may be absent (a yield locus does not need it); where it
+// is given it is checked as before. Versions 1 and 2 still require it.
+TEST_F(MeasuredCsvTest, VersionThreeMakesTheParticleDiameterOptional) {
+  const std::string rows = "test,phase,interval,normal_stress_pa,shear_stress_pa,gap_m\n1,preshear,2,900,300,\n1,shear,4,500,200,0.012\n";
+  const MeasuredData d = read_measured_csv(write("v3.csv", "# cofsweep-measured: 3\n# name: x\n" + rows));
+  EXPECT_EQ(d.version, 3);
+  EXPECT_FALSE(d.has_particle_diameter());
+  ASSERT_EQ(d.tests.size(), 2U);
+  EXPECT_EQ(d.tests[1].interval, 4);
+  EXPECT_EQ(d.tests[1].samples[0].gap_m, 0.012);
+  const MeasuredData with = read_measured_csv(write("v3d.csv", "# cofsweep-measured: 3\n# particle_diameter_m: 5e-4\n" + rows));
+  EXPECT_EQ(with.particle_diameter_m, 5e-4);
+  expect_error(write("v3bad.csv", "# cofsweep-measured: 3\n# particle_diameter_m: 0\n" + rows), 2,
+               {"'particle_diameter_m' must be a positive finite number"});
+  expect_error(write("v2.csv", "# cofsweep-measured: 2\n" + rows), 1,
+               {"missing required metadata", "particle_diameter_m", "required in version 2"});
+  // Written without it, read back without it.
+  const std::string out = (dir_ / "out.csv").string();
+  cofsweep::observe::write_measured_csv(out, d);
+  std::ifstream in(out);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(text.find("particle_diameter_m"), std::string::npos) << text;
+  EXPECT_FALSE(read_measured_csv(out).has_particle_diameter());
+  // The measured CSV stays strict: NaN, inf and an empty stress are errors in version 3 too.
+  for (const std::string bad : {"NaN", "inf", "infinite", "-", ""}) {
+    SCOPED_TRACE(bad);
+    expect_error(write("v3-" + std::to_string(case_counter_++) + ".csv",
+                       "# cofsweep-measured: 3\ntest,normal_stress_pa,shear_stress_pa\n1,900,300\n1," + bad + ",200\n"),
+                 4, {"column 'normal_stress_pa'"});
+  }
 }
 
 TEST_F(MeasuredCsvTest, RequiresAPositiveFiniteParticleDiameter) {

@@ -13,8 +13,10 @@
 #include <fstream>
 #include <initializer_list>
 #include <random>
+#include <set>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "common/input_error.h"
@@ -383,7 +385,7 @@ TEST_F(RheoCompass, ImportsTheMeasurementWithItsAnalysisAndReproducesTheInstrume
             std::string::npos);
   EXPECT_EQ(d.metadata.at("instrument_level_1"),
             "sigma_p_pa=8978 tau_p_pa=2921 c_pa=0 sigma_t_pa=0 sigma_c_pa=0 sigma_1_pa=10770 ff_c=infinite "
-            "phi_sf_deg=18.02 phi_e_deg=25.9 phi_lin_deg=25.9");
+            "phi_sf_deg=18.02 phi_e_deg=25.9 phi_lin_deg=25.9 rho_b_kg_m3=1489 sample_height_m=0.01232");
   const auto loci = yield_loci(d);
   ASSERT_EQ(loci.size(), 1U);
   const YieldLocus& l = loci[0].locus;
@@ -426,4 +428,253 @@ TEST_F(RheoCompass, AnalysisMustFitItsExport) {
   expect_error({e, f, analysis}, analysis, 0, {"cannot tell which export this analysis belongs to", "'0.5 mm 0.5% Water'"});
 }
 
+}  // namespace
+
+namespace {
+
+using cofsweep::InputError;
+using namespace cofsweep::observe;
+
+class RheoCompassUndefined : public ::testing::Test {
+ protected:
+  std::string write(const std::string& name, const std::string& bytes) const { return dir_.write(name, bytes); }
+  cofsweep::test::TempDir dir_;
+};
+
+// A "Yield locus function" analysis of one level, as the instrument writes it, with the
+// results given as `results` lines (each "Key:   value").
+std::string analysis(const std::vector<std::string>& results, const std::string& eol = "\n") {
+  std::string s = "Yield locus function" + eol + "--------------------" + eol + "Project:     P" + eol +
+                  "Input data:  sample, <All measuring results>, From interval 1, Point 1" + eol + eol +
+                  "Preshear" + eol + "   Preshear normal stress \xCF\x83_p:   2000 Pa" + eol +
+                  "   Preshear stress \xCF\x84_p:   900 Pa" + eol + eol + "Shear-to-failure points" + eol;
+  for (const auto& [sigma, tau] : {std::pair{"500", "400"}, {"1000", "600"}, {"1500", "800"}}) {
+    s += std::string("   Shear-to-failure normal stress \xCF\x83_S:   ") + sigma + " Pa" + eol +
+         "   Yield shear stress \xCF\x84_y:   " + tau + " Pa" + eol + eol;
+  }
+  for (const std::string& r : results) s += r + eol;
+  return s;
+}
+
+// The instrument's NaN (and '-', nothing, "infinite" where a number is due) are "none":
+// kept so, while cofsweep computes its own value wherever it is defined.
+TEST_F(RheoCompassUndefined, AnAnalysisWithNaNGivesNoneBesideOurValue) {
+  const std::string path = write(
+      "nan-analysis.txt",
+      analysis({"Cohesion \xCF\x84_c:                                200 Pa", "Tensile strength \xCF\x83_t:   -",
+                "Unconfined yield strength \xCF\x83_c:",
+                "Major principle stress \xCF\x83_1:                  infinite Pa",
+                "Coefficient of flowability ff_c:             NaN",
+                "Angle of internal friction \xCF\x86_sf:             24.23\xC2\xB0",
+                "Effective angle of internal friction \xCF\x86_e:    NaN\xC2\xB0",
+                "Slope angle of linearized yield locus \xCF\x86_lin: 21.8\xC2\xB0",
+                "Sample height for bulk solid density:        12.77 mm",
+                "Bulk solid density \xCF\x81_b:                      1.541 g/cm\xC2\xB3"}));
+  const YieldLocusReport r = parse_yield_locus_report(path, decode_export_text(path, cofsweep::test::slurp(path)));
+  ASSERT_EQ(r.levels.size(), 1U);
+  const ReportLevel& l = r.levels[0];
+  EXPECT_EQ(*l.cohesion_pa, 200.0);
+  EXPECT_FALSE(l.tensile_strength_pa || l.sigma_c_pa || l.sigma_1_pa || l.ff_c || l.phi_e_deg);
+  EXPECT_FALSE(l.ff_c_infinite);
+  EXPECT_EQ(l.given_none, (std::set<std::string>{"sigma_t_pa", "sigma_c_pa", "sigma_1_pa", "ff_c", "phi_e_deg"}));
+  EXPECT_DOUBLE_EQ(*l.bulk_density_kg_m3, 1541.0);
+  EXPECT_DOUBLE_EQ(*l.sample_height_m, 0.01277);
+
+  const MeasuredData d = import_rheocompass({path}, ImportOptions{});
+  EXPECT_FALSE(d.has_particle_diameter());
+  EXPECT_EQ(d.metadata.at("instrument_level_1"),
+            "sigma_p_pa=2000 tau_p_pa=900 c_pa=200 sigma_t_pa=none sigma_c_pa=none sigma_1_pa=none ff_c=none "
+            "phi_sf_deg=24.23 phi_e_deg=none phi_lin_deg=21.8 rho_b_kg_m3=1541 sample_height_m=0.01277");
+  // Ours beside: the points lie on tau = 200 + 0.4 sigma (phi_lin 21.80 deg), all defined.
+  const auto loci = yield_loci(d);
+  ASSERT_EQ(loci.size(), 1U);
+  const YieldLocus& ours = loci[0].locus;
+  EXPECT_NEAR(*ours.phi_lin_deg, 21.801, 1e-3);
+  EXPECT_NEAR(*ours.cohesion_pa, 200.0, 1e-9);
+  EXPECT_NEAR(*ours.tensile_strength_pa, -500.0, 1e-9);
+  EXPECT_TRUE(ours.sigma_c_pa && ours.sigma_1_pa && ours.ff_c && ours.phi_e_deg);
+  EXPECT_NEAR(*ours.phi_sf_deg, 24.228, 1e-3);
+
+  // Written and read back, the level's metadata (bed included) is kept as it is.
+  const std::string out = (dir_ / "m.csv").string();
+  write_measured_csv(out, d);
+  EXPECT_EQ(read_measured_csv(out).metadata.at("instrument_level_1"), d.metadata.at("instrument_level_1"));
+
+  // "infinite" ff_c stays the instrument's "free flowing", not "none".
+  const std::string free = write("free.txt", analysis({"Coefficient of flowability ff_c:   infinite     free-flowing"}));
+  EXPECT_NE(import_rheocompass({free}, ImportOptions{}).metadata.at("instrument_level_1").find("ff_c=infinite"),
+            std::string::npos);
+}
+
+TEST_F(RheoCompassUndefined, UndefinedMeasuredValuesOfAnAnalysisAreLeftOutOrRefused) {
+  // A failure point without its stress: left out and counted.
+  std::string text = analysis({});
+  text.replace(text.find("600 Pa"), 6, "NaN Pa");
+  const MeasuredData d = import_rheocompass({write("point.txt", text)}, ImportOptions{});
+  EXPECT_EQ(d.tests.size(), 3U);  // the preshear point and two failure points
+  EXPECT_NE(d.metadata.at("note").find("point.txt: 1 shear-to-failure points the instrument gives no stress for"),
+            std::string::npos);
+  // Without its preshear point a level cannot be read: refused with the line.
+  text = analysis({});
+  text.replace(text.find("2000 Pa"), 7, "NaN Pa");
+  const std::string bad = write("preshear.txt", text);
+  try {
+    import_rheocompass({bad}, ImportOptions{});
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), bad);
+    EXPECT_EQ(e.line(), 7);
+    EXPECT_NE(std::string(e.what()).find("the instrument gives no value"), std::string::npos) << e.what();
+  }
+  // An unknown unit is still an error, NaN or not.
+  const std::string unit = write("unit.txt", analysis({"Bulk solid density \xCF\x81_b:   NaN lb/ft3"}));
+  EXPECT_THROW(import_rheocompass({unit}, ImportOptions{}), InputError);
+}
+
+// Interval blocks as RheoCompass writes them, with the instrument's undefined cells.
+std::string nan_block(long interval, const std::vector<std::string>& rows, const std::string& eol) {
+  std::string s = "Interval and data points:\t" + std::to_string(interval) + "\t" + std::to_string(rows.size()) + eol;
+  s += "Interval data:\tPoint No.\tPreshear Normal Stress\tNormal Stress\tShear Stress\tGap" + eol;
+  s += "\t\t[Pa]\t[Pa]\t[Pa]\t[mm]" + eol;
+  for (const std::string& r : rows) s += "\t" + r + eol;
+  return s + eol;
+}
+
+TEST_F(RheoCompassUndefined, NaNInfiniteDashAndEmptyCellsOfAnExportAreLeftOutAndCounted) {
+  for (const bool utf16_le : {true, false}) {  // UTF-16 LE with a BOM, and UTF-8 with CRLF
+    SCOPED_TRACE(utf16_le ? "UTF-16" : "UTF-8 CRLF");
+    const std::string eol = "\r\n";
+    const std::string text =
+        "Project:\tP" + eol + "Test:\tsample" + eol + "Result:\tMeasurement 1" + eol + eol +
+        nan_block(2, {"1\t\t2000\t100\t12", "2\t\t2000\tNaN\t12", "3\t\tNaN\t900\t12", "4\t\t2000\t900\tNaN",
+                      "5\t\t2000\t905\t", "6\t\t\t\t"}, eol) +
+        nan_block(4, {"1\t\t1000\t100\t12", "2\t\tinfinite\t600\t12", "3\t\t1000\t-\t12", "4\t\t1000\t650\t-",
+                      "5\t\t1000\t300\t12"}, eol) +
+        nan_block(6, {"1\t2000\t\t100\t12", "2\tNaN\tNaN\t800\t12", "3\t2000\t\t900\tinfinite"}, eol) +
+        nan_block(8, {"1\t\t1500\t100\t12", "2\t\t1500\t700\t12"}, eol);
+    const std::string path =
+        write(utf16_le ? "nan16.txt" : "nan8.txt", utf16_le ? utf16(text, false, true) : text);
+    const IntervalExport e = parse_interval_export(path, decode_export_text(path, cofsweep::test::slurp(path)));
+    ASSERT_EQ(e.intervals.size(), 4U);
+    EXPECT_EQ(e.intervals[0].samples.size(), 3U);  // points 1, 4 (no gap), 5 (gap empty)
+    EXPECT_EQ(e.intervals[0].rows_undefined, 2);
+    EXPECT_EQ(e.intervals[0].rows_without_stress, 1);
+    EXPECT_EQ(e.intervals[0].undefined_cells, 1);
+    EXPECT_TRUE(std::isnan(e.intervals[0].samples[1].gap_m));
+    EXPECT_EQ(e.intervals[1].samples.size(), 3U);
+    EXPECT_EQ(e.intervals[1].rows_undefined, 2);
+    EXPECT_EQ(e.intervals[2].samples.size(), 2U);
+    EXPECT_EQ(e.intervals[2].rows_undefined, 1);
+    const MeasuredData d = import_rheocompass({path}, ImportOptions{});
+    EXPECT_NE(d.metadata.at("note").find("5 points whose stress the instrument gives as NaN, infinite or '-' left out"),
+              std::string::npos)
+        << d.metadata.at("note");
+    EXPECT_NE(d.metadata.at("note").find("3 other NaN, infinite or '-' cells read as not recorded"), std::string::npos);
+    const auto loci = yield_loci(d);
+    ASSERT_EQ(loci.size(), 1U);
+    EXPECT_EQ(loci[0].locus.points.size(), 2U);
+    EXPECT_EQ(loci[0].locus.points[0].tau_pa, 650.0);
+  }
+  // A word that is not the instrument's "no value" is still an error, with its line.
+  const std::string bad = write("bad.txt", "Test:\tT\n" + nan_block(2, {"1\t\t2000\tn/a\t12"}, "\n"));
+  try {
+    import_rheocompass({bad}, ImportOptions{});
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 5);
+    EXPECT_NE(std::string(e.what()).find("'n/a' is not a number"), std::string::npos) << e.what();
+  }
+}
+
+
+// Several tests in one export, then the instrument's own result blocks: every test
+// imported, its levels named '<Test>/level k', intervals numbered within each test, and
+// the instrument's yield points kept beside ours.
+std::string two_tests_export(const std::string& eol, bool named_result_test) {
+  auto rows = [](double sigma, double tau0, double tau1) {
+    std::vector<std::string> r;
+    for (int i = 0; i < 5; ++i) {
+      r.push_back(std::to_string(i + 1) + "\t\t" + std::to_string(sigma) + "\t" +
+                  std::to_string(tau0 + (tau1 - tau0) * i / 4) + "\t12");
+    }
+    return r;
+  };
+  std::string s = "Project:\tPowderShear" + eol + eol;
+  for (const auto& [test, scale] : {std::pair{"sample", 1.0}, {"sample consolidated", 1.2}}) {
+    s += std::string("Test:\t") + test + eol + "Result:\tMeasurement 1" + eol + "Date:\t1.1.2026" + eol + eol;
+    s += nan_block(2, rows(2000, 100, 900 * scale), eol) + nan_block(4, rows(1000, 100, 600 * scale), eol) +
+         nan_block(6, rows(2000, 100, 900 * scale), eol) + nan_block(8, rows(1500, 100, 750 * scale), eol);
+  }
+  if (named_result_test) s += "Test:\tsample" + eol;
+  s += "Result:\tYield locus function" + eol + "Interval and data points:\t1\t2" + eol +
+       "Interval data:\tPoint No.\tShear-to-Failure Normal Stress\tYield Shear Stress" + eol + "\t\t[Pa]\t[Pa]" + eol +
+       "\t1\t1000\t600" + eol + "\t2\t1500\tNaN" + eol + "\t3\t1500\t750" + eol + eol;
+  s += "Result:\tFlowability" + eol + "Interval and data points:\t1\t1" + eol + "Interval data:\tPoint No.\tff_c" + eol +
+       "\t1\tinfinite" + eol + "some words of the instrument" + eol;
+  return s;
+}
+
+TEST_F(RheoCompassUndefined, SeveralTestsInOneExportEachImportedWithTheInstrumentsPoints) {
+  for (const bool utf16_le : {true, false}) {  // UTF-16 LE with a BOM; UTF-8 with CRLF
+    SCOPED_TRACE(utf16_le ? "UTF-16" : "UTF-8 CRLF");
+    const std::string text = two_tests_export("\r\n", !utf16_le);
+    const std::string path = write(utf16_le ? "two16.txt" : "two8.txt", utf16_le ? utf16(text, false, true) : text);
+    const std::vector<IntervalExport> tests =
+        parse_interval_exports(path, decode_export_text(path, cofsweep::test::slurp(path)));
+    ASSERT_EQ(tests.size(), 2U);
+    EXPECT_EQ(tests[0].test, "sample");
+    EXPECT_EQ(tests[1].test, "sample consolidated");
+    EXPECT_EQ(tests[1].project, "PowderShear");
+    EXPECT_EQ(tests[1].intervals.front().number, 2);  // numbered within each test
+    // The instrument's results follow the last test, or the test named before them.
+    const IntervalExport& owner = tests[utf16_le ? 1 : 0];
+    EXPECT_EQ(owner.instrument_results, (std::vector<std::string>{"Yield locus function", "Flowability"}));
+    ASSERT_EQ(owner.instrument_points.size(), 1U);
+    ASSERT_EQ(owner.instrument_points[0].size(), 2U);  // the NaN point left out
+    EXPECT_EQ(owner.instrument_points[0][1].tau_pa, 750.0);
+    EXPECT_TRUE(tests[utf16_le ? 0 : 1].instrument_points.empty());
+
+    const MeasuredData d = import_rheocompass({path}, ImportOptions{});
+    ASSERT_EQ(d.tests.size(), 8U);
+    EXPECT_EQ(d.tests[0].id, "sample/level 1");
+    EXPECT_EQ(d.tests[4].id, "sample consolidated/level 1");
+    EXPECT_EQ(d.tests[4].interval, 2);
+    EXPECT_EQ(d.tests[6].phase, "preshear");  // each test's phases from its own blocks
+    EXPECT_EQ(d.tests[6].interval, 6);
+    const std::string owner_id = utf16_le ? "sample consolidated/level 1" : "sample/level 1";
+    EXPECT_EQ(d.metadata.at("instrument_level_" + owner_id), "yield_points_pa=1000:600,1500:750");
+    EXPECT_NE(d.metadata.at("phase_source").find(std::string(utf16_le ? "two16.txt" : "two8.txt") +
+                                                 " test 'sample consolidated': from the interval pattern"),
+              std::string::npos)
+        << d.metadata.at("phase_source");
+    const auto loci = yield_loci(d);
+    ASSERT_EQ(loci.size(), 2U);
+    EXPECT_EQ(loci[1].test, "sample consolidated/level 1");
+    EXPECT_NEAR(loci[1].locus.points[0].tau_pa, 720.0, 1e-9);
+    // Written and read back: two tests, intervals repeating across them.
+    const std::string out = (dir_ / "two.csv").string();
+    write_measured_csv(out, d);
+    EXPECT_EQ(yield_loci(read_measured_csv(out)).size(), 2U);
+  }
+}
+
+TEST_F(RheoCompassUndefined, SeveralTestsRefusedWhereTheyCannotBeTold) {
+  auto expect = [&](const std::string& text, long line, const std::string& words) {
+    SCOPED_TRACE(words);
+    const std::string path = write("bad-two.txt", text);
+    try {
+      import_rheocompass({path}, ImportOptions{});
+      ADD_FAILURE();
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), path);
+      EXPECT_EQ(e.line(), line) << e.what();
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  const std::string one = nan_block(2, {"1\t\t2000\t100\t12"}, "\n");
+  expect("Test:\tA\nResult:\tMeasurement 1\n" + one + "Result:\tMeasurement 2\n" + one, 8, "a second 'Result:' in one test ('A')");
+  expect("Test:\tA\nResult:\tYield locus function\n" + one, 2, "before any measured interval");
+  expect("Test:\tA\n" + one + "Test:\tB\nResult:\tMeasurement 1\n", 7, "no 'Interval and data points:' block in test 'B'");
+  expect("Test:\tA\n" + one + "Test:\tA\n" + one, 8, "a test measured before");
+}
 }  // namespace
