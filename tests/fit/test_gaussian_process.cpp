@@ -2,6 +2,7 @@
 // honest on functions drawn from its own prior, and that treats replicates as noise.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -49,6 +50,8 @@ TEST(GaussianProcess, InterpolatesNoiseFreeData) {
 // at 12 points: the predictive mean and variance are right if the squared errors at
 // other points average to the variance. With the true hyperparameters the equations alone
 // are tested; with fitted ones the fit too, and its lengths should come out near 0.2.
+// 1000 functions (0.3 s): the mean of one function's z^2 over the 25 points scatters with
+// sd 0.40 (known) and 0.67 (fitted, a long right tail: 28.6 the largest of 40000).
 TEST(GaussianProcess, RecoversAFunctionsMeanAndVarianceOnItsOwnPrior) {
   const Eigen::MatrixXd all = linspace(0, 1, 12 + 25);
   Eigen::MatrixXd x(1, 12), test(1, 25);
@@ -65,7 +68,7 @@ TEST(GaussianProcess, RecoversAFunctionsMeanAndVarianceOnItsOwnPrior) {
   synthetic::Random random(42);
   double z2_known = 0, z2_fitted = 0;
   std::vector<double> lengths;
-  const int draws = 200;
+  const int draws = 1000;
   for (int d = 0; d < draws; ++d) {
     Eigen::VectorXd u(all.cols());
     for (Eigen::Index i = 0; i < u.size(); ++i) u(i) = random.normal();
@@ -93,8 +96,17 @@ TEST(GaussianProcess, RecoversAFunctionsMeanAndVarianceOnItsOwnPrior) {
   std::sort(lengths.begin(), lengths.end());
   std::printf("mean squared z: known hyperparameters %.3f, fitted %.3f; median fitted length %.3f (true 0.2)\n",
               z2_known, z2_fitted, lengths[draws / 2]);
-  EXPECT_NEAR(z2_known, 1.0, 0.1);
+  // Measured on 40000 functions (40 disjoint runs of this test's 1000, and 8000 resamples
+  // of 1000): z2_known mean 1.000, sd 0.012-0.013 (over the former 200 functions sd 0.028:
+  // the old tolerance 0.1 was 3.5 sd with a skewed tail, 10 of 20000 resamples outside);
+  // bound at 0.06 = 4.7 sd: P_ff ~ 1e-5 (0 of 8000 resamples beyond +-0.047).
+  EXPECT_NEAR(z2_known, 1.0, 0.06);
+  // z2_fitted mean 1.111 (the fitted hyperparameters make the variance 11 % too small), sd
+  // 0.019-0.022, skewed to the right (largest of 8000 resamples 1.20); the bound 1.3 lies
+  // 8.8 sd away: P_ff < 1e-6 (over 200 functions: 19 of 20000 resamples above 1.3).
   EXPECT_NEAR(z2_fitted, 1.0, 0.3);
+  // Median fitted length mean 0.196, sd 0.002 (0.187 .. 0.206 over 8000 resamples); the
+  // bound 0.14 .. 0.26 lies 26 sd away: P_ff ~ 0.
   EXPECT_NEAR(lengths[draws / 2], 0.2, 0.06);
 }
 
@@ -133,6 +145,8 @@ TEST(GaussianProcess, TreatsReplicatesAsNoise) {
     EXPECT_NEAR(a.variance(i), b.variance(i), 1e-9 * (1 + a.variance(i)));
   }
   const auto at_sites = of_means.predict(row(sites));
+  // The noise is a draw: over 2000 seeds the variance at a site is 0.988 .. 0.998 of the
+  // site's noise, far from both bounds (P_ff ~ 0).
   for (int i = 0; i < 5; ++i) {
     EXPECT_GT(at_sites.variance(i), 0.2 * mean_noise(i)) << "interpolates the noisy mean at " << sites[i];
     EXPECT_LT(at_sites.variance(i), mean_noise(i));
@@ -182,6 +196,9 @@ TEST(GaussianProcess, FittedHyperparametersMaximiseTheRestrictedLikelihood) {
   const Eigen::VectorXd noise = Eigen::VectorXd::Constant(n, 1e-4);
   const GaussianProcess gp(x, y, noise, MeanFunction::linear);
   const GpHyperparameters best = gp.hyperparameters();
+  // The noise (sd 0.01 on values of order 1) is a draw: over 20000 seeds every move
+  // lowers the likelihood by at least 0.0166 (the same to 3 digits for all), against the
+  // tolerance 1e-6: P_ff ~ 0.
   std::printf("lengths %.3f %.3f, signal variance %.3f\n", best.length(0), best.length(1), best.signal_variance);
   for (int p = 0; p < 3; ++p)
     for (const double step : {-0.05, 0.05}) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "fit/distributions.h"
 #include "fit/minimize.h"
@@ -62,26 +63,51 @@ TEST(SeedScatter, DiagonalIsThePooledSdOfObserve) {
     EXPECT_NEAR(s.covariance(k, k), std::pow(observe::pooled_sd(per_feature[static_cast<std::size_t>(k)]), 2), 1e-12);
 }
 
+// Runs whose pooled within-group correlations are set exactly (random runs, their
+// deviations from the group means transformed to the target sample covariance), so that
+// the outcome does not depend on the draw: correlations of the size chance gives with 18
+// degrees of freedom (+-1/sqrt(18) = 0.236, one sd each) are shrunk by the
+// Schafer-Strimmer lambda = sum (1 - r^2)^2 / dof / sum r^2 = (17/18)^2 = 0.892, a strong
+// one (0.9) by 0.19^2 / 18 / 0.81 = 0.0025. (With draws of independent features instead,
+// lambda < 0.5 whenever 18 sum r^2 (about chi^2_3) exceeds ~6: in about 11 % of the draws.)
 TEST(SeedScatter, KeepsStrongCorrelationsAndShrinksChanceOnes) {
-  for (const double rho : {0.0, 0.9}) {
+  for (const bool strong : {false, true}) {
+    const double rho = strong ? 0.9 : 1 / std::sqrt(18.0), r02 = strong ? rho : -rho;
+    Eigen::MatrixXd target(3, 3);  // the sample correlation the runs are given
+    target << 1, rho, r02, rho, 1, rho, r02, rho, 1;
     synthetic::Random random(11);
     std::vector<std::vector<Eigen::VectorXd>> groups(6);
-    for (auto& g : groups)
+    Eigen::MatrixXd raw = Eigen::MatrixXd::Zero(3, 3);  // the draws' own pooled covariance (x 18)
+    std::vector<Eigen::VectorXd> means;
+    for (auto& g : groups) {
       for (int r = 0; r < 4; ++r) {
-        const double common = random.normal();
         Eigen::VectorXd y(3);
-        for (int k = 0; k < 3; ++k) y(k) = 0.02 * (std::sqrt(rho) * common + std::sqrt(1 - rho) * random.normal());
+        for (int k = 0; k < 3; ++k) y(k) = 0.02 * random.normal();
         g.push_back(y);
       }
+      Eigen::VectorXd mean = Eigen::VectorXd::Zero(3);
+      for (const auto& y : g) mean += y / 4;
+      means.push_back(mean);
+      for (const auto& y : g) raw += (y - mean) * (y - mean).transpose();
+    }
+    // Deviations d -> L_target L_raw^-1 d: their pooled covariance becomes 0.02^2 target.
+    const Eigen::MatrixXd to = Eigen::MatrixXd(Eigen::LLT<Eigen::MatrixXd>(0.0004 * target).matrixL()) *
+                               Eigen::MatrixXd(Eigen::LLT<Eigen::MatrixXd>(raw / 18).matrixL()).inverse();
+    const Eigen::VectorXd offset = Eigen::Vector3d(0.5, 0.6, 0.7);
+    for (std::size_t i = 0; i < groups.size(); ++i)
+      for (auto& y : groups[i]) y = offset + to * (y - means[i]);
     const SeedScatter s = pool_seed_scatter(groups, ScatterModel::constant);
     EXPECT_EQ(s.dof, 18.0);
+    const double r2 = rho * rho, lambda = (1 - r2) * (1 - r2) / 18 / r2;
+    EXPECT_NEAR(s.shrinkage, lambda, 1e-9);
     const double r01 = s.covariance(0, 1) / std::sqrt(s.covariance(0, 0) * s.covariance(1, 1));
-    if (rho == 0) {
-      EXPECT_GT(s.shrinkage, 0.5);
-      EXPECT_LT(std::abs(r01), 0.15);
-    } else {
+    EXPECT_NEAR(r01, (1 - lambda) * rho, 1e-9);
+    if (strong) {
       EXPECT_LT(s.shrinkage, 0.1);
       EXPECT_GT(r01, 0.75);
+    } else {
+      EXPECT_GT(s.shrinkage, 0.5);
+      EXPECT_LT(std::abs(r01), 0.15);
     }
   }
 }

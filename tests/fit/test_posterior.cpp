@@ -64,11 +64,16 @@ TEST(GridPosterior, MarginalsAndSamplesFollowTheDensity) {
   EXPECT_NEAR(posterior.marginal(1).maxCoeff(), 1.0 / 50, 1e-12);
   EXPECT_NEAR(posterior.quantile(0, 0.5), 0.4, 1e-3);
   EXPECT_NEAR(posterior.quantile(1, 0.25), 0.25, 1e-9);
-  const Eigen::MatrixXd s = posterior.sample(400, 5);
-  EXPECT_NEAR(s.row(0).mean(), 0.4, 0.01);
-  EXPECT_NEAR(std::sqrt((s.row(0).array() - s.row(0).mean()).square().mean()), 0.1, 0.01);
-  EXPECT_NEAR(s.row(1).mean(), 0.5, 0.02);
-  EXPECT_TRUE(s.isApprox(posterior.sample(400, 5)));  // deterministic in the seed
+  // 4000 stratified samples, measured over 5000 seeds: the mean of x scatters with sd
+  // 0.0001 (largest deviation 0.0004), the sd of x with sd 0.00025 (largest 0.0010), the
+  // mean of y with sd 0.0001 (largest 0.0003); bounds at 0.003: >= 12 sd and 3 x the
+  // largest of 5000: P_ff ~ 0. (With 400 samples and bounds 0.01, 0.01, 0.02 the sd of x
+  // had a long tail: 1 of 20000 seeds outside, 0.0100 against an sd of 0.0021.)
+  const Eigen::MatrixXd s = posterior.sample(4000, 5);
+  EXPECT_NEAR(s.row(0).mean(), 0.4, 0.003);
+  EXPECT_NEAR(std::sqrt((s.row(0).array() - s.row(0).mean()).square().mean()), 0.1, 0.003);
+  EXPECT_NEAR(s.row(1).mean(), 0.5, 0.003);
+  EXPECT_TRUE(s.isApprox(posterior.sample(4000, 5)));  // deterministic in the seed
 }
 
 // A correlated 2-D normal: the profile likelihood of x is normal with the marginal's
@@ -141,6 +146,9 @@ TEST(Calibration, LinearModelGivesTheAnalyticInterval) {
   const double s = r.seed_scatter_sd[0];
   const double mean = (measured.value[0] - a) / b, half = normal_quantile(0.95) * std::sqrt(v_sd * v_sd + s * s) / b;
   std::printf("%s", r.text.c_str());
+  // The measured value and the runs' noise are draws: over 1000 seeds the estimate and
+  // ends are off by at most 0.0024, 0.0050 and 0.0039 of the half-width (99 % below
+  // 0.0029), a tail falling by ~0.002 per decade: 0.01 lies near 1e-6; P_ff ~ 1e-6.
   EXPECT_NEAR(r.parameters[0].estimate, mean, 0.01 * half);
   EXPECT_NEAR(r.parameters[0].ci_low, mean - half, 0.01 * half);
   EXPECT_NEAR(r.parameters[0].ci_high, mean + half, 0.01 * half);

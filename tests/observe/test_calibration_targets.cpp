@@ -96,13 +96,18 @@ TEST(CalibrationTargets, CurveBinsCoverTheDisplacementAndHoldItsLastSample) {
 }
 
 // The white-noise estimate from second differences: a smooth rise cancels, Gaussian noise
-// of known sd is found within its sampling error (2000 samples: about 3 % in the variance).
+// of known sd is found within its sampling error. The estimate's relative sd is
+// sqrt(2 (1 + 2 (16 + 1) / 36) / n) = 1.97 / sqrt(n) (neighbouring second differences are
+// correlated -2/3 and 1/6): 4.4 % for 2000 samples, 1.4 % for the 20000 here.
 TEST(CalibrationTargets, WhiteNoiseVarianceIgnoresASmoothTrend) {
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0.0, 0.01);
   std::vector<double> y;
-  for (int k = 0; k < 2000; ++k) y.push_back(0.6 * (1 - std::exp(-k / 300.0)) + noise(rng));
-  EXPECT_NEAR(white_noise_variance(y), 1e-4, 0.1e-4);
+  for (int k = 0; k < 20000; ++k) y.push_back(0.6 * (1 - std::exp(-k / 3000.0)) + noise(rng));
+  // Measured over 3000 seeds: estimate / true mean 1.000, sd 0.0137 (largest deviation
+  // 0.054); bound at 7 % = 5.1 sd: P_ff ~ 3e-7. (The former 2000 samples with 10 %:
+  // sd 0.045, 2.2 sd, 128 of 5000 seeds outside: P_ff 0.026.)
+  EXPECT_NEAR(white_noise_variance(y), 1e-4, 0.07e-4);
   std::vector<double> smooth;
   for (int k = 0; k < 100; ++k) smooth.push_back(0.3 + 0.002 * k);
   EXPECT_NEAR(white_noise_variance(smooth), 0.0, 1e-20);

@@ -128,12 +128,17 @@ TEST(SteadyCheck, DriftsOfTheForceRatioAndTheLidAcrossTheWindow) {
 // The fitted drift's standard error against the drift's actual scatter over realisations
 // of stationary AR(1) noise (sd 5 % of the ratio) about a flat ratio: the fraction of
 // windows whose drift is within 1.645 standard errors of zero is the nominal 90 % where
-// the window holds many correlation lengths (white noise; rho 0.5 over 300 samples),
-// within 4 binomial sd of 1000 draws (+-0.04; the numpy prototype: 0.911 and 0.881). A
-// short window of a slow swing (rho 0.9, 75 samples, like the DEM's 30 d_p cell) has its
-// error underestimated (docs/physics.md section 5.3; numpy: 70 % within), and the check
-// must still call such noise steady in at least 88 % of windows while flagging a real
-// 30 % rise in at least 93 % (numpy: 91.3 % and 97.2 %).
+// the window holds many correlation lengths (white noise over 75 samples; rho 0.5 over
+// 300), within +-0.04 over 1000 draws. A short window of a slow swing (rho 0.9, 75
+// samples, like the DEM's 30 d_p cell) has its error underestimated (docs/physics.md
+// section 5.3), and the check must still call such noise steady in at least 88 % of
+// windows while flagging a real 30 % rise in at least 93 %.
+// The rates cofsweep gives, measured over 300 generator seeds of 1000 draws each (their
+// scatter is the binomial one): white within 0.905 (sd 0.0095), medium within 0.890 (sd
+// 0.0093; the numpy prototype's 0.881 was lower), slow within 0.714 (sd 0.014), slow
+// steady 0.921 (sd 0.0088), slow flagged 0.979 (sd 0.0046); white steady and flagged
+// 1.000 (9 of 300000 windows not steady, all flagged). Each bound below is >= 3.7
+// binomial sd from the measured rate; the exact binomial tails are in the comments.
 struct Ar1Panel {
   double within_nominal = 0;  // |drift| < 1.645 se
   double steady = 0;          // check_steady's verdict on the noise alone
@@ -172,15 +177,15 @@ Ar1Panel ar1_panel(double rho, int n, int draws, std::uint64_t seed) {
 
 TEST(SteadyCheck, TheDriftErrorMatchesTheScatterOfCorrelatedNoise) {
   const Ar1Panel white = ar1_panel(0.0, 75, 1000, 11);
-  EXPECT_NEAR(white.within_nominal, 0.90, 0.04);
-  EXPECT_GT(white.steady, 0.99);
-  EXPECT_GT(white.flagged, 0.99);
+  EXPECT_NEAR(white.within_nominal, 0.90, 0.04);  // 0.905: 3.7 sd below 0.94, 4.9 above 0.86; P_ff 3e-5
+  EXPECT_GT(white.steady, 0.99);                  // 1.000: P_ff ~ 0
+  EXPECT_GT(white.flagged, 0.99);                 // 1.000: P_ff ~ 0
   const Ar1Panel medium = ar1_panel(0.5, 300, 1000, 12);
-  EXPECT_NEAR(medium.within_nominal, 0.88, 0.04);
+  EXPECT_NEAR(medium.within_nominal, 0.89, 0.04);  // 0.890: 4.0 sd from each bound; P_ff 5e-5 (was 0.88: 3.0 sd, 7e-4)
   const Ar1Panel slow = ar1_panel(0.9, 75, 1000, 13);
-  EXPECT_LT(slow.within_nominal, 0.80) << "the underestimate the docs state";
-  EXPECT_GT(slow.steady, 0.88);
-  EXPECT_GT(slow.flagged, 0.93);
+  EXPECT_LT(slow.within_nominal, 0.80) << "the underestimate the docs state";  // 0.714: 6.1 sd; P_ff 3e-10
+  EXPECT_GT(slow.steady, 0.88);                                                // 0.921: 4.8 sd; P_ff 4e-6
+  EXPECT_GT(slow.flagged, 0.93);                                               // 0.979: 11 sd; P_ff ~ 0
 }
 
 TEST(InertialNumber, IsShearRateTimesDiameterOverTheConfinementTime) {
