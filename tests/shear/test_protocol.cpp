@@ -104,9 +104,16 @@ TEST(ShearTest, SettledBedIsCarriedByTheWalls) {
 }
 
 // The servo across the stresses of a yield locus, soft and stiff grains (docs/servo.md):
-// sigma within 2 % of sigma_pre (mean over the steady half) and the lid force's
-// step-to-step change below 5 % of the set point there. The stiff grains (Y 0.5 GPa)
-// run at 0.13 of their Rayleigh time.
+// sigma near sigma_pre (mean over the steady half) and no step-to-step swing of the lid
+// force like a limit cycle's there. The stiff grains (Y 0.5 GPa) run at 0.13 of their
+// Rayleigh time. Both are draws of the chaotic bed; measured on 3 to 12 draws per
+// instance (seeds 2-10, both contact-loop code paths): sigma / sigma_pre within 0.3 % for the soft grains, and for
+// the stiff ones 0.984-1.009 at 250 Pa (sd 0.0085; within 0.7 % from 500 Pa up); the
+// largest step change 0.1-0.6 % (soft) and up to 6.3 % (stiff, 250 Pa: single contact
+// events of few stiff contacts; 5 %, the bound before, failed 3 of 6 draws on the
+// baseline path). Bounds: 2 % (soft, over 6 sd) and 4 % (stiff, 4.7 sd); the step change
+// below 20 %, three times the largest seen and below the 34-45 % swing of a period-2
+// cycle (ShearTest.SamplesAreIntervalMeans...), which the watch would fail anyway.
 struct ServoCase {
   double sigma_pa;
   double youngs_pa;
@@ -124,8 +131,9 @@ TEST_P(ServoAcrossStresses, HoldsSigmaWithoutJitter) {
   std::printf("sigma_pre %5.0f Pa  Y %.0e Pa: sigma_steady / sigma_pre %.4f, lid force jitter %.3f %%\n",
               p.sigma_pre_pa, p.particle_material.youngs_modulus_pa, r.sigma_steady_pa / p.sigma_pre_pa,
               100 * r.lid_force_jitter);
-  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, 0.02 * p.sigma_pre_pa);
-  EXPECT_LT(r.lid_force_jitter, 0.05);
+  const double tolerance = p.particle_material.youngs_modulus_pa > 1e8 ? 0.04 : 0.02;
+  EXPECT_NEAR(r.sigma_steady_pa, p.sigma_pre_pa, tolerance * p.sigma_pre_pa);
+  EXPECT_LT(r.lid_force_jitter, 0.2);
 }
 
 std::vector<ServoCase> servo_cases() {
