@@ -4,9 +4,12 @@ include(GoogleTest)
 set(COFSWEEP_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 # One executable per module keeps failures easy to place; gtest_discover_tests makes
-# every TEST a ctest entry, so `ctest -R Hertz` runs just those. Label `dem`: the tests
-# of the engine, the servo and the shear protocol, which scripts/test.sh runs on both
-# code paths of the contact loop (docs/validation.md).
+# every TEST a ctest entry, so `ctest -R Hertz` runs just those. The tests of the engine,
+# the servo and the shear protocol carry the labels unit-dem and integration-dem (one
+# label each: gtest_discover_tests splits a list), so that `ctest -L unit` and
+# `ctest -L integration` still select them (-L is a regular expression) and `ctest -L dem`
+# selects them all, which scripts/test.sh runs on both code paths of the contact loop
+# (docs/validation.md).
 # The command line with test hooks switched on from the environment (fault injection,
 # synthetic results, a kill inside a commit): tests/support/cofsweep_with_test_hooks.cpp.
 add_executable(cofsweep-test-hooks support/cofsweep_with_test_hooks.cpp)
@@ -29,8 +32,8 @@ endfunction()
 
 cofsweep_test(test_dem
   SOURCES dem/test_contact.cpp dem/test_cohesion.cpp dem/test_mesh.cpp dem/test_motion.cpp dem/test_neighbours.cpp
-  LIBS cofsweep_dem LABELS unit dem)
-cofsweep_test(test_servo SOURCES servo/test_pid.cpp servo/test_servo_wall.cpp LIBS cofsweep_servo LABELS unit dem)
+  LIBS cofsweep_dem LABELS unit-dem)
+cofsweep_test(test_servo SOURCES servo/test_pid.cpp servo/test_servo_wall.cpp LIBS cofsweep_servo LABELS unit-dem)
 # observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.
 cofsweep_test(test_observe
   SOURCES observe/test_measured_csv.cpp observe/test_rheocompass.cpp observe/test_yield_locus.cpp
@@ -49,7 +52,7 @@ cofsweep_test(test_svg_plot SOURCES plot/test_svg_plot.cpp LIBS cofsweep_plot LA
 cofsweep_test(test_fit
   SOURCES fit/test_gaussian_process.cpp fit/test_numerics.cpp fit/test_posterior.cpp fit/test_calibration.cpp
   LIBS cofsweep_fit cofsweep_observe LABELS unit)
-cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_checkpoint.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration dem TIMEOUT 900)
+cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_checkpoint.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration-dem TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)
 # The snapshots are read back with VTK and h5py of Debian's own Python (python3-vtk9,
