@@ -7,7 +7,6 @@
 #include <toml++/toml.h>
 #include <tuple>
 
-#include "store/archive.h"
 #include "config/case_config.h"
 #include "common/input_error.h"
 #include "quick_default_sweep.h"  // generated from configs/quick-default.toml (src/CMakeLists.txt)

@@ -55,7 +55,7 @@ struct CaseParameters {
     return w;
   }
 
-  // Geometry: the generated standard cell, or the user's meshes: STL paths (read by io
+  // Geometry: the generated standard cell, or the user's meshes: STL paths (read by config
   // into the triangle soups before the case runs).
   ShearCellGeometry cell;
   std::string bottom_stl, top_stl, lid_stl;

@@ -141,7 +141,8 @@ struct ResultGroup {
 class ArchiveReader {
  public:
   // Opens and checks the format; throws InputError for a file that is not a
-  // cofsweep archive, has a format version other than 1 and 2, or cannot be read.
+  // cofsweep archive, has a format version other than 1 to kArchiveFormatVersion (3),
+  // or cannot be read.
   // Rows::Skip reads all but the rows (rows() is then empty).
   enum class Rows { Read, Skip };
   explicit ArchiveReader(const std::string& path, Rows rows = Rows::Read);
