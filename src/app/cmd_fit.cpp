@@ -14,11 +14,13 @@
 #include "common/input_error.h"
 #include "config/case_config.h"
 #include "config/sweep_config.h"
+#include "ensemble/case_execution.h"
 #include "ensemble/runner.h"
 #include "observe/calibration_targets.h"
 #include "observe/measured_csv.h"
 #include "store/archive.h"
 #include "store/output_path.h"
+#include "store/snapshots.h"
 
 namespace cofsweep::app {
 
@@ -36,6 +38,8 @@ struct FitOptions {
   std::uint64_t design_seed = 1;
   std::vector<std::string> tests;  // --test: the tests to fit (by test name or level id); empty: all
   bool resume = false, force = false, quiet = false;
+  bool snapshots = false;  // --snapshots: of every simulation, as `run` writes them
+  double snapshot_every_mm = 0;
 };
 
 // A level id "<Test>/level k" (several tests in one export) belongs to the test "<Test>";
@@ -305,6 +309,18 @@ int run_fit(const FitOptions& o, const RunHooks& hooks, const boost::mpi::commun
   FitSource source(base.parameters, parameters, levels, objective, fit_options);
   if (root && o.resume && std::filesystem::exists(o.output)) source.replay(store::ArchiveReader(o.output));
 
+  // Snapshots of every simulation, written by the rank that runs it (as `run` does).
+  const std::string snapshots = store::snapshot_folder(o.output);
+  if (o.snapshots) {
+    try {
+      store::prepare_snapshot_folder(snapshots);
+    } catch (const InputError&) {
+      if (!root) return 2;  // rank 0 reports it
+      throw;
+    }
+  }
+  ensemble::set_case_snapshots({.enabled = o.snapshots, .every_m = 1e-3 * o.snapshot_every_mm}, snapshots);
+
   ensemble::RunOptions options;
   options.output = o.output;
   options.resume = o.resume;
@@ -373,6 +389,7 @@ Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
   c->add_option("--max-simulations", o->max_simulations, "budget (0: 20 for one parameter, 120 for more)")
       ->capture_default_str();
   c->add_option("--design-seed", o->design_seed, "seed of the calibration's own choices")->capture_default_str();
+  add_snapshot_options(*c, o->snapshots, o->snapshot_every_mm);
   c->add_flag("--resume", o->resume, "continue a fit's archive: its done cases count, the rest is chosen anew");
   c->add_flag("--force", o->force, "replace an existing archive");
   c->add_flag("-q,--quiet", o->quiet, "no progress on stderr");

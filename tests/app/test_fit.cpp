@@ -70,7 +70,7 @@ class Fit : public cofsweep::test::CommandTest {
 
 TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   make_measurement(0.25, 101, "synthetic.csv");
-  const CommandResult r = fit("--measured synthetic.csv -o fit.h5");
+  const CommandResult r = fit("--measured synthetic.csv -o fit.h5 --snapshots");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   double mu = 0, lo = 0, hi = 0;
   int simulations = 0;
@@ -82,6 +82,10 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
   // The archive: an ordinary case table (summary works on it) and the /fit group.
   const cofsweep::store::ArchiveReader archive((dir_ / "fit.h5").string());
   EXPECT_EQ(static_cast<int>(archive.rows().size()), simulations);
+  // --snapshots: a ParaView collection for every simulation, as `run` writes them.
+  for (const auto& row : archive.rows()) {
+    EXPECT_TRUE(fs::exists(dir_ / "fit.snapshots" / (row.case_id + ".pvd"))) << row.case_id;
+  }
   EXPECT_EQ(run("summary fit.h5").exit_code, 0);
   const CommandResult dump = cofsweep::test::run_in(dir_.path(), "h5dump", "-A -g /fit fit.h5");
   for (const char* attribute :
