@@ -201,6 +201,15 @@ std::optional<std::string> bracketed(std::string_view cell) {
   return std::string(trim(cell.substr(1, cell.size() - 2)));
 }
 
+// A column heading "Shear stress [Pa]" -> ("Shear stress", "Pa"); without a bracketed
+// unit at its end, (the heading, "").
+std::pair<std::string_view, std::string> name_and_unit(std::string_view heading) {
+  if (const std::size_t open = heading.rfind('['); open != std::string_view::npos && heading.back() == ']') {
+    return {trim(heading.substr(0, open)), *bracketed(heading.substr(open))};
+  }
+  return {heading, ""};
+}
+
 bool all_empty(const std::vector<std::string_view>& cells) {
   return std::all_of(cells.begin(), cells.end(), [](std::string_view c) { return c.empty(); });
 }
@@ -339,12 +348,7 @@ class ExportParser {
     if (!result_table_ || !result_is_locus_) return;  // a Flowability block, or text between tables
     if (first == "Interval data:") {
       for (std::size_t c = 1; c < cells.size(); ++c) {
-        std::string_view name = cells[c];
-        std::string unit;
-        if (const std::size_t open = name.rfind('['); open != std::string_view::npos && name.back() == ']') {
-          unit = *bracketed(name.substr(open));
-          name = trim(name.substr(0, open));
-        }
+        const auto [name, unit] = name_and_unit(cells[c]);
         const std::string n = lower(name);
         if (n.find("preshear") != std::string::npos) continue;
         if (n.find("normal stress") != std::string::npos && !result_sigma_) result_sigma_ = Column{Quantity::NormalStress, c, std::string(name), unit, 1.0};
@@ -432,12 +436,7 @@ class ExportParser {
     if (!current_) fail(line, "'Interval data:' before any 'Interval and data points:' line");
     if (!columns_.empty()) fail(line, "a second 'Interval data:' heading in interval " + std::to_string(current_->number));
     for (std::size_t c = 1; c < cells.size(); ++c) {
-      std::string_view name = cells[c];
-      std::string unit;
-      if (const std::size_t open = name.rfind('['); open != std::string_view::npos && name.back() == ']') {
-        unit = *bracketed(name.substr(open));
-        name = trim(name.substr(0, open));
-      }
+      const auto [name, unit] = name_and_unit(cells[c]);
       const std::optional<Quantity> q = quantity_of(lower(name));
       if (!q) continue;  // a column that does not bear on the yield locus (torque, status, ...)
       for (const Column& other : columns_) {
