@@ -271,9 +271,10 @@ TEST_F(Fit, NinetyPercentIntervalsHoldTheTruthInAtLeastFiveOfTenDraws) {
   for (int draw = 0; draw < 10; ++draw) {
     const double mu = truth(rng);
     const int seed = 1000 + 37 * draw;
-    // Odd draws on the contact loop's baseline code path, even ones on the CPU's own: the
-    // panel runs once in CI and covers both (docs/validation.md).
-    const std::string env = draw % 2 == 1 ? "COFSWEEP_SIMD=default" : "";
+    // Odd draws on the contact loop's baseline code path, even ones on the CPU's own
+    // (AVX-512 where it has it), whatever the environment of the test: the panel runs
+    // once in CI and covers both (docs/validation.md).
+    const std::string env = draw % 2 == 1 ? "COFSWEEP_SIMD=default" : "COFSWEEP_SIMD=auto";
     make_measurement(mu, seed, "draw.csv", env);
     const CommandResult r =
         fit("--measured draw.csv --set seed=" + std::to_string(seed + 5000) + " --force -o draw.h5", env);
@@ -284,7 +285,7 @@ TEST_F(Fit, NinetyPercentIntervalsHoldTheTruthInAtLeastFiveOfTenDraws) {
     const bool holds = lo <= mu && mu <= hi;
     held += holds;
     std::printf("draw %d (%s): truth %.3f, mu = %.3f [%.3f, %.3f], %d simulations%s\n", draw,
-                env.empty() ? "CPU's code path" : "baseline code path", mu, estimate, lo, hi, simulations,
+                draw % 2 == 1 ? "baseline code path" : "CPU's code path", mu, estimate, lo, hi, simulations,
                 holds ? "" : "  <- misses");
   }
   std::printf("%d of 10 intervals hold the truth\n", held);
