@@ -42,6 +42,13 @@ struct FitOptions {
   double snapshot_every_mm = 0;
 };
 
+// 'a', 'b', 'c'
+std::string quoted_list(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& name : names) out += (out.empty() ? "'" : ", '") + name + "'";
+  return out;
+}
+
 // A level id "<Test>/level k" (several tests in one export) belongs to the test "<Test>";
 // a name also selects a level by its own id.
 bool level_chosen(const std::string& id, const std::vector<std::string>& names) {
@@ -120,15 +127,13 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
   }
   for (std::size_t n = 0; n < o.tests.size(); ++n) {
     if (name_matched[n]) continue;
-    std::string known;
-    for (const std::string& t : all_tests) known += (known.empty() ? "'" : ", '") + t + "'";
-    throw InputError("--test", 0, "'" + o.tests[n] + "' names no test of the measured data (its tests: " + known + ")");
+    throw InputError("--test", 0,
+                     "'" + o.tests[n] + "' names no test of the measured data (its tests: " + quoted_list(all_tests) + ")");
   }
   if (levels.empty()) throw InputError(o.measured.front(), 0, "no measured test to fit");
-  std::string used;
-  for (const std::string& t : used_tests) used += (used.empty() ? "'" : ", '") + t + "'";
   notes.push_back("fitted to " + std::to_string(used_tests.size()) + " of " + std::to_string(all_tests.size()) +
-                  " measured tests: " + used + (o.tests.empty() ? " (all; --test chooses)" : " (chosen by --test)"));
+                  " measured tests: " + quoted_list(used_tests) +
+                  (o.tests.empty() ? " (all; --test chooses)" : " (chosen by --test)"));
   return levels;
 }
 
@@ -148,12 +153,7 @@ std::string fit_config_text(const FitOptions& o, const shear::CaseParameters& ba
   if (!o.tests.empty()) {  // only when chosen, so that the text of a fit without --test is as it was
     out << "tests = [";
     for (std::size_t k = 0; k < o.tests.size(); ++k) {
-      std::string quoted;
-      for (const char ch : o.tests[k]) {
-        if (ch == '"' || ch == '\\') quoted += '\\';
-        quoted += ch;
-      }
-      out << (k ? ", " : "") << "\"" << quoted << "\"";
+      out << (k ? ", " : "") << config::format_value(config::ParamValue{o.tests[k]});  // a TOML string
     }
     out << "]\n";
   }

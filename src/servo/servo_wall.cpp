@@ -98,18 +98,23 @@ double ServoWall::step_response_n_s_m(const dem::World& world, double dt_s) cons
 }
 
 double ServoWall::loop_gain(const dem::World& world, double dt_s) const {
+  return gain_of(step_response_n_s_m(world, dt_s));
+}
+
+double ServoWall::gain_of(double step_response_n_s_m) const {
   const PidSettings& p = controller_.settings();
-  return std::abs(p.scale * p.kp) * step_response_n_s_m(world, dt_s);
+  return std::abs(p.scale * p.kp) * step_response_n_s_m;
 }
 
 void ServoWall::update(dem::World& world, double dt_s) {
   const double force = process_value(world);
   steps_.add(force);
+  const double response = step_response_n_s_m(world, dt_s);  // once per step, for the scale and the gain
   if (settings_.mode == ServoMode::Adaptive) {
-    controller_.set_scale(adaptive_scale_m_s_n(settings_.loop_gain, step_response_n_s_m(world, dt_s),
-                                               settings_.max_speed_m_s, settings_.target_force_n));
+    controller_.set_scale(
+        adaptive_scale_m_s_n(settings_.loop_gain, response, settings_.max_speed_m_s, settings_.target_force_n));
   }
-  gain_sum_ += loop_gain(world, dt_s);
+  gain_sum_ += gain_of(response);
   gain_steps_ += 1;
   const double speed = controller_.update(settings_.target_force_n, force, dt_s);
   world.mesh(mesh_index_).velocity = axis_ * speed;

@@ -97,6 +97,8 @@ class ServoWall {
   static void byte_layout(dem::LayoutFingerprint& f);
 
  private:
+  [[nodiscard]] double gain_of(double step_response_n_s_m) const;  // the loop gain at that G
+
   std::size_t mesh_index_;
   dem::Vec3 axis_;
   ServoSettings settings_;
