@@ -70,7 +70,7 @@ int run_case(const CaseOptions& o) {
     const store::ArchiveLayout layout = store::standard_layout();
     store::CaseRow row;
     row.case_id = config::case_id(0);
-    row.parameters = store::parameter_values(layout, config.parameters);
+    store::set_parameters(row, layout, config.parameters);
     store::set_result_scalars(row, result);
     auto writer = store::ArchiveWriter::create(partial, config_text, layout, {row}, true);
     writer.write_case(0, row, config.parameters, result);

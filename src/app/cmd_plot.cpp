@@ -317,12 +317,14 @@ int run_plot(const PlotOptions& o) {
     const auto& columns = reader.layout().parameter_columns;
     const std::string prefix = o.archives.size() > 1 ? path + ": " : "";
     std::vector<const store::CaseRow*> done;
-    std::vector<std::vector<double>> values;
+    std::vector<store::CaseRow> done_rows;
     for (const auto& r : reader.rows()) {
       if (r.status != store::CaseStatus::Done) continue;
       done.push_back(&r);
-      values.push_back(r.parameters);
+      done_rows.push_back(r);
     }
+    // Text columns (a rolling model, ...) grouped by their names.
+    const std::vector<std::vector<double>> values = store::parameter_keys(reader.layout(), done_rows);
     std::size_t sigma_column = columns.size();
     for (std::size_t c = 0; c < columns.size(); ++c) {
       if (columns[c] == "sigma_pre_pa") sigma_column = c;
@@ -335,7 +337,7 @@ int run_plot(const PlotOptions& o) {
       if (o.mean && shown >= o.max_cases) break;  // no more curves: their series are not read
       std::string parameters;
       for (std::size_t v : varying) {
-        parameters += " " + columns[v] + "=" + format("%g", values[group.members.front()][v]);
+        parameters += " " + columns[v] + "=" + store::parameter_text(reader.layout(), *done[group.members.front()], v);
       }
       std::vector<Curve> members;
       for (const std::size_t m : group.members) {
@@ -376,6 +378,7 @@ int run_plot(const PlotOptions& o) {
     // the axis one to one (mu_wall inheriting mu).
     std::size_t axis = columns.size(), most = 1;
     for (std::size_t c : varying) {
+      if (reader.layout().is_text(c)) continue;  // a model's name is a series, never the x axis
       std::set<double> distinct;
       for (const auto& v : values) distinct.insert(v[c]);
       if (distinct.size() > most) most = distinct.size(), axis = c;
@@ -409,7 +412,8 @@ int run_plot(const PlotOptions& o) {
       std::string name = prefix;
       for (std::size_t c : series_columns) {
         key.push_back(first[c]);
-        name += (name.empty() ? "" : " ") + columns[c] + "=" + format("%g", first[c]);
+        name += (name.empty() ? "" : " ") + columns[c] + "=" +
+                store::parameter_text(reader.layout(), *done[group.members.front()], c);
       }
       SteadySeries& series = by_series[key];
       series.name = name;

@@ -59,8 +59,9 @@ int dry_run(const RunCommandOptions& o) {
   const Shard shard = parse_shard(o.shard);
   const config::SweepSpec spec = config::load_sweep_config(o.config, o.overrides);
   const std::string output = o.output.empty() ? default_output(spec, shard) : o.output;
-  store::ArchiveLayout shown{config::swept_columns(spec)};
-  if (spec.seeds > 1) shown.parameter_columns.emplace_back("seed");
+  std::vector<std::string> shown_columns = config::swept_columns(spec);
+  if (spec.seeds > 1) shown_columns.emplace_back("seed");
+  const store::ArchiveLayout shown = store::columns_layout(shown_columns);
   std::map<std::string, store::CaseStatus> archived;
   const bool exists = std::filesystem::exists(output);
   if (o.resume && exists) {
@@ -77,7 +78,11 @@ int dry_run(const RunCommandOptions& o) {
   std::printf(" %10s %14s%s\n", "particles", "particle-steps", o.resume && exists ? "  status" : "");
   for (const auto& c : cases) {
     std::printf("%-8s", c.case_id.c_str());
-    for (double v : store::parameter_values(shown, c.parameters)) std::printf(" %14.6g", v);
+    store::CaseRow row;
+    store::set_parameters(row, shown, c.parameters);
+    for (std::size_t k = 0; k < shown_columns.size(); ++k) {
+      std::printf(" %14s", store::parameter_text(shown, row, k).c_str());
+    }
     std::printf(" %10llu %14.3g", static_cast<unsigned long long>(shear::resolved_particle_count(c.parameters)),
                 c.expected_cost);
     const auto status = archived.find(c.case_id);

@@ -18,12 +18,6 @@ namespace {
 
 double ratio(const store::CaseRow& r) { return observe::stress_ratio(r.tau_steady_pa, r.sigma_steady_pa); }
 
-std::vector<std::vector<double>> parameter_rows(const std::vector<store::CaseRow>& rows) {
-  std::vector<std::vector<double>> values;
-  for (const auto& r : rows) values.push_back(r.parameters);
-  return values;
-}
-
 std::string fmt(const char* f, double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, v);
@@ -57,7 +51,11 @@ void print_summary_csv(std::ostream& out, const std::string& path) {
   for (const auto& r : reader.rows()) {
     // The case id quoted: it is text ("000042"), not the number 42.
     out << csv_text(r.case_id) << "," << store::status_name(r.status);
-    for (double v : r.parameters) out << "," << csv_number(v);
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      out << ","
+          << (reader.layout().is_text(c) ? csv_text(c < r.texts.size() ? r.texts[c] : std::string())
+                                         : csv_number(c < r.parameters.size() ? r.parameters[c] : 0.0));
+    }
     out << "," << r.n_particles << "," << r.steps;
     for (double v : {r.tau_peak_pa, r.tau_steady_pa, r.sigma_steady_pa, ratio(r), r.force_ratio_steady, r.wall_s}) {
       out << "," << csv_number(v);
@@ -75,7 +73,8 @@ void print_summary_table(std::ostream& out, const std::string& path) {
   const auto& columns = reader.layout().parameter_columns;
   const auto& rows = reader.rows();
   // The swept axes are the columns that vary; the seed is listed but not grouped on.
-  const std::vector<std::vector<double>> values = parameter_rows(rows);
+  // Text columns (a rolling model, ...) grouped by their names.
+  const std::vector<std::vector<double>> values = store::parameter_keys(reader.layout(), rows);
   const std::vector<std::size_t> varying = observe::varying_columns(columns, values);
   std::size_t seed_column = columns.size();
   for (std::size_t c = 0; c < columns.size(); ++c) {
@@ -117,7 +116,7 @@ void print_summary_table(std::ostream& out, const std::string& path) {
       std::snprintf(line, sizeof line, "%-8s %-8s", r->case_id.c_str(), store::status_name(r->status));
       out << line;
       for (std::size_t c : varying) {
-        std::snprintf(line, sizeof line, " %12.6g", r->parameters[c]);
+        std::snprintf(line, sizeof line, " %12s", store::parameter_text(reader.layout(), *r, c).c_str());
         out << line;
       }
       const double seed = seed_column < columns.size() ? r->parameters[seed_column] : 0.0;

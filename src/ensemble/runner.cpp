@@ -100,7 +100,7 @@ class Master {
       for (const auto& c : cases_) {
         store::CaseRow row;
         row.case_id = c.case_id;
-        row.parameters = store::parameter_values(layout, c.parameters);
+        store::set_parameters(row, layout, c.parameters);
         rows.push_back(std::move(row));
       }
       archive_.emplace(store::SweepArchive::create(options.output, spec.config_text, layout, rows, options.force,
@@ -156,7 +156,7 @@ class Master {
       if (c.index != cases_.size() + rows.size()) throw std::logic_error("a case source numbered its cases wrongly");
       store::CaseRow row;
       row.case_id = c.case_id;
-      row.parameters = store::parameter_values(layout, c.parameters);
+      store::set_parameters(row, layout, c.parameters);
       rows.push_back(std::move(row));
     }
     archive_->add_rows(rows);

@@ -201,6 +201,7 @@ struct RowLayout {
   int version = kArchiveFormatVersion;
   std::size_t n_parameters = 0;
   std::vector<bool> integer;  // per parameter: stored as int64 (version 2 and later, writing)
+  std::vector<bool> text;     // per parameter: variable-length UTF-8 (version 4)
   std::size_t off_id = 0, off_status = 0, off_params = 0, off_n = 0, off_steps = 0, off_scalars = 0, off_message = 0;
   std::size_t size = 0;
   // Version 1 has the first five; version 2 adds the steady check and the inertial
@@ -209,13 +210,20 @@ struct RowLayout {
       "tau_peak_pa", "tau_steady_pa",     "sigma_steady_pa", "force_ratio_steady", "wall_s",
       "steady",      "force_ratio_drift", "lid_drift_dp",    "inertial_number",    "force_ratio_drift_se"};
   static constexpr std::size_t kMaxScalars = 10;
-  static constexpr std::size_t kScalarsOfVersion[] = {0, 5, 9, kMaxScalars};  // by format version
+  static constexpr std::size_t kScalarsOfVersion[] = {0, 5, 9, kMaxScalars, kMaxScalars};  // by format version
   static_assert(std::size(kScalarsOfVersion) == kArchiveFormatVersion + 1, "one entry per format version");
   std::size_t n_scalars = kMaxScalars;
 
-  RowLayout(int format_version, std::size_t n_params, std::vector<bool> integer_columns = {})
-      : version(format_version), n_parameters(n_params), integer(std::move(integer_columns)) {
+  // A text parameter takes the 8 bytes of a number: a pointer to its string.
+  static_assert(sizeof(char*) == 8, "a parameter slot is 8 bytes");
+  RowLayout(int format_version, std::size_t n_params, std::vector<bool> integer_columns = {},
+            std::vector<bool> text_columns = {})
+      : version(format_version),
+        n_parameters(n_params),
+        integer(std::move(integer_columns)),
+        text(std::move(text_columns)) {
     integer.resize(n_parameters, false);
+    text.resize(n_parameters, false);
     const bool fixed = version == 1;
     n_scalars = kScalarsOfVersion[version];
     off_id = 0;
@@ -240,6 +248,10 @@ struct RowLayout {
     check(H5Tinsert(t, "case_id", off_id, text_type(kIdSize)), "insert");
     check(H5Tinsert(t, "status", off_status, text_type(kStatusSize)), "insert");
     for (std::size_t k = 0; k < n_parameters; ++k) {
+      if (text[k]) {
+        check(H5Tinsert(t, layout.parameter_columns[k].c_str(), off_params + 8 * k, utf8_string_type()), "insert");
+        continue;
+      }
       check(H5Tinsert(t, layout.parameter_columns[k].c_str(), off_params + 8 * k,
                       integer[k] ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE),
             "insert");
@@ -261,6 +273,12 @@ struct RowLayout {
     std::memcpy(out + off_status, &texts[1], sizeof(char*));
     std::memcpy(out + off_message, &texts[2], sizeof(char*));
     for (std::size_t k = 0; k < n_parameters; ++k) {
+      if (text[k]) {
+        static const std::string none;
+        const char* t = (k < row.texts.size() ? row.texts[k] : none).c_str();
+        std::memcpy(out + off_params + 8 * k, &t, sizeof(char*));
+        continue;
+      }
       const double v = k < row.parameters.size() ? row.parameters[k] : 0.0;
       if (integer[k]) {
         const auto i = static_cast<std::int64_t>(std::llround(v));
@@ -278,22 +296,31 @@ struct RowLayout {
     std::memcpy(out + off_scalars, scalars, 8 * n_scalars);
   }
 
-  // Every parameter read as a double (`integer` all false).
+  // Every parameter read as a double (`integer` all false) or, in a text column, as text.
   [[nodiscard]] CaseRow unpack(const unsigned char* in) const {
     CaseRow row;
-    auto text = [&](std::size_t off, std::size_t n) {
-      if (version != 1) {
-        const char* p = nullptr;
-        std::memcpy(&p, in + off, sizeof p);
-        return std::string(p ? p : "");
-      }
+    auto text_at = [&](std::size_t off) {
+      const char* p = nullptr;
+      std::memcpy(&p, in + off, sizeof p);
+      return std::string(p ? p : "");
+    };
+    auto string_at = [&](std::size_t off, std::size_t n) {
+      if (version != 1) return text_at(off);
       std::string s(reinterpret_cast<const char*>(in + off), n);
       return s.substr(0, s.find('\0'));
     };
-    row.case_id = text(off_id, kIdSize);
-    row.status = parse_status(text(off_status, kStatusSize));
+    row.case_id = string_at(off_id, kIdSize);
+    row.status = parse_status(string_at(off_status, kStatusSize));
     row.parameters.resize(n_parameters);
-    for (std::size_t k = 0; k < n_parameters; ++k) std::memcpy(&row.parameters[k], in + off_params + 8 * k, 8);
+    row.texts.resize(n_parameters);
+    for (std::size_t k = 0; k < n_parameters; ++k) {
+      if (text[k]) {
+        row.texts[k] = text_at(off_params + 8 * k);
+        row.parameters[k] = std::numeric_limits<double>::quiet_NaN();
+      } else {
+        std::memcpy(&row.parameters[k], in + off_params + 8 * k, 8);
+      }
+    }
     std::memcpy(&row.n_particles, in + off_n, 8);
     std::memcpy(&row.steps, in + off_steps, 8);
     double scalars[kMaxScalars] = {};
@@ -309,7 +336,7 @@ struct RowLayout {
     row.lid_drift_dp = scalars[7];
     row.inertial_number = scalars[8];
     row.force_ratio_drift_se = scalars[9];
-    row.message = text(off_message, kMessageSize);
+    row.message = string_at(off_message, kMessageSize);
     return row;
   }
 };
@@ -472,6 +499,17 @@ void write_final_packing(hid_t case_group, const shear::ParticlePacking& f, cons
                         f.angular_velocity_rad_s.data(), n, 3, a);
 }
 
+// Parameters stored as text in /cases (format 4): choices (contact.rolling_model, ...)
+// and free text such as paths.
+bool is_text_param(const ParamSpec* spec) {
+  return spec && (spec->type == config::ParamType::Text || spec->type == config::ParamType::Choice);
+}
+
+std::string text_of(const ParamValue& v) {
+  if (const auto* t = std::get_if<std::string>(&v)) return *t;
+  return format_value(v);
+}
+
 void write_parameter_attributes(hid_t group, const shear::CaseParameters& p, const NewObjects& a) {
   for (const auto& spec : case_schema()) {
     const ParamValue v = spec.get(p);
@@ -542,17 +580,29 @@ ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys) {
       layout.parameter_columns.push_back(name);
     }
   }
+  return columns_layout(layout.parameter_columns);
+}
+
+ArchiveLayout columns_layout(const std::vector<std::string>& columns) {
+  ArchiveLayout layout;
+  layout.parameter_columns = columns;
   for (const auto& column : layout.parameter_columns) {
     const ParamSpec* spec = find_param(column);
     layout.integer_columns.push_back(
         spec && (spec->type == config::ParamType::Integer || spec->type == config::ParamType::Boolean));
+    layout.text_columns.push_back(is_text_param(spec));
   }
   return layout;
 }
 
 std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::CaseParameters& p) {
   std::vector<double> values;
-  for (const auto& column : layout.parameter_columns) {
+  for (std::size_t k = 0; k < layout.parameter_columns.size(); ++k) {
+    const std::string& column = layout.parameter_columns[k];
+    if (layout.is_text(k)) {
+      values.push_back(std::numeric_limits<double>::quiet_NaN());
+      continue;
+    }
     if (column == "cell_diameter_dp") {  // the swept cell size in particle diameters
       values.push_back(p.cell.cell_diameter_m / p.particle_diameter_m);
       continue;
@@ -571,6 +621,42 @@ std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::C
     values.push_back(v);
   }
   return values;
+}
+
+void set_parameters(CaseRow& row, const ArchiveLayout& layout, const shear::CaseParameters& p) {
+  row.parameters = parameter_values(layout, p);
+  row.texts.assign(layout.parameter_columns.size(), std::string());
+  for (std::size_t k = 0; k < layout.parameter_columns.size(); ++k) {
+    if (!layout.is_text(k)) continue;
+    const ParamSpec* spec = find_param(layout.parameter_columns[k]);
+    if (spec) row.texts[k] = text_of(spec->get(p));
+  }
+}
+
+std::string parameter_text(const ArchiveLayout& layout, const CaseRow& row, std::size_t column) {
+  if (layout.is_text(column)) return column < row.texts.size() ? row.texts[column] : std::string();
+  const double v = column < row.parameters.size() ? row.parameters[column] : std::numeric_limits<double>::quiet_NaN();
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+std::vector<std::vector<double>> parameter_keys(const ArchiveLayout& layout, const std::vector<CaseRow>& rows) {
+  std::vector<std::vector<double>> keys;
+  std::vector<std::vector<std::string>> seen(layout.parameter_columns.size());
+  for (const auto& row : rows) {
+    std::vector<double> key = row.parameters;
+    key.resize(layout.parameter_columns.size(), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t k = 0; k < key.size(); ++k) {
+      if (!layout.is_text(k)) continue;
+      const std::string& t = k < row.texts.size() ? row.texts[k] : std::string();
+      auto at = std::find(seen[k].begin(), seen[k].end(), t);
+      if (at == seen[k].end()) at = seen[k].insert(seen[k].end(), t);
+      key[k] = static_cast<double>(at - seen[k].begin());
+    }
+    keys.push_back(std::move(key));
+  }
+  return keys;
 }
 
 // File access for writing: metadata allocated in 1 MB blocks (larger or smaller metadata
@@ -640,8 +726,8 @@ ArchiveWriter ArchiveWriter::create(const std::string& path, const std::string& 
   a.string(s->file, "created_utc", utc_now());
   a.string(s->file, "config", config_text);
 
-  s->row_layout =
-      std::make_unique<RowLayout>(kArchiveFormatVersion, layout.parameter_columns.size(), layout.integer_columns);
+  s->row_layout = std::make_unique<RowLayout>(kArchiveFormatVersion, layout.parameter_columns.size(),
+                                              layout.integer_columns, layout.text_columns);
   s->row_type = s->row_layout->type(layout);
   const hsize_t n = rows.size();
   const hsize_t max_dims = H5S_UNLIMITED;
@@ -675,8 +761,8 @@ ArchiveWriter ArchiveWriter::open(const std::string& path, WriteLog* log) {
                    "open the archive for writing (is another cofsweep process still using it?)");
   s->cases = Handle(H5Dopen2(s->file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
   s->case_group = Handle(H5Gopen2(s->file, "case", H5P_DEFAULT), H5Gclose, "open /case");
-  s->row_layout =
-      std::make_unique<RowLayout>(kArchiveFormatVersion, s->layout.parameter_columns.size(), s->layout.integer_columns);
+  s->row_layout = std::make_unique<RowLayout>(kArchiveFormatVersion, s->layout.parameter_columns.size(),
+                                              s->layout.integer_columns, s->layout.text_columns);
   s->row_type = s->row_layout->type(s->layout);
   return ArchiveWriter(std::move(s));
 }
@@ -925,16 +1011,24 @@ ArchiveReader::ArchiveReader(const std::string& path, Rows rows) : path_(path) {
     Handle cases(H5Dopen2(file, "cases", H5P_DEFAULT), H5Dclose, "open /cases");
     Handle type(H5Dget_type(cases), H5Tclose, "get /cases type");
     const int n_members = H5Tget_nmembers(type);
+    std::vector<bool> stored_as_text;
     for (int m = 0; m < n_members; ++m) {
       char* name = H5Tget_member_name(type, static_cast<unsigned>(m));
       const std::string member = name;
       H5free_memory(name);
       if (std::find(result_columns().begin(), result_columns().end(), member) != result_columns().end()) continue;
+      const H5T_class_t member_class = H5Tget_member_class(type, static_cast<unsigned>(m));
       layout_.parameter_columns.push_back(member);
-      layout_.integer_columns.push_back(H5Tget_member_class(type, static_cast<unsigned>(m)) == H5T_INTEGER);
+      layout_.integer_columns.push_back(member_class == H5T_INTEGER);
+      stored_as_text.push_back(member_class == H5T_STRING);
+      // Before format 4 a text parameter was stored as 0: it is still a text column,
+      // read from the cases' attributes below.
+      layout_.text_columns.push_back(member_class == H5T_STRING ||
+                                     (format_version_ < 4 && is_text_param(find_param(member))));
     }
     if (rows == Rows::Skip) return;
-    const RowLayout row_layout(format_version_, layout_.parameter_columns.size());  // every parameter as a double
+    // Every number read as a double, text as text.
+    const RowLayout row_layout(format_version_, layout_.parameter_columns.size(), {}, stored_as_text);
     Handle memory_type = row_layout.type(layout_);
     Handle space(H5Dget_space(cases), H5Sclose, "get /cases space");
     hsize_t n = 0;
@@ -943,10 +1037,29 @@ ArchiveReader::ArchiveReader(const std::string& path, Rows rows) : path_(path) {
     if (n > 0) check(H5Dread(cases, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "read /cases");
     for (hsize_t k = 0; k < n; ++k) rows_.push_back(row_layout.unpack(buffer.data() + k * row_layout.size));
     if (n > 0 && format_version_ != 1) reclaim_strings(memory_type, space, buffer.data());
+    read_old_text_parameters(file, stored_as_text);
   } catch (const std::runtime_error& e) {
     H5Fclose(file);
     file_ = -1;
     throw InputError(path, 0, std::string("damaged archive: ") + e.what());
+  }
+}
+
+// A text column of an archive before format 4 holds 0: its values are the /case/<id>
+// attribute of the parameter's key, where the case has a group (a pending case of such an
+// archive shows an empty text).
+void ArchiveReader::read_old_text_parameters(std::int64_t file_id, const std::vector<bool>& stored_as_text) {
+  const auto file = static_cast<hid_t>(file_id);
+  for (std::size_t k = 0; k < layout_.parameter_columns.size(); ++k) {
+    if (!layout_.is_text(k) || stored_as_text[k]) continue;
+    const ParamSpec* spec = find_param(layout_.parameter_columns[k]);
+    for (CaseRow& row : rows_) {
+      row.parameters[k] = std::numeric_limits<double>::quiet_NaN();
+      const std::string group = "/case/" + row.case_id;
+      if (H5Lexists(file, "/case", H5P_DEFAULT) <= 0 || H5Lexists(file, group.c_str(), H5P_DEFAULT) <= 0) continue;
+      Handle g(H5Gopen2(file, group.c_str(), H5P_DEFAULT), H5Gclose, "open a case group");
+      if (H5Aexists(g, spec->key.c_str()) > 0) row.texts[k] = read_string_attribute(g, spec->key.c_str());
+    }
   }
 }
 

@@ -1,17 +1,19 @@
-// The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 3
+// The ensemble archive: one HDF5 file per sweep, `cofsweep-archive` version 4
 // (docs/formats.md, "Ensemble archive"), readable with h5py, pandas and h5dump without project code.
 //
 //   /                 attrs format, format_version, creator, created_utc, config
 //   /cases            compound table, one row per case (parameters, status, scalars);
-//                     text as variable-length UTF-8, integer parameters as int64
+//                     text (and text parameters: contact.rolling_model, ...) as
+//                     variable-length UTF-8, integer parameters as int64
 //   /case/<case_id>/  attrs (every parameter, status, scalars); shear-phase datasets,
 //                     displacement_m their dimension scale; settle/ and consolidation/
 //                     subgroups with the datasets that exist before the shear;
 //                     final_packing/ (optional): the particles the case ended with
 //
-// Version 1 archives (fixed-length strings, every parameter a double, no scale) and
-// version 2 (no force_ratio_drift_se) are read as well; only version 3 is written,
-// continued and merged.
+// Version 1 archives (fixed-length strings, every parameter a double, no scale),
+// version 2 (no force_ratio_drift_se) and version 3 (text parameters stored as 0 in
+// /cases: read back from the /case/<id> attributes) are read as well; only version 4 is
+// written, continued and merged.
 //
 // The writer adds a case completely (group, datasets, attributes), flushes, and only
 // then marks its row `done`, so a reader never sees a `done` row without its data.
@@ -30,7 +32,7 @@ namespace cofsweep::store {
 struct WriteLog;
 
 inline constexpr const char* kArchiveFormat = "cofsweep-archive";
-inline constexpr int kArchiveFormatVersion = 3;
+inline constexpr int kArchiveFormatVersion = 4;
 
 enum class CaseStatus { Pending, Running, Done, Failed };
 
@@ -44,7 +46,8 @@ std::string failure_stage_name(std::size_t stage);
 struct CaseRow {
   std::string case_id;
   CaseStatus status = CaseStatus::Pending;
-  std::vector<double> parameters;  // values of ArchiveLayout::parameter_columns, in order
+  std::vector<double> parameters;  // values of ArchiveLayout::parameter_columns, in order (NaN: a text column)
+  std::vector<std::string> texts;  // parallel to it: the value of a text column, empty for a number
   std::int64_t n_particles = 0;
   std::int64_t steps = 0;
   double tau_peak_pa = 0;
@@ -68,12 +71,24 @@ void set_result_scalars(CaseRow& row, const shear::CaseResult& r);
 struct ArchiveLayout {
   std::vector<std::string> parameter_columns;  // schema aliases or keys ("mu", "cell_diameter_m", ...)
   std::vector<bool> integer_columns;           // parallel to it: stored as int64 (integer and boolean keys, e.g. seed)
+  std::vector<bool> text_columns;              // parallel to it: text (choices such as contact.rolling_model, paths)
+  [[nodiscard]] bool is_text(std::size_t column) const { return column < text_columns.size() && text_columns[column]; }
 };
 
 // The parameter columns every archive has, plus the swept keys not among them.
 ArchiveLayout standard_layout(const std::vector<std::string>& extra_keys = {});
-// Values of the layout's columns for one case.
+// A layout of these columns, each typed by the schema (integer, text or a double).
+ArchiveLayout columns_layout(const std::vector<std::string>& columns);
+// Values of the layout's columns for one case (NaN for a text column).
 std::vector<double> parameter_values(const ArchiveLayout& layout, const shear::CaseParameters& p);
+// The row's parameters and texts for one case.
+void set_parameters(CaseRow& row, const ArchiveLayout& layout, const shear::CaseParameters& p);
+// Column `column` of a row as shown in tables: the text of a text column, else the number
+// (%.6g; NaN for a value the row does not have).
+std::string parameter_text(const ArchiveLayout& layout, const CaseRow& row, std::size_t column);
+// The rows' parameters as numbers for grouping: a text column's values numbered by first
+// appearance (0, 1, ...), numbers as they are.
+std::vector<std::vector<double>> parameter_keys(const ArchiveLayout& layout, const std::vector<CaseRow>& rows);
 
 class ArchiveWriter {
  public:
@@ -173,6 +188,7 @@ class ArchiveReader {
   std::string config_text_, creator_, created_utc_;
   ArchiveLayout layout_;
   std::vector<CaseRow> rows_;
+  void read_old_text_parameters(std::int64_t file_id, const std::vector<bool>& stored_as_text);
 };
 
 // Throws InputError unless the archive has the format version this cofsweep writes:

@@ -433,6 +433,7 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
       missing.status = CaseStatus::Failed;
       missing.message = "lost with the run that added it";
       missing.parameters.assign(s->layout.parameter_columns.size(), std::numeric_limits<double>::quiet_NaN());
+      missing.texts.assign(s->layout.parameter_columns.size(), std::string());
       s->changed_rows.insert(s->rows.size());
       s->rows.push_back(std::move(missing));
     }

@@ -1,7 +1,6 @@
 // The command line as a user meets it: exit codes, messages with file and line, and no
 // output file when the input is bad.
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -110,16 +109,18 @@ namespace {
 TEST_F(Cli, CaseRunsOnStlMeshesAndBrokenStlIsRefused) {
   CommandResult r = run("export-mesh '" + kSmallCase + "' -o meshes");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string stl_set = " --set cell.bottom_stl=meshes/bottom.stl --set cell.top_stl=meshes/top.stl"
-                              " --set cell.lid_stl=meshes/lid.stl";
+  const std::string stl_set =
+      " --set cell.bottom_stl=meshes/bottom.stl --set cell.top_stl=meshes/top.stl"
+      " --set cell.lid_stl=meshes/lid.stl";
   r = run("case '" + kSmallCase + "'" + stl_set + " -q -o stl.h5");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const cofsweep::store::ArchiveReader archive((dir_ / "stl.h5").string());
   EXPECT_EQ(archive.rows()[0].status, cofsweep::store::CaseStatus::Done);
   EXPECT_NEAR(archive.rows()[0].sigma_steady_pa, 2000.0, 100.0);
 
-  write("meshes/lid.stl", "solid lid\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n"
-                          "   vertex 2 0 0\n  endloop\n endfacet\nendsolid lid\n");
+  write("meshes/lid.stl",
+        "solid lid\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n"
+        "   vertex 2 0 0\n  endloop\n endfacet\nendsolid lid\n");
   r = run("case '" + kSmallCase + "'" + stl_set + " -q -o broken.h5");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("lid.stl"), std::string::npos) << r.err;
@@ -314,6 +315,41 @@ std::string python_with_h5py_and_pandas() {
 // The Python snippet of README.md ("Reading an archive") runs as written on an archive
 // of a sweep and on its `summary --csv`: strings decoded, integers as integers, the
 // displacement found as the shear series' dimension scale, the case id kept as text.
+// A sweep over a sub-model (archive format 4): the model's name in every view of the
+// cases, and the two models never averaged together.
+TEST_F(Cli, ASweepOverARollingModelReadsBackByName) {
+  std::string config = slurp(kTinySweep);
+  const std::string axis = "mu = [0.1, 0.3]";
+  ASSERT_NE(config.find(axis), std::string::npos);
+  config.replace(config.find(axis), axis.size(), "rolling_model = [\"none\", \"epsd2\"]");
+  write("rolling.toml", config + "\n[contact]\nrolling_friction = 0.1\n");
+  CommandResult r = run("run --dry-run rolling.toml --set sweep.seeds=1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("rolling_model"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("epsd2"), std::string::npos) << r.out;
+  ASSERT_EQ(run("run rolling.toml --set sweep.seeds=2 -q -o rolling.h5").exit_code, 0);
+  r = run("summary rolling.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("swept: rolling_model"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  none "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  epsd2 "), std::string::npos) << r.out;
+  // One seed mean per model, not one over both.
+  std::size_t means = 0;
+  for (auto at = r.out.find("mean over 2 seeds"); at != std::string::npos; at = r.out.find("mean over 2", at + 1)) {
+    ++means;
+  }
+  EXPECT_EQ(means, 2u) << r.out;
+  EXPECT_EQ(r.out.find("mean over 4"), std::string::npos) << r.out;
+  r = run("summary --csv rolling.h5");
+  EXPECT_NE(r.out.find(",rolling_model,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(",\"epsd2\","), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(",\"none\","), std::string::npos) << r.out;
+  ASSERT_EQ(run("plot rolling.h5 --mean -o rolling.svg").exit_code, 0);
+  const std::string svg = slurp(dir_ / "rolling.svg");
+  EXPECT_NE(svg.find("rolling_model=none"), std::string::npos);
+  EXPECT_NE(svg.find("rolling_model=epsd2"), std::string::npos);
+}
+
 TEST_F(Cli, TheReadmeSnippetReadsAnArchiveAsWritten) {
   const std::string python = python_with_h5py_and_pandas();
   if (python.empty()) GTEST_SKIP() << "no python3 with h5py and pandas (scripts/install-deps.sh installs them)";
@@ -343,7 +379,8 @@ TEST_F(Cli, SnapshotsReadBackWithVtkAndMatchTheArchive) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // 0.6 mm of shear, a snapshot every 0.2 mm: at 0.2 and 0.4 mm (0.6 is the shear's end).
   // Radii spread by 10 %, so that their range is a range.
-  r = run("case '" + kSmallCase + "' -q -o out.h5 --snapshots --snapshot-every-mm 0.2 --set particles.diameter_spread=0.1");
+  r = run("case '" + kSmallCase +
+          "' -q -o out.h5 --snapshots --snapshot-every-mm 0.2 --set particles.diameter_spread=0.1");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("written 5 snapshots, out.snapshots/000000.pvd"), std::string::npos) << r.out;
   const CommandResult check = cofsweep::test::run_in(dir_.path(), COFSWEEP_SYSTEM_PYTHON,
@@ -353,7 +390,8 @@ TEST_F(Cli, SnapshotsReadBackWithVtkAndMatchTheArchive) {
   EXPECT_NE(check.out.find("1 case(s) checked, 0 failure(s)"), std::string::npos) << check.out;
   // With a shear-to-failure stage: one more snapshot at the stage's end, the final packing's state.
   r = run("case '" + kSmallCase +
-          "' -q -o failure.h5 --snapshots --set 'failure.normal_stresses_pa=[700.0]' --set failure.max_displacement_m=4e-4");
+          "' -q -o failure.h5 --snapshots --set 'failure.normal_stresses_pa=[700.0]' --set "
+          "failure.max_displacement_m=4e-4");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("written 4 snapshots, failure.snapshots/000000.pvd"), std::string::npos) << r.out;
   const CommandResult check_failure = cofsweep::test::run_in(dir_.path(), COFSWEEP_SYSTEM_PYTHON,

@@ -243,7 +243,7 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
     ArchiveReader r(versioned.string());
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("version 99 is not supported (this cofsweep reads versions 1 to 3)"),
+    EXPECT_NE(std::string(e.what()).find("version 99 is not supported (this cofsweep reads versions 1 to 4)"),
               std::string::npos)
         << e.what();
   }
@@ -263,7 +263,7 @@ TEST(Archive, ReaderRefusesForeignVersionedAndTruncatedFiles) {
 // What pandas, h5py and h5dump see without cofsweep (docs/formats.md, versions 2 and 3):
 // text as variable-length UTF-8 (no length limit, no padding), integer parameters and
 // counts as int64, the shear series with the displacement as their dimension scale.
-TEST(Archive, Version3HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
+TEST(Archive, Version4HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
   const auto path = temp_path("v2");
   const ArchiveLayout layout = standard_layout({"fill.particle_count"});
   std::vector<CaseRow> rows(1);
@@ -285,7 +285,7 @@ TEST(Archive, Version3HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
   const hid_t version_attr = H5Aopen(file, "format_version", H5P_DEFAULT);
   H5Aread(version_attr, H5T_NATIVE_LLONG, &version);
   H5Aclose(version_attr);
-  EXPECT_EQ(version, 3);
+  EXPECT_EQ(version, 4);
   const hid_t cases = H5Dopen2(file, "cases", H5P_DEFAULT);
   const hid_t type = H5Dget_type(cases);
   auto member = [&](const char* name) {
@@ -326,7 +326,7 @@ TEST(Archive, Version3HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
   H5Fclose(file);
   // And cofsweep reads it back as it wrote it.
   const ArchiveReader reader(path.string());
-  EXPECT_EQ(reader.format_version(), 3);
+  EXPECT_EQ(reader.format_version(), 4);
   EXPECT_EQ(reader.rows()[0].message, "µ = 0.2: " + long_message);
   EXPECT_EQ(reader.rows()[0].force_ratio_drift, 0.07);
   EXPECT_EQ(reader.rows()[0].force_ratio_drift_se, 0.031);
@@ -334,6 +334,90 @@ TEST(Archive, Version3HasUtf8TextIntegerCountsAndTheDisplacementAsScale) {
   EXPECT_EQ(reader.layout().integer_columns, layout.integer_columns);
   EXPECT_EQ(reader.read_series("000000").find("particle_count")->front(), 3342.0);
   std::filesystem::remove(path);
+}
+
+// Format 4: a text parameter (a sub-model's name) is a text column of /cases, read back
+// by name, through a resume's journal too; and grouped by name.
+TEST(Archive, Version4StoresTextParametersByName) {
+  const auto path = temp_path("text-columns");
+  const ArchiveLayout layout = standard_layout({"contact.rolling_model", "contact.cohesion_model"});
+  ASSERT_EQ(layout.parameter_columns.back(), "cohesion_model");
+  const std::size_t rolling = layout.parameter_columns.size() - 2, cohesion = rolling + 1;
+  EXPECT_TRUE(layout.is_text(rolling));
+  EXPECT_TRUE(layout.is_text(cohesion));
+  EXPECT_FALSE(layout.is_text(0)) << "mu";
+  std::vector<shear::CaseParameters> cases(3);
+  cases[0].rolling_model = "none";
+  cases[1].rolling_model = "epsd2";
+  cases[2].rolling_model = "epsd2";
+  cases[2].cohesion_model = "sjkr";
+  std::vector<CaseRow> rows(3);
+  for (std::size_t k = 0; k < 3; ++k) {
+    rows[k].case_id = config::case_id(k);
+    set_parameters(rows[k], layout, cases[k]);
+  }
+  EXPECT_EQ(rows[1].texts[rolling], "epsd2");
+  EXPECT_TRUE(std::isnan(rows[1].parameters[rolling]));
+  EXPECT_EQ(parameter_text(layout, rows[2], cohesion), "sjkr");
+  EXPECT_EQ(parameter_text(layout, rows[2], 0), "0.2") << "a number as %g";
+  {
+    SweepArchive a = SweepArchive::create(path.string(), "[sweep]\n", layout, rows, true, 1e9);
+    CaseRow done = rows[2];
+    done.status = CaseStatus::Done;
+    a.record_done(2, done, cases[2], fake_result(20));  // into the journal, then committed
+  }
+  const ArchiveReader reader(path.string());
+  ASSERT_EQ(reader.rows().size(), 3u);
+  EXPECT_EQ(reader.layout().text_columns, layout.text_columns);
+  EXPECT_EQ(reader.rows()[0].texts[rolling], "none");
+  EXPECT_EQ(reader.rows()[1].texts[rolling], "epsd2");
+  EXPECT_EQ(reader.rows()[2].texts[rolling], "epsd2");
+  EXPECT_EQ(reader.rows()[2].texts[cohesion], "sjkr");
+  EXPECT_EQ(reader.rows()[2].status, CaseStatus::Done);
+  const std::vector<std::vector<double>> keys = parameter_keys(reader.layout(), reader.rows());
+  EXPECT_EQ(keys[0][rolling], 0.0);
+  EXPECT_EQ(keys[1][rolling], 1.0);
+  EXPECT_EQ(keys[2][rolling], 1.0) << "the same name, the same group key";
+  EXPECT_EQ(keys[2][cohesion], 1.0);
+  // h5py and h5dump see a variable-length UTF-8 string.
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t table = H5Dopen2(file, "cases", H5P_DEFAULT);
+  const hid_t type = H5Dget_type(table);
+  const hid_t t = H5Tget_member_type(type, static_cast<unsigned>(H5Tget_member_index(type, "rolling_model")));
+  EXPECT_GT(H5Tis_variable_str(t), 0);
+  EXPECT_EQ(H5Tget_cset(t), H5T_CSET_UTF8);
+  H5Tclose(t);
+  H5Tclose(type);
+  H5Dclose(table);
+  H5Fclose(file);
+}
+
+// A version 3 archive of a sweep over contact.rolling_model (tests/corpus/archive-v3-rolling.h5,
+// the tiny sweep's cell with rolling_model none and epsd2, one seed, written by cofsweep at
+// 933222b and compacted with h5repack) stored the model as 0 in /cases: its names come back
+// from the cases' attributes; it is not continued.
+TEST(Archive, Version3TextAxesComeBackFromTheCaseAttributes) {
+  const std::string v3 = std::string(COFSWEEP_TEST_DATA_DIR) + "/../corpus/archive-v3-rolling.h5";
+  const ArchiveReader reader(v3);
+  EXPECT_EQ(reader.format_version(), 3);
+  const auto& columns = reader.layout().parameter_columns;
+  const std::size_t rolling = std::find(columns.begin(), columns.end(), "rolling_model") - columns.begin();
+  ASSERT_LT(rolling, columns.size());
+  EXPECT_TRUE(reader.layout().is_text(rolling));
+  ASSERT_EQ(reader.rows().size(), 2u);
+  EXPECT_EQ(reader.rows()[0].texts[rolling], "none");
+  EXPECT_EQ(reader.rows()[1].texts[rolling], "epsd2");
+  EXPECT_NEAR(reader.rows()[1].force_ratio_steady, 0.8181, 1e-4);  // as `summary` printed it then
+  EXPECT_TRUE(std::isfinite(reader.rows()[1].force_ratio_drift_se));
+  const auto copy = temp_path("v3-copy");
+  std::filesystem::copy_file(v3, copy, std::filesystem::copy_options::overwrite_existing);
+  try {
+    SweepArchive::resume(copy.string(), reader.config_text(), 1e9);
+    ADD_FAILURE() << "resumed a version 3 archive";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is an archive of format version 3"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(copy);
 }
 
 // A version 1 archive of cofsweep 0.1.0 (tests/corpus/archive-v1.h5, the tiny sweep's
