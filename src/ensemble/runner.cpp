@@ -1,11 +1,10 @@
 #include "ensemble/runner.h"
 
-#include <boost/mpi/collectives.hpp>
-#include <boost/serialization/string.hpp>
-
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <boost/mpi/collectives.hpp>
+#include <boost/serialization/string.hpp>
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -15,8 +14,8 @@
 #include <optional>
 #include <thread>
 
-#include "ensemble/case_execution.h"
 #include "common/input_error.h"
+#include "ensemble/case_execution.h"
 #include "store/serialization.h"
 #include "store/sweep_archive.h"
 
@@ -33,8 +32,8 @@ struct WorkerReport {
   CaseOutcome outcome;
   template <class Archive>
   void serialize(Archive& ar, unsigned /*version*/) {
-    ar & has_outcome;
-    if (has_outcome) ar & outcome;
+    ar& has_outcome;
+    if (has_outcome) ar& outcome;
   }
 };
 
@@ -45,8 +44,8 @@ struct Assignment {
   shear::CaseParameters parameters;
   template <class Archive>
   void serialize(Archive& ar, unsigned /*version*/) {
-    ar & stop;
-    if (!stop) ar & index & case_id & parameters;
+    ar& stop;
+    if (!stop) ar& index& case_id& parameters;
   }
 };
 
@@ -75,11 +74,20 @@ class Master {
       }
     }
     const store::ArchiveLayout layout = store::standard_layout(config::swept_columns(spec));
+    // What a new archive holds: for a resume whose archive was never written (a disk
+    // that filled first), made anew with the journal's results.
+    store::SweepArchive::FreshArchive fresh{.layout = layout, .rows = {}};
+    for (const auto& c : cases_) {
+      store::CaseRow row;
+      row.case_id = c.case_id;
+      store::set_parameters(row, layout, c.parameters);
+      fresh.rows.push_back(std::move(row));
+    }
     if (options.resume && source_) {
       // An adaptive run's done cases stay; the others are superseded (the source
       // proposes anew from what is done). Their parameters are the base case's: they
       // are never run again.
-      archive_.emplace(store::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s));
+      archive_.emplace(store::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s, &fresh));
       for (std::size_t k = 0; k < archive_->rows().size(); ++k) {
         cases_.push_back({.index = k, .case_id = archive_->rows()[k].case_id, .parameters = spec.base});
         if (archive_->rows()[k].status != store::CaseStatus::Done &&
@@ -90,28 +98,24 @@ class Master {
         }
       }
     } else if (options.resume) {
-      archive_.emplace(store::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s));
+      archive_.emplace(store::SweepArchive::resume(options.output, spec.config_text, spec.commit_interval_s, &fresh));
       if (archive_->rows().size() != cases_.size()) {
-        throw InputError(options.output, 0, "the archive holds " + std::to_string(archive_->rows().size()) +
-                                                    " cases, this sweep (and shard) has " + std::to_string(cases_.size()));
+        throw InputError(options.output, 0,
+                         "the archive holds " + std::to_string(archive_->rows().size()) +
+                             " cases, this sweep (and shard) has " + std::to_string(cases_.size()));
       }
     } else {
-      std::vector<store::CaseRow> rows;
-      for (const auto& c : cases_) {
-        store::CaseRow row;
-        row.case_id = c.case_id;
-        store::set_parameters(row, layout, c.parameters);
-        rows.push_back(std::move(row));
-      }
-      archive_.emplace(store::SweepArchive::create(options.output, spec.config_text, layout, rows, options.force,
-                                                spec.commit_interval_s));
+      archive_.emplace(store::SweepArchive::create(options.output, spec.config_text, layout, fresh.rows, options.force,
+                                                   spec.commit_interval_s));
     }
     if (options.commit_written) archive_->set_commit_observer(options.commit_written);
     // The longest cases first, so that the last ones to finish are short.
     std::vector<std::size_t> order;
     for (std::size_t k = 0; k < cases_.size(); ++k) {
-      if (archive_->rows()[k].status != store::CaseStatus::Done) order.push_back(k);
-      else ++done_;
+      if (archive_->rows()[k].status != store::CaseStatus::Done)
+        order.push_back(k);
+      else
+        ++done_;
     }
     if (!source_) {
       std::stable_sort(order.begin(), order.end(),
@@ -184,7 +188,8 @@ class Master {
     } else if (attempts_[k] <= spec_.retries) {
       todo_.push_front(k);  // retry at once
       archive_->mark_pending(k);
-      if (!options_.quiet) std::cerr << "case " << cases_[k].case_id << " failed (" << outcome.message << "), retrying\n";
+      if (!options_.quiet)
+        std::cerr << "case " << cases_[k].case_id << " failed (" << outcome.message << "), retrying\n";
     } else {
       row.message = outcome.message;
       archive_->record_failed(k, row);
@@ -222,9 +227,12 @@ class Master {
     archive_->commit();
     RunSummary s;
     for (const auto& row : archive_->rows()) {
-      if (row.status == store::CaseStatus::Done) ++s.done;
-      else if (row.status == store::CaseStatus::Failed) ++s.failed;
-      else ++s.pending;
+      if (row.status == store::CaseStatus::Done)
+        ++s.done;
+      else if (row.status == store::CaseStatus::Failed)
+        ++s.failed;
+      else
+        ++s.pending;
     }
     s.interrupted = interrupt_flag().load();
     s.wall_s = std::chrono::duration<double>(Clock::now() - start_).count();
@@ -245,7 +253,8 @@ class Master {
   void on_interrupt(const std::map<int, std::size_t>& running) {
     for (const auto& [rank, k] : running) archive_->mark_pending(k);
     archive_->commit();
-    if (!options_.quiet) std::cerr << "sweep " << spec_.name << ": interrupted, archive committed; stopping the workers\n";
+    if (!options_.quiet)
+      std::cerr << "sweep " << spec_.name << ": interrupted, archive committed; stopping the workers\n";
   }
 
  private:

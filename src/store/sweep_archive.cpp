@@ -1,8 +1,5 @@
 #include "store/sweep_archive.h"
 
-#include <boost/archive/binary_iarchive.hpp>
-#include <boost/archive/binary_oarchive.hpp>
-
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
@@ -10,14 +7,17 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <boost/archive/binary_iarchive.hpp>
+#include <boost/archive/binary_oarchive.hpp>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <limits>
 #include <iostream>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -63,8 +63,8 @@ struct JournalRecord {
 
   template <class Archive>
   void serialize(Archive& ar, unsigned /*version*/) {
-    ar & index & row & has_result;
-    if (has_result) ar & parameters & result;
+    ar& index& row& has_result;
+    if (has_result) ar& parameters& result;
   }
 };
 
@@ -182,7 +182,8 @@ class WriterLock {
       }
       // The holder before us may have unlinked the file after we opened it: the lock
       // counts only on the file that the name still names.
-      struct stat held {}, named {};
+      struct stat held {
+      }, named{};
       if (::fstat(fd_, &held) == 0 && ::stat(path_.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
           held.st_dev == named.st_dev) {
         const std::string owner =
@@ -245,7 +246,7 @@ struct SweepArchive::State {
   Clock::time_point last_commit = Clock::now();
   std::size_t journaled = 0;  // records since the last commit
   int journal_fd = -1;
-  std::size_t case_commits = 0;  // commits that wrote a case
+  std::size_t case_commits = 0;                     // commits that wrote a case
   std::function<void(std::size_t)> commit_written;  // see set_commit_observer
   WriterLock lock;
 
@@ -272,14 +273,35 @@ struct SweepArchive::State {
     std::size_t written = 0;
     while (written < bytes.size()) {
       const ssize_t w = ::write(journal_fd, bytes.data() + written, bytes.size() - written);
-      if (w < 0) throw std::runtime_error("cannot write the journal " + journal_path(path));
+      if (w < 0) {
+        const std::string reason = std::strerror(errno);
+        const std::string note = free_space_note(path);
+        throw std::runtime_error("cannot write the journal " + journal_path(path) + " (" + reason +
+                                 (note.empty() ? "" : "; " + note) +
+                                 "): this result is lost, those before it are in the archive and the journal; "
+                                 "free space and continue with --resume");
+      }
       written += static_cast<std::size_t>(w);
     }
     ++journaled;
   }
 
+  // A commit that fails (a full disk) keeps the journal: --resume applies it.
   void commit() {
     if (journaled == 0 && changed_rows.empty()) return;
+    try {
+      commit_journal();
+    } catch (const std::exception& e) {
+      const std::string note = free_space_note(path);
+      throw std::runtime_error(
+          "cannot commit to " + path + " (" + e.what() + (note.empty() ? "" : "; " + note) + "): the " +
+          std::to_string(journaled) +
+          (journaled == 1 ? " result since the last commit is" : " results since the last commit are") + " kept in " +
+          journal_path(path) + "; free space and continue with --resume");
+    }
+  }
+
+  void commit_journal() {
     const std::string spare = spare_path(path);
     WriteLog written;
     try {
@@ -363,6 +385,37 @@ SweepArchive::~SweepArchive() {
   }
 }
 
+// The archive with every row as given, under a temporary name and renamed (a reader
+// never sees half a file), then its spare. A spare that does not fit on the disk is not
+// fatal: the first commit copies it again (and says so if it cannot).
+namespace {
+void write_new_archive(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
+                       const std::vector<CaseRow>& rows) {
+  const std::string tmp = path + ".commit";
+  try {
+    ArchiveWriter writer = ArchiveWriter::create(tmp, config_text, layout, rows, true);
+    writer.close();
+    fsync_path(tmp);
+    fs::rename(tmp, path);
+  } catch (const std::exception& e) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    const std::string note = free_space_note(path);
+    throw std::runtime_error("cannot create the archive " + path + " (" + e.what() + (note.empty() ? "" : "; " + note) +
+                             "); nothing was run");
+  }
+  try {
+    fs::copy_file(path, spare_path(path), fs::copy_options::overwrite_existing);
+  } catch (const std::exception& e) {
+    std::error_code ignored;
+    fs::remove(spare_path(path), ignored);
+    const std::string note = free_space_note(path);
+    std::cerr << "cofsweep: " << path << ": no room for its spare copy yet (" << e.what()
+              << (note.empty() ? "" : "; " + note) << "); the first commit tries again\n";
+  }
+}
+}  // namespace
+
 SweepArchive SweepArchive::create(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
                                   const std::vector<CaseRow>& rows, bool overwrite, double commit_interval_s) {
   const auto refuse_existing = [&] {
@@ -376,14 +429,7 @@ SweepArchive SweepArchive::create(const std::string& path, const std::string& co
   refuse_existing();  // again under the lock: another run may have written it meanwhile
   std::error_code ec;
   fs::remove(journal_path(path), ec);
-  const std::string tmp = path + ".commit";
-  {
-    ArchiveWriter writer = ArchiveWriter::create(tmp, config_text, layout, rows, true);
-    writer.close();
-  }
-  fs::copy_file(tmp, spare_path(path), fs::copy_options::overwrite_existing);
-  fsync_path(tmp);
-  fs::rename(tmp, path);
+  write_new_archive(path, config_text, layout, rows);
   auto s = std::make_unique<State>();
   s->path = path;
   s->layout = layout;
@@ -394,8 +440,11 @@ SweepArchive SweepArchive::create(const std::string& path, const std::string& co
   return SweepArchive(std::move(s));
 }
 
-SweepArchive SweepArchive::resume(const std::string& path, const std::string& config_text, double commit_interval_s) {
-  if (!fs::exists(path) && !fs::exists(path + ".old")) {
+SweepArchive SweepArchive::resume(const std::string& path, const std::string& config_text, double commit_interval_s,
+                                  const FreshArchive* fresh) {
+  const bool journal_only =
+      !fs::exists(path) && !fs::exists(path + ".old") && fresh && read_journal(journal_path(path), [](auto&&) {}) > 0;
+  if (!fs::exists(path) && !fs::exists(path + ".old") && !journal_only) {
     throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
   }
   check_output_path(path);
@@ -404,6 +453,28 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
   // A kill between the renames of a commit can leave the spare under its .old name.
   std::error_code ec;
   if (!fs::exists(path) && fs::exists(path + ".old")) fs::rename(path + ".old", path, ec);
+  if (!fs::exists(path) && journal_only) {
+    // The journal must be this sweep's: every record the case its fresh row describes.
+    read_journal(journal_path(path), [&](const JournalRecord& r) {
+      if (r.index >= fresh->rows.size()) return;  // a case an adaptive run added
+      const CaseRow& expected = fresh->rows[r.index];
+      const auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
+        return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](double x, double y) {
+                 return x == y || (std::isnan(x) && std::isnan(y));
+               });
+      };
+      if (r.row.case_id != expected.case_id || !same(r.row.parameters, expected.parameters) ||
+          r.row.texts != expected.texts) {
+        throw InputError(journal_path(path), 0,
+                         "there is no archive, and this journal's case " + r.row.case_id +
+                             " is not this sweep's case of that number: it was written by another sweep config; "
+                             "resume with the same config, or run without --resume");
+      }
+    });
+    std::cerr << "cofsweep: " << path << " was never written (the disk filled before it was complete); made anew "
+              << "from the config, with the results of " << journal_path(path) << "\n";
+    write_new_archive(path, config_text, fresh->layout, fresh->rows);
+  }
   if (!fs::exists(path)) throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
   {
     const ArchiveReader reader(path);

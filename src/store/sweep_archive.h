@@ -32,8 +32,17 @@ class SweepArchive {
   static SweepArchive create(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
                              const std::vector<CaseRow>& rows, bool overwrite, double commit_interval_s);
   // Continues a sweep: the archive must have been written from the same config; a
-  // journal left by a killed run is applied first.
-  static SweepArchive resume(const std::string& path, const std::string& config_text, double commit_interval_s);
+  // journal left by a killed run is applied first. Where the archive itself was never
+  // written (a disk that filled before it was complete) but a journal holds results,
+  // `fresh` (the layout and rows create() would have been given) makes it anew and the
+  // journal is applied to it: each record must be the case the fresh row of its index
+  // describes (same id and parameters), else the journal is another sweep's.
+  struct FreshArchive {
+    ArchiveLayout layout;
+    std::vector<CaseRow> rows;
+  };
+  static SweepArchive resume(const std::string& path, const std::string& config_text, double commit_interval_s,
+                             const FreshArchive* fresh = nullptr);
 
   SweepArchive(SweepArchive&&) noexcept;
   SweepArchive& operator=(SweepArchive&&) noexcept;

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -348,6 +349,62 @@ TEST_F(Cli, ASweepOverARollingModelReadsBackByName) {
   const std::string svg = slurp(dir_ / "rolling.svg");
   EXPECT_NE(svg.find("rolling_model=none"), std::string::npos);
   EXPECT_NE(svg.find("rolling_model=epsd2"), std::string::npos);
+}
+
+// A disk that fills during a sweep (a small tmpfs, mounted in a user and mount namespace
+// of its own: `unshare -rm`, no privileges needed): the run stops saying the disk is full,
+// and --resume, once there is room, keeps every case that finished: those in the archive
+// and those in the journal. One commit per case (commit_interval_s 0.001, one process),
+// so where the disk fills depends on sizes only: at 900 kB the archive's spare does not fit
+// (the disk is full before the first commit: nothing is in the archive, the finished case
+// is in the journal alone); at 1600 kB three commits land first (measured: the same in
+// every run).
+TEST_F(Cli, AFullDiskBeforeAndAfterTheFirstCommitLosesNoFinishedCase) {
+  const std::string script = write("full-disk.sh", R"(set -u
+D="$1"; C="$3"; SWEEP="$4"; LOG="$5"
+mkdir -p "$D" && mount -t tmpfs -o size="$2" tmpfs "$D" || exit 77
+cd "$D"
+"$C" run "$SWEEP" -q --set sweep.commit_interval_s=0.001 -o t.h5 2> "$LOG.first"; echo $? > "$LOG.rc"
+"$C" summary t.h5 > "$LOG.summary" 2>&1
+mount -o remount,size=64m "$D"
+"$C" run "$SWEEP" --set sweep.commit_interval_s=0.001 --resume -o t.h5 2> "$LOG.resume"
+"$C" summary t.h5 > "$LOG.final" 2>&1
+)");
+  auto number_before = [](const std::string& text, const std::string& words) {
+    const auto at = text.find(words);
+    if (at == std::string::npos) return -1;
+    auto begin = at;
+    while (begin > 0 && std::isdigit(static_cast<unsigned char>(text[begin - 1]))) --begin;
+    return begin == at ? -1 : std::stoi(text.substr(begin, at - begin));
+  };
+  for (const std::string size : {"900k", "1600k"}) {
+    SCOPED_TRACE(size);
+    const std::string log = (dir_ / ("log-" + size)).string();
+    const CommandResult r =
+        cofsweep::test::run_in(dir_.path(), "unshare",
+                               "-rm bash '" + script + "' '" + (dir_ / ("disk-" + size)).string() + "' " + size +
+                                   " '" COFSWEEP_BINARY "' '" + kTinySweep + "' '" + log + "'");
+    if (r.exit_code == 77 || !fs::exists(log + ".rc")) {
+      GTEST_SKIP() << "no tmpfs in a user namespace here (unshare -rm): " << r.err;
+    }
+    EXPECT_NE(slurp(log + ".rc"), "0\n") << "the run stops";
+    const std::string first = slurp(log + ".first"), summary = slurp(log + ".summary");
+    EXPECT_NE(first.find("is full"), std::string::npos) << first;
+    EXPECT_NE(first.find("continue with --resume"), std::string::npos) << first;
+    const int in_archive = number_before(summary, " done,");
+    const int in_journal = std::max(0, number_before(summary, " more results are in t.h5.journal"));
+    ASSERT_GE(in_archive, 0) << summary;
+    EXPECT_GE(in_archive + in_journal, 1) << summary;
+    if (size == "900k") {
+      EXPECT_EQ(in_archive, 0) << "full before the first commit\n" << summary;
+      EXPECT_NE(first.find("no room for its spare copy yet"), std::string::npos) << first;
+    } else {
+      EXPECT_GE(in_archive, 1) << "full after the first commit\n" << summary;
+    }
+    const std::string resume = slurp(log + ".resume");
+    EXPECT_EQ(number_before(resume, " done already"), in_archive + in_journal) << "no finished case lost\n" << resume;
+    EXPECT_NE(slurp(log + ".final").find("6 cases (6 done, 0 failed"), std::string::npos) << slurp(log + ".final");
+  }
 }
 
 TEST_F(Cli, TheReadmeSnippetReadsAnArchiveAsWritten) {

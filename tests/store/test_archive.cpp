@@ -420,6 +420,59 @@ TEST(Archive, Version3TextAxesComeBackFromTheCaseAttributes) {
   std::filesystem::remove(copy);
 }
 
+// A journal without its archive (the archive never completed: a disk that filled
+// before it, in a run of an older cofsweep, or a file removed by hand): --resume makes the
+// archive anew from the config and applies the journal, but only the journal of this
+// sweep (each record the case the fresh row of its number describes).
+TEST(SweepArchive, ResumeFromTheJournalAloneMakesTheArchiveAnew) {
+  const std::string path = temp_path("journal-only").string();
+  const ArchiveLayout layout = standard_layout({"contact.sliding_friction"});
+  std::vector<CaseRow> rows(3);
+  std::vector<shear::CaseParameters> cases(3);
+  for (std::size_t k = 0; k < 3; ++k) {
+    cases[k].particle_particle.sliding_friction = 0.1 * static_cast<double>(k + 1);
+    rows[k].case_id = config::case_id(k);
+    set_parameters(rows[k], layout, cases[k]);
+  }
+  const pid_t child = ::fork();
+  if (child == 0) {  // two results journaled, then the process ends without a commit
+    SweepArchive a = SweepArchive::create(path, "[sweep]\n", layout, rows, true, 1e9);
+    for (const std::size_t k : {0u, 2u}) {
+      CaseRow done = rows[k];
+      done.status = CaseStatus::Done;
+      set_result_scalars(done, fake_result(10));
+      a.record_done(k, done, cases[k], fake_result(10));
+    }
+    ::_exit(0);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(std::filesystem::exists(path + ".journal"));
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".spare");
+  EXPECT_THROW(SweepArchive::resume(path, "[sweep]\n", 1e9), InputError) << "without the fresh rows: no archive";
+  // Another sweep's rows: refused, and nothing written.
+  SweepArchive::FreshArchive other{layout, rows};
+  other.rows[2].parameters[0] = 0.5;
+  try {
+    SweepArchive::resume(path, "[sweep]\n", 1e9, &other);
+    ADD_FAILURE() << "applied another sweep's journal";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("written by another sweep config"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));
+  const SweepArchive::FreshArchive fresh{layout, rows};
+  { SweepArchive a = SweepArchive::resume(path, "[sweep]\n", 1e9, &fresh); }
+  const ArchiveReader reader(path);
+  ASSERT_EQ(reader.rows().size(), 3u);
+  EXPECT_EQ(reader.rows()[0].status, CaseStatus::Done);
+  EXPECT_EQ(reader.rows()[1].status, CaseStatus::Pending);
+  EXPECT_EQ(reader.rows()[2].status, CaseStatus::Done);
+  EXPECT_EQ(reader.rows()[2].parameters[0], 0.1 * 3.0);
+  EXPECT_EQ(reader.read_series("000002").find("shear_stress_pa")->size(), 10u);
+  EXPECT_FALSE(std::filesystem::exists(path + ".journal"));
+}
+
 // A version 1 archive of cofsweep 0.1.0 (tests/corpus/archive-v1.h5, the tiny sweep's
 // first case) reads as before; it is not continued or merged.
 TEST(Archive, Version1IsReadButNotContinuedOrMerged) {
