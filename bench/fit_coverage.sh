@@ -9,6 +9,11 @@
 #   bash bench/fit_coverage.sh [DRAWS] [CONFIG] [OBJECTIVE]
 #   (defaults 50, tests/data/small-case.toml, steady; the small case: ~20 s per draw on 2 cores)
 # FIRST_DRAW=k starts at draw k (to extend a panel: the draws are a fixed sequence).
+# REPORT=1: report-only draws (docs/fit.md, "A report alone"): the truth case runs three
+# shear-to-failure points (FAILURE, default 600, 1000, 1400 Pa) and is exported as an
+# analysis report keeps it (export-measured --report: one preshear reading and the yield
+# points, NOISE relative sd per reading, default 0.02), fitted with the yield-locus
+# objective and the report's own noise model.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${COFSWEEP:-$root/build/src/app/cofsweep}
@@ -18,6 +23,16 @@ config=${2:-$root/tests/data/small-case.toml}
 objective=${3:-steady}
 first=${FIRST_DRAW:-0}
 ranks=${RANKS:-3}
+report=${REPORT:-0}
+noise=${NOISE:-0.01}
+case_sets=()
+export_flags=()
+if ((report)); then
+    noise=${NOISE:-0.02}
+    objective=yield-locus
+    case_sets=(--set "failure_sigma_pa=[${FAILURE:-600, 1000, 1400}]")
+    export_flags=(--report)
+fi
 if ((EUID == 0)); then export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1; fi
 python=/usr/bin/python3
 table=$work/draws.tsv
@@ -27,8 +42,9 @@ for ((draw = first; draw < first + draws; ++draw)); do
     mu=$("$python" -c "import random; r = random.Random(20261215 + $draw); print('%.4f' % r.uniform(0.1, 0.4))")
     seed=$((700001 + 97 * draw))
     t0=$SECONDS
-    "$bin" case "$config" --set mu="$mu" --set seed=$seed -q --force -o "$work/truth.h5" >/dev/null
-    "$bin" export-measured "$work/truth.h5" --noise 0.01 --noise-seed $seed --force -o "$work/truth.csv" >/dev/null
+    "$bin" case "$config" --set mu="$mu" --set seed=$seed "${case_sets[@]}" -q --force -o "$work/truth.h5" >/dev/null
+    "$bin" export-measured "$work/truth.h5" "${export_flags[@]}" --noise "$noise" --noise-seed $seed --force \
+        -o "$work/truth.csv" >/dev/null
     line=$(mpirun -n "$ranks" --oversubscribe "$bin" fit --measured "$work/truth.csv" --config "$config" \
                --objective "$objective" --set seed=$((seed + 50000)) -q --force -o "$work/fit.h5" | tail -1)
     row=$("$python" - "$work/fit.h5" "$mu" "$line" <<'PY'

@@ -2,7 +2,6 @@
 // rotational tester would read (docs/fit.md, "Features"): for code-to-code comparisons
 // and for calibrations against a known truth (with --noise).
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -27,7 +26,19 @@ struct ExportOptions {
   double noise = 0;
   std::uint64_t noise_seed = 1;
   bool force = false;
+  bool report = false;  // --report: an analysis report's shape, one reading per point
 };
+
+// One reading: what an analysis report keeps of an interval (its preshear point or its
+// yield point), with the noise of one reading.
+observe::MeasuredTest reading_of(const std::string& test, const std::string& phase, long interval, double sigma_pa,
+                                 double force_ratio, double noise, std::mt19937_64& rng) {
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  observe::MeasuredTest run{.id = test, .phase = phase, .interval = interval};
+  run.samples.push_back({.normal_stress_pa = sigma_pa * (1 + noise * gauss(rng)),
+                         .shear_stress_pa = force_ratio * sigma_pa * (1 + noise * gauss(rng))});
+  return run;
+}
 
 // One run of the measured file from a series: sigma as simulated, tau the annular
 // equivalent F_s/F_n x sigma (the force ratio on a constant area), plus noise.
@@ -61,19 +72,33 @@ int run_export(const ExportOptions& o) {
                             (o.noise > 0 ? ", Gaussian noise of relative sd " + config::format_value(o.noise) +
                                                " on every stress, seed " + std::to_string(o.noise_seed)
                                          : "");
-  data.metadata["instrument"] = "simulated translational shear cell; tau = F_s/F_n x sigma (a rotational tester's reading)";
+  data.metadata["instrument"] =
+      "simulated translational shear cell; tau = F_s/F_n x sigma (a rotational tester's reading)";
   std::mt19937_64 rng(o.noise_seed);
   std::size_t exported = 0;
   double diameter = 0;
   for (const auto& row : reader.rows()) {
     if (row.status != store::CaseStatus::Done) continue;
     if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
-    const std::size_t d_column = std::find(reader.layout().parameter_columns.begin(),
-                                           reader.layout().parameter_columns.end(), "d_p") -
-                                 reader.layout().parameter_columns.begin();
+    const std::size_t d_column =
+        std::find(reader.layout().parameter_columns.begin(), reader.layout().parameter_columns.end(), "d_p") -
+        reader.layout().parameter_columns.begin();
     if (d_column < row.parameters.size()) diameter = row.parameters[d_column];
-    data.tests.push_back(run_of(row.case_id, "preshear", 1, reader.read_series(row.case_id), o.noise, rng));
     const auto points = reader.read_yield_points(row.case_id);
+    if (o.report) {
+      if (points.empty()) {
+        throw InputError(o.archive, 0, "case " + row.case_id + " has no shear-to-failure points for --report");
+      }
+      data.tests.push_back(
+          reading_of(row.case_id, "preshear", 1, row.sigma_steady_pa, row.force_ratio_steady, o.noise, rng));
+      for (std::size_t k = 0; k < points.size(); ++k) {
+        data.tests.push_back(reading_of(row.case_id, "shear", static_cast<long>(k) + 2, points[k].sigma_pa,
+                                        points[k].force_ratio, o.noise, rng));
+      }
+      ++exported;
+      continue;
+    }
+    data.tests.push_back(run_of(row.case_id, "preshear", 1, reader.read_series(row.case_id), o.noise, rng));
     for (std::size_t k = 0; k < points.size(); ++k) {
       data.tests.push_back(run_of(row.case_id, "shear", static_cast<long>(k) + 2,
                                   reader.read_series(row.case_id, "failure/" + store::failure_stage_name(k)), o.noise,
@@ -105,6 +130,9 @@ Runner add_export_measured_command(CLI::App& app) {
   c->add_option("-o,--output", o->output, "measured CSV to write")->required();
   c->add_option("--noise", o->noise, "relative sd of the noise on every stress")->capture_default_str();
   c->add_option("--noise-seed", o->noise_seed, "seed of the noise")->capture_default_str();
+  c->add_flag("--report", o->report,
+              "the shape of an analysis report: per case one preshear reading (the steady point) and one reading\n"
+              "per shear-to-failure point (its yield point), no interval samples; --noise is then each reading's");
   c->add_flag("--force", o->force, "replace an existing output file");
   return [o] { return run_export(*o); };
 }

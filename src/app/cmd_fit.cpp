@@ -37,6 +37,7 @@ struct FitOptions {
   std::size_t max_simulations = 0;
   std::uint64_t design_seed = 1;
   std::vector<std::string> tests;  // --test: the tests to fit (by test name or level id); empty: all
+  double measurement_sd = 0;       // --measurement-sd: relative sd of one reading (0: from the file)
   bool resume = false, force = false, quiet = false;
   bool snapshots = false;  // --snapshots: of every simulation, as `run` writes them
   double snapshot_every_mm = 0;
@@ -55,7 +56,8 @@ bool level_chosen(const std::string& id, const std::vector<std::string>& names) 
   if (names.empty()) return true;
   const std::size_t slash = id.rfind("/level ");
   for (const std::string& name : names) {
-    if (name == id || (slash != std::string::npos && id.compare(0, slash, name) == 0 && slash == name.size())) return true;
+    if (name == id || (slash != std::string::npos && id.compare(0, slash, name) == 0 && slash == name.size()))
+      return true;
   }
   return false;
 }
@@ -88,7 +90,8 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
     for (auto& level : file_levels) {
       all_tests.push_back(level.test);
       if (!level_chosen(level.test, o.tests)) continue;
-      for (std::size_t n = 0; n < o.tests.size(); ++n) name_matched[n] = name_matched[n] || level_chosen(level.test, {o.tests[n]});
+      for (std::size_t n = 0; n < o.tests.size(); ++n)
+        name_matched[n] = name_matched[n] || level_chosen(level.test, {o.tests[n]});
       used_tests.push_back(level.test);
       if (objective == FitObjective::YieldLocus && level.failure_ratio.empty()) {
         throw InputError(path, 0,
@@ -116,10 +119,19 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
       if (objective == FitObjective::Peak && !(level.preshear_peak_variance > 0)) {
         throw InputError(path, 0, "test " + level.test + " has too few preshear samples for a peak (3 or more)");
       }
+      if (o.measurement_sd > 0) observe::set_single_reading_sd(level, o.measurement_sd);
       if (!(level.preshear_ratio_variance > 0)) {
-        throw InputError(
-            path, 0,
-            "test " + level.test + " has too few preshear samples to estimate its measurement noise (10 or more)");
+        throw InputError(path, 0,
+                         "test " + level.test +
+                             (level.preshear_single_reading
+                                  ? " has one preshear reading (an analysis report) and fewer than three yield points "
+                                    "to estimate its measurement noise from: give --measurement-sd"
+                                  : " has too few preshear samples to estimate its measurement noise (10 or more), "
+                                    "or give --measurement-sd"));
+      }
+      if (level.preshear_single_reading) {
+        notes.push_back("test " + level.test + ": measurement noise of its preshear point from " +
+                        level.preshear_noise);
       }
       if (o.measured.size() > 1) level.test = std::filesystem::path(path).filename().string() + ":" + level.test;
       levels.push_back(std::move(level));
@@ -127,8 +139,9 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
   }
   for (std::size_t n = 0; n < o.tests.size(); ++n) {
     if (name_matched[n]) continue;
-    throw InputError("--test", 0,
-                     "'" + o.tests[n] + "' names no test of the measured data (its tests: " + quoted_list(all_tests) + ")");
+    throw InputError(
+        "--test", 0,
+        "'" + o.tests[n] + "' names no test of the measured data (its tests: " + quoted_list(all_tests) + ")");
   }
   if (levels.empty()) throw InputError(o.measured.front(), 0, "no measured test to fit");
   notes.push_back("fitted to " + std::to_string(used_tests.size()) + " of " + std::to_string(all_tests.size()) +
@@ -150,6 +163,7 @@ std::string fit_config_text(const FitOptions& o, const shear::CaseParameters& ba
         << ":" << config::format_value(parameters[k].prior.hi) << "\"";
   }
   out << "]\n";
+  if (o.measurement_sd > 0) out << "measurement_sd = " << config::format_value(o.measurement_sd) << "\n";
   if (!o.tests.empty()) {  // only when chosen, so that the text of a fit without --test is as it was
     out << "tests = [";
     for (std::size_t k = 0; k < o.tests.size(); ++k) {
@@ -385,6 +399,11 @@ Runner add_fit_command(CLI::App& app, const RunHooks& hooks) {
                 "fit only these measured tests, by test name (a name '<Test>' takes every level '<Test>/level k' of\n"
                 "an export of several tests, e.g. a sample and the same sample consolidated) or level id; default: all")
       ->expected(1, -1);
+  c->add_option("--measurement-sd", o->measurement_sd,
+                "relative sd of one reading of tau/sigma, for points the file gives no noise of (an analysis "
+                "report's\npreshear point; yield points fewer than three); default: an analysis report's preshear "
+                "point takes\nthe scatter of its level's yield points about their linear locus (docs/fit.md)")
+      ->check(CLI::Range(0.0, 0.5));
   c->add_option("--confidence", o->confidence, "of the interval")->capture_default_str();
   c->add_option("--max-simulations", o->max_simulations, "budget (0: 20 for one parameter, 120 for more)")
       ->capture_default_str();

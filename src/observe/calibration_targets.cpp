@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -122,19 +123,41 @@ double white_noise_variance(std::span<const double> values) {
   return ss / (6.0 * static_cast<double>(values.size() - 2));
 }
 
+static std::string format_sd(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+void set_single_reading_sd(LevelTarget& level, double relative_sd) {
+  const std::string sd = format_sd(100 * relative_sd) + " % of tau/sigma";
+  if (level.preshear_single_reading) {
+    level.preshear_ratio_variance = std::pow(relative_sd * level.preshear_ratio, 2);
+    level.preshear_noise = "one reading (an analysis report's point): the stated --measurement-sd, " + sd;
+  }
+  if (level.locus_residual_variance_pa2 < 0) {
+    for (std::size_t k = 0; k < level.failure_ratio.size(); ++k) {
+      level.failure_ratio_variance[k] = std::pow(relative_sd * level.failure_ratio[k], 2);
+    }
+  }
+}
+
 std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
   std::vector<LevelTarget> levels;
   std::vector<std::vector<Steady>> preshear;
   std::vector<std::vector<StressPoint>> failures;
+  std::vector<std::size_t> preshear_samples;
   for (const MeasuredTest& run : data.tests) {
     if (run.samples.empty()) continue;
     if (levels.empty() || levels.back().test != run.id) {
       levels.push_back({.test = run.id});
       preshear.emplace_back();
       failures.emplace_back();
+      preshear_samples.push_back(0);
     }
     if (run.phase == "preshear" || run.phase.empty()) {
       if (preshear.back().empty()) first_preshear_features(run.samples, levels.back());
+      preshear_samples.back() += run.samples.size();
       preshear.back().push_back(steady_of(run.samples));
     } else {
       std::vector<StressPoint> points;
@@ -155,9 +178,12 @@ std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
     if (ratios.size() >= 2) {
       const double sd = sample_statistics(ratios).sd;
       t.preshear_ratio_variance = sd * sd / static_cast<double>(ratios.size());
+      t.preshear_noise = "the scatter of the mean over its " + std::to_string(ratios.size()) + " preshear intervals";
     } else {
       t.preshear_ratio_variance = preshear[l].front().batch_variance;
+      if (t.preshear_ratio_variance > 0) t.preshear_noise = "batch means of its preshear interval";
     }
+    t.preshear_single_reading = ratios.size() == 1 && preshear_samples[l] == 1;
     const double relative_variance = t.preshear_ratio_variance / (t.preshear_ratio * t.preshear_ratio);
     const auto& points = failures[l];
     double residual_variance = -1;
@@ -174,6 +200,13 @@ std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
       double ss = 0;
       for (const auto& p : points) ss += std::pow(p.tau_pa - (mt + b * (p.sigma_pa - ms)), 2);
       residual_variance = ss / static_cast<double>(points.size() - 2);
+      t.locus_residual_variance_pa2 = residual_variance;
+    }
+    if (t.preshear_single_reading && residual_variance > 0) {
+      t.preshear_ratio_variance = residual_variance / (t.sigma_pre_pa * t.sigma_pre_pa);
+      t.preshear_noise = "one reading (an analysis report's point): the scatter of its " +
+                         std::to_string(points.size()) + " yield points about the level's linear locus, " +
+                         format_sd(std::sqrt(residual_variance)) + " Pa of tau";
     }
     for (const auto& p : points) {
       const double ratio = p.tau_pa / p.sigma_pa;

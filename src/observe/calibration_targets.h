@@ -25,7 +25,14 @@ struct LevelTarget {
   double sigma_pre_pa = 0;  // the level's preshear normal stress
   double preshear_ratio = 0, preshear_ratio_variance = 0;
   std::size_t preshear_intervals = 0;
-  std::vector<double> failure_sigma_pa;  // normal stress of each shear-to-failure point
+  // Where preshear_ratio_variance comes from, in words ("the mean over 7 preshear
+  // intervals", "batch means of the preshear interval", "the yield points' scatter about
+  // the level's linear locus (one preshear reading: an analysis report)", ...), or empty
+  // when nothing gave it (a single reading without three yield points: variance 0).
+  std::string preshear_noise;
+  bool preshear_single_reading = false;     // one sample in one preshear interval: an analysis report's point
+  double locus_residual_variance_pa2 = -1;  // the yield points' tau about their line (3 or more points), else -1
+  std::vector<double> failure_sigma_pa;     // normal stress of each shear-to-failure point
   std::vector<double> failure_ratio, failure_ratio_variance;
   // The level's first preshear interval (the one from the fresh packing): its peak ratio
   // (peak_ratio) and, where the file has its displacement, its whole curve as bin means
@@ -69,6 +76,18 @@ double white_noise_variance(std::span<const double> values);
 // bin): the granular system's own fluctuation is the seed scatter, which the
 // calibration adds from its replicas. Throws std::invalid_argument for a level without
 // a preshear interval.
+//
+// A level whose preshear is a single reading (an analysis report keeps one preshear point
+// per level, no interval samples) gets the variance of one reading of this instrument on
+// this sample: the yield points' residual variance about the level's linear locus (each
+// yield point is one reading, after its own preshear) over sigma_pre^2, as the yield
+// ratios get it (docs/fit.md, "A report alone"). With fewer than three yield points it
+// stays 0 (preshear_noise empty): set_single_reading_sd then gives it, or the fit refuses.
 std::vector<LevelTarget> calibration_targets(const MeasuredData& data);
+
+// A stated relative sd of one reading of tau/sigma (cofsweep fit --measurement-sd): the
+// variance of every single-reading feature of the level (its preshear point, and its yield
+// points where they are fewer than three) becomes (sd x ratio)^2, and preshear_noise says so.
+void set_single_reading_sd(LevelTarget& level, double relative_sd);
 
 }  // namespace cofsweep::observe

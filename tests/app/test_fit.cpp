@@ -32,10 +32,10 @@ class Fit : public cofsweep::test::CommandTest {
   // `env`: variables for the commands (e.g. COFSWEEP_SIMD=default, the contact loop's
   // baseline code path).
   void make_measurement(double mu, int seed, const std::string& csv, const std::string& env = "") {
-    const CommandResult c = cofsweep::test::run_in(dir_.path(), "env",
-                                                   env + " '" + std::string(COFSWEEP_BINARY) + "' case '" + kSmallCase +
-                                                       "' --set mu=" + std::to_string(mu) + " --set seed=" +
-                                                       std::to_string(seed) + " -q --force -o truth.h5");
+    const CommandResult c = cofsweep::test::run_in(
+        dir_.path(), "env",
+        env + " '" + std::string(COFSWEEP_BINARY) + "' case '" + kSmallCase + "' --set mu=" + std::to_string(mu) +
+            " --set seed=" + std::to_string(seed) + " -q --force -o truth.h5");
     ASSERT_EQ(c.exit_code, 0) << c.err;
     const CommandResult e =
         run("export-measured truth.h5 --noise 0.01 --noise-seed " + std::to_string(seed) + " --force -o " + csv);
@@ -129,6 +129,46 @@ TEST_F(Fit, RecoversAKnownFrictionWithAnIntervalThatHoldsIt) {
                             "simulations", "best fit +- sd"}) {
     EXPECT_NE(svg.find(title), std::string::npos) << title;
   }
+}
+
+// A report alone (issue 22): a synthetic analysis report of the small cell (export-measured
+// --report: one preshear reading and three yield readings, 2 % noise each) is fitted with
+// the yield-locus objective; the result says where the preshear point's noise came from
+// (the yield points' scatter about their locus), and the interval widened 2.5 times holds
+// the truth (the report-only panel, docs/fit.md "A report alone", bounds how far it can
+// miss); a report with two yield points and no --measurement-sd is refused (exit 2).
+TEST_F(Fit, AReportAloneIsFittedWithItsStatedNoiseModel) {
+  const std::string truth = "'" + std::string(COFSWEEP_BINARY) + "' case '" + kSmallCase +
+                            "' --set mu=0.25 --set seed=311 --set 'failure_sigma_pa=[600, 1000, 1400]' -q --force";
+  ASSERT_EQ(cofsweep::test::run_in(dir_.path(), "sh", "-c \"" + truth + " -o truth.h5\"").exit_code, 0);
+  ASSERT_EQ(run("export-measured truth.h5 --report --noise 0.02 --noise-seed 311 -o report.csv").exit_code, 0);
+  const std::string csv = cofsweep::test::slurp(dir_ / "report.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n') - std::count(csv.begin(), csv.end(), '#'), 5)
+      << "a header and four readings\n"
+      << csv;
+  const CommandResult r = fit("--measured report.csv --objective yield-locus --set seed=50311 -o fit.h5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  double mu = 0, lo = 0, hi = 0;
+  int simulations = 0;
+  ASSERT_TRUE(parse_result(r.out, mu, lo, hi, simulations)) << r.out;
+  std::printf("report alone, truth 0.25: mu = %.3f [%.3f, %.3f], %d simulations\n", mu, lo, hi, simulations);
+  EXPECT_TRUE(within_widened(0.25, mu, lo, hi, 2.5)) << "mu = " << mu << " [" << lo << ", " << hi << "]";
+  const auto group = cofsweep::store::read_result_group((dir_ / "fit.h5").string(), "fit");
+  ASSERT_TRUE(group.has_value());
+  std::string text;
+  for (const auto& [key, value] : group->texts) {
+    if (key == "text") text = value;
+  }
+  EXPECT_NE(text.find("measurement noise of its preshear point from one reading"), std::string::npos) << text;
+  EXPECT_NE(text.find("the scatter of its 3 yield points about the level's linear locus"), std::string::npos) << text;
+
+  // Two yield points give no scatter: refused without --measurement-sd, fitted with it.
+  std::string two = csv.substr(0, csv.rfind("000000,shear"));
+  write("two.csv", two);
+  const CommandResult refused = fit("--measured two.csv --objective yield-locus -o bad.h5");
+  EXPECT_EQ(refused.exit_code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("give --measurement-sd"), std::string::npos) << refused.err;
+  EXPECT_FALSE(fs::exists(dir_ / "bad.h5"));
 }
 
 // The peak and the whole-curve objectives on one synthetic truth: the interval widened

@@ -47,6 +47,45 @@ TEST(CalibrationTargets, ReplicatePreshearIntervalsGiveTheVarianceOfTheirMean) {
   EXPECT_NEAR(t[0].failure_ratio_variance[1], residual_variance / (600.0 * 600.0), 1e-9);
 }
 
+// An analysis report: one preshear reading and single yield readings per level. The
+// preshear point takes the yield points' residual variance about their line (one reading
+// of this instrument on this sample) over sigma_pre^2; a stated --measurement-sd replaces
+// it; with two yield points nothing gives it (variance 0, no description).
+TEST(CalibrationTargets, AReportsPreshearPointTakesTheScatterOfItsYieldPoints) {
+  MeasuredData d;
+  d.tests.push_back(run("1", "preshear", {{2000, 800}}));
+  // Yield points about tau = 100 + 0.4 sigma with residuals +10, -20, +10: residual
+  // variance (100 + 400 + 100) / (3 - 2) = 600 Pa^2.
+  d.tests.push_back(run("1", "shear", {{500, 310}}));
+  d.tests.push_back(run("1", "shear", {{1000, 480}}));
+  d.tests.push_back(run("1", "shear", {{1500, 710}}));
+  auto t = calibration_targets(d);
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_TRUE(t[0].preshear_single_reading);
+  EXPECT_NEAR(t[0].preshear_ratio, 0.4, 1e-12);
+  EXPECT_NEAR(t[0].locus_residual_variance_pa2, 600.0, 1e-9);
+  EXPECT_NEAR(t[0].preshear_ratio_variance, 600.0 / (2000.0 * 2000.0), 1e-15);
+  EXPECT_NEAR(t[0].failure_ratio_variance[1], 600.0 / (1000.0 * 1000.0), 1e-15);
+  EXPECT_NE(t[0].preshear_noise.find("the scatter of its 3 yield points"), std::string::npos) << t[0].preshear_noise;
+  set_single_reading_sd(t[0], 0.05);
+  EXPECT_NEAR(t[0].preshear_ratio_variance, std::pow(0.05 * 0.4, 2), 1e-15);
+  EXPECT_NEAR(t[0].failure_ratio_variance[1], 600.0 / (1000.0 * 1000.0), 1e-15) << "the locus's own scatter stays";
+  EXPECT_NE(t[0].preshear_noise.find("--measurement-sd, 5 %"), std::string::npos) << t[0].preshear_noise;
+
+  d.tests.pop_back();  // two yield points: no scatter to take
+  t = calibration_targets(d);
+  EXPECT_EQ(t[0].preshear_ratio_variance, 0.0);
+  EXPECT_TRUE(t[0].preshear_noise.empty());
+  set_single_reading_sd(t[0], 0.02);
+  EXPECT_NEAR(t[0].preshear_ratio_variance, std::pow(0.02 * 0.4, 2), 1e-15);
+  EXPECT_NEAR(t[0].failure_ratio_variance[0], std::pow(0.02 * 310.0 / 500.0, 2), 1e-15);
+  // An interval export's preshear (many samples) is no single reading.
+  MeasuredData e;
+  std::vector<std::pair<double, double>> samples(40, {2000.0, 800.0});
+  e.tests.push_back(run("1", "preshear", samples));
+  EXPECT_FALSE(calibration_targets(e)[0].preshear_single_reading);
+}
+
 TEST(CalibrationTargets, OneSimulatedCurveUsesItsSecondHalfAndBatchMeans) {
   MeasuredData d;
   std::vector<std::pair<double, double>> s;
