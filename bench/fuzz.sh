@@ -11,7 +11,7 @@ work=${FUZZ_DIR:-$root/build/fuzz}
 mkdir -p "$work"
 common=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
         -I"$root/src" -I"$root" -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
-dem=("$root"/src/dem/*.cpp "$root"/src/servo/*.cpp "$root"/src/shear/*.cpp "$root"/src/observe/*.cpp)
+dem=("$root"/src/common/*.cpp "$root"/src/dem/*.cpp "$root"/src/servo/*.cpp "$root"/src/shear/*.cpp "$root"/src/observe/*.cpp)
 config=("$root"/src/config/*.cpp)
 mkdir -p "$work/gen"
 # The built-in sweep header that CMake generates.
@@ -24,7 +24,7 @@ build() {
   clang++ "${common[@]}" -I"$work/gen" "$root/fuzz/$name.cpp" "$@" -o "$work/$name" "${libs[@]}"
 }
 build fuzz_config "${dem[@]}" "${config[@]}"
-build fuzz_measured_csv "$root/src/observe/measured_csv.cpp"
+build fuzz_measured_csv "$root/src/observe/measured_csv.cpp" "$root"/src/common/*.cpp
 build fuzz_stl "${dem[@]}" "$root/src/config/stl.cpp"
 
 run() {

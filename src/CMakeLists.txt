@@ -2,9 +2,9 @@
 # (docs/architecture.md). Nothing below `store` knows HDF5; nothing below `ensemble`
 # knows MPI; `config` and `observe` build without either.
 
-# common: the input-error type every reader throws (header only).
-add_library(cofsweep_common INTERFACE)
-target_include_directories(cofsweep_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+# common: the input-error type every reader throws, and writing a text file atomically.
+add_library(cofsweep_common common/text_file.cpp)
+target_include_directories(cofsweep_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # dem: the engine (particles, contact sub-models, neighbour search, mesh walls, integrator).
 add_library(cofsweep_dem
@@ -32,7 +32,7 @@ add_library(cofsweep_observe
 target_link_libraries(cofsweep_observe PUBLIC cofsweep_common)
 
 # shear: the shear cell and its test protocol, on top of the engine and the servo.
-add_library(cofsweep_shear shear/cell_geometry.cpp shear/protocol.cpp)
+add_library(cofsweep_shear shear/cell_geometry.cpp shear/protocol.cpp shear/snapshot_frame.cpp)
 target_link_libraries(cofsweep_shear PUBLIC cofsweep_dem cofsweep_servo cofsweep_observe)
 
 # config: the schema, case and sweep configs (TOML), STL meshes (no HDF5, no MPI).

@@ -1,7 +1,6 @@
 // `cofsweep locus`: the yield locus of each preshear level of a measured file, as a table
 // and as JSON (docs/formats.md, docs/measured-data.md).
 #include <CLI/CLI.hpp>
-
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -12,10 +11,11 @@
 #include <string_view>
 
 #include "app/commands.h"
+#include "common/input_error.h"
+#include "common/text_file.h"
 #include "observe/measured_csv.h"
 #include "observe/rheocompass.h"
 #include "observe/yield_locus.h"
-#include "common/input_error.h"
 #include "store/archive.h"
 #include "store/output_path.h"
 
@@ -67,7 +67,8 @@ InputKind input_kind(const std::string& path) {
   start.resize(static_cast<std::size_t>(in.gcount()));
   std::string_view s = start;
   if (s.starts_with("\xEF\xBB\xBF")) s.remove_prefix(3);
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r' || s.front() == '\n')) s.remove_prefix(1);
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r' || s.front() == '\n'))
+    s.remove_prefix(1);
   const std::string_view first_line = s.substr(0, s.find('\n'));
   const bool csv_header = first_line.find("normal_stress_pa") != std::string_view::npos;  // a CSV without its magic
   return s.starts_with("#") || csv_header ? InputKind::Measured : InputKind::Instrument;
@@ -166,7 +167,8 @@ std::map<std::string, std::string> instrument_values(const observe::MeasuredData
   while (pos < s.size()) {
     const std::size_t space = std::min(s.find(' ', pos), s.size());
     const std::string item = s.substr(pos, space - pos);
-    if (const std::size_t eq = item.find('='); eq != std::string::npos) values[item.substr(0, eq)] = item.substr(eq + 1);
+    if (const std::size_t eq = item.find('='); eq != std::string::npos)
+      values[item.substr(0, eq)] = item.substr(eq + 1);
     pos = space + 1;
   }
   return values;
@@ -198,7 +200,8 @@ void print_table(const std::string& path, const observe::MeasuredData& data,
                   compare ? (std::string(14 - std::min<std::size_t>(14, theirs.size()), ' ') + theirs).c_str() : "");
     };
     const auto pre = l.preshear;
-    row("sigma_pre (Pa)", shown(pre ? std::optional(pre->sigma_pa) : std::nullopt, "%.1f", "no preshear"), "sigma_p_pa");
+    row("sigma_pre (Pa)", shown(pre ? std::optional(pre->sigma_pa) : std::nullopt, "%.1f", "no preshear"),
+        "sigma_p_pa");
     row("tau_pre (Pa)", shown(pre ? std::optional(pre->tau_pa) : std::nullopt, "%.1f", "no preshear"), "tau_p_pa");
     row("phi_lin (deg)", shown(l.phi_lin_deg, "%.2f"), "phi_lin_deg");
     row(l.intercept_clamped ? "c (Pa, fit < 0)" : "c (Pa)", shown(l.cohesion_pa, "%.1f"), "c_pa");
@@ -259,8 +262,9 @@ Runner add_locus_command(CLI::App& app) {
     const InputKind kind = input_kind(first);
     if (kind != InputKind::Instrument && o->inputs.size() > 1) {
       throw InputError(o->inputs[1], 0,
-                       std::string("a second input after ") + (kind == InputKind::Archive ? "an archive" : "a measured CSV") +
-                           " " + first + "; only RheoCompass files are read several at once");
+                       std::string("a second input after ") +
+                           (kind == InputKind::Archive ? "an archive" : "a measured CSV") + " " + first +
+                           "; only RheoCompass files are read several at once");
     }
     for (const std::string& path : o->inputs) {
       if (kind == InputKind::Instrument && input_kind(path) != InputKind::Instrument) {
@@ -273,12 +277,13 @@ Runner add_locus_command(CLI::App& app) {
                                            ? observe::read_measured_csv(first)
                                            : observe::import_rheocompass(o->inputs, observe::ImportOptions{});
     const std::vector<observe::LevelLocus> loci = archive ? simulated_loci(first) : observe::yield_loci(data);
-    if (!o->json.empty()) observe::write_text_atomically(o->json, loci_json(data, loci));
+    if (!o->json.empty()) write_text_atomically(o->json, loci_json(data, loci));
     std::string shown_path = first;
     for (std::size_t k = 1; k < o->inputs.size(); ++k) shown_path += " + " + o->inputs[k];
     print_table(shown_path, data, loci);
     if (kind == InputKind::Instrument) {
-      std::cout << "\n(read directly from the instrument's files; phases: " << data.metadata.at("phase_source") << ")\n";
+      std::cout << "\n(read directly from the instrument's files; phases: " << data.metadata.at("phase_source")
+                << ")\n";
       if (const auto note = data.metadata.find("note"); note != data.metadata.end()) {
         std::cout << "note: " << note->second << "\n";
       }

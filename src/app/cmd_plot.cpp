@@ -11,6 +11,7 @@
 
 #include "app/commands.h"
 #include "common/input_error.h"
+#include "common/text_file.h"
 #include "observe/calibration_targets.h"
 #include "observe/grouping.h"
 #include "observe/measured_csv.h"
@@ -670,7 +671,7 @@ int run_plot(const PlotOptions& o) {
   for (const auto& path : o.archives) {
     for (auto& p : fit_panels(path, o.archives.size() > 1 ? path + ": " : "")) panels.push_back(std::move(p));
   }
-  observe::write_text_atomically(o.output, plot::render_svg(panels, 2));
+  write_text_atomically(o.output, plot::render_svg(panels, 2));
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
   return 0;
 }

@@ -1,5 +1,7 @@
 #include "observe/measured_csv.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -17,9 +19,8 @@
 #include <utility>
 #include <vector>
 
-#include <unistd.h>
-
 #include "common/input_error.h"
+#include "common/text_file.h"
 
 namespace cofsweep::observe {
 namespace {
@@ -240,8 +241,8 @@ class MeasuredCsvParser {
     metadata_line_.emplace(key, line);
     if (key == "cofsweep-measured") {
       if (value != "1" && value != "2" && value != "3") {
-        fail(line, "unsupported cofsweep-measured version '" + shown(value) +
-                       "': only versions 1, 2 and 3 are supported");
+        fail(line,
+             "unsupported cofsweep-measured version '" + shown(value) + "': only versions 1, 2 and 3 are supported");
       }
       data_.version = value == "1" ? 1 : value == "2" ? 2 : 3;
     } else if (key == "particle_diameter_m") {
@@ -260,7 +261,8 @@ class MeasuredCsvParser {
   void check_required_metadata(bool empty_file) const {
     if (!metadata_line_.contains("cofsweep-measured")) {
       fail(1, std::string(empty_file ? "empty file: " : "") +
-                  "missing the metadata line '# cofsweep-measured: 3' (or '# cofsweep-measured: 2', '# cofsweep-measured: 1') "
+                  "missing the metadata line '# cofsweep-measured: 3' (or '# cofsweep-measured: 2', '# "
+                  "cofsweep-measured: 1') "
                   "that marks a "
                   "cofsweep-measured CSV file");
     }
@@ -392,10 +394,9 @@ class MeasuredCsvParser {
     } else if (time_col_) {
       const MeasuredSample& previous = tests.back().samples.back();
       if (sample.time_s < previous.time_s) {
-        fail(line_number, "column 'time_s': time goes backwards within " +
-                              run_label(id, tests.back().phase, interval) + " (" + shown(fields_[*time_col_]) +
-                              " after " + format_number(previous.time_s) + " on line " +
-                              std::to_string(previous.line) + ")");
+        fail(line_number, "column 'time_s': time goes backwards within " + run_label(id, tests.back().phase, interval) +
+                              " (" + shown(fields_[*time_col_]) + " after " + format_number(previous.time_s) +
+                              " on line " + std::to_string(previous.line) + ")");
       }
     }
     tests.back().samples.push_back(sample);
@@ -437,7 +438,7 @@ class MeasuredCsvParser {
   std::optional<std::size_t> test_col_, normal_col_, shear_col_, phase_col_, time_col_, displacement_col_, point_col_,
       lid_height_col_, interval_col_, gap_col_;
   std::vector<std::pair<std::size_t, std::vector<std::string>*>> extra_cols_;
-  std::vector<std::string> fields_;  // reused for every row
+  std::vector<std::string> fields_;                                     // reused for every row
   std::map<std::pair<std::string, std::string>, long> run_first_line_;  // (test, phase or interval) -> line
   std::map<std::string, long> test_first_line_;
 };
@@ -462,8 +463,8 @@ void append_number(std::string& out, double v) {
 // surrounding blanks.
 void append_field(std::string& out, std::string_view field) {
   const bool quote = field.find_first_of(",\"") != std::string_view::npos ||
-                     (!field.empty() && (field.front() == ' ' || field.back() == ' ' || field.front() == '\t' ||
-                                         field.back() == '\t'));
+                     (!field.empty() &&
+                      (field.front() == ' ' || field.back() == ' ' || field.front() == '\t' || field.back() == '\t'));
   if (!quote) {
     out.append(field);
     return;
@@ -615,28 +616,6 @@ std::string measured_csv_text(const MeasuredData& data) {
 }
 
 }  // namespace
-
-void write_text_atomically(const std::string& path, const std::string& text) {
-  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) {
-      const int err = errno;
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      throw std::runtime_error(path + ": cannot write: " + (err != 0 ? std::strerror(err) : "unknown error"));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(temporary, ignored);
-    throw std::runtime_error(path + ": cannot write: " + ec.message());
-  }
-}
 
 void write_measured_csv(const std::string& path, const MeasuredData& data) {
   write_text_atomically(path, measured_csv_text(data));

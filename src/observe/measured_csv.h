@@ -64,8 +64,4 @@ std::string read_input_bytes(const std::string& path);
 // empty test id, a non-finite stress).
 void write_measured_csv(const std::string& path, const MeasuredData& data);
 
-// `text` into a temporary file beside `path`, then renamed over it (std::runtime_error
-// when either fails; the temporary file is removed).
-void write_text_atomically(const std::string& path, const std::string& text);
-
 }  // namespace cofsweep::observe

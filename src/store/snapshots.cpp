@@ -11,8 +11,7 @@
 #include <tuple>
 
 #include "common/input_error.h"
-#include "dem/world.h"
-#include "observe/measured_csv.h"
+#include "common/text_file.h"
 
 namespace cofsweep::store {
 
@@ -135,50 +134,31 @@ void prepare_snapshot_folder(const std::string& folder) {
   }
 }
 
-std::string particles_vtu(const dem::World& world) {
-  const dem::Particles& q = world.particles();
+std::string particles_vtu(const shear::SnapshotFrame& frame) {
+  const shear::ParticlePacking& q = frame.particles;
   const std::size_t n = q.size();
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return q.tag[a] < q.tag[b]; });
-  const dem::Vec3 g = world.settings().gravity_m_s2;
-
-  std::string out = header(world.time_s());
+  std::string out = header(frame.time_s());
   out.reserve(out.size() + 160 * n + 1024);
   out += "    <Piece NumberOfPoints=\"" + std::to_string(n) + "\" NumberOfCells=\"" + std::to_string(n) + "\">\n";
   out += "      <PointData Scalars=\"radius_m\" Vectors=\"velocity_m_s\">\n";
   open_array(out, "UInt32", "id", 1);
-  for (const std::size_t i : order) append_integer(out, q.tag[i]);
+  for (std::size_t i = 0; i < n; ++i) append_integer(out, q.id[i]);
   close_array(out);
   open_array(out, "Float32", "radius_m", 1);
-  for (const std::size_t i : order) append_float(out, q.radius[i]);
+  for (std::size_t i = 0; i < n; ++i) append_float(out, q.radius_m[i]);
   close_array(out);
-  const auto vectors = [&](const char* name, const auto& x, const auto& y, const auto& z) {
+  const auto vectors = [&](const char* name, const std::vector<double>& v) {
     open_array(out, "Float32", name, 3);
-    for (const std::size_t i : order) {
-      append_float(out, x[i]);
-      append_float(out, y[i]);
-      append_float(out, z[i]);
-    }
+    for (std::size_t i = 0; i < 3 * n; ++i) append_float(out, v[i]);
     close_array(out);
   };
-  vectors("velocity_m_s", q.vx, q.vy, q.vz);
-  vectors("angular_velocity_rad_s", q.wx, q.wy, q.wz);
-  // The force arrays hold the last evaluation's total force: contacts plus weight.
+  vectors("velocity_m_s", q.velocity_m_s);
+  vectors("angular_velocity_rad_s", q.angular_velocity_rad_s);
   open_array(out, "Float32", "contact_force_n", 1);
-  for (const std::size_t i : order) {
-    append_float(out, std::sqrt(std::pow(q.fx[i] - q.mass[i] * g.x, 2) + std::pow(q.fy[i] - q.mass[i] * g.y, 2) +
-                                std::pow(q.fz[i] - q.mass[i] * g.z, 2)));
-  }
+  for (std::size_t i = 0; i < n; ++i) append_float(out, frame.contact_force_n[i]);
   close_array(out);
   out += "      </PointData>\n      <Points>\n";
-  open_array(out, "Float32", "position_m", 3);
-  for (const std::size_t i : order) {
-    append_float(out, q.x[i]);
-    append_float(out, q.y[i]);
-    append_float(out, q.z[i]);
-  }
-  close_array(out);
+  vectors("position_m", q.position_m);
   out += "      </Points>\n      <Cells>\n";
   open_array(out, "Int64", "connectivity", 1);
   for (std::size_t k = 0; k < n; ++k) append_integer(out, k);
@@ -187,43 +167,39 @@ std::string particles_vtu(const dem::World& world) {
   return out;
 }
 
-std::string meshes_vtu(const dem::World& world) {
+std::string meshes_vtu(const shear::SnapshotFrame& frame) {
   std::size_t points = 0, triangles = 0;
-  for (std::size_t m = 0; m < world.mesh_count(); ++m) {
-    points += world.mesh(m).vertex_count();
-    triangles += world.mesh(m).triangle_count();
+  for (const auto& mesh : frame.meshes) {
+    points += mesh.vertices_m.size();
+    triangles += mesh.triangles.size();
   }
-  std::string out = header(world.time_s());
+  std::string out = header(frame.time_s());
   out += "    <Piece NumberOfPoints=\"" + std::to_string(points) + "\" NumberOfCells=\"" + std::to_string(triangles) +
          "\">\n";
   out += "      <CellData Scalars=\"mesh\">\n";
   open_array(out, "Int32", "mesh", 1);
-  for (std::size_t m = 0; m < world.mesh_count(); ++m) {
-    for (std::size_t t = 0; t < world.mesh(m).triangle_count(); ++t) append_integer(out, m);
+  for (std::size_t m = 0; m < frame.meshes.size(); ++m) {
+    for (std::size_t t = 0; t < frame.meshes[m].triangles.size(); ++t) append_integer(out, m);
   }
   close_array(out);
   out += "      </CellData>\n      <Points>\n";
   open_array(out, "Float32", "position_m", 3);
-  for (std::size_t m = 0; m < world.mesh_count(); ++m) {
-    const dem::TriangleMesh& mesh = world.mesh(m);
-    const dem::Vec3 d = mesh.displacement();
-    for (std::uint32_t v = 0; v < mesh.vertex_count(); ++v) {
-      const dem::Vec3 p = mesh.vertex(v) + d;
-      append_float(out, p.x);
-      append_float(out, p.y);
-      append_float(out, p.z);
+  for (const auto& mesh : frame.meshes) {
+    for (const auto& p : mesh.vertices_m) {
+      append_float(out, p[0]);
+      append_float(out, p[1]);
+      append_float(out, p[2]);
     }
   }
   close_array(out);
   out += "      </Points>\n      <Cells>\n";
   open_array(out, "Int64", "connectivity", 1);
   std::size_t first = 0;
-  for (std::size_t m = 0; m < world.mesh_count(); ++m) {
-    const dem::TriangleMesh& mesh = world.mesh(m);
-    for (std::uint32_t t = 0; t < mesh.triangle_count(); ++t) {
-      for (const std::uint32_t v : mesh.triangle(t)) append_integer(out, first + v);
+  for (const auto& mesh : frame.meshes) {
+    for (const auto& t : mesh.triangles) {
+      for (const std::uint32_t v : t) append_integer(out, first + v);
     }
-    first += mesh.vertex_count();
+    first += mesh.vertices_m.size();
   }
   close_array(out);
   finish_cells(out, triangles, 3, "5");  // VTK_TRIANGLE
@@ -250,12 +226,12 @@ SnapshotWriter::SnapshotWriter(std::string folder, std::string case_id)
 
 std::string SnapshotWriter::collection_path() const { return (fs::path(folder_) / (case_id_ + ".pvd")).string(); }
 
-void SnapshotWriter::write(const dem::World& world, const std::string& phase) {
+void SnapshotWriter::write(const shear::SnapshotFrame& frame, const std::string& phase) {
   const std::size_t k = entries_.size();
-  Entry e{world.time_s(), phase, case_id_ + "/" + indexed_name("particles", k),
+  Entry e{frame.time_s(), phase, case_id_ + "/" + indexed_name("particles", k),
           case_id_ + "/" + indexed_name("meshes", k)};
-  observe::write_text_atomically((fs::path(folder_) / e.particles_file).string(), particles_vtu(world));
-  observe::write_text_atomically((fs::path(folder_) / e.meshes_file).string(), meshes_vtu(world));
+  write_text_atomically((fs::path(folder_) / e.particles_file).string(), particles_vtu(frame));
+  write_text_atomically((fs::path(folder_) / e.meshes_file).string(), meshes_vtu(frame));
   entries_.push_back(std::move(e));
 
   // The collection: part 0 the particles, part 1 the meshes of each time step.
@@ -274,20 +250,16 @@ void SnapshotWriter::write(const dem::World& world, const std::string& phase) {
     }
   }
   pvd += "  </Collection>\n</VTKFile>\n";
-  observe::write_text_atomically(collection_path(), pvd);
+  write_text_atomically(collection_path(), pvd);
 }
 
 shear::PhaseHook SnapshotWriter::phase_hook() {
-  return [this](dem::World& world, const char* phase) { write(world, phase); };
+  return shear::frame_phase_hook([this](const shear::SnapshotFrame& f, const std::string& phase) { write(f, phase); });
 }
 
 shear::ShearWatch SnapshotWriter::shear_watch(double every_m) {
-  if (!(every_m > 0)) return {};
-  return {.every_m = every_m, .at = [this](dem::World& world, double displacement_m) {
-            char label[64];
-            std::snprintf(label, sizeof label, "shear at %.6g mm", 1e3 * displacement_m);
-            write(world, label);
-          }};
+  return shear::frame_shear_watch(every_m,
+                                  [this](const shear::SnapshotFrame& f, const std::string& label) { write(f, label); });
 }
 
 }  // namespace cofsweep::store

@@ -16,10 +16,7 @@
 #include <vector>
 
 #include "shear/protocol.h"
-
-namespace cofsweep::dem {
-class World;
-}
+#include "shear/snapshot_frame.h"
 
 namespace cofsweep::store {
 
@@ -47,7 +44,7 @@ class SnapshotWriter {
   // file again with it added (each file under a temporary name and renamed: a viewer or
   // an interrupted case never leaves half a file). `phase` labels it in the collection.
   // Throws std::runtime_error if a file cannot be written.
-  void write(const dem::World& world, const std::string& phase);
+  void write(const shear::SnapshotFrame& frame, const std::string& phase);
 
   // The hooks for run_shear_test: a snapshot at every phase end, and every `every_m`
   // of shear (none when every_m <= 0).
@@ -70,9 +67,9 @@ class SnapshotWriter {
 // per particle, ordered by id, with the point data id, radius_m, velocity_m_s,
 // angular_velocity_rad_s and contact_force_n (the magnitude of the net contact force:
 // the particle's total force minus its weight); the mesh file has every triangle of
-// the world's meshes at their current position, with the cell data `mesh` (its index:
-// 0 bottom ring, 1 top ring, 2 lid).
-std::string particles_vtu(const dem::World& world);
-std::string meshes_vtu(const dem::World& world);
+// the frame's meshes at their position, with the cell data `mesh` (its index: 0 bottom
+// ring, 1 top ring, 2 lid).
+std::string particles_vtu(const shear::SnapshotFrame& frame);
+std::string meshes_vtu(const shear::SnapshotFrame& frame);
 
 }  // namespace cofsweep::store

@@ -52,9 +52,10 @@ TEST(Snapshots, ParticlesAndMeshesWithTheirValuesAndTheCollection) {
   world.mesh(0).translate({0.0, 0.0, 0.002});
   world.compute_forces();
 
-  const std::string particles = particles_vtu(world);
+  const std::string particles = particles_vtu(shear::snapshot_frame(world));
   EXPECT_NE(particles.find("NumberOfPoints=\"3\" NumberOfCells=\"3\""), std::string::npos);
-  EXPECT_EQ(array_values(particles, "radius_m"), (std::vector<double>{static_cast<float>(5e-4), static_cast<float>(5e-4), static_cast<float>(4e-4)}));
+  EXPECT_EQ(array_values(particles, "radius_m"),
+            (std::vector<double>{static_cast<float>(5e-4), static_cast<float>(5e-4), static_cast<float>(4e-4)}));
   const std::vector<double> force = array_values(particles, "contact_force_n");
   ASSERT_EQ(force.size(), 3u);
   // Hertz: F = 4/3 Y* sqrt(R*) d^1.5 at R* = 0.25 mm, d = 50 um (no relative velocity).
@@ -69,7 +70,7 @@ TEST(Snapshots, ParticlesAndMeshesWithTheirValuesAndTheCollection) {
   EXPECT_EQ(array_values(particles, "position_m").size(), 9u);
   EXPECT_EQ(array_values(particles, "types"), (std::vector<double>{1, 1, 1}));
 
-  const std::string meshes = meshes_vtu(world);
+  const std::string meshes = meshes_vtu(shear::snapshot_frame(world));
   EXPECT_NE(meshes.find("NumberOfPoints=\"4\" NumberOfCells=\"2\""), std::string::npos) << meshes;
   const std::vector<double> corners = array_values(meshes, "position_m");
   ASSERT_EQ(corners.size(), 12u);
@@ -85,9 +86,9 @@ TEST(Snapshots, ParticlesAndMeshesWithTheirValuesAndTheCollection) {
   SnapshotWriter writer(folder, "c1");
   EXPECT_FALSE(fs::exists(folder + "/c1/particles_007.vtu")) << "an earlier run's snapshot is removed";
   EXPECT_TRUE(fs::exists(folder + "/c1/notes.txt")) << "other files are left alone";
-  writer.write(world, "settle");
+  writer.write(shear::snapshot_frame(world), "settle");
   world.run(3);
-  writer.write(world, "shear at 0.1 mm");
+  writer.write(shear::snapshot_frame(world), "shear at 0.1 mm");
   EXPECT_EQ(writer.count(), 2u);
   EXPECT_EQ(writer.collection_path(), folder + "/c1.pvd");
   const std::string pvd = test::slurp(folder + "/c1.pvd");
@@ -96,14 +97,14 @@ TEST(Snapshots, ParticlesAndMeshesWithTheirValuesAndTheCollection) {
   EXPECT_NE(pvd.find("part=\"1\" name=\"meshes\" phase=\"shear at 0.1 mm\" file=\"c1/meshes_001.vtu\""),
             std::string::npos)
       << pvd;
-  EXPECT_EQ(test::slurp(folder + "/c1/particles_001.vtu"), particles_vtu(world));
+  EXPECT_EQ(test::slurp(folder + "/c1/particles_001.vtu"), particles_vtu(shear::snapshot_frame(world)));
   EXPECT_EQ(snapshot_folder("runs/a.h5"), "runs/a.snapshots");
 
   // A file that cannot be written is an error naming it.
   fs::remove_all(folder + "/c1");
   std::ofstream(folder + "/c1") << "a file where the case's folder was";
   try {
-    writer.write(world, "shear");
+    writer.write(shear::snapshot_frame(world), "shear");
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("c1/particles_002.vtu: cannot write"), std::string::npos) << e.what();
