@@ -10,9 +10,9 @@ command -v clang++ >/dev/null || apt-get install -y -qq clang libclang-rt-14-dev
 work=${FUZZ_DIR:-$root/build/fuzz}
 mkdir -p "$work"
 common=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-        -I"$root/src" -I"$root" -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
-dem=("$root"/src/common/*.cpp "$root"/src/dem/*.cpp "$root"/src/servo/*.cpp "$root"/src/shear/*.cpp "$root"/src/observe/*.cpp)
-config=("$root"/src/config/*.cpp)
+        -I"$root/src" -I"$root/src/io" -I"$root" -DTOML_HEADER_ONLY=0 -DTOML_SHARED_LIB=1)
+dem=("$root"/src/common/*.cpp "$root"/src/dem/*.cpp "$root"/src/servo/*.cpp "$root"/src/shear/*.cpp "$root"/src/observe/*.cpp "$root"/src/io/measured/*.cpp)
+config=("$root"/src/io/config/*.cpp)
 mkdir -p "$work/gen"
 # The built-in sweep header that CMake generates.
 { echo '#pragma once'; printf 'inline constexpr const char* kQuickDefaultSweepToml = R"cofsweep_toml(%s)cofsweep_toml";\n' "$(cat "$root/configs/quick-default.toml")"; } > "$work/gen/quick_default_sweep.h"
@@ -24,8 +24,8 @@ build() {
   clang++ "${common[@]}" -I"$work/gen" "$root/fuzz/$name.cpp" "$@" -o "$work/$name" "${libs[@]}"
 }
 build fuzz_config "${dem[@]}" "${config[@]}"
-build fuzz_measured_csv "$root/src/observe/measured_csv.cpp" "$root"/src/common/*.cpp
-build fuzz_stl "${dem[@]}" "$root/src/config/stl.cpp"
+build fuzz_measured_csv "$root"/src/io/measured/*.cpp "$root"/src/common/*.cpp
+build fuzz_stl "${dem[@]}" "$root/src/io/config/stl.cpp"
 
 run() {
   local name=$1; shift

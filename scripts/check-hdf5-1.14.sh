@@ -1,5 +1,5 @@
 #!/bin/bash
-# Compiles the archive code (src/store, the only code that calls HDF5) against the
+# Compiles the archive code (src/io/store, the only code that calls HDF5) against the
 # headers of HDF5 1.14 from Debian 13 (trixie), without touching the system's apt
 # sources or packages: the lists and the .deb go to a temporary folder. It checks that
 # the version-guarded parts (the file driver's class version, H5Treclaim) compile there
@@ -21,9 +21,9 @@ dpkg -x "$work"/libhdf5-dev_*.deb "$work/root"
 include=$work/root/usr/include/hdf5/serial
 grep -h 'define H5_VERS_INFO' "$include/H5public.h"
 status=0
-for source in "$root"/src/store/*.cpp; do
+for source in "$root"/src/io/store/*.cpp; do
     if g++ -std=c++20 -fsyntax-only -Wall -Wextra -Wpedantic -Wno-missing-field-initializers -Werror \
-           -I "$root/src" -isystem "$include" -isystem /usr/include/eigen3 "$source"; then
+           -I "$root/src" -I "$root/src/io" -isystem "$include" -isystem /usr/include/eigen3 "$source"; then
         echo "ok      ${source#"$root"/}"
     else
         echo "FAILED  ${source#"$root"/}"

@@ -20,16 +20,25 @@ target_include_directories(cofsweep_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(cofsweep_servo servo/pid.cpp servo/servo_wall.cpp)
 target_link_libraries(cofsweep_servo PUBLIC cofsweep_dem)
 
-# observe: measured data and every derived observable (no engine, no HDF5, no MPI).
+# The I/O libraries live under io/ (io/config, io/store, io/measured); their headers are
+# included as "config/...", "store/..." and "measured/...".
+set(COFSWEEP_IO_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/io)
+
+# measured: the measured-data model, the cofsweep-measured CSV and the RheoCompass reader
+# (no engine, no HDF5, no MPI).
+add_library(cofsweep_measured io/measured/stress_point.cpp io/measured/measured_csv.cpp io/measured/rheocompass.cpp)
+target_include_directories(cofsweep_measured PUBLIC ${COFSWEEP_IO_INCLUDE})
+target_link_libraries(cofsweep_measured PUBLIC cofsweep_common)
+
+# observe: every observable derived from measured or simulated stresses (no engine, no
+# HDF5, no MPI).
 add_library(cofsweep_observe
-  observe/measured_csv.cpp
-  observe/rheocompass.cpp
   observe/yield_locus.cpp
   observe/statistics.cpp
   observe/shear_curve.cpp
   observe/grouping.cpp
   observe/calibration_targets.cpp)
-target_link_libraries(cofsweep_observe PUBLIC cofsweep_common)
+target_link_libraries(cofsweep_observe PUBLIC cofsweep_measured cofsweep_common)
 
 # shear: the shear cell and its test protocol, on top of the engine and the servo.
 add_library(cofsweep_shear shear/cell_geometry.cpp shear/protocol.cpp shear/snapshot_frame.cpp)
@@ -38,15 +47,17 @@ target_link_libraries(cofsweep_shear PUBLIC cofsweep_dem cofsweep_servo cofsweep
 # config: the schema, case and sweep configs (TOML), STL meshes (no HDF5, no MPI).
 set(quick_default ${CMAKE_SOURCE_DIR}/configs/quick-default.toml)
 file(READ ${quick_default} COFSWEEP_QUICK_DEFAULT_TOML)
-configure_file(config/quick_default_sweep.h.in ${CMAKE_CURRENT_BINARY_DIR}/config/quick_default_sweep.h @ONLY)
+configure_file(io/config/quick_default_sweep.h.in ${CMAKE_CURRENT_BINARY_DIR}/config/quick_default_sweep.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${quick_default})
-add_library(cofsweep_config config/schema.cpp config/case_config.cpp config/sweep_config.cpp config/stl.cpp)
+add_library(cofsweep_config io/config/schema.cpp io/config/case_config.cpp io/config/sweep_config.cpp io/config/stl.cpp)
+target_include_directories(cofsweep_config PUBLIC ${COFSWEEP_IO_INCLUDE})
 target_link_libraries(cofsweep_config PUBLIC cofsweep_shear cofsweep_common tomlplusplus::tomlplusplus)
 target_include_directories(cofsweep_config PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/config)
 
 # store: the HDF5 archive, its journal and crash safety, and what crosses processes.
-add_library(cofsweep_store store/archive.cpp store/tracked_file.cpp store/sweep_archive.cpp store/output_path.cpp
-                          store/snapshots.cpp)
+add_library(cofsweep_store io/store/archive.cpp io/store/tracked_file.cpp io/store/sweep_archive.cpp
+                          io/store/output_path.cpp io/store/snapshots.cpp)
+target_include_directories(cofsweep_store PUBLIC ${COFSWEEP_IO_INCLUDE})
 target_link_libraries(cofsweep_store PUBLIC cofsweep_config cofsweep_shear Boost::serialization ${HDF5_C_HL_LIBRARIES} ${HDF5_C_LIBRARIES}
                                              ZLIB::ZLIB)
 target_include_directories(cofsweep_store SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})

@@ -34,9 +34,11 @@ cofsweep_test(test_dem
   SOURCES dem/test_contact.cpp dem/test_cohesion.cpp dem/test_mesh.cpp dem/test_motion.cpp dem/test_neighbours.cpp
   LIBS cofsweep_dem LABELS unit-dem)
 cofsweep_test(test_servo SOURCES servo/test_pid.cpp servo/test_servo_wall.cpp LIBS cofsweep_servo LABELS unit-dem)
-# observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.
+# measured, observe and config link neither HDF5 nor MPI: their tests prove it by linking only them.
+cofsweep_test(test_measured SOURCES measured/test_measured_csv.cpp measured/test_rheocompass.cpp
+  LIBS cofsweep_measured cofsweep_observe LABELS unit)
 cofsweep_test(test_observe
-  SOURCES observe/test_measured_csv.cpp observe/test_rheocompass.cpp observe/test_yield_locus.cpp
+  SOURCES observe/test_yield_locus.cpp
           observe/test_observables.cpp observe/test_calibration_targets.cpp
   LIBS cofsweep_observe LABELS unit)
 cofsweep_test(test_config
@@ -105,3 +107,13 @@ set_tests_properties(slurm_batch_scripts PROPERTIES TIMEOUT 900 LABELS slurm RUN
 # Kills at random moments and resume (docs/reliability.md): about 4 minutes.
 cofsweep_test(test_kill SOURCES ensemble/test_kill.cpp LIBS cofsweep_store LABELS reliability TIMEOUT 1500)
 add_dependencies(test_kill cofsweep cofsweep-test-hooks)
+
+# The dependency rule of docs/architecture.md on every include of src/, and a check that
+# the rule can fail (three wrong includes added in memory must each be reported).
+add_test(NAME Architecture.EveryIncludeFollowsTheTable
+         COMMAND ${COFSWEEP_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_dependencies.py ${CMAKE_SOURCE_DIR}/src
+                 ${CMAKE_SOURCE_DIR}/docs/architecture.md)
+add_test(NAME Architecture.AWrongIncludeIsCaught
+         COMMAND ${COFSWEEP_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_dependencies.py ${CMAKE_SOURCE_DIR}/src
+                 ${CMAKE_SOURCE_DIR}/docs/architecture.md --self-test)
+set_tests_properties(Architecture.EveryIncludeFollowsTheTable Architecture.AWrongIncludeIsCaught PROPERTIES LABELS unit)

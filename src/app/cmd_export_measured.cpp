@@ -11,7 +11,7 @@
 #include "app/commands.h"
 #include "common/input_error.h"
 #include "config/schema.h"
-#include "observe/measured_csv.h"
+#include "measured/measured_csv.h"
 #include "store/archive.h"
 #include "store/output_path.h"
 
@@ -31,10 +31,10 @@ struct ExportOptions {
 
 // One reading: what an analysis report keeps of an interval (its preshear point or its
 // yield point), with the noise of one reading.
-observe::MeasuredTest reading_of(const std::string& test, const std::string& phase, long interval, double sigma_pa,
-                                 double force_ratio, double noise, std::mt19937_64& rng) {
+measured::MeasuredTest reading_of(const std::string& test, const std::string& phase, long interval, double sigma_pa,
+                                  double force_ratio, double noise, std::mt19937_64& rng) {
   std::normal_distribution<double> gauss(0.0, 1.0);
-  observe::MeasuredTest run{.id = test, .phase = phase, .interval = interval};
+  measured::MeasuredTest run{.id = test, .phase = phase, .interval = interval};
   run.samples.push_back({.normal_stress_pa = sigma_pa * (1 + noise * gauss(rng)),
                          .shear_stress_pa = force_ratio * sigma_pa * (1 + noise * gauss(rng))});
   return run;
@@ -42,15 +42,15 @@ observe::MeasuredTest reading_of(const std::string& test, const std::string& pha
 
 // One run of the measured file from a series: sigma as simulated, tau the annular
 // equivalent F_s/F_n x sigma (the force ratio on a constant area), plus noise.
-observe::MeasuredTest run_of(const std::string& test, const std::string& phase, long interval,
-                             const store::SeriesData& s, double noise, std::mt19937_64& rng) {
+measured::MeasuredTest run_of(const std::string& test, const std::string& phase, long interval,
+                              const store::SeriesData& s, double noise, std::mt19937_64& rng) {
   const auto* d = s.find("displacement_m");
   const auto* fs = s.find("shear_force_n");
   const auto* fn = s.find("normal_force_n");
   const auto* sigma = s.find("normal_stress_pa");
   if (!d || !fs || !fn || !sigma) throw InputError(test, 0, "the case has no shear series");
   std::normal_distribution<double> gauss(0.0, 1.0);
-  observe::MeasuredTest run{.id = test, .phase = phase, .interval = interval};
+  measured::MeasuredTest run{.id = test, .phase = phase, .interval = interval};
   for (std::size_t k = 0; k < d->size(); ++k) {
     const double ratio = (*fn)[k] != 0 ? (*fs)[k] / (*fn)[k] : 0.0;
     const double tau = ratio * (*sigma)[k];
@@ -66,7 +66,7 @@ int run_export(const ExportOptions& o) {
   if (std::filesystem::exists(o.output) && !o.force) throw InputError(o.output, 0, "exists already; use --force");
   if (!(o.noise >= 0 && o.noise < 0.5)) throw InputError("--noise", 0, "must be in [0, 0.5)");
   const store::ArchiveReader reader(o.archive);
-  observe::MeasuredData data;
+  measured::MeasuredData data;
   data.metadata["name"] = "simulated cases of " + o.archive;
   data.metadata["source"] = "synthetic: cofsweep DEM (" + reader.creator() + "), cofsweep export-measured" +
                             (o.noise > 0 ? ", Gaussian noise of relative sd " + config::format_value(o.noise) +
@@ -109,7 +109,7 @@ int run_export(const ExportOptions& o) {
   if (exported == 0) throw InputError(o.archive, 0, "no done case to export");
   data.particle_diameter_m = diameter;
   data.metadata["particle_diameter_m"] = config::format_value(diameter);
-  observe::write_measured_csv(o.output, data);
+  measured::write_measured_csv(o.output, data);
   std::cout << "written " << o.output << " (" << exported << " cases as tests)\n";
   return 0;
 }

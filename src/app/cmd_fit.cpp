@@ -16,8 +16,8 @@
 #include "config/sweep_config.h"
 #include "ensemble/case_execution.h"
 #include "ensemble/runner.h"
+#include "measured/measured_csv.h"
 #include "observe/calibration_targets.h"
-#include "observe/measured_csv.h"
 #include "store/archive.h"
 #include "store/output_path.h"
 #include "store/snapshots.h"
@@ -71,7 +71,7 @@ std::vector<observe::LevelTarget> measured_levels(const FitOptions& o, const she
   std::vector<std::string> all_tests, used_tests;
   std::vector<bool> name_matched(o.tests.size(), false);
   for (const std::string& path : o.measured) {
-    const observe::MeasuredData data = observe::read_measured_csv(path);
+    const measured::MeasuredData data = measured::read_measured_csv(path);
     if (!data.has_particle_diameter()) {
       notes.push_back(path + " has no particle_diameter_m: the config's particles.diameter_m = " +
                       config::format_value(base.particle_diameter_m) + " m is taken");

@@ -1,14 +1,13 @@
 // `cofsweep import`: Anton Paar RheoCompass exports into one cofsweep-measured CSV.
 #include <CLI/CLI.hpp>
-
 #include <filesystem>
 #include <iostream>
 #include <set>
 
 #include "app/commands.h"
 #include "common/input_error.h"
-#include "observe/measured_csv.h"
-#include "observe/rheocompass.h"
+#include "measured/measured_csv.h"
+#include "measured/rheocompass.h"
 #include "store/output_path.h"
 
 namespace cofsweep::app {
@@ -48,9 +47,9 @@ Runner add_import_command(CLI::App& app) {
       throw InputError(o->output, 0, "exists; --force to overwrite it");
     }
     store::check_output_path(o->output);
-    const observe::MeasuredData data =
-        observe::import_rheocompass(o->exports, observe::ImportOptions{o->particle_diameter_m, o->name});
-    observe::write_measured_csv(o->output, data);
+    const measured::MeasuredData data =
+        measured::import_rheocompass(o->exports, measured::ImportOptions{o->particle_diameter_m, o->name});
+    measured::write_measured_csv(o->output, data);
     std::set<std::string> levels;
     std::size_t preshear = 0, shear = 0, samples = 0;
     for (const auto& run : data.tests) {

@@ -1,27 +1,27 @@
 // `cofsweep measured` and `cofsweep mesh`: check an input file before a sweep uses it,
 // and see what cofsweep reads from it.
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
 
 #include "app/commands.h"
-#include "dem/mesh.h"
 #include "common/input_error.h"
-#include "observe/measured_csv.h"
 #include "config/stl.h"
+#include "dem/mesh.h"
+#include "measured/measured_csv.h"
 
 namespace cofsweep::app {
 
 Runner add_measured_command(CLI::App& app) {
   auto path = std::make_shared<std::string>();
-  CLI::App* c = app.add_subcommand("measured",
-                                   "Read a measured shear-test CSV (cofsweep-measured, docs/formats.md) and show what it\n"
-                                   "holds: metadata, tests and phases, stress ranges. Errors name the line.");
+  CLI::App* c =
+      app.add_subcommand("measured",
+                         "Read a measured shear-test CSV (cofsweep-measured, docs/formats.md) and show what it\n"
+                         "holds: metadata, tests and phases, stress ranges. Errors name the line.");
   c->add_option("csv", *path, "measured data (CSV)")->required();
   return [path] {
-    const observe::MeasuredData d = observe::read_measured_csv(*path);
+    const measured::MeasuredData d = measured::read_measured_csv(*path);
     std::cout << *path << ": cofsweep-measured version " << d.version << ", " << d.tests.size() << " runs, ";
     if (d.particle_diameter_m > 0) {
       std::cout << "particle diameter " << d.particle_diameter_m << " m\n";
@@ -29,7 +29,8 @@ Runner add_measured_command(CLI::App& app) {
       std::cout << "no particle diameter (fit takes the config's)\n";
     }
     for (const auto& [key, value] : d.metadata) std::cout << "  " << key << ": " << value << "\n";
-    for (const auto& key : d.unknown_metadata_keys) std::cout << "  note: metadata key '" << key << "' is not a known one (kept)\n";
+    for (const auto& key : d.unknown_metadata_keys)
+      std::cout << "  note: metadata key '" << key << "' is not a known one (kept)\n";
     for (const auto& column : d.extra_columns) std::cout << "  note: extra column '" << column << "' (kept)\n";
     for (const auto& t : d.tests) {
       double s_lo = 1e300, s_hi = -1e300, t_max = -1e300;
@@ -52,9 +53,10 @@ Runner add_mesh_command(CLI::App& app) {
     double weld_m = 5e-10;
   };
   auto o = std::make_shared<Options>();
-  CLI::App* c = app.add_subcommand("mesh",
-                                   "Read an STL file (ASCII or binary) as cofsweep will: triangles, welded vertices, edges,\n"
-                                   "flat faces, the open rims (a cup may be open only at the top), the bounding box.");
+  CLI::App* c =
+      app.add_subcommand("mesh",
+                         "Read an STL file (ASCII or binary) as cofsweep will: triangles, welded vertices, edges,\n"
+                         "flat faces, the open rims (a cup may be open only at the top), the bounding box.");
   c->add_option("stl", o->path, "STL file")->required();
   c->add_option("--weld", o->weld_m, "vertices closer than this are one (m)")->capture_default_str();
   return [o] {

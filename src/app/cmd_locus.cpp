@@ -13,8 +13,8 @@
 #include "app/commands.h"
 #include "common/input_error.h"
 #include "common/text_file.h"
-#include "observe/measured_csv.h"
-#include "observe/rheocompass.h"
+#include "measured/measured_csv.h"
+#include "measured/rheocompass.h"
 #include "observe/yield_locus.h"
 #include "store/archive.h"
 #include "store/output_path.h"
@@ -94,7 +94,7 @@ std::vector<observe::LevelLocus> simulated_loci(const std::string& path) {
   return loci;
 }
 
-std::map<std::string, std::string> instrument_values(const observe::MeasuredData& data, const std::string& test);
+std::map<std::string, std::string> instrument_values(const measured::MeasuredData& data, const std::string& test);
 
 // The instrument's own numbers of a level, null where it gives none (NaN, '-', "infinite" ff_c).
 std::string instrument_json(const std::map<std::string, std::string>& values) {
@@ -126,7 +126,7 @@ std::string instrument_json(const std::map<std::string, std::string>& values) {
   return out + "}";
 }
 
-std::string loci_json(const observe::MeasuredData& data, const std::vector<observe::LevelLocus>& loci) {
+std::string loci_json(const measured::MeasuredData& data, const std::vector<observe::LevelLocus>& loci) {
   std::string out = "{\"levels\": [";
   for (std::size_t k = 0; k < loci.size(); ++k) {
     const observe::YieldLocus& l = loci[k].locus;
@@ -158,7 +158,7 @@ std::string loci_json(const observe::MeasuredData& data, const std::vector<obser
 }
 
 // "sigma_p_pa=8978 tau_p_pa=2921 ..." as `cofsweep import` keeps the instrument's results.
-std::map<std::string, std::string> instrument_values(const observe::MeasuredData& data, const std::string& test) {
+std::map<std::string, std::string> instrument_values(const measured::MeasuredData& data, const std::string& test) {
   std::map<std::string, std::string> values;
   const auto it = data.metadata.find("instrument_level_" + test);
   if (it == data.metadata.end()) return values;
@@ -181,7 +181,7 @@ std::string shown(std::optional<double> v, const char* format, const char* undef
   return buf;
 }
 
-void print_table(const std::string& path, const observe::MeasuredData& data,
+void print_table(const std::string& path, const measured::MeasuredData& data,
                  const std::vector<observe::LevelLocus>& loci) {
   std::cout << path << ": " << loci.size() << " preshear level" << (loci.size() == 1 ? "" : "s") << "\n";
   for (std::size_t k = 0; k < loci.size(); ++k) {
@@ -272,10 +272,10 @@ Runner add_locus_command(CLI::App& app) {
       }
     }
     const bool archive = kind == InputKind::Archive;
-    const observe::MeasuredData data = kind == InputKind::Archive ? observe::MeasuredData{}
-                                       : kind == InputKind::Measured
-                                           ? observe::read_measured_csv(first)
-                                           : observe::import_rheocompass(o->inputs, observe::ImportOptions{});
+    const measured::MeasuredData data = kind == InputKind::Archive ? measured::MeasuredData{}
+                                        : kind == InputKind::Measured
+                                            ? measured::read_measured_csv(first)
+                                            : measured::import_rheocompass(o->inputs, measured::ImportOptions{});
     const std::vector<observe::LevelLocus> loci = archive ? simulated_loci(first) : observe::yield_loci(data);
     if (!o->json.empty()) write_text_atomically(o->json, loci_json(data, loci));
     std::string shown_path = first;

@@ -12,9 +12,9 @@
 #include "app/commands.h"
 #include "common/input_error.h"
 #include "common/text_file.h"
+#include "measured/measured_csv.h"
 #include "observe/calibration_targets.h"
 #include "observe/grouping.h"
-#include "observe/measured_csv.h"
 #include "observe/shear_curve.h"
 #include "observe/statistics.h"
 #include "plot/svg_plot.h"
@@ -446,7 +446,7 @@ int run_plot(const PlotOptions& o) {
   std::vector<Curve> measured;
   std::vector<observe::LevelTarget> levels;
   for (const auto& path : o.measured) {
-    const observe::MeasuredData data = observe::read_measured_csv(path);
+    const measured::MeasuredData data = measured::read_measured_csv(path);
     try {
       for (auto& level : observe::calibration_targets(data)) levels.push_back(std::move(level));
     } catch (const std::invalid_argument& e) {

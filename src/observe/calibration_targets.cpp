@@ -6,12 +6,16 @@
 #include <limits>
 #include <stdexcept>
 
-#include "observe/measured_csv.h"
+#include "measured/measured_csv.h"
 #include "observe/shear_curve.h"
 #include "observe/statistics.h"
 #include "observe/yield_locus.h"
 
 namespace cofsweep::observe {
+
+using measured::MeasuredData;
+using measured::MeasuredSample;
+using measured::MeasuredTest;
 
 namespace {
 

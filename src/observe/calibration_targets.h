@@ -16,9 +16,11 @@
 #include <string>
 #include <vector>
 
-namespace cofsweep::observe {
-
+namespace cofsweep::measured {
 struct MeasuredData;
+}
+
+namespace cofsweep::observe {
 
 struct LevelTarget {
   std::string test;
@@ -83,7 +85,7 @@ double white_noise_variance(std::span<const double> values);
 // yield point is one reading, after its own preshear) over sigma_pre^2, as the yield
 // ratios get it (docs/fit.md, "A report alone"). With fewer than three yield points it
 // stays 0 (preshear_noise empty): set_single_reading_sd then gives it, or the fit refuses.
-std::vector<LevelTarget> calibration_targets(const MeasuredData& data);
+std::vector<LevelTarget> calibration_targets(const measured::MeasuredData& data);
 
 // A stated relative sd of one reading of tau/sigma (cofsweep fit --measurement-sd): the
 // variance of every single-reading feature of the level (its preshear point, and its yield

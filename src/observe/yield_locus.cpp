@@ -4,9 +4,13 @@
 #include <cmath>
 #include <numbers>
 
-#include "observe/measured_csv.h"
+#include "measured/measured_csv.h"
 
 namespace cofsweep::observe {
+
+using measured::MeasuredData;
+using measured::MeasuredSample;
+using measured::MeasuredTest;
 namespace {
 
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
@@ -67,23 +71,6 @@ MohrCircle steady_flow_circle(const StressPoint& pre, double phi_rad, double c_p
 }
 
 }  // namespace
-
-StressPoint steady_preshear_point(const std::vector<StressPoint>& samples, std::size_t steady_samples) {
-  const std::size_t n = std::min(samples.size(), std::max<std::size_t>(steady_samples, 1));
-  StressPoint mean;
-  for (std::size_t i = samples.size() - n; i < samples.size(); ++i) {
-    mean.sigma_pa += samples[i].sigma_pa;
-    mean.tau_pa += samples[i].tau_pa;
-  }
-  mean.sigma_pa /= static_cast<double>(n);
-  mean.tau_pa /= static_cast<double>(n);
-  return mean;
-}
-
-StressPoint failure_point(const std::vector<StressPoint>& samples) {
-  return *std::max_element(samples.begin(), samples.end(),
-                           [](const StressPoint& a, const StressPoint& b) { return a.tau_pa < b.tau_pa; });
-}
 
 YieldLocus evaluate_yield_locus(const std::optional<StressPoint>& preshear, const std::vector<StressPoint>& points) {
   YieldLocus locus;

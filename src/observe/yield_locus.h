@@ -9,21 +9,26 @@
 #include <string>
 #include <vector>
 
+#include "measured/stress_point.h"
+
+namespace cofsweep::measured {
+struct MeasuredData;
+}
+
 namespace cofsweep::observe {
 
-struct MeasuredData;
-
-struct StressPoint {
-  double sigma_pa = 0.0;  // normal stress
-  double tau_pa = 0.0;    // shear stress
-};
+// The reading type and the interval conventions are the measured data's.
+using measured::failure_point;
+using measured::kSteadyPreshearSamples;
+using measured::steady_preshear_point;
+using measured::StressPoint;
 
 // One preshear level. Empty optionals are undefined values (JSON null).
 struct YieldLocus {
-  std::optional<StressPoint> preshear;  // (sigma_pre, tau_pre); none without a preshear
-  std::vector<StressPoint> points;      // shear-to-failure points (sigma_S, tau_y), in the given order
-  std::optional<double> phi_lin_deg;    // slope angle of the linearized yield locus
-  std::optional<double> cohesion_pa;    // its intercept c, >= 0
+  std::optional<StressPoint> preshear;        // (sigma_pre, tau_pre); none without a preshear
+  std::vector<StressPoint> points;            // shear-to-failure points (sigma_S, tau_y), in the given order
+  std::optional<double> phi_lin_deg;          // slope angle of the linearized yield locus
+  std::optional<double> cohesion_pa;          // its intercept c, >= 0
   std::optional<double> tensile_strength_pa;  // sigma_t = -c / tan(phi_lin), <= 0 as the instrument reports it
   std::optional<double> sigma_c_pa;           // unconfined yield strength
   std::optional<double> sigma_1_pa;           // major principal stress at steady state flow
@@ -33,18 +38,6 @@ struct YieldLocus {
   bool intercept_clamped = false;             // the fit's intercept was negative and is reported as 0
   bool circle_at_preshear_sigma = false;      // no circle through the preshear point: the fallback applies
 };
-
-// Samples of a preshear interval averaged over this many at its end give its steady point.
-inline constexpr std::size_t kSteadyPreshearSamples = 20;
-
-// The steady preshear point of one interval: the mean over its last `steady_samples`
-// samples (all of them when it has fewer). `samples` must not be empty.
-StressPoint steady_preshear_point(const std::vector<StressPoint>& samples,
-                                  std::size_t steady_samples = kSteadyPreshearSamples);
-
-// The failure point of one shear-to-failure interval: its sample of largest shear stress
-// (the first of equals), with that sample's normal stress. `samples` must not be empty.
-StressPoint failure_point(const std::vector<StressPoint>& samples);
 
 // The evaluation of one level from its preshear point (if any) and its shear-to-failure
 // points (fewer than two distinct normal stresses: no locus).
@@ -65,6 +58,7 @@ struct LevelLocus {
 // Every test of a measured file is one level, in file order: its `preshear` runs are the
 // preshear intervals, its `shear` runs (and runs without a phase) the shear-to-failure
 // intervals.
-std::vector<LevelLocus> yield_loci(const MeasuredData& data, std::size_t steady_samples = kSteadyPreshearSamples);
+std::vector<LevelLocus> yield_loci(const measured::MeasuredData& data,
+                                   std::size_t steady_samples = kSteadyPreshearSamples);
 
 }  // namespace cofsweep::observe

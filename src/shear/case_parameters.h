@@ -1,6 +1,6 @@
 // The parameters of one shear-test case: a case is a value, parameters in, time series
 // out (docs/architecture.md). The defaults written here are the defaults of the config
-// schema (src/config/schema.cpp reads them from a default-constructed CaseParameters),
+// schema (src/io/config/schema.cpp reads them from a default-constructed CaseParameters),
 // so they are written only here.
 #pragma once
 
@@ -79,9 +79,9 @@ struct CaseParameters {
   // Consolidation and servo lid (PID on the lid force, docs/physics.md section 4, docs/servo.md).
   double sigma_pre_pa = 2000;
   servo::ServoMode servo_mode = servo::ServoMode::Adaptive;
-  double servo_loop_gain = 0.5;   // adaptive mode: force error removed per step
+  double servo_loop_gain = 0.5;  // adaptive mode: force error removed per step
   double servo_max_speed_m_s = 0.2;
-  double servo_kp = 5.0;          // liggghts mode only
+  double servo_kp = 5.0;            // liggghts mode only
   double servo_ki_per_s = 20000.0;  // integral rate: follows the bed's dilation within ~0.05 ms
   double servo_kd_s = 0.0;
   double consolidate_min_time_s = 0.02;
@@ -91,7 +91,7 @@ struct CaseParameters {
   // Shear.
   double v_ring_m_s = 0.1;
   double shear_displacement_m = 0.003;
-  double shear_ramp_time_s = 0.0;  // linear ramp of the ring speed from 0 (0: start at full speed)
+  double shear_ramp_time_s = 0.0;   // linear ramp of the ring speed from 0 (0: start at full speed)
   double sample_interval_m = 2e-5;  // shear displacement between samples
 
   // Shear to failure, the tester's yield-locus protocol (docs/physics.md section 5.2):
@@ -112,11 +112,11 @@ struct CaseParameters {
   double gravity_m_s2 = 9.81;
 
   // Failure limits.
-  double max_overlap_fraction = 0.2;    // largest overlap / d_p before the case counts as diverged
-  double max_escaped_fraction = 0.01;   // particles lost over the flanges / N
-  double max_rms_speed_m_s = 5.0;       // sqrt(2 E_kin / M) above which the energy has blown up
+  double max_overlap_fraction = 0.2;        // largest overlap / d_p before the case counts as diverged
+  double max_escaped_fraction = 0.01;       // particles lost over the flanges / N
+  double max_rms_speed_m_s = 5.0;           // sqrt(2 E_kin / M) above which the energy has blown up
   double max_lid_force_alternation = 0.05;  // step-to-step lid force change / F_set of a limit cycle
-  double wall_time_limit_s = 0.0;       // 0: none
+  double wall_time_limit_s = 0.0;           // 0: none
 };
 
 // Invalid parameters (checked before anything runs).

@@ -6,11 +6,13 @@
 #include <random>
 #include <string>
 
+#include "measured/measured_csv.h"
 #include "observe/calibration_targets.h"
-#include "observe/measured_csv.h"
 
 namespace cofsweep::observe {
 namespace {
+
+using namespace cofsweep::measured;  // the measured data the observables are taken from
 
 MeasuredTest run(const std::string& test, const std::string& phase, std::vector<std::pair<double, double>> samples,
                  double displacement_step = NAN) {

@@ -1,15 +1,14 @@
 // The yield-locus evaluation on cases computed by hand (docs/measured-data.md has the
 // formulas): a cohesionless locus through the origin, a cohesive one, the fallback
 // circle, the clamp of a negative intercept, and what is undefined.
-#include "observe/yield_locus.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <optional>
 #include <vector>
 
-#include "observe/measured_csv.h"
+#include "measured/measured_csv.h"
+#include "observe/yield_locus.h"
 
 namespace {
 
@@ -124,14 +123,14 @@ TEST(YieldLocus, SteadyPreshearAndFailurePointsFromSamples) {
 }
 
 TEST(YieldLocus, EveryTestOfAMeasuredFileIsOneLevel) {
-  using cofsweep::observe::MeasuredSample;
+  using cofsweep::measured::MeasuredSample;
   auto sample = [](double sigma, double tau) {
     MeasuredSample m;
     m.normal_stress_pa = sigma;
     m.shear_stress_pa = tau;
     return m;
   };
-  cofsweep::observe::MeasuredData data;
+  cofsweep::measured::MeasuredData data;
   data.tests = {{"a", "preshear", 2, {sample(4000, 1800)}}, {"a", "shear", 4, {sample(1000, 500)}},
                 {"a", "preshear", 6, {sample(4000, 1800)}}, {"a", "shear", 8, {sample(2000, 1000)}},
                 {"b", "shear", 10, {sample(1000, 700)}},    {"b", "", 12, {sample(2000, 1100)}}};

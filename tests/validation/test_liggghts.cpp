@@ -33,14 +33,14 @@
 #include <numbers>
 #include <numeric>
 
-#include "shear/cell_geometry.h"
-#include "config/sweep_config.h"
-#include "store/archive.h"
 #include "config/case_config.h"
-#include "observe/measured_csv.h"
+#include "config/schema.h"
+#include "config/sweep_config.h"
+#include "measured/measured_csv.h"
 #include "observe/shear_curve.h"
 #include "observe/statistics.h"
-#include "config/schema.h"
+#include "shear/cell_geometry.h"
+#include "store/archive.h"
 
 namespace cofsweep {
 namespace {
@@ -56,7 +56,7 @@ constexpr int kBins = 6;
 struct Metrics {
   double force_ratio = 0;
   double tau_over_sigma = 0;
-  std::array<double, kBins> bins{};  // tau/sigma per 0.5 mm of displacement (reported)
+  std::array<double, kBins> bins{};     // tau/sigma per 0.5 mm of displacement (reported)
   std::array<double, 2> steady_bins{};  // tau/sigma over 1.5-2.25 and 2.25-3 mm (asserted)
 };
 
@@ -91,7 +91,7 @@ Metrics metrics_of(const std::vector<double>& displacement, const std::vector<do
 }
 
 Metrics liggghts(const std::string& file) {
-  const auto data = observe::read_measured_csv(std::string(COFSWEEP_TEST_DATA_DIR) + "/liggghts/" + file);
+  const auto data = measured::read_measured_csv(std::string(COFSWEEP_TEST_DATA_DIR) + "/liggghts/" + file);
   std::vector<double> d, tau, sigma;
   for (const auto& s : data.tests.at(0).samples) {
     d.push_back(s.displacement_m);
@@ -112,10 +112,10 @@ OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds, double sig
   std::vector<std::pair<shear::CaseParameters, shear::CaseResult>> results;
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     futures.push_back(std::async(std::launch::async, [=] {
-      const auto config = config::load_case_config(std::string(COFSWEEP_CONFIG_DIR) + "/liggghts-reference.toml",
-                                               {"mu=" + std::to_string(mu), "v_ring_m_s=" + std::to_string(v_ring),
-                                                "seed=" + std::to_string(seeds[k]),
-                                                "sigma_pre_pa=" + std::to_string(sigma_pa)});
+      const auto config =
+          config::load_case_config(std::string(COFSWEEP_CONFIG_DIR) + "/liggghts-reference.toml",
+                                   {"mu=" + std::to_string(mu), "v_ring_m_s=" + std::to_string(v_ring),
+                                    "seed=" + std::to_string(seeds[k]), "sigma_pre_pa=" + std::to_string(sigma_pa)});
       return std::pair{config.parameters, shear::run_shear_test(config.parameters)};
     }));
     if (futures.size() == 2 || k + 1 == seeds.size()) {
@@ -143,10 +143,11 @@ OurRuns ours(double mu, double v_ring, const std::vector<int>& seeds, double sig
     store::set_result_scalars(row, r);
     writer.write_case(k, row, results[k].first, r);
     out.runs.push_back(metrics_of(r.shear.displacement_m, r.shear.shear_stress_pa, r.shear.normal_stress_pa));
-    std::printf("ours  mu %.1f v %.1f sigma %.0f seed %d: force ratio %.4f  tau/sigma %.4f  sigma_steady %.1f Pa  "
-                "(%llu particles, %.1f s)\n", mu, v_ring, sigma_pa, seeds[k], out.runs.back().force_ratio,
-                out.runs.back().tau_over_sigma, r.sigma_steady_pa, static_cast<unsigned long long>(r.n_particles),
-                r.wall_s);
+    std::printf(
+        "ours  mu %.1f v %.1f sigma %.0f seed %d: force ratio %.4f  tau/sigma %.4f  sigma_steady %.1f Pa  "
+        "(%llu particles, %.1f s)\n",
+        mu, v_ring, sigma_pa, seeds[k], out.runs.back().force_ratio, out.runs.back().tau_over_sigma, r.sigma_steady_pa,
+        static_cast<unsigned long long>(r.n_particles), r.wall_s);
   }
   return out;
 }
@@ -173,16 +174,17 @@ double pooled_scatter(const std::vector<std::vector<Metrics>>& groups) {
 }
 
 std::map<double, std::vector<Metrics>> liggghts_runs_v01() {
-  return {{0.1,
-           {liggghts("ref-v0.1-sigma2000-mu0.1.csv"), liggghts("run-v0.1-sigma2000-mu0.1-seed32452867.csv"),
-            liggghts("run-v0.1-sigma2000-mu0.1-seed15485867.csv")}},
-          {0.2,
-           {liggghts("run-v0.1-sigma2000-mu0.2-seed49979687.csv"), liggghts("ref-v0.1-sigma2000-mu0.2-seed2.csv"),
-            liggghts("run-v0.1-sigma2000-mu0.2-seed32452867.csv"), liggghts("run-v0.1-sigma2000-mu0.2-seed15485867.csv"),
-            liggghts("run-v0.1-sigma2000-mu0.2-seed86028121.csv")}},
-          {0.3,
-           {liggghts("ref-v0.1-sigma2000-mu0.3.csv"), liggghts("run-v0.1-sigma2000-mu0.3-seed32452867.csv"),
-            liggghts("run-v0.1-sigma2000-mu0.3-seed15485867.csv")}}};
+  return {
+      {0.1,
+       {liggghts("ref-v0.1-sigma2000-mu0.1.csv"), liggghts("run-v0.1-sigma2000-mu0.1-seed32452867.csv"),
+        liggghts("run-v0.1-sigma2000-mu0.1-seed15485867.csv")}},
+      {0.2,
+       {liggghts("run-v0.1-sigma2000-mu0.2-seed49979687.csv"), liggghts("ref-v0.1-sigma2000-mu0.2-seed2.csv"),
+        liggghts("run-v0.1-sigma2000-mu0.2-seed32452867.csv"), liggghts("run-v0.1-sigma2000-mu0.2-seed15485867.csv"),
+        liggghts("run-v0.1-sigma2000-mu0.2-seed86028121.csv")}},
+      {0.3,
+       {liggghts("ref-v0.1-sigma2000-mu0.3.csv"), liggghts("run-v0.1-sigma2000-mu0.3-seed32452867.csv"),
+        liggghts("run-v0.1-sigma2000-mu0.3-seed15485867.csv")}}};
 }
 
 TEST(LiggghtsReference, TheIssuesNumbersAreTheForceRatioOfTheseFiles) {
@@ -198,10 +200,10 @@ void compare(double mu, double v_ring, const std::vector<Metrics>& reference, co
   const auto ref_f = pick(reference, [](const Metrics& m) { return m.force_ratio; });
   const auto ours_t = pick(our.runs, [](const Metrics& m) { return m.tau_over_sigma; });
   const auto ref_t = pick(reference, [](const Metrics& m) { return m.tau_over_sigma; });
-  std::printf("mu %.1f v %.1f: force ratio ours %.4f (%zu seeds) LIGGGHTS %.4f (%zu seeds), difference %+.4f, "
-              "tolerance %.4f (%s)\n",
-              mu, v_ring, mean(ours_f), ours_f.size(), mean(ref_f), ref_f.size(), mean(ours_f) - mean(ref_f), tolerance,
-              rule);
+  std::printf(
+      "mu %.1f v %.1f: force ratio ours %.4f (%zu seeds) LIGGGHTS %.4f (%zu seeds), difference %+.4f, "
+      "tolerance %.4f (%s)\n",
+      mu, v_ring, mean(ours_f), ours_f.size(), mean(ref_f), ref_f.size(), mean(ours_f) - mean(ref_f), tolerance, rule);
   std::printf("mu %.1f v %.1f: tau/sigma   ours %.4f LIGGGHTS %.4f\n", mu, v_ring, mean(ours_t), mean(ref_t));
   EXPECT_NEAR(mean(ours_f), mean(ref_f), tolerance) << "force ratio, mu " << mu << " v " << v_ring;
   // The area-corrected ratio scales both by nearly the same factor: same tolerance, relative.
@@ -309,9 +311,10 @@ TEST(Validation, OneAndFourKilopascal) {
   const double s_ref = pooled_scatter({reference[1000], reference[4000]});
   const double s_pooled = pooled_scatter({our[1000].runs, our[4000].runs});
   const double s_ours = std::max(s_pooled, our_scatter_floor(0.1));
-  std::printf("sigma 1 and 4 kPa: pooled single-run scatter of F_s/F_n: ours %.4f (bound taken with %.4f), "
-              "LIGGGHTS %.4f\n",
-              s_pooled, s_ours, s_ref);
+  std::printf(
+      "sigma 1 and 4 kPa: pooled single-run scatter of F_s/F_n: ours %.4f (bound taken with %.4f), "
+      "LIGGGHTS %.4f\n",
+      s_pooled, s_ours, s_ref);
   constexpr double kKnownGapAt1kPa = 0.059;  // of LIGGGHTS' mean (docs/validation.md)
   for (const auto& [sigma, list] : seeds) {
     const double se = std::sqrt(s_ours * s_ours / list.size() + s_ref * s_ref / reference[sigma].size());

@@ -1,4 +1,4 @@
-#include "observe/measured_csv.h"
+#include "measured/measured_csv.h"
 
 #include <unistd.h>
 
@@ -22,7 +22,7 @@
 #include "common/input_error.h"
 #include "common/text_file.h"
 
-namespace cofsweep::observe {
+namespace cofsweep::measured {
 namespace {
 
 // Keys the project knows (docs/formats.md and apparatus/material notes), in the order the
@@ -621,4 +621,4 @@ void write_measured_csv(const std::string& path, const MeasuredData& data) {
   write_text_atomically(path, measured_csv_text(data));
 }
 
-}  // namespace cofsweep::observe
+}  // namespace cofsweep::measured

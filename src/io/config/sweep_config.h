@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "shear/protocol.h"
 #include "config/schema.h"
+#include "shear/protocol.h"
 
 namespace cofsweep::config {
 
@@ -26,7 +26,7 @@ namespace cofsweep::config {
 inline constexpr const char* kCellDiameterDpAxis = "cell_diameter_dp";
 
 struct SweepAxis {
-  std::string key;  // schema key (full) or kCellDiameterDpAxis
+  std::string key;     // schema key (full) or kCellDiameterDpAxis
   std::string column;  // name in the /cases table (the short name where there is one)
   std::vector<ParamValue> values;
 };

@@ -25,9 +25,7 @@ struct Range {
   double hi = 1e308;
   bool lo_open = false;  // lo itself excluded
   bool hi_open = false;
-  [[nodiscard]] bool contains(double v) const {
-    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  }
+  [[nodiscard]] bool contains(double v) const { return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi); }
   [[nodiscard]] std::string describe() const;  // e.g. "(0, 1]"
 };
 

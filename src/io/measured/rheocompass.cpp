@@ -1,4 +1,4 @@
-#include "observe/rheocompass.h"
+#include "measured/rheocompass.h"
 
 #include <algorithm>
 #include <charconv>
@@ -12,7 +12,7 @@
 
 #include "common/input_error.h"
 
-namespace cofsweep::observe {
+namespace cofsweep::measured {
 namespace {
 
 constexpr std::size_t kMaxShownChars = 60;
@@ -170,8 +170,8 @@ std::optional<Quantity> quantity_of(const std::string& name) {
 
 std::optional<double> unit_scale(Quantity q, const std::string& unit) {
   static const std::map<std::string, double> kStress = {{"Pa", 1.0}, {"hPa", 1e2}, {"kPa", 1e3}, {"MPa", 1e6}};
-  static const std::map<std::string, double> kLength = {
-      {"m", 1.0}, {"cm", 1e-2}, {"mm", 1e-3}, {"\xC2\xB5m", 1e-6}, {"\xCE\xBCm", 1e-6}, {"um", 1e-6}};
+  static const std::map<std::string, double> kLength = {{"m", 1.0},          {"cm", 1e-2},        {"mm", 1e-3},
+                                                        {"\xC2\xB5m", 1e-6}, {"\xCE\xBCm", 1e-6}, {"um", 1e-6}};
   static const std::map<std::string, double> kTime = {{"s", 1.0}, {"ms", 1e-3}, {"min", 60.0}, {"h", 3600.0}};
   const std::map<std::string, double>* table = nullptr;
   switch (q) {
@@ -253,8 +253,8 @@ class ExportParser {
     if (tests_.empty()) fail(1, "no 'Interval and data points:' block");
     for (const IntervalExport& t : tests_) {
       if (t.intervals.empty()) {
-        fail(t.line > 0 ? t.line : 1, "no 'Interval and data points:' block" +
-                                          (t.test.empty() ? std::string() : " in test '" + t.test + "'"));
+        fail(t.line > 0 ? t.line : 1,
+             "no 'Interval and data points:' block" + (t.test.empty() ? std::string() : " in test '" + t.test + "'"));
       }
     }
     return std::move(tests_);
@@ -322,8 +322,8 @@ class ExportParser {
         return;
       }
       if (result_block_ || result_target_) {
-        fail(line, "a measurement result '" + shown(value) +
-                       "' after the instrument's results without its own 'Test:' line");
+        fail(line,
+             "a measurement result '" + shown(value) + "' after the instrument's results without its own 'Test:' line");
       }
       IntervalExport& t = current_test();
       if (!t.result.empty() || !t.intervals.empty()) {
@@ -351,16 +351,17 @@ class ExportParser {
         const auto [name, unit] = name_and_unit(cells[c]);
         const std::string n = lower(name);
         if (n.find("preshear") != std::string::npos) continue;
-        if (n.find("normal stress") != std::string::npos && !result_sigma_) result_sigma_ = Column{Quantity::NormalStress, c, std::string(name), unit, 1.0};
-        else if (n.find("shear stress") != std::string::npos && !result_tau_) result_tau_ = Column{Quantity::ShearStress, c, std::string(name), unit, 1.0};
+        if (n.find("normal stress") != std::string::npos && !result_sigma_)
+          result_sigma_ = Column{Quantity::NormalStress, c, std::string(name), unit, 1.0};
+        else if (n.find("shear stress") != std::string::npos && !result_tau_)
+          result_tau_ = Column{Quantity::ShearStress, c, std::string(name), unit, 1.0};
       }
       result_heading_line_ = line;
       return;
     }
     if (!first.empty() || !result_sigma_ || !result_tau_) return;
-    const bool unit_line = std::all_of(cells.begin(), cells.end(), [](std::string_view c) {
-      return c.empty() || bracketed(c).has_value();
-    });
+    const bool unit_line = std::all_of(cells.begin(), cells.end(),
+                                       [](std::string_view c) { return c.empty() || bracketed(c).has_value(); });
     if (unit_line) {
       for (Column* c : {&*result_sigma_, &*result_tau_}) {
         if (c->cell < cells.size() && !cells[c->cell].empty()) c->unit = *bracketed(cells[c->cell]);
@@ -370,7 +371,9 @@ class ExportParser {
     if (!result_units_) {
       for (Column* c : {&*result_sigma_, &*result_tau_}) {
         const std::optional<double> scale = unit_scale(c->quantity, c->unit);
-        if (!scale) fail(result_heading_line_, "the instrument's yield locus: column '" + c->heading + "': unknown unit '" + shown(c->unit) + "'");
+        if (!scale)
+          fail(result_heading_line_,
+               "the instrument's yield locus: column '" + c->heading + "': unknown unit '" + shown(c->unit) + "'");
         c->scale = *scale;
       }
       result_units_ = true;
@@ -381,7 +384,8 @@ class ExportParser {
       const std::string_view cell = c->cell < cells.size() ? cells[c->cell] : std::string_view();
       if (is_undefined_instrument_value(cell)) return;  // a point the instrument did not evaluate
       const std::optional<double> value = parse_number(cell);
-      if (!value) fail(line, "the instrument's yield locus: column '" + c->heading + "': '" + shown(cell) + "' is not a number");
+      if (!value)
+        fail(line, "the instrument's yield locus: column '" + c->heading + "': '" + shown(cell) + "' is not a number");
       v[k++] = *value * c->scale;
     }
     result_table_->push_back({v[0], v[1]});
@@ -434,7 +438,8 @@ class ExportParser {
 
   void header(const std::vector<std::string_view>& cells, long line) {
     if (!current_) fail(line, "'Interval data:' before any 'Interval and data points:' line");
-    if (!columns_.empty()) fail(line, "a second 'Interval data:' heading in interval " + std::to_string(current_->number));
+    if (!columns_.empty())
+      fail(line, "a second 'Interval data:' heading in interval " + std::to_string(current_->number));
     for (std::size_t c = 1; c < cells.size(); ++c) {
       const auto [name, unit] = name_and_unit(cells[c]);
       const std::optional<Quantity> q = quantity_of(lower(name));
@@ -464,7 +469,9 @@ class ExportParser {
                                " [unit]' nor a unit line under the heading)");
       }
       const std::optional<double> scale = unit_scale(c.quantity, c.unit);
-      if (!scale) fail(units_line_ > 0 ? units_line_ : header_line_, "column '" + c.heading + "': unknown unit '" + shown(c.unit) + "'");
+      if (!scale)
+        fail(units_line_ > 0 ? units_line_ : header_line_,
+             "column '" + c.heading + "': unknown unit '" + shown(c.unit) + "'");
       c.scale = *scale;
     }
     units_checked_ = true;
@@ -474,9 +481,8 @@ class ExportParser {
     if (!current_ || columns_.empty() || !in_data_) {
       fail(line, "data outside an interval block (no 'Interval data:' heading above it)");
     }
-    const bool unit_line = std::all_of(cells.begin(), cells.end(), [](std::string_view c) {
-      return c.empty() || bracketed(c).has_value();
-    });
+    const bool unit_line = std::all_of(cells.begin(), cells.end(),
+                                       [](std::string_view c) { return c.empty() || bracketed(c).has_value(); });
     if (unit_line) {
       if (units_checked_) fail(line, "a unit line among the data rows");
       for (Column& c : columns_) {
@@ -509,15 +515,26 @@ class ExportParser {
       if (!value) fail(line, "column '" + c.heading + "': '" + shown(cell) + "' is not a number");
       const double si = *value * c.scale;
       switch (c.quantity) {
-        case Quantity::NormalStress: normal = si; break;
-        case Quantity::PreshearNormalStress: preshear_normal = si; break;
-        case Quantity::ShearStress: s.shear_stress_pa = si; break;
-        case Quantity::Gap: s.gap_m = si; break;
-        case Quantity::Time: s.time_s = si; break;
+        case Quantity::NormalStress:
+          normal = si;
+          break;
+        case Quantity::PreshearNormalStress:
+          preshear_normal = si;
+          break;
+        case Quantity::ShearStress:
+          s.shear_stress_pa = si;
+          break;
+        case Quantity::Gap:
+          s.gap_m = si;
+          break;
+        case Quantity::Time:
+          s.time_s = si;
+          break;
         case Quantity::IntervalTime:
           if (!has_time()) s.time_s = si;
           break;
-        case Quantity::Point: break;
+        case Quantity::Point:
+          break;
       }
     }
     // Preshear points may carry their normal stress in the preshear column only.
@@ -591,8 +608,10 @@ class ReportParser {
       const std::string_view t = trim(raw);
       if (t.empty()) continue;
       if (!titled) {
-        if (t == "Yield locus function") titled = true;
-        else if (t.find(':') == std::string_view::npos) fail(line, "expected the heading 'Yield locus function', got '" + shown(t) + "'");
+        if (t == "Yield locus function")
+          titled = true;
+        else if (t.find(':') == std::string_view::npos)
+          fail(line, "expected the heading 'Yield locus function', got '" + shown(t) + "'");
         continue;  // "Created by step no.: 1" and the like come before the heading
       }
       if (t.find_first_not_of('-') == std::string_view::npos) continue;  // the heading's underline
@@ -616,7 +635,8 @@ class ReportParser {
     }
     if (!titled) fail(1, "no heading 'Yield locus function': not a RheoCompass yield locus analysis");
     finish_level();
-    if (report_.levels.empty()) fail(static_cast<long>(lines_.size()), "no preshear level ('Preshear' heading) in the analysis");
+    if (report_.levels.empty())
+      fail(static_cast<long>(lines_.size()), "no preshear level ('Preshear' heading) in the analysis");
     return std::move(report_);
   }
 
@@ -629,12 +649,22 @@ class ReportParser {
 
   void continuation(std::string_view t, long line) {
     switch (last_key_) {
-      case Key::Project: report_.project += " " + std::string(t); break;
-      case Key::InputData: report_.input_data += " " + std::string(t); break;
-      case Key::PreshearList: list(t, report_.preshear_intervals, line); break;
-      case Key::ShearList: list(t, report_.shear_intervals, line); break;
-      case Key::Other: break;  // a wrapped parameter text
-      case Key::None: fail(line, "not understood: '" + shown(t) + "'");
+      case Key::Project:
+        report_.project += " " + std::string(t);
+        break;
+      case Key::InputData:
+        report_.input_data += " " + std::string(t);
+        break;
+      case Key::PreshearList:
+        list(t, report_.preshear_intervals, line);
+        break;
+      case Key::ShearList:
+        list(t, report_.shear_intervals, line);
+        break;
+      case Key::Other:
+        break;  // a wrapped parameter text
+      case Key::None:
+        fail(line, "not understood: '" + shown(t) + "'");
     }
   }
 
@@ -642,7 +672,8 @@ class ReportParser {
     std::size_t pos = 0;
     while (pos <= text.size()) {
       const std::size_t semicolon = text.find(';', pos);
-      const std::string_view item = trim(text.substr(pos, semicolon == std::string_view::npos ? std::string_view::npos : semicolon - pos));
+      const std::string_view item =
+          trim(text.substr(pos, semicolon == std::string_view::npos ? std::string_view::npos : semicolon - pos));
       if (!item.empty()) {
         const std::optional<long> n = parse_integer(item);
         if (!n || *n < 0) fail(line, "interval list: '" + shown(item) + "' is not an interval number");
@@ -658,7 +689,8 @@ class ReportParser {
     const long expected = static_cast<long>(report_.levels.size()) + 1;
     if (t != "Preshear") {
       const std::optional<long> n = parse_integer(trim(t.substr(std::string_view("Preshear level ").size())));
-      if (!n || *n != expected) fail(line, "expected 'Preshear level " + std::to_string(expected) + "', got '" + shown(t) + "'");
+      if (!n || *n != expected)
+        fail(line, "expected 'Preshear level " + std::to_string(expected) + "', got '" + shown(t) + "'");
     } else if (expected != 1) {
       fail(line, "a second level headed 'Preshear' (levels are numbered when there are several)");
     }
@@ -671,7 +703,8 @@ class ReportParser {
 
   void finish_level() {
     if (!level_) return;
-    if (!have_sigma_pre_ || !have_tau_pre_) fail(level_->line, "preshear level without its preshear normal stress and preshear stress");
+    if (!have_sigma_pre_ || !have_tau_pre_)
+      fail(level_->line, "preshear level without its preshear normal stress and preshear stress");
     if (pending_sigma_) fail(pending_line_, "shear-to-failure normal stress without its yield shear stress");
     report_.levels.push_back(std::move(*level_));
     level_.reset();
@@ -712,14 +745,17 @@ class ReportParser {
   // A stress the level cannot do without (its preshear point).
   double measured_stress(std::string_view text, long line, std::string_view key) const {
     const std::optional<double> v = stress(text, line, key);
-    if (!v) fail(line, "'" + std::string(key) + "': the instrument gives no value ('" + shown(text) + "'), and a level needs it");
+    if (!v)
+      fail(line,
+           "'" + std::string(key) + "': the instrument gives no value ('" + shown(text) + "'), and a level needs it");
     return *v;
   }
 
   std::optional<double> angle(std::string_view text, long line, std::string_view key) const {
     const Value v = value(text, line, key);
     if (v.undefined && (v.unit.empty() || v.unit == "deg")) return std::nullopt;
-    if (v.undefined || v.unit != "deg") fail(line, "'" + std::string(key) + "': '" + shown(text) + "' is not an angle in degrees");
+    if (v.undefined || v.unit != "deg")
+      fail(line, "'" + std::string(key) + "': '" + shown(text) + "' is not an angle in degrees");
     return v.number;
   }
 
@@ -730,10 +766,12 @@ class ReportParser {
     const Value v = value(text, line, key);
     const auto it = table.find(v.unit);
     if (v.undefined && (v.unit.empty() || it != table.end())) return std::nullopt;
-    if (it == table.end() || v.undefined) fail(line, "'" + std::string(key) + "': unknown " + what + " unit '" + shown(v.unit) + "'");
+    if (it == table.end() || v.undefined)
+      fail(line, "'" + std::string(key) + "': unknown " + what + " unit '" + shown(v.unit) + "'");
     const std::string_view number = v.text;
     const bool has_exponent = number.find_first_of("eE") != std::string_view::npos;
-    const std::optional<double> si = has_exponent ? std::nullopt : parse_number(v.text + "e" + std::to_string(it->second));
+    const std::optional<double> si =
+        has_exponent ? std::nullopt : parse_number(v.text + "e" + std::to_string(it->second));
     return si.value_or(v.number * std::pow(10.0, it->second));
   }
 
@@ -769,10 +807,10 @@ class ReportParser {
     }
     ReportLevel& l = *level_;
     auto is = [key](std::string_view prefix) { return key.starts_with(prefix); };
-    static const std::map<std::string, int> kDensity = {
-        {"kg/m\xC2\xB3", 0}, {"kg/m3", 0}, {"g/cm\xC2\xB3", 3}, {"g/cm3", 3}, {"g/ml", 3}, {"g/l", 0}};
-    static const std::map<std::string, int> kLength = {
-        {"m", 0}, {"cm", -2}, {"mm", -3}, {"\xC2\xB5m", -6}, {"\xCE\xBCm", -6}, {"um", -6}};
+    static const std::map<std::string, int> kDensity = {{"kg/m\xC2\xB3", 0}, {"kg/m3", 0}, {"g/cm\xC2\xB3", 3},
+                                                        {"g/cm3", 3},        {"g/ml", 3},  {"g/l", 0}};
+    static const std::map<std::string, int> kLength = {{"m", 0},          {"cm", -2},        {"mm", -3},
+                                                       {"\xC2\xB5m", -6}, {"\xCE\xBCm", -6}, {"um", -6}};
     if (is("Preshear normal stress")) {
       l.preshear.sigma_pa = measured_stress(text, line, key);
       have_sigma_pre_ = true;
@@ -787,8 +825,10 @@ class ReportParser {
       if (!pending_sigma_) fail(line, "yield shear stress without a shear-to-failure normal stress before it");
       const std::optional<double> tau = stress(text, line, key);
       // A point the instrument has no stress for is left out and counted.
-      if (tau && std::isfinite(*pending_sigma_)) l.points.push_back({*pending_sigma_, *tau});
-      else ++l.points_undefined;
+      if (tau && std::isfinite(*pending_sigma_))
+        l.points.push_back({*pending_sigma_, *tau});
+      else
+        ++l.points_undefined;
       pending_sigma_.reset();
     } else if (is("Cohesion")) {
       result(l.cohesion_pa, stress(text, line, key), "c_pa");
@@ -800,9 +840,12 @@ class ReportParser {
       result(l.sigma_1_pa, stress(text, line, key), "sigma_1_pa");
     } else if (is("Coefficient of flowability")) {
       const Value v = value(text, line, key);  // "2.3     cohesive", "infinite     free-flowing", "NaN"
-      if (v.infinite) l.ff_c_infinite = true;
-      else if (v.undefined) l.given_none.insert("ff_c");
-      else l.ff_c = v.number;
+      if (v.infinite)
+        l.ff_c_infinite = true;
+      else if (v.undefined)
+        l.given_none.insert("ff_c");
+      else
+        l.ff_c = v.number;
     } else if (is("Angle of internal friction")) {
       result(l.phi_sf_deg, angle(text, line, key), "phi_sf_deg");
     } else if (is("Effective angle of internal friction")) {
@@ -878,8 +921,8 @@ void attach_shear_runs(Plan& plan, const std::vector<std::pair<long, std::size_t
       if (number < s->number) level = index;
     }
     if (!level) {
-      throw InputError(path, line, "shear-to-failure interval " + std::to_string(s->number) +
-                                       " comes before any preshear interval");
+      throw InputError(
+          path, line, "shear-to-failure interval " + std::to_string(s->number) + " comes before any preshear interval");
     }
     plan.levels[*level].runs.push_back({s, "shear"});
   }
@@ -893,8 +936,9 @@ Plan plan_from_report(const IntervalExport& e, const YieldLocusReport& r) {
   auto find = [&](long number, long line) {
     const auto it = by_number.find(number);
     if (it == by_number.end() || it->second->samples.empty()) {
-      throw InputError(r.path, line, "interval " + std::to_string(number) + " is not in the export " +
-                                         file_name(e.path) + (it == by_number.end() ? "" : " with stresses"));
+      throw InputError(r.path, line,
+                       "interval " + std::to_string(number) + " is not in the export " + file_name(e.path) +
+                           (it == by_number.end() ? "" : " with stresses"));
     }
     return it->second;
   };
@@ -902,7 +946,8 @@ Plan plan_from_report(const IntervalExport& e, const YieldLocusReport& r) {
   for (const long n : r.preshear_intervals) listed.insert(n);
   for (const long n : r.shear_intervals) {
     if (listed.contains(n)) {
-      throw InputError(r.path, r.shear_list_line, "interval " + std::to_string(n) + " is listed as preshear and as shear to failure");
+      throw InputError(r.path, r.shear_list_line,
+                       "interval " + std::to_string(n) + " is listed as preshear and as shear to failure");
     }
     listed.insert(n);
   }
@@ -920,7 +965,8 @@ Plan plan_from_report(const IntervalExport& e, const YieldLocusReport& r) {
     const double sigma = steady_sigma(*interval);
     std::size_t best = 0;
     for (std::size_t k = 1; k < r.levels.size(); ++k) {
-      if (std::abs(sigma - r.levels[k].preshear.sigma_pa) < std::abs(sigma - r.levels[best].preshear.sigma_pa)) best = k;
+      if (std::abs(sigma - r.levels[k].preshear.sigma_pa) < std::abs(sigma - r.levels[best].preshear.sigma_pa))
+        best = k;
     }
     plan.levels[best].runs.push_back({interval, "preshear"});
     preshear_level.emplace_back(n, best);
@@ -957,8 +1003,10 @@ Plan plan_from_pattern(const IntervalExport& e) {
       mean_sigma += s.normal_stress_pa;
     }
     if (!i.samples.empty()) mean_sigma /= static_cast<double>(i.samples.size());
-    if (!i.samples.empty() && max_tau > 0.0 && max_tau >= kShearingRatio * mean_sigma) shearing.push_back(&i);
-    else plan.left_out.push_back(i.number);
+    if (!i.samples.empty() && max_tau > 0.0 && max_tau >= kShearingRatio * mean_sigma)
+      shearing.push_back(&i);
+    else
+      plan.left_out.push_back(i.number);
   }
   if (shearing.empty()) throw InputError(e.path, 0, "no interval with shear stress (only consolidation or rest)");
   std::vector<double> sigma;
@@ -1022,21 +1070,30 @@ std::string format_value(double v) {
 // The instrument's own numbers for a level, as the metadata keeps them.
 std::string reported_values(const ReportLevel& l) {
   std::string s = "sigma_p_pa=" + format_value(l.preshear.sigma_pa) + " tau_p_pa=" + format_value(l.preshear.tau_pa);
-  const std::pair<const char*, const std::optional<double>*> fields[] = {
-      {"c_pa", &l.cohesion_pa},         {"sigma_t_pa", &l.tensile_strength_pa}, {"sigma_c_pa", &l.sigma_c_pa},
-      {"sigma_1_pa", &l.sigma_1_pa},    {"ff_c", &l.ff_c},                      {"phi_sf_deg", &l.phi_sf_deg},
-      {"phi_e_deg", &l.phi_e_deg},      {"phi_lin_deg", &l.phi_lin_deg}};
+  const std::pair<const char*, const std::optional<double>*> fields[] = {{"c_pa", &l.cohesion_pa},
+                                                                         {"sigma_t_pa", &l.tensile_strength_pa},
+                                                                         {"sigma_c_pa", &l.sigma_c_pa},
+                                                                         {"sigma_1_pa", &l.sigma_1_pa},
+                                                                         {"ff_c", &l.ff_c},
+                                                                         {"phi_sf_deg", &l.phi_sf_deg},
+                                                                         {"phi_e_deg", &l.phi_e_deg},
+                                                                         {"phi_lin_deg", &l.phi_lin_deg}};
   for (const auto& [key, value] : fields) {
-    if (*value) s += std::string(" ") + key + "=" + format_value(**value);
-    else if (std::string_view(key) == "ff_c" && l.ff_c_infinite) s += " ff_c=infinite";
-    else if (l.given_none.contains(key)) s += std::string(" ") + key + "=none";
+    if (*value)
+      s += std::string(" ") + key + "=" + format_value(**value);
+    else if (std::string_view(key) == "ff_c" && l.ff_c_infinite)
+      s += " ff_c=infinite";
+    else if (l.given_none.contains(key))
+      s += std::string(" ") + key + "=none";
   }
   // The bed: its bulk density and the sample height it was taken at.
   const std::pair<const char*, const std::optional<double>*> bed[] = {{"rho_b_kg_m3", &l.bulk_density_kg_m3},
-                                                                       {"sample_height_m", &l.sample_height_m}};
+                                                                      {"sample_height_m", &l.sample_height_m}};
   for (const auto& [key, value] : bed) {
-    if (*value) s += std::string(" ") + key + "=" + format_value(**value);
-    else if (l.given_none.contains(key)) s += std::string(" ") + key + "=none";
+    if (*value)
+      s += std::string(" ") + key + "=" + format_value(**value);
+    else if (l.given_none.contains(key))
+      s += std::string(" ") + key + "=none";
   }
   return s;
 }
@@ -1059,8 +1116,8 @@ std::string report_test_name(const YieldLocusReport& r) {
 
 bool is_undefined_instrument_value(std::string_view text) {
   const std::string t = lower(trim(text));
-  return t.empty() || t == "nan" || t == "-nan" || t == "+nan" || t == "infinite" || t == "-infinite" ||
-         t == "inf" || t == "-inf" || t == "+inf" || t == "infinity" || t == "-infinity" || t == "-" || t == "--" ||
+  return t.empty() || t == "nan" || t == "-nan" || t == "+nan" || t == "infinite" || t == "-infinite" || t == "inf" ||
+         t == "-inf" || t == "+inf" || t == "infinity" || t == "-infinity" || t == "-" || t == "--" ||
          t == "\xE2\x88\x9E" || t == "-\xE2\x88\x9E";  // and the sign of infinity
 }
 
@@ -1093,7 +1150,7 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
   if (options.particle_diameter_m < 0.0 || !std::isfinite(options.particle_diameter_m)) {
     throw std::invalid_argument("the particle diameter must be a positive finite number of metres (or 0: not known)");
   }
-  std::vector<IntervalExport> exports;  // one per test: an export file can hold several
+  std::vector<IntervalExport> exports;     // one per test: an export file can hold several
   std::vector<std::size_t> tests_in_file;  // of each export's file
   std::vector<YieldLocusReport> reports;
   for (const std::string& path : paths) {
@@ -1103,15 +1160,15 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
       is_report = is_report || trim(line) == "Yield locus function";
       is_export = is_export || line.starts_with("Interval and data points:");
     }
-    if (is_report) reports.push_back(parse_yield_locus_report(path, text));
+    if (is_report)
+      reports.push_back(parse_yield_locus_report(path, text));
     else if (is_export) {
       std::vector<IntervalExport> tests = parse_interval_exports(path, text);
       for (IntervalExport& t : tests) {
         tests_in_file.push_back(tests.size());
         exports.push_back(std::move(t));
       }
-    }
-    else {
+    } else {
       throw InputError(path, 1,
                        "neither a RheoCompass interval export (no 'Interval and data points:' line) nor a "
                        "'Yield locus function' analysis");
@@ -1126,13 +1183,15 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
     std::optional<std::size_t> match;
     if (exports.size() == 1 && reports.size() == 1) match = 0;
     for (std::size_t k = 0; k < exports.size() && !match; ++k) {
-      if (!exports[k].test.empty() && normalized_name(exports[k].test) == normalized_name(report_test_name(r))) match = k;
+      if (!exports[k].test.empty() && normalized_name(exports[k].test) == normalized_name(report_test_name(r)))
+        match = k;
     }
     if (!match) {
       std::string names;
       for (const IntervalExport& e : exports) names += (names.empty() ? "'" : ", '") + e.test + "'";
-      throw InputError(r.path, 0, "cannot tell which export this analysis belongs to: its input data '" +
-                                      shown(report_test_name(r)) + "' names none of the exports' tests (" + names + ")");
+      throw InputError(r.path, 0,
+                       "cannot tell which export this analysis belongs to: its input data '" +
+                           shown(report_test_name(r)) + "' names none of the exports' tests (" + names + ")");
     }
     if (report_of[*match]) {
       throw InputError(r.path, 0, "a second analysis for the export " + file_name(exports[*match].path));
@@ -1217,9 +1276,9 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
         MeasuredTest t{id, run.phase, run.interval->number, {}};
         for (const ExportSample& s : run.interval->samples) {
           if (s.normal_stress_pa < 0.0) {
-            throw InputError(e.path, s.line, "negative normal stress " + format_value(s.normal_stress_pa) +
-                                                 " Pa in " + run.phase + " interval " +
-                                                 std::to_string(run.interval->number));
+            throw InputError(e.path, s.line,
+                             "negative normal stress " + format_value(s.normal_stress_pa) + " Pa in " + run.phase +
+                                 " interval " + std::to_string(run.interval->number));
           }
           MeasuredSample m;
           m.normal_stress_pa = s.normal_stress_pa;
@@ -1239,7 +1298,8 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
     if (!e.instrument_points.empty()) {
       auto points_text = [](const std::vector<StressPoint>& points) {
         std::string t;
-        for (const StressPoint& p : points) t += (t.empty() ? "" : ",") + format_value(p.sigma_pa) + ":" + format_value(p.tau_pa);
+        for (const StressPoint& p : points)
+          t += (t.empty() ? "" : ",") + format_value(p.sigma_pa) + ":" + format_value(p.tau_pa);
         return t;
       };
       std::vector<std::vector<StressPoint>> per_level = e.instrument_points;
@@ -1324,4 +1384,4 @@ MeasuredData import_rheocompass(const std::vector<std::string>& paths, const Imp
   return data;
 }
 
-}  // namespace cofsweep::observe
+}  // namespace cofsweep::measured

@@ -1,14 +1,15 @@
 #include "config/sweep_config.h"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
-#include <toml++/toml.h>
 #include <tuple>
 
-#include "config/case_config.h"
 #include "common/input_error.h"
+#include "config/case_config.h"
 #include "quick_default_sweep.h"  // generated from configs/quick-default.toml (src/CMakeLists.txt)
 
 namespace cofsweep::config {
@@ -95,12 +96,14 @@ std::vector<ParamValue> axis_values(const ParamSpec& spec, const toml::node& nod
     std::size_t n = 0;
     double delta = 0;
     if (count) {
-      if (*count < 1 || *count != std::floor(*count)) throw InputError(path, line_of(node), "range count must be a positive integer");
+      if (*count < 1 || *count != std::floor(*count))
+        throw InputError(path, line_of(node), "range count must be a positive integer");
       n = static_cast<std::size_t>(*count);
       delta = n > 1 ? (*to - *from) / static_cast<double>(n - 1) : 0.0;
     } else {
       if (!(*step > 0)) throw InputError(path, line_of(node), "range step must be positive");
-      if (!(*to >= *from)) throw InputError(path, line_of(node), "range 'to' is below 'from' (with a step, ranges go up)");
+      if (!(*to >= *from))
+        throw InputError(path, line_of(node), "range 'to' is below 'from' (with a step, ranges go up)");
       const double steps = std::floor((*to - *from) / *step + 1e-9);
       if (!(steps < 100000)) throw InputError(path, line_of(node), "a range of more than 100000 values");
       n = static_cast<std::size_t>(steps) + 1;
@@ -109,8 +112,10 @@ std::vector<ParamValue> axis_values(const ParamSpec& spec, const toml::node& nod
     if (n > 100000) throw InputError(path, line_of(node), "a range of more than 100000 values");
     for (std::size_t k = 0; k < n; ++k) {
       const double v = *from + delta * static_cast<double>(k);
-      if (spec.type == ParamType::Integer) values.emplace_back(static_cast<std::int64_t>(std::llround(v)));
-      else values.emplace_back(v);
+      if (spec.type == ParamType::Integer)
+        values.emplace_back(static_cast<std::int64_t>(std::llround(v)));
+      else
+        values.emplace_back(v);
     }
   } else {
     throw InputError(path, line_of(node), "axis '" + spec.key + "' must be a list of values or a range table");
@@ -202,7 +207,8 @@ std::vector<ConfigEntry> config_entries(const std::string& text) {
 
 double expected_cost(const shear::CaseParameters& p) {
   const double dt = shear::resolved_time_step_s(p);
-  const double steps = (p.settle_min_time_s + p.consolidate_min_time_s) / dt + p.shear_displacement_m / (p.v_ring_m_s * dt);
+  const double steps =
+      (p.settle_min_time_s + p.consolidate_min_time_s) / dt + p.shear_displacement_m / (p.v_ring_m_s * dt);
   return static_cast<double>(shear::resolved_particle_count(p)) * steps;
 }
 
@@ -230,7 +236,8 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
 
   // [sweep]
   const toml::table* sweep = document["sweep"].as_table();
-  if (!sweep) throw InputError(source, 0, "no [sweep] table: a sweep config needs one (cofsweep case runs a single case)");
+  if (!sweep)
+    throw InputError(source, 0, "no [sweep] table: a sweep config needs one (cofsweep case runs a single case)");
   spec.name = std::filesystem::path(path_in.empty() ? "quick-default" : path_in).stem().string();
   for (const auto& [k, node] : *sweep) {
     const std::string key(k.str());
@@ -241,7 +248,8 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
     } else if (key == "seeds" || key == "retries") {
       const auto* v = node.as_integer();
       if (!v || v->get() < (key == "seeds" ? 1 : 0) || v->get() > 100000) {
-        throw InputError(source, line, "sweep." + key + " must be an integer in [" + (key == "seeds" ? "1" : "0") + ", 100000]");
+        throw InputError(source, line,
+                         "sweep." + key + " must be an integer in [" + (key == "seeds" ? "1" : "0") + ", 100000]");
       }
       (key == "seeds" ? spec.seeds : spec.retries) = v->get();
     } else if (key == "commit_interval_s") {
@@ -258,8 +266,9 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
         const ParamSpec* s = axis_spec(name);
         if (!s) {
           const std::string hint = suggest_key(name);
-          throw InputError(source, line_of(an), "unknown sweep axis '" + name + "'" +
-                                                    (hint.empty() ? "" : "; did you mean '" + hint + "'?"));
+          throw InputError(
+              source, line_of(an),
+              "unknown sweep axis '" + name + "'" + (hint.empty() ? "" : "; did you mean '" + hint + "'?"));
         }
         for (const auto& other : spec.axes) {
           if (other.key == s->key) throw InputError(source, line_of(an), "axis '" + name + "' is given twice");
@@ -284,7 +293,8 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
         spec.explicit_cases.push_back(std::move(assignment));
       }
     } else {
-      throw InputError(source, line, "unknown key 'sweep." + key + "' (name, seeds, retries, commit_interval_s, axes, case)");
+      throw InputError(source, line,
+                       "unknown key 'sweep." + key + "' (name, seeds, retries, commit_interval_s, axes, case)");
     }
   }
   if (!spec.axes.empty() && !spec.explicit_cases.empty()) {
@@ -301,22 +311,30 @@ SweepSpec load_sweep_config(const std::string& path_in, const std::vector<std::s
       const bool integer = key != "sweep.commit_interval_s";
       if (text.empty() || *end != '\0' || !(v >= (key == "sweep.seeds" ? 1 : 0)) || v > 100000 ||
           (integer && v != std::floor(v)) || (!integer && !(v > 0))) {
-        throw InputError("--set", 0, "'" + o + "': " + key + " must be " + (integer ? "an integer" : "a number") +
-                                          (key == "sweep.seeds" ? " >= 1" : key == "sweep.retries" ? " >= 0" : " > 0"));
+        throw InputError("--set", 0,
+                         "'" + o + "': " + key + " must be " + (integer ? "an integer" : "a number") +
+                             (key == "sweep.seeds"     ? " >= 1"
+                              : key == "sweep.retries" ? " >= 0"
+                                                       : " > 0"));
       }
-      if (key == "sweep.seeds") spec.seeds = static_cast<std::int64_t>(v);
-      else if (key == "sweep.retries") spec.retries = static_cast<std::int64_t>(v);
-      else spec.commit_interval_s = v;
+      if (key == "sweep.seeds")
+        spec.seeds = static_cast<std::int64_t>(v);
+      else if (key == "sweep.retries")
+        spec.retries = static_cast<std::int64_t>(v);
+      else
+        spec.commit_interval_s = v;
       continue;
     }
     const ParamSpec* s = find_param(key);
     for (const auto& a : spec.axes) {
-      if (s && a.key == s->key) throw InputError("--set", 0, "'" + key + "' is a swept axis of this sweep; --set cannot fix it");
+      if (s && a.key == s->key)
+        throw InputError("--set", 0, "'" + key + "' is a swept axis of this sweep; --set cannot fix it");
     }
     apply_override(spec.base, o);
   }
   load_meshes(spec.base, base_directory, source);
-  spec.config_text = "# cofsweep sweep '" + spec.name + "', from " + source + "\n" + to_toml(spec.base) + sweep_table_text(spec);
+  spec.config_text =
+      "# cofsweep sweep '" + spec.name + "', from " + source + "\n" + to_toml(spec.base) + sweep_table_text(spec);
 
   // Every case must be valid before anything runs.
   bool sweeps_cell = false;

@@ -1,7 +1,7 @@
 // Reader and writer for measured shear-test data, the `cofsweep-measured` CSV
 // (docs/formats.md): version 3 (version 2, the interval and gap columns, with an optional
-// particle diameter) is written; versions 1, 2 and 3 are read. Bad input throws InputError with the file, the 1-based line and what is
-// wrong; nothing is partially returned.
+// particle diameter) is written; versions 1, 2 and 3 are read. Bad input throws InputError with the file, the 1-based
+// line and what is wrong; nothing is partially returned.
 #pragma once
 
 #include <limits>
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace cofsweep::observe {
+namespace cofsweep::measured {
 
 struct MeasuredSample {
   double normal_stress_pa = 0.0;
@@ -18,8 +18,8 @@ struct MeasuredSample {
   double displacement_m = std::numeric_limits<double>::quiet_NaN();
   double lid_height_m = std::numeric_limits<double>::quiet_NaN();
   double gap_m = std::numeric_limits<double>::quiet_NaN();  // version 2; NaN also: an empty cell
-  long point = -1;  // -1: no such column
-  long line = 0;    // source line, for messages about this sample
+  long point = -1;                                          // -1: no such column
+  long line = 0;                                            // source line, for messages about this sample
 };
 
 // One run: consecutive rows with the same test and phase (and interval, in version 2
@@ -38,7 +38,7 @@ struct MeasuredData {
   std::map<std::string, std::string> metadata;     // every key: value, values trimmed but otherwise verbatim
   std::vector<std::string> unknown_metadata_keys;  // in file order; kept and reported, not an error
   std::vector<std::string> extra_columns;          // in header order
-  double particle_diameter_m = 0.0;  // 0: not in the file (version 3 only)
+  double particle_diameter_m = 0.0;                // 0: not in the file (version 3 only)
   [[nodiscard]] bool has_particle_diameter() const { return particle_diameter_m > 0.0; }
   std::vector<MeasuredTest> tests;                               // one entry per run in file order
   std::map<std::string, std::vector<std::string>> extra_values;  // extra column -> one value per data row
@@ -64,4 +64,4 @@ std::string read_input_bytes(const std::string& path);
 // empty test id, a non-finite stress).
 void write_measured_csv(const std::string& path, const MeasuredData& data);
 
-}  // namespace cofsweep::observe
+}  // namespace cofsweep::measured

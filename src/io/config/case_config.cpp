@@ -1,13 +1,14 @@
 #include "config/case_config.h"
 
+#include <toml++/toml.h>
+
 #include <charconv>
 #include <cmath>
 #include <filesystem>
-#include <toml++/toml.h>
 
-#include "dem/mesh.h"
 #include "common/input_error.h"
 #include "config/stl.h"
+#include "dem/mesh.h"
 
 namespace cofsweep::config {
 
@@ -29,13 +30,20 @@ ParamValue value_from_node(const ParamSpec& spec, const toml::node& node, const 
   };
   auto type_of = [](const toml::node& n) -> const char* {
     switch (n.type()) {
-      case toml::node_type::string: return "a string";
-      case toml::node_type::integer: return "an integer";
-      case toml::node_type::floating_point: return "a floating-point number";
-      case toml::node_type::boolean: return "a boolean";
-      case toml::node_type::array: return "an array";
-      case toml::node_type::table: return "a table";
-      default: return "a date or time";
+      case toml::node_type::string:
+        return "a string";
+      case toml::node_type::integer:
+        return "an integer";
+      case toml::node_type::floating_point:
+        return "a floating-point number";
+      case toml::node_type::boolean:
+        return "a boolean";
+      case toml::node_type::array:
+        return "an array";
+      case toml::node_type::table:
+        return "a table";
+      default:
+        return "a date or time";
     }
   };
   switch (spec.type) {
@@ -57,9 +65,12 @@ ParamValue value_from_node(const ParamSpec& spec, const toml::node& node, const 
       if (const auto* array = node.as_array()) {
         std::vector<double> list;
         for (const auto& element : *array) {
-          if (auto v = element.as_floating_point()) list.push_back(v->get());
-          else if (auto i = element.as_integer()) list.push_back(static_cast<double>(i->get()));
-          else throw wrong_type(type_of(element));
+          if (auto v = element.as_floating_point())
+            list.push_back(v->get());
+          else if (auto i = element.as_integer())
+            list.push_back(static_cast<double>(i->get()));
+          else
+            throw wrong_type(type_of(element));
         }
         return list;
       }
@@ -91,7 +102,8 @@ void apply_toml(const toml::table& document, const std::string& path, shear::Cas
                          "'" + table_name + "' belongs in its table: write it as [" + spec->key.substr(0, dot) + "] " +
                              spec->key.substr(dot + 1) + " = ... (short names are for --set and sweep axes)");
       }
-      throw InputError(path, line_of(table_node), unknown_key_message(table_name) + "; keys belong in tables such as [contact]");
+      throw InputError(path, line_of(table_node),
+                       unknown_key_message(table_name) + "; keys belong in tables such as [contact]");
     }
     for (const auto& [key, node] : *table) {
       const std::string full = table_name + "." + std::string(key.str());
@@ -166,14 +178,16 @@ void apply_override(shear::CaseParameters& p, std::string_view assignment) {
   if (!spec) throw InputError("--set", 0, unknown_key_message(key));
   ParamValue v = parse_value_text(*spec, assignment.substr(eq + 1), "--set");
   // A file named on the command line is relative to where the command runs.
-  if (spec->is_path && !std::get<std::string>(v).empty()) v = std::filesystem::absolute(std::get<std::string>(v)).string();
+  if (spec->is_path && !std::get<std::string>(v).empty())
+    v = std::filesystem::absolute(std::get<std::string>(v)).string();
   set_checked(p, *spec, v, "--set", 0);
 }
 
 void load_meshes(shear::CaseParameters& p, const std::string& base_directory, const std::string& source) {
   auto resolve = [&](const std::string& f) {
     const std::filesystem::path path(f);
-    return (path.is_absolute() || base_directory.empty() ? path : std::filesystem::path(base_directory) / path).string();
+    return (path.is_absolute() || base_directory.empty() ? path : std::filesystem::path(base_directory) / path)
+        .string();
   };
   // Read, and weld as the case will, so that a mesh the DEM cannot use is reported
   // against its file now, not when the case starts.
@@ -183,8 +197,9 @@ void load_meshes(shear::CaseParameters& p, const std::string& base_directory, co
     try {
       soup = read_stl(path);
     } catch (const InputError& e) {  // say who asked for the file
-      throw InputError(e.file(), e.line(), e.reason() + " (the " + name + " mesh, cell." + name + "_stl" +
-                                               (source.empty() ? "" : " of " + source) + ")");
+      throw InputError(e.file(), e.line(),
+                       e.reason() + " (the " + name + " mesh, cell." + name + "_stl" +
+                           (source.empty() ? "" : " of " + source) + ")");
     }
     try {
       const dem::TriangleMesh mesh(name, *soup, shear::weld_tolerance_m(p));

@@ -1,9 +1,6 @@
 // Reading RheoCompass exports: encodings, the interval blocks and their layouts, the
 // "Yield locus function" analysis with its headings, bad input with its line, and the
 // instrument's own numbers reproduced level by level.
-#include "observe/rheocompass.h"
-#include "test_files.h"
-
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -20,7 +17,9 @@
 #include <vector>
 
 #include "common/input_error.h"
+#include "measured/rheocompass.h"
 #include "observe/yield_locus.h"
+#include "test_files.h"
 
 #ifndef COFSWEEP_TEST_DATA_DIR
 #error "COFSWEEP_TEST_DATA_DIR must be defined as the absolute path of tests/data"
@@ -30,7 +29,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using cofsweep::InputError;
-using namespace cofsweep::observe;
+using namespace cofsweep::measured;
+using namespace cofsweep::observe;  // the instrument's yield loci are recomputed by the observables
 
 const std::string kData = COFSWEEP_TEST_DATA_DIR;
 
@@ -58,7 +58,8 @@ std::string utf16(std::string_view utf8, bool big_endian, bool bom) {
 std::string block(long interval, const std::vector<std::string>& rows,
                   const std::string& columns = "Point No.\tNormal Stress\tShear Stress",
                   const std::string& units = "\t\t[Pa]\t[Pa]") {
-  std::string s = "Interval and data points:\t" + std::to_string(interval) + "\t" + std::to_string(rows.size()) + "\r\n";
+  std::string s =
+      "Interval and data points:\t" + std::to_string(interval) + "\t" + std::to_string(rows.size()) + "\r\n";
   s += "Interval data:\t" + columns + "\r\n" + units + "\r\n";
   for (const std::string& r : rows) s += "\t" + r + "\r\n";
   return s + "\r\n";
@@ -107,9 +108,15 @@ TEST_F(RheoCompass, DecodesUtf8AndUtf16WithAndWithoutByteOrderMark) {
   EXPECT_EQ(decode_export_text("a", utf16(text, true, true)), text);
   EXPECT_EQ(decode_export_text("a", utf16(text, false, false)), text);
   EXPECT_EQ(decode_export_text("a", utf16(text, true, false)), text);
-  EXPECT_EQ(decode_export_text("a", "25 \xB0""C"), "25 \xC2\xB0""C");  // an ANSI degree sign
+  EXPECT_EQ(decode_export_text("a",
+                               "25 \xB0"
+                               "C"),
+            "25 \xC2\xB0"
+            "C");  // an ANSI degree sign
   try {
-    decode_export_text("odd.txt", "\xFF\xFE" "a");
+    decode_export_text("odd.txt",
+                       "\xFF\xFE"
+                       "a");
     ADD_FAILURE();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("odd number of bytes"), std::string::npos);
@@ -156,9 +163,10 @@ TEST_F(RheoCompass, ParsesBlocksWithEmptyCellsUnitsAndInvalidPoints) {
 }
 
 TEST_F(RheoCompass, AcceptsAnEmptyLineOfTabsBetweenHeadingAndUnits) {
-  const std::string text = kHead +
-                           "Interval and data points:\t4\t2\r\nInterval data:\tPoint No.\tNormal Stress\tShear Stress\r\n"
-                           "\t\t\t\r\n\t\t[kPa]\t[kPa]\r\n\t1\t3.7\t1.5\r\n\t2\t3.7\t1.7\r\n";
+  const std::string text =
+      kHead +
+      "Interval and data points:\t4\t2\r\nInterval data:\tPoint No.\tNormal Stress\tShear Stress\r\n"
+      "\t\t\t\r\n\t\t[kPa]\t[kPa]\r\n\t1\t3.7\t1.5\r\n\t2\t3.7\t1.7\r\n";
   const IntervalExport e = parse_interval_export("x.txt", text);
   ASSERT_EQ(e.intervals.size(), 1U);
   ASSERT_EQ(e.intervals[0].samples.size(), 2U);
@@ -179,7 +187,8 @@ TEST_F(RheoCompass, RejectsExportsItDoesNotUnderstandNamingTheLine) {
   expect(kHead + block(2, {"1\t9000\t100", "2\t9000\tabc"}), 9, {"column 'Shear Stress': 'abc' is not a number"});
   expect(kHead + block(2, {"1\t9000\t100", "x\t9000\t100"}), 9, {"'x' is not a point number"});
   expect(kHead + block(2, ramp(9000, 100, 3000), "Point No.\tNormal Stress\tTorque"), 6, {"without a 'Shear Stress'"});
-  expect(kHead + block(2, ramp(9000, 100, 3000), "Point No.\tShear Stress", "\t\t[Pa]"), 6, {"without a 'Normal Stress'"});
+  expect(kHead + block(2, ramp(9000, 100, 3000), "Point No.\tShear Stress", "\t\t[Pa]"), 6,
+         {"without a 'Normal Stress'"});
   expect(kHead + good + good, 14, {"interval 2 appears twice"});
   expect(kHead + "Interval and data points:\t2\t9\r\n" + good.substr(good.find("Interval data:")), 5,
          {"announces 9 data points but has 5"});
@@ -240,9 +249,10 @@ TEST_F(RheoCompass, ConsolidationFirstOnlyShearToFailureAndNoPreshearColumn) {
 }
 
 TEST_F(RheoCompass, SeveralFilesOneLevelEach) {
-  const std::string a = write("2kPa.txt", utf16(kHead + block(2, ramp(2000, 100, 800)) + block(4, ramp(1000, 100, 600)) +
-                                                    block(6, ramp(2000, 100, 800)) + block(8, ramp(1500, 100, 700)),
-                                                true, true));
+  const std::string a =
+      write("2kPa.txt", utf16(kHead + block(2, ramp(2000, 100, 800)) + block(4, ramp(1000, 100, 600)) +
+                                  block(6, ramp(2000, 100, 800)) + block(8, ramp(1500, 100, 700)),
+                              true, true));
   const std::string b = write("4kPa.txt", kHead + block(2, ramp(4000, 100, 1500)) + block(4, ramp(2000, 100, 1100)) +
                                               block(6, ramp(4000, 100, 1500)) + block(8, ramp(3000, 100, 1300)));
   const MeasuredData d = import({a, b});
@@ -255,14 +265,15 @@ TEST_F(RheoCompass, SeveralFilesOneLevelEach) {
 }
 
 TEST_F(RheoCompass, AmbiguousPatternAsksForTheAnalysis) {
-  const std::string path =
-      write("odd.txt", kHead + block(2, ramp(2000, 100, 800)) + block(4, ramp(1000, 100, 600)) +
-                           block(6, ramp(1500, 100, 700)) + block(8, ramp(3000, 100, 1500)));
-  expect_error({path}, path, 5, {"cannot tell preshear from shear-to-failure", "2 (2000 Pa), 4 (1000 Pa)",
-                                 "'Yield locus function' analysis"});
+  const std::string path = write("odd.txt", kHead + block(2, ramp(2000, 100, 800)) + block(4, ramp(1000, 100, 600)) +
+                                                block(6, ramp(1500, 100, 700)) + block(8, ramp(3000, 100, 1500)));
+  expect_error(
+      {path}, path, 5,
+      {"cannot tell preshear from shear-to-failure", "2 (2000 Pa), 4 (1000 Pa)", "'Yield locus function' analysis"});
   // Falling by more than 10 % each time: alternating preshear and shear, or shear only?
-  const std::string falling = write("falling.txt", kHead + block(2, ramp(4000, 100, 1500)) + block(4, ramp(3000, 100, 1200)) +
-                                                       block(6, ramp(2000, 100, 900)) + block(8, ramp(1000, 100, 600)));
+  const std::string falling =
+      write("falling.txt", kHead + block(2, ramp(4000, 100, 1500)) + block(4, ramp(3000, 100, 1200)) +
+                               block(6, ramp(2000, 100, 900)) + block(8, ramp(1000, 100, 600)));
   expect_error({falling}, falling, 5, {"cannot tell preshear from shear-to-failure"});
 }
 
@@ -301,16 +312,20 @@ TEST_F(RheoCompass, ReadsTheAnalysisWithItsHeadings) {
 
 TEST_F(RheoCompass, RejectsAnalysesItDoesNotUnderstandNamingTheLine) {
   const std::string head = "Yield locus function\n--------------------\nProject:     P\n\n";
-  const std::string level = "Preshear\n   Preshear normal stress \xCF\x83_p:   900 Pa\n   Preshear stress \xCF\x84_p:   300 Pa\n";
+  const std::string level =
+      "Preshear\n   Preshear normal stress \xCF\x83_p:   900 Pa\n   Preshear stress \xCF\x84_p:   300 Pa\n";
   auto expect = [&](const std::string& text, long line, std::initializer_list<std::string_view> words) {
     SCOPED_TRACE(text);
     const std::string path = write("bad-analysis.txt", text);
     expect_error({path}, path, line, words);
   };
-  expect(head + level + "   Angle of repose:   30\xC2\xB0\n", 8, {"not understood in a preshear level: 'Angle of repose'"});
-  expect(head + level + "   Shear-to-failure normal stress \xCF\x83_S:   500 Pa\n", 8, {"without its yield shear stress"});
-  expect(head + level + "   Shear-to-failure normal stress \xCF\x83_S:   500 Pa\n   Yield shear stress \xCF\x84_y:   1 kN\n", 9,
-         {"unknown stress unit 'kN'"});
+  expect(head + level + "   Angle of repose:   30\xC2\xB0\n", 8,
+         {"not understood in a preshear level: 'Angle of repose'"});
+  expect(head + level + "   Shear-to-failure normal stress \xCF\x83_S:   500 Pa\n", 8,
+         {"without its yield shear stress"});
+  expect(head + level +
+             "   Shear-to-failure normal stress \xCF\x83_S:   500 Pa\n   Yield shear stress \xCF\x84_y:   1 kN\n",
+         9, {"unknown stress unit 'kN'"});
   expect(head + level + "Cohesion \xCF\x84_c:   many Pa\n", 8, {"'many Pa' is not a number"});
   expect(head + "Preshear level 2\n", 5, {"expected 'Preshear level 1'"});
   expect(head + "Found preshear interval nos.:   2;x\n", 5, {"'x' is not an interval number"});
@@ -338,7 +353,8 @@ void expect_instrument_numbers(const ReportLevel& level, const YieldLocus& l) {
   stress("sigma_1", level.sigma_1_pa, l.sigma_1_pa);
   if (level.ff_c) {
     ASSERT_TRUE(l.ff_c.has_value());
-    EXPECT_LE(std::abs(*l.ff_c - *level.ff_c), 0.01 * *level.ff_c) << "ff_c: instrument " << *level.ff_c << ", cofsweep " << *l.ff_c;
+    EXPECT_LE(std::abs(*l.ff_c - *level.ff_c), 0.01 * *level.ff_c)
+        << "ff_c: instrument " << *level.ff_c << ", cofsweep " << *l.ff_c;
   } else {
     EXPECT_FALSE(l.ff_c.has_value()) << "the instrument says infinite";
   }
@@ -353,9 +369,9 @@ YieldLocusReport read_report(const std::string& name) {
 }
 
 TEST_F(RheoCompass, ReproducesTheInstrumentOnEveryLevelOfBothReports) {
-  for (const char* name : {"glass-beads-0.5mm-mineral-oil.rheocompass-summary.txt",
-                           "glass-beads-0.5mm-water.rheocompass-summary.txt", "caco3-40-200.rheocompass-summary.txt",
-                           "600um-ccgm.rheocompass-summary.txt"}) {
+  for (const char* name :
+       {"glass-beads-0.5mm-mineral-oil.rheocompass-summary.txt", "glass-beads-0.5mm-water.rheocompass-summary.txt",
+        "caco3-40-200.rheocompass-summary.txt", "600um-ccgm.rheocompass-summary.txt"}) {
     const YieldLocusReport r = read_report(name);
     for (std::size_t k = 0; k < r.levels.size(); ++k) {
       SCOPED_TRACE(std::string(name) + " level " + std::to_string(k + 1));
@@ -381,8 +397,9 @@ TEST_F(RheoCompass, ImportsTheMeasurementWithItsAnalysisAndReproducesTheInstrume
     EXPECT_EQ(d.tests[r].phase, r % 2 == 0 ? "preshear" : "shear");
   }
   EXPECT_EQ(d.metadata.at("name"), "Mineral Oil 0.5% on 0.5 mm Glass Beads");
-  EXPECT_NE(d.metadata.at("phase_source").find("from the analysis glass-beads-0.5mm-mineral-oil.rheocompass-summary.txt"),
-            std::string::npos);
+  EXPECT_NE(
+      d.metadata.at("phase_source").find("from the analysis glass-beads-0.5mm-mineral-oil.rheocompass-summary.txt"),
+      std::string::npos);
   EXPECT_EQ(d.metadata.at("instrument_level_1"),
             "sigma_p_pa=8978 tau_p_pa=2921 c_pa=0 sigma_t_pa=0 sigma_c_pa=0 sigma_1_pa=10770 ff_c=infinite "
             "phi_sf_deg=18.02 phi_e_deg=25.9 phi_lin_deg=25.9 rho_b_kg_m3=1489 sample_height_m=0.01232");
@@ -425,7 +442,8 @@ TEST_F(RheoCompass, AnalysisMustFitItsExport) {
   const std::string e = write("other.txt", kHead + block(2, ramp(2000, 100, 800)) + block(4, ramp(1000, 100, 600)));
   expect_error({e, analysis}, analysis, 13, {"interval 6 is not in the export other.txt"});
   const std::string f = write("f.txt", kHead + block(2, ramp(2000, 100, 800)));
-  expect_error({e, f, analysis}, analysis, 0, {"cannot tell which export this analysis belongs to", "'0.5 mm 0.5% Water'"});
+  expect_error({e, f, analysis}, analysis, 0,
+               {"cannot tell which export this analysis belongs to", "'0.5 mm 0.5% Water'"});
 }
 
 }  // namespace
@@ -433,7 +451,7 @@ TEST_F(RheoCompass, AnalysisMustFitItsExport) {
 namespace {
 
 using cofsweep::InputError;
-using namespace cofsweep::observe;
+using namespace cofsweep::measured;
 
 class RheoCompassUndefined : public ::testing::Test {
  protected:
@@ -445,8 +463,8 @@ class RheoCompassUndefined : public ::testing::Test {
 // results given as `results` lines (each "Key:   value").
 std::string analysis(const std::vector<std::string>& results, const std::string& eol = "\n") {
   std::string s = "Yield locus function" + eol + "--------------------" + eol + "Project:     P" + eol +
-                  "Input data:  sample, <All measuring results>, From interval 1, Point 1" + eol + eol +
-                  "Preshear" + eol + "   Preshear normal stress \xCF\x83_p:   2000 Pa" + eol +
+                  "Input data:  sample, <All measuring results>, From interval 1, Point 1" + eol + eol + "Preshear" +
+                  eol + "   Preshear normal stress \xCF\x83_p:   2000 Pa" + eol +
                   "   Preshear stress \xCF\x84_p:   900 Pa" + eol + eol + "Shear-to-failure points" + eol;
   for (const auto& [sigma, tau] : {std::pair{"500", "400"}, {"1000", "600"}, {"1500", "800"}}) {
     s += std::string("   Shear-to-failure normal stress \xCF\x83_S:   ") + sigma + " Pa" + eol +
@@ -459,17 +477,16 @@ std::string analysis(const std::vector<std::string>& results, const std::string&
 // The instrument's NaN (and '-', nothing, "infinite" where a number is due) are "none":
 // kept so, while cofsweep computes its own value wherever it is defined.
 TEST_F(RheoCompassUndefined, AnAnalysisWithNaNGivesNoneBesideOurValue) {
-  const std::string path = write(
-      "nan-analysis.txt",
-      analysis({"Cohesion \xCF\x84_c:                                200 Pa", "Tensile strength \xCF\x83_t:   -",
-                "Unconfined yield strength \xCF\x83_c:",
-                "Major principle stress \xCF\x83_1:                  infinite Pa",
-                "Coefficient of flowability ff_c:             NaN",
-                "Angle of internal friction \xCF\x86_sf:             24.23\xC2\xB0",
-                "Effective angle of internal friction \xCF\x86_e:    NaN\xC2\xB0",
-                "Slope angle of linearized yield locus \xCF\x86_lin: 21.8\xC2\xB0",
-                "Sample height for bulk solid density:        12.77 mm",
-                "Bulk solid density \xCF\x81_b:                      1.541 g/cm\xC2\xB3"}));
+  const std::string path =
+      write("nan-analysis.txt", analysis({"Cohesion \xCF\x84_c:                                200 Pa",
+                                          "Tensile strength \xCF\x83_t:   -", "Unconfined yield strength \xCF\x83_c:",
+                                          "Major principle stress \xCF\x83_1:                  infinite Pa",
+                                          "Coefficient of flowability ff_c:             NaN",
+                                          "Angle of internal friction \xCF\x86_sf:             24.23\xC2\xB0",
+                                          "Effective angle of internal friction \xCF\x86_e:    NaN\xC2\xB0",
+                                          "Slope angle of linearized yield locus \xCF\x86_lin: 21.8\xC2\xB0",
+                                          "Sample height for bulk solid density:        12.77 mm",
+                                          "Bulk solid density \xCF\x81_b:                      1.541 g/cm\xC2\xB3"}));
   const YieldLocusReport r = parse_yield_locus_report(path, decode_export_text(path, cofsweep::test::slurp(path)));
   ASSERT_EQ(r.levels.size(), 1U);
   const ReportLevel& l = r.levels[0];
@@ -501,7 +518,8 @@ TEST_F(RheoCompassUndefined, AnAnalysisWithNaNGivesNoneBesideOurValue) {
   EXPECT_EQ(read_measured_csv(out).metadata.at("instrument_level_1"), d.metadata.at("instrument_level_1"));
 
   // "infinite" ff_c stays the instrument's "free flowing", not "none".
-  const std::string free = write("free.txt", analysis({"Coefficient of flowability ff_c:   infinite     free-flowing"}));
+  const std::string free =
+      write("free.txt", analysis({"Coefficient of flowability ff_c:   infinite     free-flowing"}));
   EXPECT_NE(import_rheocompass({free}, ImportOptions{}).metadata.at("instrument_level_1").find("ff_c=infinite"),
             std::string::npos);
 }
@@ -546,14 +564,17 @@ TEST_F(RheoCompassUndefined, NaNInfiniteDashAndEmptyCellsOfAnExportAreLeftOutAnd
     const std::string eol = "\r\n";
     const std::string text =
         "Project:\tP" + eol + "Test:\tsample" + eol + "Result:\tMeasurement 1" + eol + eol +
-        nan_block(2, {"1\t\t2000\t100\t12", "2\t\t2000\tNaN\t12", "3\t\tNaN\t900\t12", "4\t\t2000\t900\tNaN",
-                      "5\t\t2000\t905\t", "6\t\t\t\t"}, eol) +
-        nan_block(4, {"1\t\t1000\t100\t12", "2\t\tinfinite\t600\t12", "3\t\t1000\t-\t12", "4\t\t1000\t650\t-",
-                      "5\t\t1000\t300\t12"}, eol) +
+        nan_block(2,
+                  {"1\t\t2000\t100\t12", "2\t\t2000\tNaN\t12", "3\t\tNaN\t900\t12", "4\t\t2000\t900\tNaN",
+                   "5\t\t2000\t905\t", "6\t\t\t\t"},
+                  eol) +
+        nan_block(4,
+                  {"1\t\t1000\t100\t12", "2\t\tinfinite\t600\t12", "3\t\t1000\t-\t12", "4\t\t1000\t650\t-",
+                   "5\t\t1000\t300\t12"},
+                  eol) +
         nan_block(6, {"1\t2000\t\t100\t12", "2\tNaN\tNaN\t800\t12", "3\t2000\t\t900\tinfinite"}, eol) +
         nan_block(8, {"1\t\t1500\t100\t12", "2\t\t1500\t700\t12"}, eol);
-    const std::string path =
-        write(utf16_le ? "nan16.txt" : "nan8.txt", utf16_le ? utf16(text, false, true) : text);
+    const std::string path = write(utf16_le ? "nan16.txt" : "nan8.txt", utf16_le ? utf16(text, false, true) : text);
     const IntervalExport e = parse_interval_export(path, decode_export_text(path, cofsweep::test::slurp(path)));
     ASSERT_EQ(e.intervals.size(), 4U);
     EXPECT_EQ(e.intervals[0].samples.size(), 3U);  // points 1, 4 (no gap), 5 (gap empty)
@@ -586,7 +607,6 @@ TEST_F(RheoCompassUndefined, NaNInfiniteDashAndEmptyCellsOfAnExportAreLeftOutAnd
   }
 }
 
-
 // Several tests in one export, then the instrument's own result blocks: every test
 // imported, its levels named '<Test>/level k', intervals numbered within each test, and
 // the instrument's yield points kept beside ours.
@@ -609,8 +629,8 @@ std::string two_tests_export(const std::string& eol, bool named_result_test) {
   s += "Result:\tYield locus function" + eol + "Interval and data points:\t1\t2" + eol +
        "Interval data:\tPoint No.\tShear-to-Failure Normal Stress\tYield Shear Stress" + eol + "\t\t[Pa]\t[Pa]" + eol +
        "\t1\t1000\t600" + eol + "\t2\t1500\tNaN" + eol + "\t3\t1500\t750" + eol + eol;
-  s += "Result:\tFlowability" + eol + "Interval and data points:\t1\t1" + eol + "Interval data:\tPoint No.\tff_c" + eol +
-       "\t1\tinfinite" + eol + "some words of the instrument" + eol;
+  s += "Result:\tFlowability" + eol + "Interval and data points:\t1\t1" + eol + "Interval data:\tPoint No.\tff_c" +
+       eol + "\t1\tinfinite" + eol + "some words of the instrument" + eol;
   return s;
 }
 
@@ -643,8 +663,9 @@ TEST_F(RheoCompassUndefined, SeveralTestsInOneExportEachImportedWithTheInstrumen
     EXPECT_EQ(d.tests[6].interval, 6);
     const std::string owner_id = utf16_le ? "sample consolidated/level 1" : "sample/level 1";
     EXPECT_EQ(d.metadata.at("instrument_level_" + owner_id), "yield_points_pa=1000:600,1500:750");
-    EXPECT_NE(d.metadata.at("phase_source").find(std::string(utf16_le ? "two16.txt" : "two8.txt") +
-                                                 " test 'sample consolidated': from the interval pattern"),
+    EXPECT_NE(d.metadata.at("phase_source")
+                  .find(std::string(utf16_le ? "two16.txt" : "two8.txt") +
+                        " test 'sample consolidated': from the interval pattern"),
               std::string::npos)
         << d.metadata.at("phase_source");
     const auto loci = yield_loci(d);
@@ -672,9 +693,11 @@ TEST_F(RheoCompassUndefined, SeveralTestsRefusedWhereTheyCannotBeTold) {
     }
   };
   const std::string one = nan_block(2, {"1\t\t2000\t100\t12"}, "\n");
-  expect("Test:\tA\nResult:\tMeasurement 1\n" + one + "Result:\tMeasurement 2\n" + one, 8, "a second 'Result:' in one test ('A')");
+  expect("Test:\tA\nResult:\tMeasurement 1\n" + one + "Result:\tMeasurement 2\n" + one, 8,
+         "a second 'Result:' in one test ('A')");
   expect("Test:\tA\nResult:\tYield locus function\n" + one, 2, "before any measured interval");
-  expect("Test:\tA\n" + one + "Test:\tB\nResult:\tMeasurement 1\n", 7, "no 'Interval and data points:' block in test 'B'");
+  expect("Test:\tA\n" + one + "Test:\tB\nResult:\tMeasurement 1\n", 7,
+         "no 'Interval and data points:' block in test 'B'");
   expect("Test:\tA\n" + one + "Test:\tA\n" + one, 8, "a test measured before");
 }
 }  // namespace

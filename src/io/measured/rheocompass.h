@@ -11,10 +11,10 @@
 #include <string_view>
 #include <vector>
 
-#include "observe/measured_csv.h"
-#include "observe/yield_locus.h"
+#include "measured/measured_csv.h"
+#include "measured/stress_point.h"
 
-namespace cofsweep::observe {
+namespace cofsweep::measured {
 
 // The text of an export as UTF-8: UTF-8 (with or without a BOM), UTF-16 LE or BE (with a
 // BOM, or without one when every other byte of the start is NUL). Bytes that are not
@@ -44,8 +44,8 @@ struct ExportInterval {
 // the instrument's own result blocks that evaluated it.
 struct IntervalExport {
   std::string path, project, test, result;
-  long line = 0;                          // of its `Test:` line (1 without one)
-  std::vector<ExportInterval> intervals;  // in file order
+  long line = 0;                                // of its `Test:` line (1 without one)
+  std::vector<ExportInterval> intervals;        // in file order
   std::vector<std::string> instrument_results;  // "Yield locus function", "Flowability", ...
   // The yield points of each table of its "Yield locus function" result (per preshear level).
   std::vector<std::vector<StressPoint>> instrument_points;
@@ -65,7 +65,7 @@ struct ReportLevel {
   StressPoint preshear;
   std::vector<StressPoint> points;
   std::optional<double> cohesion_pa, tensile_strength_pa, sigma_c_pa, sigma_1_pa, ff_c, phi_sf_deg, phi_e_deg,
-      phi_lin_deg;  // empty: not in the report, or the instrument gives none (then in `given_none`)
+      phi_lin_deg;             // empty: not in the report, or the instrument gives none (then in `given_none`)
   bool ff_c_infinite = false;  // "infinite     free-flowing"
   // The bed the level was measured on: "Bulk solid density rho_b" and "Sample height for bulk solid density".
   std::optional<double> bulk_density_kg_m3, sample_height_m;
@@ -98,4 +98,4 @@ struct ImportOptions {
 // export its own points are the data.
 MeasuredData import_rheocompass(const std::vector<std::string>& paths, const ImportOptions& options);
 
-}  // namespace cofsweep::observe
+}  // namespace cofsweep::measured

@@ -1,12 +1,12 @@
-#include "common/edit_distance.h"
 #include "config/schema.h"
-
-#include "dem/contact/registry.h"
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
+
+#include "common/edit_distance.h"
+#include "dem/contact/registry.h"
 
 namespace cofsweep::config {
 
@@ -177,12 +177,14 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("particles.diameter_spread", "", "1", {.lo = 0, .hi = 0.5, .hi_open = true},
                    "relative half-width of a uniform diameter distribution (0: monodisperse)",
                    [](P& p) -> double& { return p.diameter_spread; }));
-  s.push_back(real("particles.density_kg_m3", "rho", "kg/m^3", {.lo = 0, .hi = 1e5, .lo_open = true}, "particle density",
-                   [](P& p) -> double& { return p.particle_density_kg_m3; }));
-  s.push_back(real("particles.youngs_modulus_pa", "youngs_modulus_pa", "Pa", {.lo = 0, .hi = 1e13, .lo_open = true},
-                   "Young's modulus of the particles (reduced values make the case cheaper; keep overlaps < 1 % of d_p)",
-                   [](P& p) -> double& { return p.particle_material.youngs_modulus_pa; }));
-  s.push_back(real("particles.poisson_ratio", "nu", "1", {.lo = -1, .hi = 0.5, .lo_open = true, .hi_open = true}, "Poisson's ratio of the particles",
+  s.push_back(real("particles.density_kg_m3", "rho", "kg/m^3", {.lo = 0, .hi = 1e5, .lo_open = true},
+                   "particle density", [](P& p) -> double& { return p.particle_density_kg_m3; }));
+  s.push_back(
+      real("particles.youngs_modulus_pa", "youngs_modulus_pa", "Pa", {.lo = 0, .hi = 1e13, .lo_open = true},
+           "Young's modulus of the particles (reduced values make the case cheaper; keep overlaps < 1 % of d_p)",
+           [](P& p) -> double& { return p.particle_material.youngs_modulus_pa; }));
+  s.push_back(real("particles.poisson_ratio", "nu", "1", {.lo = -1, .hi = 0.5, .lo_open = true, .hi_open = true},
+                   "Poisson's ratio of the particles",
                    [](P& p) -> double& { return p.particle_material.poisson_ratio; }));
   // [contact] particle-particle
   s.push_back(real("contact.restitution", "e", "1", {.lo = 0, .hi = 1, .lo_open = true},
@@ -193,19 +195,22 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.particle_particle.sliding_friction; }));
   add_sub_model_entries(s);
   // [wall] particle-wall
-  s.push_back(inheriting("wall.youngs_modulus_pa", "", "Pa", {.lo = 0, .hi = 1e13, .lo_open = true}, "particles.youngs_modulus_pa",
-                         "Young's modulus of the walls", [](P& p) -> auto& { return p.wall.youngs_modulus_pa; },
-                         [](P& p) { return p.particle_material.youngs_modulus_pa; }));
-  s.push_back(inheriting("wall.poisson_ratio", "", "1", {.lo = -1, .hi = 0.5, .lo_open = true, .hi_open = true}, "particles.poisson_ratio",
-                         "Poisson's ratio of the walls", [](P& p) -> auto& { return p.wall.poisson_ratio; },
-                         [](P& p) { return p.particle_material.poisson_ratio; }));
-  s.push_back(inheriting("wall.restitution", "", "1", {.lo = 0, .hi = 1, .lo_open = true}, "contact.restitution",
-                         "restitution of particle-wall contacts", [](P& p) -> auto& { return p.wall.restitution; },
-                         [](P& p) { return p.particle_particle.restitution; }));
-  s.push_back(inheriting("wall.sliding_friction", "mu_wall", "1", {.lo = 0, .hi = 10}, "contact.sliding_friction",
-                         "sliding friction of particle-wall contacts",
-                         [](P& p) -> auto& { return p.wall.sliding_friction; },
-                         [](P& p) { return p.particle_particle.sliding_friction; }));
+  s.push_back(inheriting(
+      "wall.youngs_modulus_pa", "", "Pa", {.lo = 0, .hi = 1e13, .lo_open = true}, "particles.youngs_modulus_pa",
+      "Young's modulus of the walls", [](P & p) -> auto& { return p.wall.youngs_modulus_pa; },
+      [](P& p) { return p.particle_material.youngs_modulus_pa; }));
+  s.push_back(inheriting(
+      "wall.poisson_ratio", "", "1", {.lo = -1, .hi = 0.5, .lo_open = true, .hi_open = true}, "particles.poisson_ratio",
+      "Poisson's ratio of the walls", [](P & p) -> auto& { return p.wall.poisson_ratio; },
+      [](P& p) { return p.particle_material.poisson_ratio; }));
+  s.push_back(inheriting(
+      "wall.restitution", "", "1", {.lo = 0, .hi = 1, .lo_open = true}, "contact.restitution",
+      "restitution of particle-wall contacts", [](P & p) -> auto& { return p.wall.restitution; },
+      [](P& p) { return p.particle_particle.restitution; }));
+  s.push_back(inheriting(
+      "wall.sliding_friction", "mu_wall", "1", {.lo = 0, .hi = 10}, "contact.sliding_friction",
+      "sliding friction of particle-wall contacts", [](P & p) -> auto& { return p.wall.sliding_friction; },
+      [](P& p) { return p.particle_particle.sliding_friction; }));
   add_sub_model_wall_entries(s);
   // [cell]
   s.push_back(real("cell.diameter_m", "cell_diameter_m", "m", {.lo = 0, .hi = 10, .lo_open = true},
@@ -223,9 +228,11 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.cell.lid_clearance_m; }));
   s.push_back(real("cell.lid_start_height_m", "", "m", positive, "height of the lid while the bed settles",
                    [](P& p) -> double& { return p.cell.lid_start_height_m; }));
-  s.push_back(integer("cell.segments", "", "1", {.lo = 8, .hi = 4096}, "facets around the circumference of the generated meshes",
+  s.push_back(integer("cell.segments", "", "1", {.lo = 8, .hi = 4096},
+                      "facets around the circumference of the generated meshes",
                       [](P& p) -> int& { return p.cell.segments; }));
-  s.push_back(path("cell.bottom_stl", "STL file of the bottom ring (cup); with top_stl and lid_stl replaces the generated cell",
+  s.push_back(path("cell.bottom_stl",
+                   "STL file of the bottom ring (cup); with top_stl and lid_stl replaces the generated cell",
                    [](P& p) -> std::string& { return p.bottom_stl; }));
   s.push_back(path("cell.top_stl", "STL file of the top ring", [](P& p) -> std::string& { return p.top_stl; }));
   s.push_back(path("cell.lid_stl", "STL file of the lid (moved along z by the servo)",
@@ -244,7 +251,8 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.fill_region_bottom_m; }));
   s.push_back(real("fill.region_top_m", "", "m", non_negative, "top of the fill cylinder (0: lid start height - d_p)",
                    [](P& p) -> double& { return p.fill_region_top_m; }));
-  s.push_back(integer("fill.seed", "seed", "1", {.lo = 0, .hi = 9.0e18}, "seed of the random packing (replicas differ only here)",
+  s.push_back(integer("fill.seed", "seed", "1", {.lo = 0, .hi = 9.0e18},
+                      "seed of the random packing (replicas differ only here)",
                       [](P& p) -> std::uint64_t& { return p.seed; }));
   // [settle]
   s.push_back(real("settle.energy_ratio", "", "1", positive,
@@ -265,9 +273,10 @@ std::vector<ParamSpec> build_schema() {
     c.unit = "";
     c.type = ParamType::Choice;
     c.choices = {"adaptive", "liggghts"};
-    c.help = "lid controller: adaptive (gain from the stiffness and damping of the lid's contacts, stable at any "
-             "stress and stiffness; docs/servo.md) or liggghts (gain kp max_speed / target force, as LIGGGHTS 3.8; "
-             "oscillates at low stress or with stiff particles)";
+    c.help =
+        "lid controller: adaptive (gain from the stiffness and damping of the lid's contacts, stable at any "
+        "stress and stiffness; docs/servo.md) or liggghts (gain kp max_speed / target force, as LIGGGHTS 3.8; "
+        "oscillates at low stress or with stiff particles)";
     c.get = [](const P& p) -> ParamValue {
       return std::string(p.servo_mode == servo::ServoMode::Liggghts ? "liggghts" : "adaptive");
     };
@@ -283,7 +292,8 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("servo.max_speed_m_s", "", "m/s", positive,
                    "output limit of the lid controller (must move less than skin/2 per step)",
                    [](P& p) -> double& { return p.servo_max_speed_m_s; }));
-  s.push_back(real("servo.kp", "kp", "1", non_negative, "proportional gain of servo.mode = \"liggghts\" (dimensionless: scaled by max speed / target force)",
+  s.push_back(real("servo.kp", "kp", "1", non_negative,
+                   "proportional gain of servo.mode = \"liggghts\" (dimensionless: scaled by max speed / target force)",
                    [](P& p) -> double& { return p.servo_kp; }));
   s.push_back(real("servo.ki_per_s", "ki", "1/s", non_negative,
                    "integral gain: the rate at which the integral of the force error acts (adaptive mode: u = g (e + "
@@ -300,8 +310,8 @@ std::vector<ParamSpec> build_schema() {
                    "consolidated when |sigma - sigma_pre| / sigma_pre over the last 1 ms is below this",
                    [](P& p) -> double& { return p.consolidate_tolerance; }));
   // [shear]
-  s.push_back(real("shear.v_ring_m_s", "v_ring_m_s", "m/s", {.lo = 0, .hi = 100, .lo_open = true}, "speed of the bottom ring",
-                   [](P& p) -> double& { return p.v_ring_m_s; }));
+  s.push_back(real("shear.v_ring_m_s", "v_ring_m_s", "m/s", {.lo = 0, .hi = 100, .lo_open = true},
+                   "speed of the bottom ring", [](P& p) -> double& { return p.v_ring_m_s; }));
   s.push_back(real("shear.displacement_m", "shear_displacement_m", "m", positive, "total ring displacement",
                    [](P& p) -> double& { return p.shear_displacement_m; }));
   s.push_back(real("shear.ramp_time_s", "ramp_time_s", "s", non_negative,
@@ -317,8 +327,9 @@ std::vector<ParamSpec> build_schema() {
     f.unit = "Pa";
     f.type = ParamType::RealList;
     f.range = {.lo = 0, .hi = 1e9, .lo_open = true};
-    f.help = "normal stresses of the shear-to-failure stages after the preshear, each from the preshear's end state "
-             "(a yield locus; empty: the preshear only)";
+    f.help =
+        "normal stresses of the shear-to-failure stages after the preshear, each from the preshear's end state "
+        "(a yield locus; empty: the preshear only)";
     f.get = [](const P& p) -> ParamValue { return p.failure_normal_stresses_pa; };
     f.set = [](P& p, const ParamValue& v) { p.failure_normal_stresses_pa = std::get<std::vector<double>>(v); };
     s.push_back(f);
@@ -344,8 +355,8 @@ std::vector<ParamSpec> build_schema() {
   s.push_back(real("numerics.max_rayleigh_fraction", "", "1", {.lo = 0, .hi = 1, .lo_open = true},
                    "largest allowed time step as a fraction of the Rayleigh time",
                    [](P& p) -> double& { return p.max_rayleigh_fraction; }));
-  s.push_back(real("numerics.skin_in_diameters", "", "1", {.lo = 0, .hi = 5, .lo_open = true}, "Verlet skin in particle diameters",
-                   [](P& p) -> double& { return p.skin_in_diameters; }));
+  s.push_back(real("numerics.skin_in_diameters", "", "1", {.lo = 0, .hi = 5, .lo_open = true},
+                   "Verlet skin in particle diameters", [](P& p) -> double& { return p.skin_in_diameters; }));
   s.push_back(real("numerics.gravity_m_s2", "", "m/s^2", non_negative, "gravitational acceleration (along -z)",
                    [](P& p) -> double& { return p.gravity_m_s2; }));
   // [limits]
@@ -367,7 +378,6 @@ std::vector<ParamSpec> build_schema() {
   return s;
 }
 
-
 }  // namespace
 
 std::string Range::describe() const {
@@ -383,12 +393,18 @@ std::string Range::describe() const {
 
 std::string ParamSpec::type_name() const {
   switch (type) {
-    case ParamType::Real: return "number";
-    case ParamType::Integer: return "integer";
-    case ParamType::Boolean: return "boolean";
-    case ParamType::Text: return "string";
-    case ParamType::RealList: return "list of numbers";
-    case ParamType::Choice: break;
+    case ParamType::Real:
+      return "number";
+    case ParamType::Integer:
+      return "integer";
+    case ParamType::Boolean:
+      return "boolean";
+    case ParamType::Text:
+      return "string";
+    case ParamType::RealList:
+      return "list of numbers";
+    case ParamType::Choice:
+      break;
   }
   std::string t = "one of";
   for (const auto& c : choices) t += " \"" + c + "\"";
@@ -462,7 +478,8 @@ std::string check_value(const ParamSpec& spec, const ParamValue& v) {
     case ParamType::Real: {
       const double d = std::get<double>(v);
       if (!std::isfinite(d)) return "must be a finite number";
-      if (!spec.range.contains(d)) return "must be in " + spec.range.describe() + (spec.unit.empty() || spec.unit == "1" ? "" : " " + spec.unit);
+      if (!spec.range.contains(d))
+        return "must be in " + spec.range.describe() + (spec.unit.empty() || spec.unit == "1" ? "" : " " + spec.unit);
       return {};
     }
     case ParamType::Integer: {
@@ -472,14 +489,16 @@ std::string check_value(const ParamSpec& spec, const ParamValue& v) {
     }
     case ParamType::Choice: {
       const auto& t = std::get<std::string>(v);
-      if (std::find(spec.choices.begin(), spec.choices.end(), t) == spec.choices.end()) return "must be " + spec.type_name();
+      if (std::find(spec.choices.begin(), spec.choices.end(), t) == spec.choices.end())
+        return "must be " + spec.type_name();
       return {};
     }
     case ParamType::RealList: {
       for (const double d : std::get<std::vector<double>>(v)) {
         if (!std::isfinite(d)) return "must hold finite numbers";
         if (!spec.range.contains(d)) {
-          return "must hold numbers in " + spec.range.describe() + (spec.unit.empty() || spec.unit == "1" ? "" : " " + spec.unit);
+          return "must hold numbers in " + spec.range.describe() +
+                 (spec.unit.empty() || spec.unit == "1" ? "" : " " + spec.unit);
         }
       }
       return {};

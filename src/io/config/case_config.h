@@ -6,8 +6,8 @@
 #include <string_view>
 #include <vector>
 
-#include "shear/protocol.h"
 #include "config/schema.h"
+#include "shear/protocol.h"
 
 namespace toml {
 inline namespace v3 {
@@ -19,7 +19,7 @@ namespace cofsweep::config {
 
 struct CaseConfig {
   shear::CaseParameters parameters;
-  std::string path;  // empty for the built-in default
+  std::string path;            // empty for the built-in default
   std::string base_directory;  // STL paths are relative to it
 };
 

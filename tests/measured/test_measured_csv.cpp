@@ -1,6 +1,3 @@
-#include "observe/measured_csv.h"
-#include "test_files.h"
-
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -16,6 +13,8 @@
 #include <vector>
 
 #include "common/input_error.h"
+#include "measured/measured_csv.h"
+#include "test_files.h"
 
 #ifndef COFSWEEP_TEST_DATA_DIR
 #error "COFSWEEP_TEST_DATA_DIR must be defined as the absolute path of tests/data"
@@ -25,15 +24,14 @@ namespace {
 
 namespace fs = std::filesystem;
 using cofsweep::InputError;
-using cofsweep::observe::MeasuredData;
-using cofsweep::observe::read_measured_csv;
+using cofsweep::measured::MeasuredData;
+using cofsweep::measured::read_measured_csv;
 
 // Valid metadata; a header written after it is on line 3 and the first row on line 4.
 const std::string kHead = "# cofsweep-measured: 1\n# particle_diameter_m: 0.0005\n";
 
 class MeasuredCsvTest : public ::testing::Test {
  protected:
-
   std::string write(const std::string& name, const std::string& bytes) const { return dir_.write(name, bytes); }
 
   // Reads `path` expecting an InputError on `line` whose message starts with
@@ -231,8 +229,9 @@ TEST_F(MeasuredCsvTest, VersionTwoHasOneRunPerIntervalAndAnOptionalGap) {
 }
 
 TEST_F(MeasuredCsvTest, VersionOneReadsIntervalAndGapAsExtraColumns) {
-  const MeasuredData data = read_measured_csv(
-      write("v1.csv", kHead + "test,phase,interval,gap_m,normal_stress_pa,shear_stress_pa\n1,shear,4,,100,5\n1,shear,8,,100,6\n"));
+  const MeasuredData data = read_measured_csv(write(
+      "v1.csv",
+      kHead + "test,phase,interval,gap_m,normal_stress_pa,shear_stress_pa\n1,shear,4,,100,5\n1,shear,8,,100,6\n"));
   EXPECT_EQ(data.version, 1);
   EXPECT_EQ(data.extra_columns, (std::vector<std::string>{"interval", "gap_m"}));
   ASSERT_EQ(data.tests.size(), 1U);
@@ -260,18 +259,19 @@ TEST_F(MeasuredCsvTest, WriterWritesVersionThreeThatReadsBackTheSame) {
   data.particle_diameter_m = 0.0005;
   data.metadata = {{"name", "beads, \"wet\""}, {"source", "x.txt"}, {"zeta", "last"}, {"instrument_level_1", "c_pa=1"}};
   data.unknown_metadata_keys = {"zeta"};
-  cofsweep::observe::MeasuredSample a;
+  cofsweep::measured::MeasuredSample a;
   a.normal_stress_pa = 8978.123456789;
   a.shear_stress_pa = -0.1;
   a.point = 1;
   a.gap_m = 0.0123;
-  cofsweep::observe::MeasuredSample b = a;
+  cofsweep::measured::MeasuredSample b = a;
   b.point = 2;
   b.gap_m = std::numeric_limits<double>::quiet_NaN();
   data.tests = {{"1", "preshear", 2, {a, b}}, {"1", "shear", 4, {b}}, {"level 2", "shear", 8, {a}}};
   const std::string path = (dir_ / "out.csv").string();
-  cofsweep::observe::write_measured_csv(path, data);
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir_.path()), fs::directory_iterator()), 1) << "a temporary file is left";
+  cofsweep::measured::write_measured_csv(path, data);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_.path()), fs::directory_iterator()), 1)
+      << "a temporary file is left";
   const MeasuredData back = read_measured_csv(path);
   EXPECT_EQ(back.version, 3);
   EXPECT_EQ(back.metadata.at("name"), "beads, \"wet\"");
@@ -295,7 +295,9 @@ TEST_F(MeasuredCsvTest, WriterWritesVersionThreeThatReadsBackTheSame) {
     std::ifstream in(path);
     return std::string(std::istreambuf_iterator<char>(in), {});
   }();
-  EXPECT_EQ(text.rfind("# cofsweep-measured: 3\n# name: beads, \"wet\"\n# source: x.txt\n# particle_diameter_m: 0.0005\n", 0), 0U)
+  EXPECT_EQ(
+      text.rfind("# cofsweep-measured: 3\n# name: beads, \"wet\"\n# source: x.txt\n# particle_diameter_m: 0.0005\n", 0),
+      0U)
       << text;
   EXPECT_NE(text.find("test,phase,interval,point,normal_stress_pa,shear_stress_pa,gap_m\n"), std::string::npos) << text;
 }
@@ -303,15 +305,15 @@ TEST_F(MeasuredCsvTest, WriterWritesVersionThreeThatReadsBackTheSame) {
 TEST_F(MeasuredCsvTest, WriterLeavesNothingWhenItCannotWrite) {
   MeasuredData data;
   data.particle_diameter_m = 0.0005;
-  data.tests = {{"1", "shear", 4, {cofsweep::observe::MeasuredSample{}}}};
+  data.tests = {{"1", "shear", 4, {cofsweep::measured::MeasuredSample{}}}};
   const std::string path = (dir_ / "no-such-dir" / "out.csv").string();
-  EXPECT_THROW(cofsweep::observe::write_measured_csv(path, data), std::runtime_error);
+  EXPECT_THROW(cofsweep::measured::write_measured_csv(path, data), std::runtime_error);
   EXPECT_FALSE(fs::exists(path));
-  data.tests.push_back({"2", "shear", 8, {cofsweep::observe::MeasuredSample{}}});
-  data.tests.push_back({"1", "shear", 12, {cofsweep::observe::MeasuredSample{}}});
-  EXPECT_THROW(cofsweep::observe::write_measured_csv((dir_ / "split.csv").string(), data), std::invalid_argument);
+  data.tests.push_back({"2", "shear", 8, {cofsweep::measured::MeasuredSample{}}});
+  data.tests.push_back({"1", "shear", 12, {cofsweep::measured::MeasuredSample{}}});
+  EXPECT_THROW(cofsweep::measured::write_measured_csv((dir_ / "split.csv").string(), data), std::invalid_argument);
   data.tests.clear();
-  EXPECT_THROW(cofsweep::observe::write_measured_csv((dir_ / "empty.csv").string(), data), std::invalid_argument);
+  EXPECT_THROW(cofsweep::measured::write_measured_csv((dir_ / "empty.csv").string(), data), std::invalid_argument);
   EXPECT_TRUE(fs::is_empty(dir_.path()));
 }
 
@@ -322,7 +324,7 @@ TEST_F(MeasuredCsvTest, RejectsUnreadableFiles) {
 
 TEST_F(MeasuredCsvTest, RefusesFilesLargerThanOneGibibyteBeforeReading) {
   const std::string path = write("huge.csv", kHead + "test,normal_stress_pa,shear_stress_pa\n");
-  fs::resize_file(path, cofsweep::observe::kMaxMeasuredCsvBytes + 1);  // sparse: costs no disk space
+  fs::resize_file(path, cofsweep::measured::kMaxMeasuredCsvBytes + 1);  // sparse: costs no disk space
   const auto start = std::chrono::steady_clock::now();
   expect_error(path, 0, {"1073741825 bytes", "larger than 1 GiB", "refused"});
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(1));
@@ -343,14 +345,16 @@ TEST_F(MeasuredCsvTest, RequiresTheVersionLine) {
 // Version 3: the particle diameter may be absent (a yield locus does not need it); where it
 // is given it is checked as before. Versions 1 and 2 still require it.
 TEST_F(MeasuredCsvTest, VersionThreeMakesTheParticleDiameterOptional) {
-  const std::string rows = "test,phase,interval,normal_stress_pa,shear_stress_pa,gap_m\n1,preshear,2,900,300,\n1,shear,4,500,200,0.012\n";
+  const std::string rows =
+      "test,phase,interval,normal_stress_pa,shear_stress_pa,gap_m\n1,preshear,2,900,300,\n1,shear,4,500,200,0.012\n";
   const MeasuredData d = read_measured_csv(write("v3.csv", "# cofsweep-measured: 3\n# name: x\n" + rows));
   EXPECT_EQ(d.version, 3);
   EXPECT_FALSE(d.has_particle_diameter());
   ASSERT_EQ(d.tests.size(), 2U);
   EXPECT_EQ(d.tests[1].interval, 4);
   EXPECT_EQ(d.tests[1].samples[0].gap_m, 0.012);
-  const MeasuredData with = read_measured_csv(write("v3d.csv", "# cofsweep-measured: 3\n# particle_diameter_m: 5e-4\n" + rows));
+  const MeasuredData with =
+      read_measured_csv(write("v3d.csv", "# cofsweep-measured: 3\n# particle_diameter_m: 5e-4\n" + rows));
   EXPECT_EQ(with.particle_diameter_m, 5e-4);
   expect_error(write("v3bad.csv", "# cofsweep-measured: 3\n# particle_diameter_m: 0\n" + rows), 2,
                {"'particle_diameter_m' must be a positive finite number"});
@@ -358,7 +362,7 @@ TEST_F(MeasuredCsvTest, VersionThreeMakesTheParticleDiameterOptional) {
                {"missing required metadata", "particle_diameter_m", "required in version 2"});
   // Written without it, read back without it.
   const std::string out = (dir_ / "out.csv").string();
-  cofsweep::observe::write_measured_csv(out, d);
+  cofsweep::measured::write_measured_csv(out, d);
   std::ifstream in(out);
   const std::string text((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(text.find("particle_diameter_m"), std::string::npos) << text;
