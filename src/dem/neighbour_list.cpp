@@ -185,7 +185,7 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   wall_contacts_.swap(kept);
 
   // 6. Reference state for the staleness test; the near list.
-  refresh_near(particles);
+  refresh_near(particles, meshes);
   x0_ = particles.x;
   y0_ = particles.y;
   z0_ = particles.z;
@@ -361,7 +361,52 @@ NeighbourList::Staleness NeighbourList::check(const Particles& p, const std::vec
   return near_max2 > near_half * near_half ? Staleness::Near : Staleness::Fresh;
 }
 
-void NeighbourList::refresh_near(const Particles& p) {
+void NeighbourList::refresh_near_walls(const Particles& p, const std::vector<TriangleMesh>& meshes) {
+  // Both the particle (from its place at the near refresh, nx0_: the near list's check)
+  // and the mesh (from now: refresh_near_walls_if_meshes_moved) move at most skin/8
+  // before the next refresh, so a triangle farther than the reach plus
+  // skin/4 now stays beyond the reach; the 0.1 % on top keeps the force loop's tests
+  // (|plane distance| >= reach, d^2 >= reach^2) far from rounding at the boundary.
+  const double margin = (skin_m_ * kNearSkinFraction) * 1.001 + wall_range_m_;
+  const std::size_t n = p.size();
+  near_wall_start_.assign(n + 1, 0);
+  near_wall_candidate_.clear();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    near_wall_start_[i] = static_cast<std::uint32_t>(near_wall_candidate_.size());
+    const std::uint32_t begin = wall_start_[i], end = wall_start_[i + 1];
+    if (begin == end) continue;
+    const double cut = p.radius[i] + margin;
+    for (std::uint32_t k = begin; k < end; ++k) {
+      const std::uint32_t t = wall_candidate_[k];
+      const WallTriangle& tri = triangles_[t];
+      const Vec3 local = Vec3{nx0_[i], ny0_[i], nz0_[i]} - meshes[tri.mesh].displacement();
+      if (std::abs(dot(local - tri.a, tri.normal)) >= cut) continue;
+      const TrianglePoint tp = closest_point_on_triangle(local, tri.a, tri.b, tri.c);
+      if (norm2(local - tp.point) < cut * cut) near_wall_candidate_.push_back(t);
+    }
+  }
+  near_wall_start_[n] = static_cast<std::uint32_t>(near_wall_candidate_.size());
+  near_mesh_displacement0_.clear();
+  for (const auto& m : meshes) near_mesh_displacement0_.push_back(m.displacement());
+  near_walls_valid_ = true;
+}
+
+void NeighbourList::refresh_near_walls_if_meshes_moved(const Particles& p, const std::vector<TriangleMesh>& meshes) {
+  if (!near_walls_valid_) return;  // after load(): the whole list until the next near refresh
+  if (near_mesh_displacement0_.size() != meshes.size()) {
+    near_walls_valid_ = false;
+    return;
+  }
+  const double limit = 0.5 * kNearSkinFraction * skin_m_;
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    if (norm2(meshes[m].displacement() - near_mesh_displacement0_[m]) > limit * limit) {
+      refresh_near_walls(p, meshes);
+      return;
+    }
+  }
+}
+
+void NeighbourList::refresh_near(const Particles& p, const std::vector<TriangleMesh>& meshes) {
   const std::size_t n = p.size();
   near_start_.assign(n + 1, 0);
   near_entry_.clear();
@@ -385,6 +430,7 @@ void NeighbourList::refresh_near(const Particles& p) {
   nx0_ = p.x;
   ny0_ = p.y;
   nz0_ = p.z;
+  refresh_near_walls(p, meshes);
 }
 
 
@@ -435,6 +481,7 @@ void NeighbourList::load(StateReader& in) {
   in.get(triangles_);
   in.get(wall_contacts_);
   wall_contacts_next_.clear();
+  near_walls_valid_ = false;  // not saved: the whole candidate list until the next near refresh
 }
 
 }  // namespace cofsweep::dem

@@ -91,8 +91,13 @@ class NeighbourList {
   [[nodiscard]] bool stale(const Particles& particles, const std::vector<TriangleMesh>& meshes) const {
     return check(particles, meshes) == Staleness::Full;
   }
-  // Rebuilds the near list from the half list (build() does it too).
-  void refresh_near(const Particles& particles);
+  // Rebuilds the near list from the half list, and the near wall candidates (build()
+  // does it too).
+  void refresh_near(const Particles& particles, const std::vector<TriangleMesh>& meshes);
+  // Rebuilds the near wall candidates if a mesh moved an eighth of the skin since they
+  // were made (particles are held to that by the near list's own check); the force loop
+  // calls it every evaluation.
+  void refresh_near_walls_if_meshes_moved(const Particles& particles, const std::vector<TriangleMesh>& meshes);
 
   // Half list in CSR form: the partners of i are pair_partner()[pair_start()[i] ..
   // pair_start()[i+1]), all within r_i + r_j + range + skin at the build.
@@ -137,6 +142,15 @@ class NeighbourList {
   [[nodiscard]] const std::vector<std::uint32_t>& wall_start() const { return wall_start_; }
   [[nodiscard]] const std::vector<std::uint32_t>& wall_candidate() const { return wall_candidate_; }
   [[nodiscard]] const std::vector<WallTriangle>& triangles() const { return triangles_; }
+  // The candidates of the force loop: those of wall_candidate() within a quarter of the
+  // skin (plus the range) of the particle at the near refresh, in the same order. A
+  // candidate left out cannot touch before the next refresh (neither the particle nor
+  // a mesh moves more than skin/8 in between), so the force loop finds the same contacts
+  // in the same order as with the whole list, from about a third of the triangles.
+  // Not valid (use the whole list) after load() until the next refresh.
+  [[nodiscard]] bool near_walls_valid() const { return near_walls_valid_; }
+  [[nodiscard]] const std::vector<std::uint32_t>& near_wall_start() const { return near_wall_start_; }
+  [[nodiscard]] const std::vector<std::uint32_t>& near_wall_candidate() const { return near_wall_candidate_; }
   [[nodiscard]] std::uint32_t mesh_key_offset(std::uint32_t mesh) const { return mesh_key_offset_[mesh]; }
 
   // Wall contacts of the last force evaluation, sorted by particle. The force loop
@@ -160,6 +174,7 @@ class NeighbourList {
   void sort_particles(Particles& particles);
   void build_pairs(const Particles& particles);
   void build_wall_candidates(const Particles& particles, const std::vector<TriangleMesh>& meshes);
+  void refresh_near_walls(const Particles& particles, const std::vector<TriangleMesh>& meshes);
   [[nodiscard]] std::uint32_t cell_of(double x, double y, double z) const;
   [[nodiscard]] Vec3 grid_order(const Vec3& v) const;  // coordinates along grid axes 0, 1, 2
 
@@ -183,6 +198,9 @@ class NeighbourList {
   std::uint64_t evaluation_ = 0;
   std::vector<std::uint32_t> near_start_, near_entry_, near_partner_, near_slot_;
   std::vector<std::uint32_t> wall_start_, wall_candidate_;
+  bool near_walls_valid_ = false;
+  std::vector<std::uint32_t> near_wall_start_, near_wall_candidate_;
+  std::vector<Vec3> near_mesh_displacement0_;  // mesh displacements at the near wall refresh
   std::vector<WallTriangle> triangles_;
   std::vector<std::uint32_t> mesh_key_offset_;
   std::vector<WallContact> wall_contacts_, wall_contacts_next_;

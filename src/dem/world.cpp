@@ -98,9 +98,10 @@ void World::update_neighbours() {
       rebuild_neighbours();
       break;
     case NeighbourList::Staleness::Near:
-      neighbours_->refresh_near(particles_);
+      neighbours_->refresh_near(particles_, meshes_);
       break;
     case NeighbourList::Staleness::Fresh:
+      neighbours_->refresh_near_walls_if_meshes_moved(particles_, meshes_);
       break;
   }
 }
@@ -543,11 +544,16 @@ void World::compute_wall_forces() {
     count = 0;
   };
 
+  // The near candidates where they are valid: the same contacts from fewer triangles.
+  const bool use_near = nl.near_walls_valid();
+  const std::uint32_t* __restrict wall_start = use_near ? nl.near_wall_start().data() : nl.wall_start().data();
+  const std::uint32_t* __restrict wall_candidate =
+      use_near ? nl.near_wall_candidate().data() : nl.wall_candidate().data();
   std::size_t cursor = 0;
   std::array<WallHit, 32> hits;
   std::array<char, 32> old_used;
   for (std::uint32_t i = 0; i < n; ++i) {
-    const std::uint32_t cand_begin = nl.wall_start()[i], cand_end = nl.wall_start()[i + 1];
+    const std::uint32_t cand_begin = wall_start[i], cand_end = wall_start[i + 1];
     while (cursor < old_contacts.size() && old_contacts[cursor].particle < i) ++cursor;
     if (cand_begin == cand_end) continue;
     const std::size_t old_begin = cursor;
@@ -563,7 +569,7 @@ void World::compute_wall_forces() {
     // face's remaining candidates (coplanar triangles, listed after it) are skipped.
     std::uint32_t face_plane = std::numeric_limits<std::uint32_t>::max();
     for (std::uint32_t k = cand_begin; k < cand_end; ++k) {
-      const std::uint32_t t = nl.wall_candidate()[k];
+      const std::uint32_t t = wall_candidate[k];
       const WallTriangle& tri = nl.triangles()[t];
       if (tri.plane == face_plane) continue;
       const TriangleMesh& mesh = meshes_[tri.mesh];
