@@ -117,6 +117,54 @@ void World::rebuild_neighbours() {
   neighbours_valid_ = true;
 }
 
+namespace {
+
+// The half kick and the reset of the forces, with their arrays as restrict parameters:
+// GCC honours restrict on parameters, not on local pointers, and without it these loops
+// were scalar (a runtime alias check of 14 arrays is more than it will version a loop
+// for). Vectorised, with the same operations per particle as before.
+[[gnu::noinline]] void kick_arrays(std::size_t n, double half_dt, double* __restrict vx, double* __restrict vy,
+                                   double* __restrict vz, double* __restrict wx, double* __restrict wy,
+                                   double* __restrict wz, const double* __restrict fx, const double* __restrict fy,
+                                   const double* __restrict fz, const double* __restrict tx,
+                                   const double* __restrict ty, const double* __restrict tz,
+                                   const double* __restrict inv_mass, const double* __restrict inv_inertia) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = half_dt * inv_mass[i];
+    vx[i] += a * fx[i];
+    vy[i] += a * fy[i];
+    vz[i] += a * fz[i];
+    const double b = half_dt * inv_inertia[i];
+    wx[i] += b * tx[i];
+    wy[i] += b * ty[i];
+    wz[i] += b * tz[i];
+  }
+}
+
+[[gnu::noinline]] void reset_force_arrays(std::size_t n, Vec3 g, double* __restrict fx, double* __restrict fy,
+                                          double* __restrict fz, double* __restrict tx, double* __restrict ty,
+                                          double* __restrict tz, const double* __restrict mass) {
+  for (std::size_t i = 0; i < n; ++i) {
+    fx[i] = mass[i] * g.x;
+    fy[i] = mass[i] * g.y;
+    fz[i] = mass[i] * g.z;
+    tx[i] = ty[i] = tz[i] = 0.0;
+  }
+}
+
+void kick(Particles& p, double half_dt) {
+  kick_arrays(p.size(), half_dt, p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(), p.wy.data(), p.wz.data(),
+              p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(), p.inv_mass.data(),
+              p.inv_inertia.data());
+}
+
+void reset_forces(Particles& p, const Vec3& g) {
+  reset_force_arrays(p.size(), g, p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(),
+                     p.mass.data());
+}
+
+}  // namespace
+
 void World::step() {
   Particles& p = particles_;
   const double dt = settings_.time_step_s;
@@ -126,6 +174,9 @@ void World::step() {
 
   // Half kick and drift (velocity Verlet; w integrated with I = 0.4 m R^2).
   half_kick(half_dt);
+  // The drift stays a loop here (scalar): moved into a function of its own it
+  // vectorises, but the mesh translation below is then compiled with other fused
+  // multiply-adds, and the meshes' positions round differently.
   for (std::size_t i = 0; i < n; ++i) {
     p.x[i] += dt * p.vx[i];
     p.y[i] += dt * p.vy[i];
@@ -139,19 +190,7 @@ void World::step() {
   ++steps_;
 }
 
-void World::half_kick(double half_dt) {
-  Particles& p = particles_;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const double a = half_dt * p.inv_mass[i];
-    p.vx[i] += a * p.fx[i];
-    p.vy[i] += a * p.fy[i];
-    p.vz[i] += a * p.fz[i];
-    const double b = half_dt * p.inv_inertia[i];
-    p.wx[i] += b * p.tx[i];
-    p.wy[i] += b * p.ty[i];
-    p.wz[i] += b * p.tz[i];
-  }
-}
+void World::half_kick(double half_dt) { kick(particles_, half_dt); }
 
 void World::compute_forces() {
   update_neighbours();
@@ -177,15 +216,9 @@ constexpr double kSamePointTolerance = 1e-9;
 template <class Model>
 void World::compute_contact_forces() {
   Particles& p = particles_;
-  const std::size_t n = p.size();
   const Vec3 g = settings_.gravity_m_s2;
 
-  for (std::size_t i = 0; i < n; ++i) {
-    p.fx[i] = p.mass[i] * g.x;
-    p.fy[i] = p.mass[i] * g.y;
-    p.fz[i] = p.mass[i] * g.z;
-    p.tx[i] = p.ty[i] = p.tz[i] = 0.0;
-  }
+  reset_forces(p, g);
   for (auto& m : meshes_) {
     m.force_n = {};
     m.torque_nm = {};
