@@ -426,11 +426,7 @@ void World::compute_pair_forces() {
   auto flush = [&](std::uint32_t count) {
     for (std::uint32_t a = 0; a < count; ++a) {  // gather (dx, dy, dz came with the search)
       const std::uint32_t i = b.i[a], j = b.j[a];
-      if constexpr (Uniform) {
-        b.ri[a] = b.rj[a] = uniform_radius;
-        b.r_eff[a] = uniform_r_eff;
-        b.m_eff[a] = uniform_m_eff;
-      } else {
+      if constexpr (!Uniform) {
         b.ri[a] = radius[i];
         b.rj[a] = radius[j];
         b.r_eff[a] = radius[i] * radius[j] / (radius[i] + radius[j]);
@@ -498,6 +494,14 @@ void World::compute_pair_forces() {
     n_pair_contacts += count;
   };
 
+  if constexpr (Uniform) {
+    // The same for every contact: filled once per evaluation, not per contact (the wall
+    // loop, which shares the batch, runs after this one and overwrites them).
+    std::fill_n(b.ri, ContactBatch::kSize, uniform_radius);
+    std::fill_n(b.rj, ContactBatch::kSize, uniform_radius);
+    std::fill_n(b.r_eff, ContactBatch::kSize, uniform_r_eff);
+    std::fill_n(b.m_eff, ContactBatch::kSize, uniform_m_eff);
+  }
   std::uint32_t count = 0;
   for (std::uint32_t i = 0; i < n; ++i) {
     const double xi = x[i], yi = y[i], zi = z[i], ri = radius[i];
