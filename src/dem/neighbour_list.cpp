@@ -339,26 +339,41 @@ namespace {
 constexpr double kNearSkinFraction = 0.25;
 }  // namespace
 
+namespace {
+
+// Whether any particle moved more than sqrt(limit2) since the build (Full) or more than
+// sqrt(near_limit2) since the near refresh (Near). The same test as a running maximum
+// compared at the end (std::max ignores a NaN there as the comparisons do here), as
+// counts of the particles beyond, so that the loop vectorises; restrict parameters
+// because GCC does not honour restrict on local pointers.
+[[gnu::noinline]] NeighbourList::Staleness moved_beyond(std::size_t n, double limit2, double near_limit2,
+                                                        const double* __restrict x, const double* __restrict y,
+                                                        const double* __restrict z, const double* __restrict x0,
+                                                        const double* __restrict y0, const double* __restrict z0,
+                                                        const double* __restrict nx0, const double* __restrict ny0,
+                                                        const double* __restrict nz0) {
+  std::size_t beyond = 0, near_beyond = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = x[i] - x0[i], dy = y[i] - y0[i], dz = z[i] - z0[i];
+    beyond += dx * dx + dy * dy + dz * dz > limit2;
+    const double ex = x[i] - nx0[i], ey = y[i] - ny0[i], ez = z[i] - nz0[i];
+    near_beyond += ex * ex + ey * ey + ez * ez > near_limit2;
+  }
+  if (beyond) return NeighbourList::Staleness::Full;
+  return near_beyond ? NeighbourList::Staleness::Near : NeighbourList::Staleness::Fresh;
+}
+
+}  // namespace
+
 NeighbourList::Staleness NeighbourList::check(const Particles& p, const std::vector<TriangleMesh>& meshes) const {
   if (x0_.size() != p.size() || mesh_displacement0_.size() != meshes.size()) return Staleness::Full;
   const double limit2 = 0.25 * skin_m_ * skin_m_;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
     if (norm2(meshes[m].displacement() - mesh_displacement0_[m]) > limit2) return Staleness::Full;
   }
-  const std::size_t n = p.size();
-  const double* x = p.x.data();
-  const double* y = p.y.data();
-  const double* z = p.z.data();
-  double max2 = 0.0, near_max2 = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = x[i] - x0_[i], dy = y[i] - y0_[i], dz = z[i] - z0_[i];
-    max2 = std::max(max2, dx * dx + dy * dy + dz * dz);
-    const double ex = x[i] - nx0_[i], ey = y[i] - ny0_[i], ez = z[i] - nz0_[i];
-    near_max2 = std::max(near_max2, ex * ex + ey * ey + ez * ez);
-  }
-  if (!(max2 <= limit2)) return Staleness::Full;  // NaN positions count as stale
   const double near_half = 0.5 * kNearSkinFraction * skin_m_;
-  return near_max2 > near_half * near_half ? Staleness::Near : Staleness::Fresh;
+  return moved_beyond(p.size(), limit2, near_half * near_half, p.x.data(), p.y.data(), p.z.data(), x0_.data(),
+                      y0_.data(), z0_.data(), nx0_.data(), ny0_.data(), nz0_.data());
 }
 
 void NeighbourList::refresh_near_walls(const Particles& p, const std::vector<TriangleMesh>& meshes) {
