@@ -386,6 +386,7 @@ void NeighbourList::refresh_near_walls(const Particles& p, const std::vector<Tri
   const std::size_t n = p.size();
   near_wall_start_.assign(n + 1, 0);
   near_wall_candidate_.clear();
+  near_wall_particles_.clear();
   for (std::uint32_t i = 0; i < n; ++i) {
     near_wall_start_[i] = static_cast<std::uint32_t>(near_wall_candidate_.size());
     const std::uint32_t begin = wall_start_[i], end = wall_start_[i + 1];
@@ -399,6 +400,7 @@ void NeighbourList::refresh_near_walls(const Particles& p, const std::vector<Tri
       const TrianglePoint tp = closest_point_on_triangle(local, tri.a, tri.b, tri.c);
       if (norm2(local - tp.point) < cut * cut) near_wall_candidate_.push_back(t);
     }
+    if (near_wall_candidate_.size() > near_wall_start_[i]) near_wall_particles_.push_back(i);
   }
   near_wall_start_[n] = static_cast<std::uint32_t>(near_wall_candidate_.size());
   near_mesh_displacement0_.clear();

@@ -151,6 +151,8 @@ class NeighbourList {
   [[nodiscard]] bool near_walls_valid() const { return near_walls_valid_; }
   [[nodiscard]] const std::vector<std::uint32_t>& near_wall_start() const { return near_wall_start_; }
   [[nodiscard]] const std::vector<std::uint32_t>& near_wall_candidate() const { return near_wall_candidate_; }
+  // The particles that have near wall candidates, ascending (a fifth of a dense bed).
+  [[nodiscard]] const std::vector<std::uint32_t>& near_wall_particles() const { return near_wall_particles_; }
   [[nodiscard]] std::uint32_t mesh_key_offset(std::uint32_t mesh) const { return mesh_key_offset_[mesh]; }
 
   // Wall contacts of the last force evaluation, sorted by particle. The force loop
@@ -199,7 +201,7 @@ class NeighbourList {
   std::vector<std::uint32_t> near_start_, near_entry_, near_partner_, near_slot_;
   std::vector<std::uint32_t> wall_start_, wall_candidate_;
   bool near_walls_valid_ = false;
-  std::vector<std::uint32_t> near_wall_start_, near_wall_candidate_;
+  std::vector<std::uint32_t> near_wall_start_, near_wall_candidate_, near_wall_particles_;
   std::vector<Vec3> near_mesh_displacement0_;  // mesh displacements at the near wall refresh
   std::vector<WallTriangle> triangles_;
   std::vector<std::uint32_t> mesh_key_offset_;

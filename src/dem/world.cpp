@@ -586,10 +586,14 @@ void World::compute_wall_forces() {
   const std::uint32_t* __restrict wall_start = use_near ? nl.near_wall_start().data() : nl.wall_start().data();
   const std::uint32_t* __restrict wall_candidate =
       use_near ? nl.near_wall_candidate().data() : nl.wall_candidate().data();
+  // With the near candidates only the particles that have any are visited, in order.
+  const std::uint32_t* visit = use_near ? nl.near_wall_particles().data() : nullptr;
+  const std::uint32_t n_visit = use_near ? static_cast<std::uint32_t>(nl.near_wall_particles().size()) : n;
   std::size_t cursor = 0;
   std::array<WallHit, 32> hits;
   std::array<char, 32> old_used;
-  for (std::uint32_t i = 0; i < n; ++i) {
+  for (std::uint32_t v = 0; v < n_visit; ++v) {
+    const std::uint32_t i = visit ? visit[v] : v;
     const std::uint32_t cand_begin = wall_start[i], cand_end = wall_start[i + 1];
     while (cursor < old_contacts.size() && old_contacts[cursor].particle < i) ++cursor;
     if (cand_begin == cand_end) continue;
