@@ -185,7 +185,7 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   wall_contacts_.swap(kept);
 
   // 6. Reference state for the staleness test; the near list.
-  refresh_near(particles);
+  refresh_near(particles, meshes);
   x0_ = particles.x;
   y0_ = particles.y;
   z0_ = particles.z;
@@ -339,29 +339,91 @@ namespace {
 constexpr double kNearSkinFraction = 0.25;
 }  // namespace
 
+namespace {
+
+// Whether any particle moved more than sqrt(limit2) since the build (Full) or more than
+// sqrt(near_limit2) since the near refresh (Near). The same test as a running maximum
+// compared at the end (std::max ignores a NaN there as the comparisons do here), as
+// counts of the particles beyond, so that the loop vectorises; restrict parameters
+// because GCC does not honour restrict on local pointers.
+[[gnu::noinline]] NeighbourList::Staleness moved_beyond(std::size_t n, double limit2, double near_limit2,
+                                                        const double* __restrict x, const double* __restrict y,
+                                                        const double* __restrict z, const double* __restrict x0,
+                                                        const double* __restrict y0, const double* __restrict z0,
+                                                        const double* __restrict nx0, const double* __restrict ny0,
+                                                        const double* __restrict nz0) {
+  std::size_t beyond = 0, near_beyond = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = x[i] - x0[i], dy = y[i] - y0[i], dz = z[i] - z0[i];
+    beyond += dx * dx + dy * dy + dz * dz > limit2;
+    const double ex = x[i] - nx0[i], ey = y[i] - ny0[i], ez = z[i] - nz0[i];
+    near_beyond += ex * ex + ey * ey + ez * ez > near_limit2;
+  }
+  if (beyond) return NeighbourList::Staleness::Full;
+  return near_beyond ? NeighbourList::Staleness::Near : NeighbourList::Staleness::Fresh;
+}
+
+}  // namespace
+
 NeighbourList::Staleness NeighbourList::check(const Particles& p, const std::vector<TriangleMesh>& meshes) const {
   if (x0_.size() != p.size() || mesh_displacement0_.size() != meshes.size()) return Staleness::Full;
   const double limit2 = 0.25 * skin_m_ * skin_m_;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
     if (norm2(meshes[m].displacement() - mesh_displacement0_[m]) > limit2) return Staleness::Full;
   }
-  const std::size_t n = p.size();
-  const double* x = p.x.data();
-  const double* y = p.y.data();
-  const double* z = p.z.data();
-  double max2 = 0.0, near_max2 = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = x[i] - x0_[i], dy = y[i] - y0_[i], dz = z[i] - z0_[i];
-    max2 = std::max(max2, dx * dx + dy * dy + dz * dz);
-    const double ex = x[i] - nx0_[i], ey = y[i] - ny0_[i], ez = z[i] - nz0_[i];
-    near_max2 = std::max(near_max2, ex * ex + ey * ey + ez * ez);
-  }
-  if (!(max2 <= limit2)) return Staleness::Full;  // NaN positions count as stale
   const double near_half = 0.5 * kNearSkinFraction * skin_m_;
-  return near_max2 > near_half * near_half ? Staleness::Near : Staleness::Fresh;
+  return moved_beyond(p.size(), limit2, near_half * near_half, p.x.data(), p.y.data(), p.z.data(), x0_.data(),
+                      y0_.data(), z0_.data(), nx0_.data(), ny0_.data(), nz0_.data());
 }
 
-void NeighbourList::refresh_near(const Particles& p) {
+void NeighbourList::refresh_near_walls(const Particles& p, const std::vector<TriangleMesh>& meshes) {
+  // Both the particle (from its place at the near refresh, nx0_: the near list's check)
+  // and the mesh (from now: refresh_near_walls_if_meshes_moved) move at most skin/8
+  // before the next refresh, so a triangle farther than the reach plus
+  // skin/4 now stays beyond the reach; the 0.1 % on top keeps the force loop's tests
+  // (|plane distance| >= reach, d^2 >= reach^2) far from rounding at the boundary.
+  const double margin = (skin_m_ * kNearSkinFraction) * 1.001 + wall_range_m_;
+  const std::size_t n = p.size();
+  near_wall_start_.assign(n + 1, 0);
+  near_wall_candidate_.clear();
+  near_wall_particles_.clear();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    near_wall_start_[i] = static_cast<std::uint32_t>(near_wall_candidate_.size());
+    const std::uint32_t begin = wall_start_[i], end = wall_start_[i + 1];
+    if (begin == end) continue;
+    const double cut = p.radius[i] + margin;
+    for (std::uint32_t k = begin; k < end; ++k) {
+      const std::uint32_t t = wall_candidate_[k];
+      const WallTriangle& tri = triangles_[t];
+      const Vec3 local = Vec3{nx0_[i], ny0_[i], nz0_[i]} - meshes[tri.mesh].displacement();
+      if (std::abs(dot(local - tri.a, tri.normal)) >= cut) continue;
+      const TrianglePoint tp = closest_point_on_triangle(local, tri.a, tri.b, tri.c);
+      if (norm2(local - tp.point) < cut * cut) near_wall_candidate_.push_back(t);
+    }
+    if (near_wall_candidate_.size() > near_wall_start_[i]) near_wall_particles_.push_back(i);
+  }
+  near_wall_start_[n] = static_cast<std::uint32_t>(near_wall_candidate_.size());
+  near_mesh_displacement0_.clear();
+  for (const auto& m : meshes) near_mesh_displacement0_.push_back(m.displacement());
+  near_walls_valid_ = true;
+}
+
+void NeighbourList::refresh_near_walls_if_meshes_moved(const Particles& p, const std::vector<TriangleMesh>& meshes) {
+  if (!near_walls_valid_) return;  // after load(): the whole list until the next near refresh
+  if (near_mesh_displacement0_.size() != meshes.size()) {
+    near_walls_valid_ = false;
+    return;
+  }
+  const double limit = 0.5 * kNearSkinFraction * skin_m_;
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    if (norm2(meshes[m].displacement() - near_mesh_displacement0_[m]) > limit * limit) {
+      refresh_near_walls(p, meshes);
+      return;
+    }
+  }
+}
+
+void NeighbourList::refresh_near(const Particles& p, const std::vector<TriangleMesh>& meshes) {
   const std::size_t n = p.size();
   near_start_.assign(n + 1, 0);
   near_entry_.clear();
@@ -385,6 +447,7 @@ void NeighbourList::refresh_near(const Particles& p) {
   nx0_ = p.x;
   ny0_ = p.y;
   nz0_ = p.z;
+  refresh_near_walls(p, meshes);
 }
 
 
@@ -435,6 +498,7 @@ void NeighbourList::load(StateReader& in) {
   in.get(triangles_);
   in.get(wall_contacts_);
   wall_contacts_next_.clear();
+  near_walls_valid_ = false;  // not saved: the whole candidate list until the next near refresh
 }
 
 }  // namespace cofsweep::dem
