@@ -305,146 +305,165 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
   return panels;
 }
 
-int run_plot(const PlotOptions& o) {
-  store::check_output_path(o.output);
-  std::vector<Curve> curves;  // every curve drawn, in the order of their styles
+// What the archives give the plot: every curve drawn (in the order of their styles), the
+// servo set points, and the steady series with their axis and notes.
+struct ArchiveCurves {
+  std::vector<Curve> curves;
   std::set<double> set_points, failure_set_points;
   std::string steady_axis;
   std::vector<SteadySeries> steady;
   std::vector<std::string> steady_notes;
   std::size_t shown = 0;
-  for (const auto& path : o.archives) {
-    const store::ArchiveReader reader(path);
-    const auto& columns = reader.layout().parameter_columns;
-    const std::string prefix = o.archives.size() > 1 ? path + ": " : "";
-    std::vector<const store::CaseRow*> done;
-    std::vector<store::CaseRow> done_rows;
-    for (const auto& r : reader.rows()) {
-      if (r.status != store::CaseStatus::Done) continue;
-      done.push_back(&r);
-      done_rows.push_back(r);
-    }
-    // Text columns (a rolling model, ...) grouped by their names.
-    const std::vector<std::vector<double>> values = store::parameter_keys(reader.layout(), done_rows);
-    std::size_t sigma_column = columns.size();
-    for (std::size_t c = 0; c < columns.size(); ++c) {
-      if (columns[c] == "sigma_pre_pa") sigma_column = c;
-    }
-    // Everything that varies except the seed (observe/grouping.h): nothing of two
-    // parameter sets, two normal stresses say, is averaged together.
-    const std::vector<std::size_t> varying = observe::varying_columns(columns, values);
-    const std::vector<observe::Group> groups = observe::group_rows(values, varying);
-    for (const observe::Group& group : groups) {
-      if (o.mean && shown >= o.max_cases) break;  // no more curves: their series are not read
-      std::string parameters;
-      for (std::size_t v : varying) {
-        parameters += " " + columns[v] + "=" + store::parameter_text(reader.layout(), *done[group.members.front()], v);
-      }
-      std::vector<Curve> members;
-      for (const std::size_t m : group.members) {
-        const store::CaseRow& row = *done[m];
-        if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
-        if (!o.mean && shown >= o.max_cases) continue;
-        const store::SeriesData s = reader.read_series(row.case_id);
-        Curve c;
-        c.parameters = parameters;
-        // A case whose steady window is not steady says so where it is drawn.
-        c.label = prefix + row.case_id + parameters + (row.steady ? "" : " (not steady)");
-        c.key = "case " + prefix + row.case_id;
-        for (double d : *s.find("displacement_m")) c.x.push_back(1e3 * d);
-        c.tau_pa = *s.find("shear_stress_pa");
-        c.sigma_pa = *s.find("normal_stress_pa");
-        c.ratio = observe::stress_ratios(c.tau_pa, c.sigma_pa);
-        const auto& lid_position = *s.find("lid_position_m");
-        for (double z : lid_position) c.lid_rise_mm.push_back(1e3 * (z - lid_position.front()));
-        if (sigma_column < columns.size()) set_points.insert(row.parameters[sigma_column]);
-        for (const auto& y : reader.read_yield_points(row.case_id)) failure_set_points.insert(y.sigma_set_pa);
-        if (!o.mean) ++shown;
-        members.push_back(std::move(c));
-      }
-      if (members.empty()) continue;
-      if (o.mean) {
-        ++shown;
-        curves.push_back(mean_curve(members,
-                                    prefix + "mean of " + std::to_string(members.size()) +
-                                        (members.size() == 1 ? " seed" : " seeds") + parameters,
-                                    "mean " + prefix + parameters));
-      } else {
-        for (auto& c : members) curves.push_back(std::move(c));
-      }
-    }
+};
 
-    // Steady tau/sigma against the swept column with the most values (the first of
-    // equals); one series per value of the other swept columns, except those that follow
-    // the axis one to one (mu_wall inheriting mu).
-    std::size_t axis = columns.size(), most = 1;
-    for (std::size_t c : varying) {
-      if (reader.layout().is_text(c)) continue;  // a model's name is a series, never the x axis
-      std::set<double> distinct;
-      for (const auto& v : values) distinct.insert(v[c]);
-      if (distinct.size() > most) most = distinct.size(), axis = c;
+// One archive's done cases: their curves (or seed means) grouped by every swept
+// parameter but the seed, and its steady series against its swept axis.
+void add_archive(ArchiveCurves& in, const std::string& path, const PlotOptions& o) {
+  auto& curves = in.curves;
+  auto& set_points = in.set_points;
+  auto& failure_set_points = in.failure_set_points;
+  auto& steady_axis = in.steady_axis;
+  auto& steady = in.steady;
+  auto& steady_notes = in.steady_notes;
+  auto& shown = in.shown;
+  const store::ArchiveReader reader(path);
+  const auto& columns = reader.layout().parameter_columns;
+  const std::string prefix = o.archives.size() > 1 ? path + ": " : "";
+  std::vector<const store::CaseRow*> done;
+  std::vector<store::CaseRow> done_rows;
+  for (const auto& r : reader.rows()) {
+    if (r.status != store::CaseStatus::Done) continue;
+    done.push_back(&r);
+    done_rows.push_back(r);
+  }
+  // Text columns (a rolling model, ...) grouped by their names.
+  const std::vector<std::vector<double>> values = store::parameter_keys(reader.layout(), done_rows);
+  std::size_t sigma_column = columns.size();
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    if (columns[c] == "sigma_pre_pa") sigma_column = c;
+  }
+  // Everything that varies except the seed (observe/grouping.h): nothing of two
+  // parameter sets, two normal stresses say, is averaged together.
+  const std::vector<std::size_t> varying = observe::varying_columns(columns, values);
+  const std::vector<observe::Group> groups = observe::group_rows(values, varying);
+  for (const observe::Group& group : groups) {
+    if (o.mean && shown >= o.max_cases) break;  // no more curves: their series are not read
+    std::string parameters;
+    for (std::size_t v : varying) {
+      parameters += " " + columns[v] + "=" + store::parameter_text(reader.layout(), *done[group.members.front()], v);
     }
-    if (axis == columns.size()) continue;
-    if (steady_axis.empty()) steady_axis = columns[axis];
-    if (columns[axis] != steady_axis) {
-      steady_notes.push_back(path + " sweeps " + columns[axis] + ", not " + steady_axis + ": not shown");
-      continue;
+    std::vector<Curve> members;
+    for (const std::size_t m : group.members) {
+      const store::CaseRow& row = *done[m];
+      if (!o.cases.empty() && std::find(o.cases.begin(), o.cases.end(), row.case_id) == o.cases.end()) continue;
+      if (!o.mean && shown >= o.max_cases) continue;
+      const store::SeriesData s = reader.read_series(row.case_id);
+      Curve c;
+      c.parameters = parameters;
+      // A case whose steady window is not steady says so where it is drawn.
+      c.label = prefix + row.case_id + parameters + (row.steady ? "" : " (not steady)");
+      c.key = "case " + prefix + row.case_id;
+      for (double d : *s.find("displacement_m")) c.x.push_back(1e3 * d);
+      c.tau_pa = *s.find("shear_stress_pa");
+      c.sigma_pa = *s.find("normal_stress_pa");
+      c.ratio = observe::stress_ratios(c.tau_pa, c.sigma_pa);
+      const auto& lid_position = *s.find("lid_position_m");
+      for (double z : lid_position) c.lid_rise_mm.push_back(1e3 * (z - lid_position.front()));
+      if (sigma_column < columns.size()) set_points.insert(row.parameters[sigma_column]);
+      for (const auto& y : reader.read_yield_points(row.case_id)) failure_set_points.insert(y.sigma_set_pa);
+      if (!o.mean) ++shown;
+      members.push_back(std::move(c));
     }
-    std::vector<std::size_t> series_columns;
-    for (std::size_t c : varying) {
-      if (c == axis) continue;
-      std::map<double, std::set<double>> per_axis_value;
-      for (const auto& v : values) per_axis_value[v[axis]].insert(v[c]);
-      const bool one_to_one =
-          std::all_of(per_axis_value.begin(), per_axis_value.end(), [](const auto& p) { return p.second.size() == 1; });
-      // ... and monotone along it (an inherited or zipped axis); a second fitted
-      // parameter is one to one by chance, in no order.
-      bool rising = true, falling = true;
-      for (auto it = per_axis_value.begin(); one_to_one && std::next(it) != per_axis_value.end(); ++it) {
-        rising = rising && *std::next(it)->second.begin() >= *it->second.begin();
-        falling = falling && *std::next(it)->second.begin() <= *it->second.begin();
-      }
-      if (!(one_to_one && (rising || falling))) series_columns.push_back(c);
+    if (members.empty()) continue;
+    if (o.mean) {
+      ++shown;
+      curves.push_back(mean_curve(members,
+                                  prefix + "mean of " + std::to_string(members.size()) +
+                                      (members.size() == 1 ? " seed" : " seeds") + parameters,
+                                  "mean " + prefix + parameters));
+    } else {
+      for (auto& c : members) curves.push_back(std::move(c));
     }
-    std::map<std::vector<double>, SteadySeries> by_series;
-    for (const observe::Group& group : groups) {
-      const std::vector<double>& first = values[group.members.front()];
-      std::vector<double> key;
-      std::string name = prefix;
-      for (std::size_t c : series_columns) {
-        key.push_back(first[c]);
-        name += (name.empty() ? "" : " ") + columns[c] + "=" +
-                store::parameter_text(reader.layout(), *done[group.members.front()], c);
-      }
-      SteadySeries& series = by_series[key];
-      series.name = name;
-      if (sigma_column < columns.size()) series.sigma_pre_pa = first[sigma_column];
-      for (const std::size_t m : group.members) {
-        if (done[m]->sigma_steady_pa == 0) continue;
-        series.force_ratios[first[axis]].push_back(done[m]->force_ratio_steady);
-        series.stress_ratios[first[axis]].push_back(
-            observe::stress_ratio(done[m]->tau_steady_pa, done[m]->sigma_steady_pa));
-      }
-    }
-    // Points that vary several parameters at once (a fit over two or more): every series
-    // a single point, no line to draw through them.
-    const bool scattered = by_series.size() > 1 && std::all_of(by_series.begin(), by_series.end(), [](const auto& kv) {
-                             return kv.second.force_ratios.size() <= 1;
-                           });
-    if (scattered) {
-      std::string names;
-      for (std::size_t c : varying) names += (names.empty() ? "" : ", ") + columns[c];
-      steady_notes.push_back(path + " varies " + names +
-                             " together: no steady line against one of them (a fit: see its posterior panels)");
-      continue;
-    }
-    for (auto& [key, series] : by_series) steady.push_back(std::move(series));
   }
 
-  // Measured files: their preshear runs as curves (what the simulated shear at sigma_pre
-  // compares with), their levels' steady ratios for the band.
-  std::vector<Curve> measured;
+  // Steady tau/sigma against the swept column with the most values (the first of
+  // equals); one series per value of the other swept columns, except those that follow
+  // the axis one to one (mu_wall inheriting mu).
+  std::size_t axis = columns.size(), most = 1;
+  for (std::size_t c : varying) {
+    if (reader.layout().is_text(c)) continue;  // a model's name is a series, never the x axis
+    std::set<double> distinct;
+    for (const auto& v : values) distinct.insert(v[c]);
+    if (distinct.size() > most) most = distinct.size(), axis = c;
+  }
+  if (axis == columns.size()) return;
+  if (steady_axis.empty()) steady_axis = columns[axis];
+  if (columns[axis] != steady_axis) {
+    steady_notes.push_back(path + " sweeps " + columns[axis] + ", not " + steady_axis + ": not shown");
+    return;
+  }
+  std::vector<std::size_t> series_columns;
+  for (std::size_t c : varying) {
+    if (c == axis) continue;
+    std::map<double, std::set<double>> per_axis_value;
+    for (const auto& v : values) per_axis_value[v[axis]].insert(v[c]);
+    const bool one_to_one =
+        std::all_of(per_axis_value.begin(), per_axis_value.end(), [](const auto& p) { return p.second.size() == 1; });
+    // ... and monotone along it (an inherited or zipped axis); a second fitted
+    // parameter is one to one by chance, in no order.
+    bool rising = true, falling = true;
+    for (auto it = per_axis_value.begin(); one_to_one && std::next(it) != per_axis_value.end(); ++it) {
+      rising = rising && *std::next(it)->second.begin() >= *it->second.begin();
+      falling = falling && *std::next(it)->second.begin() <= *it->second.begin();
+    }
+    if (!(one_to_one && (rising || falling))) series_columns.push_back(c);
+  }
+  std::map<std::vector<double>, SteadySeries> by_series;
+  for (const observe::Group& group : groups) {
+    const std::vector<double>& first = values[group.members.front()];
+    std::vector<double> key;
+    std::string name = prefix;
+    for (std::size_t c : series_columns) {
+      key.push_back(first[c]);
+      name += (name.empty() ? "" : " ") + columns[c] + "=" +
+              store::parameter_text(reader.layout(), *done[group.members.front()], c);
+    }
+    SteadySeries& series = by_series[key];
+    series.name = name;
+    if (sigma_column < columns.size()) series.sigma_pre_pa = first[sigma_column];
+    for (const std::size_t m : group.members) {
+      if (done[m]->sigma_steady_pa == 0) continue;
+      series.force_ratios[first[axis]].push_back(done[m]->force_ratio_steady);
+      series.stress_ratios[first[axis]].push_back(
+          observe::stress_ratio(done[m]->tau_steady_pa, done[m]->sigma_steady_pa));
+    }
+  }
+  // Points that vary several parameters at once (a fit over two or more): every series
+  // a single point, no line to draw through them.
+  const bool scattered = by_series.size() > 1 && std::all_of(by_series.begin(), by_series.end(), [](const auto& kv) {
+                           return kv.second.force_ratios.size() <= 1;
+                         });
+  if (scattered) {
+    std::string names;
+    for (std::size_t c : varying) names += (names.empty() ? "" : ", ") + columns[c];
+    steady_notes.push_back(path + " varies " + names +
+                           " together: no steady line against one of them (a fit: see its posterior panels)");
+    return;
+  }
+  for (auto& [key, series] : by_series) steady.push_back(std::move(series));
+}
+
+// Measured files: their preshear runs as curves (what the simulated shear at sigma_pre
+// compares with), their levels' steady ratios for the band.
+struct MeasuredCurves {
+  std::vector<Curve> curves;
   std::vector<observe::LevelTarget> levels;
+};
+
+MeasuredCurves read_measured_curves(const PlotOptions& o) {
+  MeasuredCurves out;
+  auto& measured = out.curves;
+  auto& levels = out.levels;
   for (const auto& path : o.measured) {
     const measured::MeasuredData data = measured::read_measured_csv(path);
     try {
@@ -485,16 +504,16 @@ int run_plot(const PlotOptions& o) {
       measured.push_back(std::move(c));
     }
   }
-  if (curves.empty())
-    throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
-  std::vector<Curve> on_mm, without_mm;
-  for (auto& c : measured) (c.has_displacement ? on_mm : without_mm).push_back(std::move(c));
-  if (o.mean && on_mm.size() > 1) {
-    Curve m =
-        mean_curve(on_mm, o.measured_label + ": mean of " + std::to_string(on_mm.size()) + " files", "measured mean");
-    on_mm = {std::move(m)};
-  }
+  return out;
+}
 
+// The curve panels: tau/sigma, tau, sigma with the set points, the lid rise, and a panel
+// per x label of the measured runs without a displacement; one look per curve in all.
+std::vector<plot::PlotPanel> curve_panels(const ArchiveCurves& in, const std::vector<Curve>& on_mm,
+                                          const std::vector<Curve>& without_mm, const PlotOptions& o) {
+  const auto& curves = in.curves;
+  const auto& set_points = in.set_points;
+  const auto& failure_set_points = in.failure_set_points;
   // One look per curve, the same in every panel.
   struct Styled {
     const Curve* curve;
@@ -557,117 +576,144 @@ int run_plot(const PlotOptions& o) {
   if (!lid.series.empty()) panels.push_back(lid);
   for (auto& [label, panel] : by_point) panels.push_back(std::move(panel));
 
-  if (!steady.empty()) {
-    plot::PlotPanel p{.title = "steady ratios (second half of the shear)",
-                      .x_label = steady_axis,
-                      .y_label = "F_s / F_n, tau / sigma"};
-    std::vector<std::string> notes = steady_notes;
-    // The measured levels grouped by sigma_pre (within 25 %): one band each.
-    std::vector<MeasuredLevelGroup> bands;
-    std::vector<const observe::LevelTarget*> sorted;
-    for (const auto& l : levels) sorted.push_back(&l);
-    std::sort(sorted.begin(), sorted.end(), [](auto* a, auto* b) { return a->sigma_pre_pa < b->sigma_pre_pa; });
-    std::vector<double> first_sigma;
-    std::vector<std::vector<double>> band_sigmas;
-    for (const auto* l : sorted) {
-      if (bands.empty() || l->sigma_pre_pa > 1.25 * first_sigma.back()) {
-        bands.emplace_back();
-        first_sigma.push_back(l->sigma_pre_pa);
-        band_sigmas.emplace_back();
-      }
-      bands.back().ratios.push_back(l->preshear_ratio);
-      bands.back().variances.push_back(l->preshear_ratio_variance);
-      band_sigmas.back().push_back(l->sigma_pre_pa);
+  return panels;
+}
+
+// The steady ratios against the swept axis, with a band per measured sigma_pre and where
+// the simulated F_s/F_n crosses it.
+plot::PlotPanel steady_panel(const ArchiveCurves& in, const std::vector<observe::LevelTarget>& levels,
+                             const PlotOptions& o) {
+  const auto& steady_axis = in.steady_axis;
+  const auto& steady = in.steady;
+  const auto& steady_notes = in.steady_notes;
+  plot::PlotPanel p{
+      .title = "steady ratios (second half of the shear)", .x_label = steady_axis, .y_label = "F_s / F_n, tau / sigma"};
+  std::vector<std::string> notes = steady_notes;
+  // The measured levels grouped by sigma_pre (within 25 %): one band each.
+  std::vector<MeasuredLevelGroup> bands;
+  std::vector<const observe::LevelTarget*> sorted;
+  for (const auto& l : levels) sorted.push_back(&l);
+  std::sort(sorted.begin(), sorted.end(), [](auto* a, auto* b) { return a->sigma_pre_pa < b->sigma_pre_pa; });
+  std::vector<double> first_sigma;
+  std::vector<std::vector<double>> band_sigmas;
+  for (const auto* l : sorted) {
+    if (bands.empty() || l->sigma_pre_pa > 1.25 * first_sigma.back()) {
+      bands.emplace_back();
+      first_sigma.push_back(l->sigma_pre_pa);
+      band_sigmas.emplace_back();
     }
-    const char* const band_colors[] = {"#555555", "#b8860b", "#8b008b", "#2f4f4f"};
-    for (std::size_t b = 0; b < bands.size(); ++b) {
-      MeasuredLevelGroup& g = bands[b];
-      g.sigma_pre_pa = observe::mean(band_sigmas[b]);
-      const observe::SampleStatistics stats = observe::sample_statistics(g.ratios);
-      g.mean = stats.mean;
-      // Over the levels when there are several; one level's own (batch-means) sd else.
-      g.sd = g.ratios.size() > 1 ? stats.sd : std::sqrt(g.variances.front());
-      const std::string what =
-          g.ratios.size() > 1 ? "sd over " + std::to_string(g.ratios.size()) + " levels" : "sd of 1 level";
-      p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand,
-                           .value = g.mean,
-                           .lo = g.mean - g.sd,
-                           .hi = g.mean + g.sd,
-                           .label = o.measured_label + " steady " + format("%.3f", g.mean) + " +- " +
-                                    format("%.3f", g.sd) + " (" + what + " at " + format("%.0f", g.sigma_pre_pa) +
-                                    " Pa)",
-                           .color = band_colors[b % 4],
-                           .css_class = "measured-band"});
-    }
-    for (std::size_t k = 0; k < steady.size(); ++k) {
-      const SteadySeries& st = steady[k];
-      const std::string suffix = st.name.empty() ? "" : " " + st.name;
-      // Dark colours of their own (a steady series is no case of the curve panels); F_s/F_n
-      // solid, tau/sigma dashed in the same colour.
-      const char* const steady_colors[] = {"#222222", "#b15928", "#6a3d9a", "#01665e", "#8c2d04", "#2b3a67"};
-      auto points = [&](const std::map<double, std::vector<double>>& by_value, const std::string& what,
-                        const std::string& dash) {
-        plot::PlotSeries s{.label = what + ", mean +- sd over seeds" + suffix,
-                           .key = "steady " + what + suffix,
-                           .color = steady_colors[k % 6],
-                           .dash = dash,
-                           .markers = true};
-        for (const auto& [value, ratios] : by_value) {
-          if (ratios.empty()) continue;
-          const observe::SampleStatistics stats = observe::sample_statistics(ratios);
-          s.x.push_back(value);
-          s.y.push_back(stats.mean);
-          s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
-        }
-        return s;
-      };
-      const plot::PlotSeries s = points(st.force_ratios, "F_s/F_n", k < 6 ? "" : "9,3,2,3");
-      p.series.push_back(s);
-      p.series.push_back(points(st.stress_ratios, "tau/sigma (area-corrected)", k < 6 ? "5,3" : "2,3"));
-      if (bands.empty() || s.x.empty()) continue;
-      // The band of the nearest sigma_pre (the only one if the series' is unknown).
-      std::size_t nearest = 0;
-      if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0) {
-        for (std::size_t b = 1; b < bands.size(); ++b) {
-          if (std::abs(std::log(bands[b].sigma_pre_pa / st.sigma_pre_pa)) <
-              std::abs(std::log(bands[nearest].sigma_pre_pa / st.sigma_pre_pa))) {
-            nearest = b;
-          }
-        }
-      }
-      const MeasuredLevelGroup& band = bands[nearest];
-      const std::string who = st.name.empty() ? "" : " (" + st.name + ")";
-      if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0 &&
-          std::abs(std::log(band.sigma_pre_pa / st.sigma_pre_pa)) > std::log(1.25)) {
-        notes.push_back("measured at sigma_pre " + format("%.0f", band.sigma_pre_pa) + " Pa, simulated at " +
-                        format("%.0f", st.sigma_pre_pa) + " Pa");
-      }
-      const std::vector<double> at = crossings(s.x, s.y, band.mean);
-      if (at.size() == 1) {
-        const std::string text = steady_axis + " = " + format("%.2f", at.front());
-        p.markers.push_back(
-            {.kind = plot::PlotMarker::Kind::VerticalLine,
-             .value = at.front(),
-             .label = "F_s/F_n crosses the measured mean at " + steady_axis + " = " + format("%.3f", at.front()) + who,
-             .text = text,
-             .color = s.color,
-             .dash = "1,2",
-             .css_class = "crossing"});
-      } else if (at.empty()) {
-        const auto [lo, hi] = std::minmax_element(s.y.begin(), s.y.end());
-        notes.insert(notes.begin(), "F_s/F_n never crosses the measured " + format("%.3f", band.mean) + " (simulated " +
-                                        format("%.3f", *lo) + " .. " + format("%.3f", *hi) + ")" + who);
-      } else {
-        std::string list;
-        for (double x : at) list += (list.empty() ? "" : ", ") + format("%.2f", x);
-        notes.insert(notes.begin(), "F_s/F_n crosses the measured " + format("%.3f", band.mean) + " " +
-                                        std::to_string(at.size()) + " times (" + steady_axis + " = " + list +
-                                        "): no single " + steady_axis + who);
-      }
-    }
-    for (const auto& n : notes) p.note += (p.note.empty() ? "" : "; ") + n;
-    panels.push_back(std::move(p));
+    bands.back().ratios.push_back(l->preshear_ratio);
+    bands.back().variances.push_back(l->preshear_ratio_variance);
+    band_sigmas.back().push_back(l->sigma_pre_pa);
   }
+  const char* const band_colors[] = {"#555555", "#b8860b", "#8b008b", "#2f4f4f"};
+  for (std::size_t b = 0; b < bands.size(); ++b) {
+    MeasuredLevelGroup& g = bands[b];
+    g.sigma_pre_pa = observe::mean(band_sigmas[b]);
+    const observe::SampleStatistics stats = observe::sample_statistics(g.ratios);
+    g.mean = stats.mean;
+    // Over the levels when there are several; one level's own (batch-means) sd else.
+    g.sd = g.ratios.size() > 1 ? stats.sd : std::sqrt(g.variances.front());
+    const std::string what =
+        g.ratios.size() > 1 ? "sd over " + std::to_string(g.ratios.size()) + " levels" : "sd of 1 level";
+    p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand,
+                         .value = g.mean,
+                         .lo = g.mean - g.sd,
+                         .hi = g.mean + g.sd,
+                         .label = o.measured_label + " steady " + format("%.3f", g.mean) + " +- " +
+                                  format("%.3f", g.sd) + " (" + what + " at " + format("%.0f", g.sigma_pre_pa) + " Pa)",
+                         .color = band_colors[b % 4],
+                         .css_class = "measured-band"});
+  }
+  for (std::size_t k = 0; k < steady.size(); ++k) {
+    const SteadySeries& st = steady[k];
+    const std::string suffix = st.name.empty() ? "" : " " + st.name;
+    // Dark colours of their own (a steady series is no case of the curve panels); F_s/F_n
+    // solid, tau/sigma dashed in the same colour.
+    const char* const steady_colors[] = {"#222222", "#b15928", "#6a3d9a", "#01665e", "#8c2d04", "#2b3a67"};
+    auto points = [&](const std::map<double, std::vector<double>>& by_value, const std::string& what,
+                      const std::string& dash) {
+      plot::PlotSeries s{.label = what + ", mean +- sd over seeds" + suffix,
+                         .key = "steady " + what + suffix,
+                         .color = steady_colors[k % 6],
+                         .dash = dash,
+                         .markers = true};
+      for (const auto& [value, ratios] : by_value) {
+        if (ratios.empty()) continue;
+        const observe::SampleStatistics stats = observe::sample_statistics(ratios);
+        s.x.push_back(value);
+        s.y.push_back(stats.mean);
+        s.y_error.push_back(ratios.size() > 1 ? stats.sd : 0.0);
+      }
+      return s;
+    };
+    const plot::PlotSeries s = points(st.force_ratios, "F_s/F_n", k < 6 ? "" : "9,3,2,3");
+    p.series.push_back(s);
+    p.series.push_back(points(st.stress_ratios, "tau/sigma (area-corrected)", k < 6 ? "5,3" : "2,3"));
+    if (bands.empty() || s.x.empty()) continue;
+    // The band of the nearest sigma_pre (the only one if the series' is unknown).
+    std::size_t nearest = 0;
+    if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0) {
+      for (std::size_t b = 1; b < bands.size(); ++b) {
+        if (std::abs(std::log(bands[b].sigma_pre_pa / st.sigma_pre_pa)) <
+            std::abs(std::log(bands[nearest].sigma_pre_pa / st.sigma_pre_pa))) {
+          nearest = b;
+        }
+      }
+    }
+    const MeasuredLevelGroup& band = bands[nearest];
+    const std::string who = st.name.empty() ? "" : " (" + st.name + ")";
+    if (std::isfinite(st.sigma_pre_pa) && st.sigma_pre_pa > 0 &&
+        std::abs(std::log(band.sigma_pre_pa / st.sigma_pre_pa)) > std::log(1.25)) {
+      notes.push_back("measured at sigma_pre " + format("%.0f", band.sigma_pre_pa) + " Pa, simulated at " +
+                      format("%.0f", st.sigma_pre_pa) + " Pa");
+    }
+    const std::vector<double> at = crossings(s.x, s.y, band.mean);
+    if (at.size() == 1) {
+      const std::string text = steady_axis + " = " + format("%.2f", at.front());
+      p.markers.push_back(
+          {.kind = plot::PlotMarker::Kind::VerticalLine,
+           .value = at.front(),
+           .label = "F_s/F_n crosses the measured mean at " + steady_axis + " = " + format("%.3f", at.front()) + who,
+           .text = text,
+           .color = s.color,
+           .dash = "1,2",
+           .css_class = "crossing"});
+    } else if (at.empty()) {
+      const auto [lo, hi] = std::minmax_element(s.y.begin(), s.y.end());
+      notes.insert(notes.begin(), "F_s/F_n never crosses the measured " + format("%.3f", band.mean) + " (simulated " +
+                                      format("%.3f", *lo) + " .. " + format("%.3f", *hi) + ")" + who);
+    } else {
+      std::string list;
+      for (double x : at) list += (list.empty() ? "" : ", ") + format("%.2f", x);
+      notes.insert(notes.begin(), "F_s/F_n crosses the measured " + format("%.3f", band.mean) + " " +
+                                      std::to_string(at.size()) + " times (" + steady_axis + " = " + list +
+                                      "): no single " + steady_axis + who);
+    }
+  }
+  for (const auto& n : notes) p.note += (p.note.empty() ? "" : "; ") + n;
+  return p;
+}
+
+int run_plot(const PlotOptions& o) {
+  store::check_output_path(o.output);
+  ArchiveCurves in;
+  for (const auto& path : o.archives) add_archive(in, path, o);
+  MeasuredCurves measured_files = read_measured_curves(o);
+  auto& measured = measured_files.curves;
+  const auto& curves = in.curves;
+  if (curves.empty())
+    throw InputError(o.archives.empty() ? "plot" : o.archives.front(), 0, "nothing to plot (no done cases)");
+  std::vector<Curve> on_mm, without_mm;
+  for (auto& c : measured) (c.has_displacement ? on_mm : without_mm).push_back(std::move(c));
+  if (o.mean && on_mm.size() > 1) {
+    Curve m =
+        mean_curve(on_mm, o.measured_label + ": mean of " + std::to_string(on_mm.size()) + " files", "measured mean");
+    on_mm = {std::move(m)};
+  }
+
+  std::vector<plot::PlotPanel> panels = curve_panels(in, on_mm, without_mm, o);
+  if (!in.steady.empty()) panels.push_back(steady_panel(in, measured_files.levels, o));
   for (const auto& path : o.archives) {
     for (auto& p : fit_panels(path, o.archives.size() > 1 ? path + ": " : "")) panels.push_back(std::move(p));
   }

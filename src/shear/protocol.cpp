@@ -1,12 +1,12 @@
 #include "shear/protocol.h"
 
-#include <cstddef>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <tuple>
 #include <type_traits>
@@ -609,31 +609,306 @@ std::string describe(const CheckpointPosition& at) {
   return "at an unknown stage";
 }
 
-CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end,
-                          const ShearWatch& during_shear, const CheckpointOptions& checkpoint) {
-  validate(p);
-  const auto start = Clock::now();
-  const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
-  const double dp = p.particle_diameter_m;
-  const double r_cell = p.cell.radius_m();
-  const double dt = resolved_time_step_s(p);
+namespace {
 
-  ShearCell cell = build_shear_cell(p);
-  World& world = *cell.world;
-  const std::size_t i_bottom = cell.bottom, i_top = cell.top, i_lid = cell.lid;
-  const double lid_z0 = cell.lid_z0;
-  const std::uint64_t n_target = world.particles().size();
+// One run of the protocol (docs/physics.md section 5), as a straight sequence of named
+// phases: settle, consolidate, shear, the steady state's scalars, and the shear-to-failure
+// stages (each an unload and a shear to the peak). What the phases share (the cell, the
+// servo, the observer, the failure checks, the checkpoint triggers, the result) is the
+// run's state; what one phase keeps from step to step is that phase's own. A run continued
+// from a checkpoint starts at the phase the checkpoint stands in.
+class ShearTestRun {
+ public:
+  ShearTestRun(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end,
+               const ShearWatch& during_shear, const CheckpointOptions& checkpoint)
+      : p_(p),
+        progress_(progress),
+        phase_end_(phase_end),
+        during_shear_(during_shear),
+        checkpoint_(checkpoint),
+        start_(Clock::now()),
+        dp_(p.particle_diameter_m),
+        r_cell_(p.cell.radius_m()),
+        dt_(resolved_time_step_s(p)),
+        cell_(build_shear_cell(p)),
+        world_(*cell_.world),
+        n_target_(world_.particles().size()),
+        // The generated lid is built at z = 0 and translated, so its displacement is its height.
+        observe_(world_, cell_.top, cell_.lid, r_cell_, cell_.lid_z0),
+        // n m g d_p with the mean particle mass m (in this order: the settle criterion's
+        // rounding as before the phases were named).
+        energy_scale_(static_cast<double>(n_target_) * (p.particle_density_kg_m3 * particle_volume_m3(dp_)) *
+                      p.gravity_m_s2 * dp_),
+        progress_every_(static_cast<std::uint64_t>(std::max(1.0, 2e-3 / dt_))),
+        servo_(cell_.lid, {0.0, 0.0, -1.0}, lid_servo_settings(p)),
+        consolidate_sample_(static_cast<std::uint64_t>(std::max(1.0, std::round(2.5e-4 / dt_)))) {
+    result_.time_step_s = dt_;
+    result_.rayleigh_time_s = case_rayleigh_time_s(p);
+    if (checkpoint_.resume) {
+      const double expected_dt = result_.time_step_s;
+      wall_before_ = read_checkpoint(checkpoint_.resume->bytes, result_, resumed_, servo_, world_);
+      if (result_.time_step_s != expected_dt) {
+        throw std::runtime_error("case checkpoint: written for another case (its time step differs)");
+      }
+    }
+    // The wall-time limit counts the case's time before its checkpoint too (as wall_s does).
+    watch_.emplace(p, cell_, n_target_,
+                   start_ - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wall_before_)));
+  }
 
-  CaseResult result;
-  result.time_step_s = dt;
-  result.rayleigh_time_s = case_rayleigh_time_s(p);
-  // The generated lid is built at z = 0 and translated, so its displacement is its height.
-  Observer observe(world, i_top, i_lid, r_cell, lid_z0);
-  const double mean_mass = p.particle_density_kg_m3 * particle_volume_m3(dp);
-  const double energy_scale = static_cast<double>(n_target) * mean_mass * p.gravity_m_s2 * dp;
-  const std::uint64_t check_every = 100;
-  const auto progress_every = static_cast<std::uint64_t>(std::max(1.0, 2e-3 / dt));
+  // Where the run starts: from scratch (Consolidated: settle and consolidate first), or
+  // where its checkpoint stands.
+  [[nodiscard]] bool from_scratch() const { return !checkpoint_.resume; }
+  [[nodiscard]] Stage resumed_stage() const { return resumed_.at.stage; }
 
+  // Phase 1: settle with the lid parked above the fill.
+  void settle() {
+    const auto settle_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(5e-4 / dt_)));
+    const double t_settle0 = world_.time_s();
+    run_phase(result_.settle_timing, [&](std::uint64_t k, auto&&) {
+      const double t = world_.time_s() - t_settle0;
+      if (k % kCheckEvery == 0) watch_->check(world_, "settle");
+      if (progress_ && k % progress_every_ == 0)
+        progress_({.phase = "settle",
+                   .phase_fraction = t / p_.settle_max_time_s,
+                   .time_s = t,
+                   .sigma_pa = 0.0,
+                   .tau_pa = 0.0});
+      if ((k + 1) % settle_sample != 0) return t < p_.settle_max_time_s;
+      observe_.record(result_.settle, t, 0.0);
+      const double energy = result_.settle.kinetic_energy_j.back();
+      if (t >= p_.settle_min_time_s && energy < p_.settle_energy_ratio * energy_scale_) {
+        result_.settled = true;
+        return false;
+      }
+      return t < p_.settle_max_time_s;
+    });
+    if (phase_end_) phase_end_(world_, "settle");
+  }
+
+  // Phase 2: consolidate with the servo lid until the mean normal stress of the last four
+  // samples is at the set point; then the consolidation's checkpoint.
+  void consolidate() {
+    const double t_cons0 = world_.time_s();
+    observe_.restart();
+    run_phase(result_.consolidation_timing, [&](std::uint64_t k, auto&&) {
+      servo_.update(world_, dt_);
+      watch_->check_servo(servo_, world_, "consolidation");
+      const double t = world_.time_s() - t_cons0;
+      if (k % kCheckEvery == 0) watch_->check(world_, "consolidation");
+      if ((k + 1) % consolidate_sample_ != 0) return t < p_.consolidate_max_time_s;
+      observe_.record(result_.consolidation, t, 0.0);
+      const auto& sigma = result_.consolidation.normal_stress_pa;
+      if (progress_ && k % progress_every_ < consolidate_sample_) {
+        progress_({.phase = "consolidate",
+                   .phase_fraction = t / p_.consolidate_max_time_s,
+                   .time_s = t,
+                   .sigma_pa = sigma.back(),
+                   .tau_pa = 0.0});
+      }
+      if (t >= p_.consolidate_min_time_s && sigma.size() >= 4) {
+        if (std::abs(last_four_mean(sigma) - p_.sigma_pre_pa) < p_.consolidate_tolerance * p_.sigma_pre_pa) {
+          result_.consolidated = true;
+          return false;
+        }
+      }
+      return t < p_.consolidate_max_time_s;
+    });
+    if (!result_.consolidated) {
+      const auto& sigma = result_.consolidation.normal_stress_pa;
+      const std::size_t n = std::min<std::size_t>(4, sigma.size());
+      double reached = 0;
+      for (std::size_t k = sigma.size() - n; k < sigma.size(); ++k) reached += sigma[k] / static_cast<double>(n);
+      throw CaseFailure("consolidation did not reach the set point: sigma = " + format(reached) +
+                        " Pa (mean of the last 1 ms) against servo.sigma_pre_pa = " + format(p_.sigma_pre_pa) +
+                        " Pa (consolidate.tolerance " + format(100.0 * p_.consolidate_tolerance) +
+                        " %) after consolidate.max_time_s = " + format(p_.consolidate_max_time_s) +
+                        " s; raise consolidate.max_time_s (the lid must travel to the bed and compress it)");
+    }
+    if (phase_end_) phase_end_(world_, "consolidation");
+    if (checkpoint_.write) write_checkpoint_now(LoopState{}, servo_, world_.save_state());
+  }
+
+  // The shear loop's bookkeeping: from the start of the shear, or as the checkpoint left it.
+  void begin_shear() {
+    TriangleMesh& ring = world_.mesh(cell_.bottom);
+    loop_ = resumed_;
+    if (resumed_.at.stage == Stage::Consolidated) {
+      result_.n_particles = world_.particles().size();
+      loop_.x0 = ring.displacement().x;
+      loop_.t_shear0 = world_.time_s();
+      observe_.restart();
+      observe_.record(result_.shear, 0.0, 0.0);
+      loop_.next_sample_m = p_.sample_interval_m;
+      loop_.next_watch_m = watching() ? during_shear_.every_m : std::numeric_limits<double>::infinity();
+      // The lid's jitter is taken over the steady half, as the steady means are.
+      loop_.in_steady_half = false;
+    } else {
+      observe_.set_sums(resumed_.sums);
+      // Snapshots switched on or off for the continued run.
+      if (!watching()) {
+        loop_.next_watch_m = std::numeric_limits<double>::infinity();
+      } else if (!std::isfinite(loop_.next_watch_m)) {
+        loop_.next_watch_m = next_multiple(during_shear_.every_m, resumed_.at.shear_displacement_m);
+      }
+    }
+  }
+
+  // Phase 3: shear at the ring speed (ramped up linearly over shear_ramp_time_s) to the
+  // shear displacement, with samples, snapshots and checkpoints by displacement.
+  void shear() {
+    TriangleMesh& ring = world_.mesh(cell_.bottom);
+    const double x0 = loop_.x0;
+    double next_checkpoint_m = checkpoint_.every_m > 0
+                                   ? next_multiple(checkpoint_.every_m, resumed_.at.shear_displacement_m)
+                                   : std::numeric_limits<double>::infinity();
+    const PhaseRun from{
+        .k = loop_.next_k, .steps = loop_.steps, .particle_steps = loop_.particle_steps, .wall_s = loop_.wall_s};
+    run_phase(
+        result_.shear_timing,
+        [&](std::uint64_t k, auto&& so_far) {
+          servo_.update(world_, dt_);
+          watch_->check_servo(servo_, world_, "shear");
+          const double t = world_.time_s() - loop_.t_shear0;
+          const double ramp = p_.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt_) / p_.shear_ramp_time_s) : 1.0;
+          ring.velocity = {p_.v_ring_m_s * ramp, 0.0, 0.0};
+          if (k % kCheckEvery == 0) watch_->check(world_, "shear");
+          const double displacement = ring.displacement().x - x0;
+          if (!loop_.in_steady_half && displacement >= 0.5 * p_.shear_displacement_m) {
+            loop_.in_steady_half = true;
+            servo_.steps().reset_maximum();
+            servo_.reset_loop_gain();
+          }
+          const bool done = displacement >= p_.shear_displacement_m * (1.0 - 1e-9);
+          if (displacement >= loop_.next_watch_m * (1.0 - 1e-9) && !done) {
+            during_shear_.at(world_, displacement);
+            while (loop_.next_watch_m <= displacement * (1.0 + 1e-9)) loop_.next_watch_m += during_shear_.every_m;
+          }
+          bool report = false;
+          if (displacement >= loop_.next_sample_m * (1.0 - 1e-9) || done) {
+            observe_.record(result_.shear, t, displacement);
+            loop_.next_sample_m += p_.sample_interval_m;
+            report = progress_ && k % progress_every_ < 50;
+          }
+          // A checkpoint after the step's sample and before its progress report (which
+          // throws when the case is interrupted).
+          if (checkpoint_.write && !done) {
+            bool due = requested();
+            if (displacement >= next_checkpoint_m * (1.0 - 1e-9)) {
+              due = true;
+              while (next_checkpoint_m <= displacement * (1.0 + 1e-9)) next_checkpoint_m += checkpoint_.every_m;
+            }
+            if (k % kCheckEvery == 0 && clock_due()) due = true;
+            if (due) {
+              const PhaseRun run = so_far();
+              LoopState state = loop_;
+              state.at = {.stage = Stage::Shear, .shear_displacement_m = displacement};
+              state.sums = observe_.sums();
+              state.next_k = run.k;
+              state.steps = run.steps;
+              state.particle_steps = run.particle_steps;
+              state.wall_s = run.wall_s;
+              write_checkpoint_now(state, servo_, world_.save_state());
+            }
+          }
+          if (report) {
+            progress_({.phase = "shear",
+                       .phase_fraction = displacement / p_.shear_displacement_m,
+                       .time_s = t,
+                       .sigma_pa = result_.shear.normal_stress_pa.back(),
+                       .tau_pa = result_.shear.shear_stress_pa.back()});
+          }
+          return !done;
+        },
+        from);
+    ring.velocity = {};
+    watch_->check(world_, "shear");
+    if (phase_end_) phase_end_(world_, "shear");
+  }
+
+  // The shear's scalars: the steady window and its means (observe/shear_curve.h), the
+  // steady check, the lid's jitter and loop gain, the inertial number.
+  void evaluate_steady_state() {
+    const PhaseSeries& s = result_.shear;
+    const observe::ShearCurve curve{.displacement_m = s.displacement_m,
+                                    .shear_stress_pa = s.shear_stress_pa,
+                                    .normal_stress_pa = s.normal_stress_pa,
+                                    .shear_force_n = s.shear_force_n,
+                                    .normal_force_n = s.normal_force_n,
+                                    .lid_position_m = s.lid_position_m};
+    const observe::SteadyState steady = observe::steady_state(curve);
+    result_.tau_peak_pa = steady.tau_peak_pa;
+    result_.tau_steady_pa = steady.tau_steady_pa;
+    result_.sigma_steady_pa = steady.sigma_steady_pa;
+    result_.force_ratio_steady = steady.force_ratio_steady;
+    result_.lid_rise_m = steady.lid_rise_m;
+    result_.lid_force_jitter = servo_.steps().max_change_n() / servo_.target_force_n();
+    result_.lid_loop_gain = servo_.mean_loop_gain();
+    const observe::SteadyCheck steadiness = observe::check_steady(curve, dp_);
+    result_.steady = steadiness.steady;
+    result_.force_ratio_drift = steadiness.force_ratio_drift;
+    result_.force_ratio_drift_se = steadiness.force_ratio_drift_se;
+    result_.lid_drift_dp = steadiness.lid_drift_dp;
+    result_.peak_at_end = steadiness.peak_at_end;
+    result_.inertial_number =
+        observe::inertial_number(p_.v_ring_m_s / (kShearBandWidthDp * dp_), dp_,
+                                 std::max(result_.sigma_steady_pa, 1e-9), p_.particle_density_kg_m3);
+  }
+
+  // Shear to failure (docs/physics.md section 5.2): each stage from the preshear's end
+  // state, as the tester repeats the preshear before every point. Between stages the
+  // state is the preshear's: a checkpoint there holds it, the stages so far and the
+  // shear (not a stage's inside).
+  void shear_to_failure() {
+    if (p_.failure_normal_stresses_pa.empty()) return;
+    const std::string preshear_state = world_.save_state();
+    const servo::ServoWall preshear_servo = servo_;
+    const std::size_t n_stages = p_.failure_normal_stresses_pa.size();
+    const auto stage_checkpoint = [&](std::size_t stages_done) {
+      if (!checkpoint_.write) return;
+      bool due = checkpoint_.at_stages;
+      if (requested()) due = true;
+      if (clock_due()) due = true;
+      if (!due) return;
+      LoopState state = loop_;
+      state.at = {.stage = Stage::FailureStages,
+                  .shear_displacement_m = result_.shear.displacement_m.back(),
+                  .failure_stages_done = stages_done};
+      write_checkpoint_now(state, preshear_servo, preshear_state);
+    };
+    const std::size_t first_stage =
+        resumed_.at.stage == Stage::FailureStages ? static_cast<std::size_t>(resumed_.at.failure_stages_done) : 0;
+    if (resumed_.at.stage != Stage::FailureStages) stage_checkpoint(0);
+    for (std::size_t stage = first_stage; stage < n_stages; ++stage) {
+      if (stage > 0) {
+        world_.load_state(preshear_state);
+        servo_ = preshear_servo;
+      }
+      const double sigma_set = p_.failure_normal_stresses_pa[stage];
+      const std::string phase = "shear to failure at " + format(sigma_set) + " Pa";
+      unload_to(sigma_set, phase);
+      shear_to_peak(sigma_set, phase);
+      if (stage + 1 < n_stages) stage_checkpoint(stage + 1);
+      if (progress_) {
+        progress_({.phase = "failure",
+                   .phase_fraction = static_cast<double>(stage + 1) / static_cast<double>(n_stages),
+                   .time_s = world_.time_s(),
+                   .sigma_pa = result_.yield_points.back().sigma_pa,
+                   .tau_pa = result_.yield_points.back().tau_pa});
+      }
+    }
+    if (phase_end_) phase_end_(world_, "failure");
+  }
+
+  CaseResult finish() {
+    result_.final_packing = capture_packing(world_);
+    result_.steps = result_.settle_timing.steps + result_.consolidation_timing.steps + result_.shear_timing.steps +
+                    result_.failure_timing.steps;
+    result_.wall_s = wall_before_ + since(start_);
+    return std::move(result_);
+  }
+
+ private:
   // A phase's run so far: its body's next step index and its timing before run_phase
   // adds it up (a checkpoint inside the shear carries it; a run continued from one
   // starts from it).
@@ -641,370 +916,167 @@ CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progr
     std::uint64_t k = 0, steps = 0;
     double particle_steps = 0, wall_s = 0;
   };
-  // body(k, so_far) after each step; so_far() is the PhaseRun after step k.
-  auto run_phase = [&](PhaseTiming& timing, auto&& body, const PhaseRun& from = {}) {
+  static constexpr std::uint64_t kCheckEvery = 100;  // steps between the failure checks
+
+  static double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+  // The next multiple of `every` past the displacement d (a schedule continued from a
+  // checkpoint that did not keep it).
+  static double next_multiple(double every, double d) { return every * (std::floor(d / every * (1.0 + 1e-9)) + 1.0); }
+  static double last_four_mean(const std::vector<double>& v) {
+    return (v[v.size() - 1] + v[v.size() - 2] + v[v.size() - 3] + v[v.size() - 4]) / 4.0;
+  }
+  [[nodiscard]] bool watching() const { return during_shear_.at && during_shear_.every_m > 0; }
+
+  // body(k, so_far) after each step; so_far() is the PhaseRun after step k. The timing
+  // is added up: the shear-to-failure stages run one phase body after the other.
+  template <class Body>
+  void run_phase(PhaseTiming& timing, Body&& body, const PhaseRun& from = {}) {
     const auto t0 = Clock::now();
-    const std::uint64_t s0 = world.step_count() - from.steps;
+    const std::uint64_t s0 = world_.step_count() - from.steps;
     double particle_steps = from.particle_steps;
     for (std::uint64_t k = from.k;; ++k) {
-      world.step();
-      observe.accumulate();
-      particle_steps += static_cast<double>(world.particles().size());
+      world_.step();
+      observe_.accumulate();
+      particle_steps += static_cast<double>(world_.particles().size());
       const auto so_far = [&] {
         return PhaseRun{.k = k + 1,
-                        .steps = world.step_count() - s0,
+                        .steps = world_.step_count() - s0,
                         .particle_steps = particle_steps,
                         .wall_s = from.wall_s + since(t0)};
       };
       if (!body(k, so_far)) break;
     }
-    // Added up: the shear-to-failure stages run one phase body after the other.
-    timing.steps += world.step_count() - s0;
+    timing.steps += world_.step_count() - s0;
     timing.wall_s += from.wall_s + since(t0);
     timing.particle_steps += particle_steps;
-  };
-
-  servo::ServoWall servo(i_lid, {0.0, 0.0, -1.0}, lid_servo_settings(p));
-  const auto consolidate_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(2.5e-4 / dt)));
-  double wall_before = 0;  // of a case continued from its checkpoint
-  LoopState resumed;       // where it continues (Consolidated when it runs from the start)
-  if (checkpoint.resume) {
-    const double expected_dt = result.time_step_s;
-    wall_before = read_checkpoint(checkpoint.resume->bytes, result, resumed, servo, world);
-    if (result.time_step_s != expected_dt) {
-      throw std::runtime_error("case checkpoint: written for another case (its time step differs)");
-    }
   }
-  // The wall-time limit counts the case's time before its checkpoint too (as wall_s does).
-  const FailureWatch watch(
-      p, cell, n_target,
-      start - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wall_before)));
 
   // Checkpoints (CheckpointOptions): the triggers and the writing.
-  auto last_checkpoint = Clock::now();
-  bool request_served = false;
-  const auto requested = [&] {
-    if (request_served || !checkpoint.requested || !checkpoint.requested()) return false;
-    request_served = true;
+  bool requested() {
+    if (request_served_ || !checkpoint_.requested || !checkpoint_.requested()) return false;
+    request_served_ = true;
     return true;
-  };
-  const auto clock_due = [&] { return checkpoint.every_s > 0 && since(last_checkpoint) >= checkpoint.every_s; };
-  const auto write_checkpoint_now = [&](const LoopState& loop, const servo::ServoWall& servo_state,
-                                        const std::string& world_state) {
-    checkpoint.write({write_checkpoint(result, loop, servo_state, world_state, wall_before + since(start))});
-    last_checkpoint = Clock::now();
-  };
-
-  if (!checkpoint.resume) {
-    // Phase 1: settle with the lid parked above the fill.
-    const auto settle_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(5e-4 / dt)));
-    const double t_settle0 = world.time_s();
-    run_phase(result.settle_timing, [&](std::uint64_t k, auto&&) {
-      const double t = world.time_s() - t_settle0;
-      if (k % check_every == 0) watch.check(world, "settle");
-      if (progress && k % progress_every == 0)
-        progress({.phase = "settle",
-                  .phase_fraction = t / p.settle_max_time_s,
-                  .time_s = t,
-                  .sigma_pa = 0.0,
-                  .tau_pa = 0.0});
-      if ((k + 1) % settle_sample != 0) return t < p.settle_max_time_s;
-      observe.record(result.settle, t, 0.0);
-      const double energy = result.settle.kinetic_energy_j.back();
-      if (t >= p.settle_min_time_s && energy < p.settle_energy_ratio * energy_scale) {
-        result.settled = true;
-        return false;
-      }
-      return t < p.settle_max_time_s;
-    });
-
-    if (phase_end) phase_end(world, "settle");
-
-    // Phase 2: consolidate with the servo lid.
-    const double t_cons0 = world.time_s();
-    observe.restart();
-    run_phase(result.consolidation_timing, [&](std::uint64_t k, auto&&) {
-      servo.update(world, dt);
-      watch.check_servo(servo, world, "consolidation");
-      const double t = world.time_s() - t_cons0;
-      if (k % check_every == 0) watch.check(world, "consolidation");
-      if ((k + 1) % consolidate_sample != 0) return t < p.consolidate_max_time_s;
-      observe.record(result.consolidation, t, 0.0);
-      const auto& sigma = result.consolidation.normal_stress_pa;
-      if (progress && k % progress_every < consolidate_sample) {
-        progress({.phase = "consolidate",
-                  .phase_fraction = t / p.consolidate_max_time_s,
-                  .time_s = t,
-                  .sigma_pa = sigma.back(),
-                  .tau_pa = 0.0});
-      }
-      if (t >= p.consolidate_min_time_s && sigma.size() >= 4) {
-        const double window =
-            (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] + sigma[sigma.size() - 4]) /
-            4.0;
-        if (std::abs(window - p.sigma_pre_pa) < p.consolidate_tolerance * p.sigma_pre_pa) {
-          result.consolidated = true;
-          return false;
-        }
-      }
-      return t < p.consolidate_max_time_s;
-    });
-
-    if (!result.consolidated) {
-      const auto& sigma = result.consolidation.normal_stress_pa;
-      const std::size_t n = std::min<std::size_t>(4, sigma.size());
-      double reached = 0;
-      for (std::size_t k = sigma.size() - n; k < sigma.size(); ++k) reached += sigma[k] / static_cast<double>(n);
-      throw CaseFailure("consolidation did not reach the set point: sigma = " + format(reached) +
-                        " Pa (mean of the last 1 ms) against servo.sigma_pre_pa = " + format(p.sigma_pre_pa) +
-                        " Pa (consolidate.tolerance " + format(100.0 * p.consolidate_tolerance) +
-                        " %) after consolidate.max_time_s = " + format(p.consolidate_max_time_s) +
-                        " s; raise consolidate.max_time_s (the lid must travel to the bed and compress it)");
-    }
-    if (phase_end) phase_end(world, "consolidation");
-    if (checkpoint.write) write_checkpoint_now(LoopState{}, servo, world.save_state());
-  }  // fill, settle and consolidate, or their state from the checkpoint
-
-  // Phase 3: shear. The ring speed ramps up linearly over shear_ramp_time_s.
-  TriangleMesh& ring = world.mesh(i_bottom);
-  const bool watching = during_shear.at && during_shear.every_m > 0;
-  // The next multiple of `every` past the displacement d (a schedule continued from a
-  // checkpoint that did not keep it).
-  const auto next_multiple = [](double every, double d) {
-    return every * (std::floor(d / every * (1.0 + 1e-9)) + 1.0);
-  };
-  LoopState loop = resumed;  // the shear loop's bookkeeping
-  if (resumed.at.stage == Stage::Consolidated) {
-    result.n_particles = world.particles().size();
-    loop.x0 = ring.displacement().x;
-    loop.t_shear0 = world.time_s();
-    observe.restart();
-    observe.record(result.shear, 0.0, 0.0);
-    loop.next_sample_m = p.sample_interval_m;
-    loop.next_watch_m = watching ? during_shear.every_m : std::numeric_limits<double>::infinity();
-    // The lid's jitter is taken over the steady half, as the steady means are.
-    loop.in_steady_half = false;
-  } else {
-    observe.set_sums(resumed.sums);
-    // Snapshots switched on or off for the continued run.
-    if (!watching) {
-      loop.next_watch_m = std::numeric_limits<double>::infinity();
-    } else if (!std::isfinite(loop.next_watch_m)) {
-      loop.next_watch_m = next_multiple(during_shear.every_m, resumed.at.shear_displacement_m);
-    }
   }
-  const double x0 = loop.x0;
-  if (resumed.at.stage != Stage::FailureStages) {
-    double next_checkpoint_m = checkpoint.every_m > 0
-                                   ? next_multiple(checkpoint.every_m, resumed.at.shear_displacement_m)
-                                   : std::numeric_limits<double>::infinity();
-    const PhaseRun from{
-        .k = loop.next_k, .steps = loop.steps, .particle_steps = loop.particle_steps, .wall_s = loop.wall_s};
-    run_phase(
-        result.shear_timing,
-        [&](std::uint64_t k, auto&& so_far) {
-          servo.update(world, dt);
-          watch.check_servo(servo, world, "shear");
-          const double t = world.time_s() - loop.t_shear0;
-          const double ramp = p.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt) / p.shear_ramp_time_s) : 1.0;
-          ring.velocity = {p.v_ring_m_s * ramp, 0.0, 0.0};
-          if (k % check_every == 0) watch.check(world, "shear");
-          const double displacement = ring.displacement().x - x0;
-          if (!loop.in_steady_half && displacement >= 0.5 * p.shear_displacement_m) {
-            loop.in_steady_half = true;
-            servo.steps().reset_maximum();
-            servo.reset_loop_gain();
-          }
-          const bool done = displacement >= p.shear_displacement_m * (1.0 - 1e-9);
-          if (displacement >= loop.next_watch_m * (1.0 - 1e-9) && !done) {
-            during_shear.at(world, displacement);
-            while (loop.next_watch_m <= displacement * (1.0 + 1e-9)) loop.next_watch_m += during_shear.every_m;
-          }
-          bool report = false;
-          if (displacement >= loop.next_sample_m * (1.0 - 1e-9) || done) {
-            observe.record(result.shear, t, displacement);
-            loop.next_sample_m += p.sample_interval_m;
-            report = progress && k % progress_every < 50;
-          }
-          // A checkpoint after the step's sample and before its progress report (which
-          // throws when the case is interrupted).
-          if (checkpoint.write && !done) {
-            bool due = requested();
-            if (displacement >= next_checkpoint_m * (1.0 - 1e-9)) {
-              due = true;
-              while (next_checkpoint_m <= displacement * (1.0 + 1e-9)) next_checkpoint_m += checkpoint.every_m;
-            }
-            if (k % check_every == 0 && clock_due()) due = true;
-            if (due) {
-              const PhaseRun run = so_far();
-              LoopState state = loop;
-              state.at = {.stage = Stage::Shear, .shear_displacement_m = displacement};
-              state.sums = observe.sums();
-              state.next_k = run.k;
-              state.steps = run.steps;
-              state.particle_steps = run.particle_steps;
-              state.wall_s = run.wall_s;
-              write_checkpoint_now(state, servo, world.save_state());
-            }
-          }
-          if (report) {
-            progress({.phase = "shear",
-                      .phase_fraction = displacement / p.shear_displacement_m,
-                      .time_s = t,
-                      .sigma_pa = result.shear.normal_stress_pa.back(),
-                      .tau_pa = result.shear.shear_stress_pa.back()});
-          }
-          return !done;
-        },
-        from);
+  [[nodiscard]] bool clock_due() const {
+    return checkpoint_.every_s > 0 && since(last_checkpoint_) >= checkpoint_.every_s;
+  }
+  void write_checkpoint_now(const LoopState& loop, const servo::ServoWall& servo_state,
+                            const std::string& world_state) {
+    checkpoint_.write({write_checkpoint(result_, loop, servo_state, world_state, wall_before_ + since(start_))});
+    last_checkpoint_ = Clock::now();
+  }
+
+  // A stage's unload: the ring stands while the lid settles at the lower set point.
+  void unload_to(double sigma_set, const std::string& phase) {
+    TriangleMesh& ring = world_.mesh(cell_.bottom);
+    const double lid_area = std::numbers::pi * r_cell_ * r_cell_;
+    servo_.set_target_force(sigma_set * lid_area);
     ring.velocity = {};
-    watch.check(world, "shear");
-    if (phase_end) phase_end(world, "shear");
-  }  // the shear, or its end state from a checkpoint between failure stages
-
-  // Scalars (the steady window and its means: observe/shear_curve.h).
-  const PhaseSeries& s = result.shear;
-  const observe::SteadyState steady = observe::steady_state({.displacement_m = s.displacement_m,
-                                                             .shear_stress_pa = s.shear_stress_pa,
-                                                             .normal_stress_pa = s.normal_stress_pa,
-                                                             .shear_force_n = s.shear_force_n,
-                                                             .normal_force_n = s.normal_force_n,
-                                                             .lid_position_m = s.lid_position_m});
-  result.tau_peak_pa = steady.tau_peak_pa;
-  result.tau_steady_pa = steady.tau_steady_pa;
-  result.sigma_steady_pa = steady.sigma_steady_pa;
-  result.force_ratio_steady = steady.force_ratio_steady;
-  result.lid_rise_m = steady.lid_rise_m;
-  result.lid_force_jitter = servo.steps().max_change_n() / servo.target_force_n();
-  result.lid_loop_gain = servo.mean_loop_gain();
-  const observe::SteadyCheck steadiness = observe::check_steady({.displacement_m = s.displacement_m,
-                                                                 .shear_stress_pa = s.shear_stress_pa,
-                                                                 .normal_stress_pa = s.normal_stress_pa,
-                                                                 .shear_force_n = s.shear_force_n,
-                                                                 .normal_force_n = s.normal_force_n,
-                                                                 .lid_position_m = s.lid_position_m},
-                                                                dp);
-  result.steady = steadiness.steady;
-  result.force_ratio_drift = steadiness.force_ratio_drift;
-  result.force_ratio_drift_se = steadiness.force_ratio_drift_se;
-  result.lid_drift_dp = steadiness.lid_drift_dp;
-  result.peak_at_end = steadiness.peak_at_end;
-  result.inertial_number = observe::inertial_number(p.v_ring_m_s / (kShearBandWidthDp * dp), dp,
-                                                    std::max(result.sigma_steady_pa, 1e-9), p.particle_density_kg_m3);
-
-  // Shear to failure (docs/physics.md section 5.2): each stage from the preshear's end
-  // state, as the tester repeats the preshear before every point.
-  if (!p.failure_normal_stresses_pa.empty()) {
-    const std::string preshear_state = world.save_state();
-    const servo::ServoWall preshear_servo = servo;
-    const double lid_area = std::numbers::pi * r_cell * r_cell;
-    const auto unload_sample = consolidate_sample;
-    const std::size_t n_stages = p.failure_normal_stresses_pa.size();
-    // Between stages the state is the preshear's: the checkpoint holds it, the stages so
-    // far and the shear (not a stage's inside).
-    const auto stage_checkpoint = [&](std::size_t stages_done) {
-      if (!checkpoint.write) return;
-      bool due = checkpoint.at_stages;
-      if (requested()) due = true;
-      if (clock_due()) due = true;
-      if (!due) return;
-      LoopState state = loop;
-      state.at = {.stage = Stage::FailureStages,
-                  .shear_displacement_m = s.displacement_m.back(),
-                  .failure_stages_done = stages_done};
-      write_checkpoint_now(state, preshear_servo, preshear_state);
-    };
-    const std::size_t first_stage =
-        resumed.at.stage == Stage::FailureStages ? static_cast<std::size_t>(resumed.at.failure_stages_done) : 0;
-    if (resumed.at.stage != Stage::FailureStages) stage_checkpoint(0);
-    for (std::size_t stage = first_stage; stage < n_stages; ++stage) {
-      if (stage > 0) {
-        world.load_state(preshear_state);
-        servo = preshear_servo;
+    PhaseSeries unload;
+    const double t_unload0 = world_.time_s();
+    bool settled_at_set_point = false;
+    observe_.restart();
+    run_phase(result_.failure_timing, [&](std::uint64_t k, auto&&) {
+      servo_.update(world_, dt_);
+      watch_->check_servo(servo_, world_, phase.c_str());
+      const double t = world_.time_s() - t_unload0;
+      if (k % kCheckEvery == 0) watch_->check(world_, phase.c_str());
+      if ((k + 1) % consolidate_sample_ != 0) return t < p_.failure_unload_max_time_s;
+      observe_.record(unload, t, ring.displacement().x - loop_.x0);
+      const auto& sigma = unload.normal_stress_pa;
+      if (t >= p_.failure_unload_min_time_s && sigma.size() >= 4) {
+        settled_at_set_point = std::abs(last_four_mean(sigma) - sigma_set) < p_.consolidate_tolerance * sigma_set;
       }
-      const double sigma_set = p.failure_normal_stresses_pa[stage];
-      const std::string phase = "shear to failure at " + format(sigma_set) + " Pa";
-      servo.set_target_force(sigma_set * lid_area);
-      ring.velocity = {};
-      // Unload: the ring stands while the lid settles at the lower set point.
-      PhaseSeries unload;
-      const double t_unload0 = world.time_s();
-      bool settled_at_set_point = false;
-      observe.restart();
-      run_phase(result.failure_timing, [&](std::uint64_t k, auto&&) {
-        servo.update(world, dt);
-        watch.check_servo(servo, world, phase.c_str());
-        const double t = world.time_s() - t_unload0;
-        if (k % check_every == 0) watch.check(world, phase.c_str());
-        if ((k + 1) % unload_sample != 0) return t < p.failure_unload_max_time_s;
-        observe.record(unload, t, ring.displacement().x - x0);
-        const auto& sigma = unload.normal_stress_pa;
-        if (t >= p.failure_unload_min_time_s && sigma.size() >= 4) {
-          const double window =
-              (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] + sigma[sigma.size() - 4]) /
-              4.0;
-          settled_at_set_point = std::abs(window - sigma_set) < p.consolidate_tolerance * sigma_set;
-        }
-        return !settled_at_set_point && t < p.failure_unload_max_time_s;
-      });
-      if (!settled_at_set_point) {
-        throw CaseFailure("the lid did not settle at the " + phase +
-                          " within failure.unload_max_time_s = " + format(p.failure_unload_max_time_s) + " s (sigma " +
-                          format(unload.normal_stress_pa.back()) + " Pa); raise failure.unload_max_time_s");
-      }
-      // Shear until tau has passed its peak (or the stage's displacement limit).
-      PhaseSeries& s_stage = result.failure.emplace_back();
-      const double x_stage0 = ring.displacement().x;
-      const double t_stage0 = world.time_s();
-      observe.restart();
-      observe.record(s_stage, 0.0, x_stage0 - x0);
-      double next = p.sample_interval_m;
-      std::size_t peak = 0, below = 0;
-      bool passed = false;
-      run_phase(result.failure_timing, [&](std::uint64_t k, auto&&) {
-        servo.update(world, dt);
-        watch.check_servo(servo, world, phase.c_str());
-        const double t = world.time_s() - t_stage0;
-        const double ramp = p.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt) / p.shear_ramp_time_s) : 1.0;
-        ring.velocity = {p.v_ring_m_s * ramp, 0.0, 0.0};
-        if (k % check_every == 0) watch.check(world, phase.c_str());
-        const double d = ring.displacement().x - x_stage0;
-        const bool at_limit = d >= p.failure_max_displacement_m * (1.0 - 1e-9);
-        if (d >= next * (1.0 - 1e-9) || at_limit) {
-          observe.record(s_stage, t, ring.displacement().x - x0);
-          next += p.sample_interval_m;
-          const auto& tau = s_stage.shear_stress_pa;
-          if (tau.back() > tau[peak]) peak = tau.size() - 1;
-          // Past the peak: three samples in a row this far below the largest tau.
-          below = tau.back() < (1.0 - p.failure_peak_drop) * tau[peak] ? below + 1 : 0;
-          passed = below >= 3;
-        }
-        return !passed && !at_limit;
-      });
-      ring.velocity = {};
-      watch.check(world, phase.c_str());
-      result.yield_points.push_back({.sigma_set_pa = sigma_set,
-                                     .sigma_pa = s_stage.normal_stress_pa[peak],
-                                     .tau_pa = s_stage.shear_stress_pa[peak],
-                                     .force_ratio = s_stage.shear_force_n[peak] / s_stage.normal_force_n[peak],
-                                     .displacement_m = s_stage.displacement_m[peak] - s_stage.displacement_m.front(),
-                                     .peak_passed = passed});
-      if (stage + 1 < n_stages) stage_checkpoint(stage + 1);
-      if (progress) {
-        progress({.phase = "failure",
-                  .phase_fraction = static_cast<double>(stage + 1) / static_cast<double>(n_stages),
-                  .time_s = world.time_s(),
-                  .sigma_pa = result.yield_points.back().sigma_pa,
-                  .tau_pa = result.yield_points.back().tau_pa});
-      }
+      return !settled_at_set_point && t < p_.failure_unload_max_time_s;
+    });
+    if (!settled_at_set_point) {
+      throw CaseFailure("the lid did not settle at the " + phase +
+                        " within failure.unload_max_time_s = " + format(p_.failure_unload_max_time_s) + " s (sigma " +
+                        format(unload.normal_stress_pa.back()) + " Pa); raise failure.unload_max_time_s");
     }
-    if (phase_end) phase_end(world, "failure");
   }
-  result.final_packing = capture_packing(world);
-  result.steps = result.settle_timing.steps + result.consolidation_timing.steps + result.shear_timing.steps +
-                 result.failure_timing.steps;
-  result.wall_s = wall_before + since(start);
-  return result;
+
+  // A stage's shear: until tau has passed its peak (three samples in a row failure.peak_drop
+  // below it) or the stage's displacement limit; its yield point is the peak sample.
+  void shear_to_peak(double sigma_set, const std::string& phase) {
+    TriangleMesh& ring = world_.mesh(cell_.bottom);
+    const double x0 = loop_.x0;
+    PhaseSeries& s_stage = result_.failure.emplace_back();
+    const double x_stage0 = ring.displacement().x;
+    const double t_stage0 = world_.time_s();
+    observe_.restart();
+    observe_.record(s_stage, 0.0, x_stage0 - x0);
+    double next = p_.sample_interval_m;
+    std::size_t peak = 0, below = 0;
+    bool passed = false;
+    run_phase(result_.failure_timing, [&](std::uint64_t k, auto&&) {
+      servo_.update(world_, dt_);
+      watch_->check_servo(servo_, world_, phase.c_str());
+      const double t = world_.time_s() - t_stage0;
+      const double ramp = p_.shear_ramp_time_s > 0 ? std::min(1.0, (t + dt_) / p_.shear_ramp_time_s) : 1.0;
+      ring.velocity = {p_.v_ring_m_s * ramp, 0.0, 0.0};
+      if (k % kCheckEvery == 0) watch_->check(world_, phase.c_str());
+      const double d = ring.displacement().x - x_stage0;
+      const bool at_limit = d >= p_.failure_max_displacement_m * (1.0 - 1e-9);
+      if (d >= next * (1.0 - 1e-9) || at_limit) {
+        observe_.record(s_stage, t, ring.displacement().x - x0);
+        next += p_.sample_interval_m;
+        const auto& tau = s_stage.shear_stress_pa;
+        if (tau.back() > tau[peak]) peak = tau.size() - 1;
+        below = tau.back() < (1.0 - p_.failure_peak_drop) * tau[peak] ? below + 1 : 0;
+        passed = below >= 3;
+      }
+      return !passed && !at_limit;
+    });
+    ring.velocity = {};
+    watch_->check(world_, phase.c_str());
+    result_.yield_points.push_back({.sigma_set_pa = sigma_set,
+                                    .sigma_pa = s_stage.normal_stress_pa[peak],
+                                    .tau_pa = s_stage.shear_stress_pa[peak],
+                                    .force_ratio = s_stage.shear_force_n[peak] / s_stage.normal_force_n[peak],
+                                    .displacement_m = s_stage.displacement_m[peak] - s_stage.displacement_m.front(),
+                                    .peak_passed = passed});
+  }
+
+  const CaseParameters& p_;
+  const ProgressCallback& progress_;
+  const PhaseHook& phase_end_;
+  const ShearWatch& during_shear_;
+  const CheckpointOptions& checkpoint_;
+  const Clock::time_point start_;
+  const double dp_, r_cell_, dt_;
+  ShearCell cell_;
+  World& world_;
+  const std::uint64_t n_target_;
+  CaseResult result_;
+  Observer observe_;
+  const double energy_scale_;
+  const std::uint64_t progress_every_;
+  servo::ServoWall servo_;
+  const std::uint64_t consolidate_sample_;  // steps between consolidation (and unload) samples
+  double wall_before_ = 0;                  // of a case continued from its checkpoint
+  LoopState resumed_;                       // where it continues (Consolidated when it runs from the start)
+  LoopState loop_;                          // the shear loop's bookkeeping
+  std::optional<FailureWatch> watch_;
+  Clock::time_point last_checkpoint_ = Clock::now();
+  bool request_served_ = false;
+};
+
+}  // namespace
+
+CaseResult run_shear_test(const CaseParameters& p, const ProgressCallback& progress, const PhaseHook& phase_end,
+                          const ShearWatch& during_shear, const CheckpointOptions& checkpoint) {
+  validate(p);
+  ShearTestRun run(p, progress, phase_end, during_shear, checkpoint);
+  if (run.from_scratch()) {
+    run.settle();
+    run.consolidate();
+  }
+  run.begin_shear();
+  if (run.resumed_stage() != Stage::FailureStages) run.shear();
+  run.evaluate_steady_state();
+  run.shear_to_failure();
+  return run.finish();
 }
 
 }  // namespace cofsweep::shear

@@ -37,6 +37,56 @@ TEST(ShearTest, SameSeedGivesBitIdenticalSeries) {
   EXPECT_NE(run_shear_test(other).shear.shear_force_n, a.shear.shear_force_n) << "the seed must matter";
 }
 
+// The protocol is a straight run of named phases (settle, consolidation, shear, the
+// shear-to-failure stages); each ends in its own contract, seen through the phase hook in
+// this order: the settled bed's kinetic energy below settle.energy_ratio x n m g d_p;
+// the lid at sigma_pre (the last four consolidation samples within consolidate.tolerance);
+// the ring at the shear displacement; one yield point per failure stress, each past its
+// peak or at the stage's limit.
+TEST(ShearTest, EachPhaseEndsInItsOwnContract) {
+  CaseParameters p = small_case();
+  p.failure_normal_stresses_pa = {800.0, 1400.0};
+  std::vector<std::string> phases;
+  double settled_energy = -1, energy_scale = 0, ring_at_shear_end = -1, ring_at_start = 0;
+  const CaseResult r = run_shear_test(p, {}, [&](World& w, const char* phase) {
+    phases.emplace_back(phase);
+    const Particles& q = w.particles();
+    if (phases.back() == "settle") {
+      settled_energy = 0;
+      for (std::size_t i = 0; i < q.size(); ++i) {
+        settled_energy += 0.5 * q.mass[i] * (q.vx[i] * q.vx[i] + q.vy[i] * q.vy[i] + q.vz[i] * q.vz[i]);
+        energy_scale += q.mass[i] * p.gravity_m_s2 * p.particle_diameter_m;
+      }
+    }
+    if (phases.back() == "consolidation") ring_at_start = w.mesh(0).displacement().x;
+    if (phases.back() == "shear") ring_at_shear_end = w.mesh(0).displacement().x;
+  });
+  EXPECT_EQ(phases, (std::vector<std::string>{"settle", "consolidation", "shear", "failure"}));
+  EXPECT_TRUE(r.settled);
+  // The criterion is on the sampled energy (rotations included); the translational part
+  // at the phase's end is below it too.
+  EXPECT_LT(settled_energy, p.settle_energy_ratio * energy_scale);
+  EXPECT_TRUE(r.consolidated);
+  const auto& sigma = r.consolidation.normal_stress_pa;
+  ASSERT_GE(sigma.size(), 4u);
+  const double last_four =
+      (sigma[sigma.size() - 1] + sigma[sigma.size() - 2] + sigma[sigma.size() - 3] + sigma[sigma.size() - 4]) / 4.0;
+  EXPECT_LT(std::abs(last_four - p.sigma_pre_pa), p.consolidate_tolerance * p.sigma_pre_pa);
+  EXPECT_GE(ring_at_shear_end - ring_at_start, p.shear_displacement_m * (1.0 - 1e-9));
+  EXPECT_NEAR(r.shear.displacement_m.back(), p.shear_displacement_m, p.sample_interval_m);
+  ASSERT_EQ(r.yield_points.size(), 2u);
+  ASSERT_EQ(r.failure.size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_EQ(r.yield_points[k].sigma_set_pa, p.failure_normal_stresses_pa[k]);
+    EXPECT_GT(r.yield_points[k].tau_pa, 0.0);
+    EXPECT_TRUE(r.yield_points[k].peak_passed ||
+                r.failure[k].displacement_m.back() - r.failure[k].displacement_m.front() >=
+                    p.failure_max_displacement_m * (1.0 - 1e-9) - p.sample_interval_m);
+  }
+  EXPECT_EQ(r.steps,
+            r.settle_timing.steps + r.consolidation_timing.steps + r.shear_timing.steps + r.failure_timing.steps);
+}
+
 TEST(ShearTest, ServoHoldsSigmaAndTheAreaCorrectionIsApplied) {
   const CaseParameters p = small_case();
   const CaseResult r = run_shear_test(p);
@@ -242,9 +292,10 @@ TEST(ShearTest, SamplesAreIntervalMeansSoALimitCycleDoesNotAlias) {
   double mean = 0, var = 0;
   for (double v : steady) mean += v / static_cast<double>(steady.size());
   for (double v : steady) var += (v - mean) * (v - mean) / static_cast<double>(steady.size() - 1);
-  std::printf("LIGGGHTS law, kp %.0f, 1 kPa: mean loop gain g G %.2f over the steady half, jitter %.3f; %zu samples "
-              "there: sigma / sigma_pre %.4f +- %.4f (sd)\n",
-              p.servo_kp, r.lid_loop_gain, r.lid_force_jitter, steady.size(), mean, std::sqrt(var));
+  std::printf(
+      "LIGGGHTS law, kp %.0f, 1 kPa: mean loop gain g G %.2f over the steady half, jitter %.3f; %zu samples "
+      "there: sigma / sigma_pre %.4f +- %.4f (sd)\n",
+      p.servo_kp, r.lid_loop_gain, r.lid_force_jitter, steady.size(), mean, std::sqrt(var));
   EXPECT_GT(r.lid_loop_gain, kCertainCycleGain) << "the gain must be far past the period-2 boundary 2";
   EXPECT_GT(r.lid_force_jitter, 0.2) << "the lid must be in the limit cycle for this test to mean anything";
   EXPECT_LT(std::sqrt(var), 0.25 * r.lid_force_jitter) << "samples scattered by the cycle";
@@ -336,9 +387,10 @@ TEST(ShearToFailure, YieldPointsLieAtTheirSetPointsAndRiseWithTheNormalStress) {
       EXPECT_TRUE(q.failure.empty());
     }
   }
-  std::printf("means over %d seeds: tau_y(1300)/tau_y(700) %.3f, tau_y(1300)/tau_steady %.3f, "
-              "F ratio at 700 Pa / preshear %.3f\n",
-              kSeeds, tau_rise, below_preshear, overconsolidated);
+  std::printf(
+      "means over %d seeds: tau_y(1300)/tau_y(700) %.3f, tau_y(1300)/tau_steady %.3f, "
+      "F ratio at 700 Pa / preshear %.3f\n",
+      kSeeds, tau_rise, below_preshear, overconsolidated);
   EXPECT_GT(tau_rise, 1.0) << "the yield shear stress grows with the normal stress";
   EXPECT_LT(below_preshear, 1.1) << "the yield points lie below the preshear's steady flow";
   EXPECT_GT(overconsolidated, 0.85) << "an overconsolidated sample is about as strong or stronger for its load";
