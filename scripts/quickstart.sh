@@ -5,7 +5,8 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/install-deps.sh"
-"$root/scripts/build.sh"
+# The program alone: the ~290 tests are built by scripts/test.sh.
+COFSWEEP_BUILD_TARGETS=cofsweep "$root/scripts/build.sh"
 cd "$root"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1  # harmless when not root
 # Rank 0 only hands out work and writes the archive, so one rank more than cores.
