@@ -414,6 +414,27 @@ void write_new_archive(const std::string& path, const std::string& config_text, 
               << (note.empty() ? "" : "; " + note) << "); the first commit tries again\n";
   }
 }
+// The complete records of the journal of an archive that was never written, each checked
+// to be the case the fresh row of its number describes (same id, parameters and texts);
+// InputError when one is another sweep's.
+std::size_t journal_records_of_this_sweep(const std::string& path, const SweepArchive::FreshArchive& fresh) {
+  const auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](double x, double y) {
+             return x == y || (std::isnan(x) && std::isnan(y));
+           });
+  };
+  return read_journal(journal_path(path), [&](const JournalRecord& r) {
+    if (r.index >= fresh.rows.size()) return;  // a case an adaptive run added
+    const CaseRow& expected = fresh.rows[r.index];
+    if (r.row.case_id != expected.case_id || !same(r.row.parameters, expected.parameters) ||
+        r.row.texts != expected.texts) {
+      throw InputError(journal_path(path), 0,
+                       "there is no archive, and this journal's case " + r.row.case_id +
+                           " is not this sweep's case of that number: it was written by another sweep config; "
+                           "resume with the same config, or run without --resume");
+    }
+  });
+}
 }  // namespace
 
 SweepArchive SweepArchive::create(const std::string& path, const std::string& config_text, const ArchiveLayout& layout,
@@ -442,9 +463,9 @@ SweepArchive SweepArchive::create(const std::string& path, const std::string& co
 
 SweepArchive SweepArchive::resume(const std::string& path, const std::string& config_text, double commit_interval_s,
                                   const FreshArchive* fresh) {
-  const bool journal_only =
-      !fs::exists(path) && !fs::exists(path + ".old") && fresh && read_journal(journal_path(path), [](auto&&) {}) > 0;
-  if (!fs::exists(path) && !fs::exists(path + ".old") && !journal_only) {
+  const bool no_archive = !fs::exists(path) && !fs::exists(path + ".old");
+  const bool journal_only = no_archive && fresh && journal_records_of_this_sweep(path, *fresh) > 0;
+  if (no_archive && !journal_only) {
     throw InputError(path, 0, "no archive to resume (run without --resume to start the sweep)");
   }
   check_output_path(path);
@@ -454,23 +475,6 @@ SweepArchive SweepArchive::resume(const std::string& path, const std::string& co
   std::error_code ec;
   if (!fs::exists(path) && fs::exists(path + ".old")) fs::rename(path + ".old", path, ec);
   if (!fs::exists(path) && journal_only) {
-    // The journal must be this sweep's: every record the case its fresh row describes.
-    read_journal(journal_path(path), [&](const JournalRecord& r) {
-      if (r.index >= fresh->rows.size()) return;  // a case an adaptive run added
-      const CaseRow& expected = fresh->rows[r.index];
-      const auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
-        return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](double x, double y) {
-                 return x == y || (std::isnan(x) && std::isnan(y));
-               });
-      };
-      if (r.row.case_id != expected.case_id || !same(r.row.parameters, expected.parameters) ||
-          r.row.texts != expected.texts) {
-        throw InputError(journal_path(path), 0,
-                         "there is no archive, and this journal's case " + r.row.case_id +
-                             " is not this sweep's case of that number: it was written by another sweep config; "
-                             "resume with the same config, or run without --resume");
-      }
-    });
     std::cerr << "cofsweep: " << path << " was never written (the disk filled before it was complete); made anew "
               << "from the config, with the results of " << journal_path(path) << "\n";
     write_new_archive(path, config_text, fresh->layout, fresh->rows);
