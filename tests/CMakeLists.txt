@@ -54,6 +54,8 @@ cofsweep_test(test_svg_plot SOURCES plot/test_svg_plot.cpp LIBS cofsweep_plot LA
 cofsweep_test(test_fit
   SOURCES fit/test_gaussian_process.cpp fit/test_numerics.cpp fit/test_posterior.cpp fit/test_calibration.cpp
   LIBS cofsweep_fit cofsweep_observe LABELS unit)
+# The fit's domain logic (src/calibrate) with a synthetic model of the features: no DEM.
+cofsweep_test(test_calibrate SOURCES calibrate/test_calibrate.cpp LIBS cofsweep_calibrate LABELS unit)
 cofsweep_test(test_shear SOURCES shear/test_cell_geometry.cpp shear/test_checkpoint.cpp shear/test_protocol.cpp LIBS cofsweep_shear LABELS integration-dem TIMEOUT 900)
 cofsweep_test(test_cli SOURCES app/test_cli.cpp LIBS cofsweep_store LABELS integration TIMEOUT 900)
 add_dependencies(test_cli cofsweep)

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "app/commands.h"
+#include "calibrate/fit_record.h"
 #include "common/input_error.h"
 #include "common/text_file.h"
 #include "measured/measured_csv.h"
@@ -114,109 +115,69 @@ std::vector<double> crossings(const std::vector<double>& x, const std::vector<do
   return out;
 }
 
-const store::ResultGroup::Dataset* find_dataset(const store::ResultGroup& g, const std::string& name) {
-  for (const auto& d : g.datasets) {
-    if (d.name == name) return &d;
-  }
-  return nullptr;
-}
-const store::ResultGroup* find_group(const store::ResultGroup& g, const std::string& name) {
-  for (const auto& s : g.groups) {
-    if (s.name == name) return &s;
-  }
-  return nullptr;
-}
-double find_number(const store::ResultGroup& g, const std::string& name) {
-  for (const auto& [n, v] : g.numbers) {
-    if (n == name) return v;
-  }
-  return std::nan("");
-}
-
-// The panels of a fit archive's /fit group (cmd_fit.cpp, docs/fit.md): per fitted
-// parameter its posterior with the estimate and the interval; for one parameter, per
+// The panels of a fit archive's /fit group (calibrate/fit_record.h, docs/fit.md): per
+// fitted parameter its posterior with the estimate and the interval; for one parameter, per
 // feature (at most four), the surrogate's mean +- sd against it with the measured target
 // (+- its sd) as a band and the simulated points.
 std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::string& prefix) {
   std::vector<plot::PlotPanel> panels;
-  const std::optional<store::ResultGroup> fit = store::read_result_group(path, "fit");
+  const std::optional<calibrate::FitRecord> fit = calibrate::read_fit_record(path);
   if (!fit) return panels;
-  const double confidence = find_number(*fit, "confidence");
-  std::vector<std::string> parameters;
-  for (const auto& g : fit->groups) {
-    if (g.name.rfind("posterior_", 0) != 0) continue;
-    const std::string name = g.name.substr(10);
-    parameters.push_back(name);
-    const auto* theta = find_dataset(g, "theta");
-    const auto* probability = find_dataset(g, "probability");
-    if (!theta || !probability) continue;
+  for (const auto& q : fit->parameters) {
+    if (q.posterior_theta.empty() || q.posterior_theta.size() != q.posterior_probability.size()) continue;
+    const std::string& name = q.name;
     plot::PlotPanel p{.title = prefix + "posterior of " + name, .x_label = name, .y_label = "posterior (on its grid)"};
     p.series.push_back({.label = "posterior of " + name,
                         .key = "posterior " + prefix + name,
-                        .x = theta->values,
-                        .y = probability->values,
+                        .x = q.posterior_theta,
+                        .y = q.posterior_probability,
                         .color = "#3f007d"});
-    const double estimate = find_number(*fit, name), lo = find_number(*fit, name + "_ci_low"),
-                 hi = find_number(*fit, name + "_ci_high");
-    if (std::isfinite(estimate)) {
+    if (std::isfinite(q.estimate)) {
       p.markers.push_back({.kind = plot::PlotMarker::Kind::VerticalLine,
-                           .value = estimate,
-                           .label = "estimate " + name + " = " + format("%.3g", estimate),
-                           .text = name + " = " + format("%.2f", estimate),
+                           .value = q.estimate,
+                           .label = "estimate " + name + " = " + format("%.3g", q.estimate),
+                           .text = name + " = " + format("%.2f", q.estimate),
                            .color = "#d62728",
                            .css_class = "fit-estimate"});
     }
-    for (const double v : {lo, hi}) {
+    for (const double v : {q.ci_low, q.ci_high}) {
       if (!std::isfinite(v)) continue;
       p.markers.push_back({.kind = plot::PlotMarker::Kind::VerticalLine,
                            .value = v,
-                           .label = format("%.0f", 100 * confidence) + " % interval [" + format("%.3g", lo) + ", " +
-                                    format("%.3g", hi) + "]",
+                           .label = format("%.0f", 100 * fit->confidence) + " % interval [" +
+                                    format("%.3g", q.ci_low) + ", " + format("%.3g", q.ci_high) + "]",
                            .color = "#d62728",
                            .dash = "4,3",
                            .css_class = "fit-interval"});
     }
-    if (find_number(*fit, name + "_identifiable") == 0) p.note = name + " is not identifiable from these data";
+    if (!q.identifiable) p.note = name + " is not identifiable from these data";
     panels.push_back(std::move(p));
   }
-  const store::ResultGroup* surrogate = find_group(*fit, "surrogate");
-  const auto* measured = find_dataset(*fit, "measured_features");
-  const auto* variance = find_dataset(*fit, "measured_variance");
-  const auto* simulated = find_dataset(*fit, "simulated");
-  if (!measured || measured->values.empty()) return panels;
-  const std::size_t k = measured->values.size();
+  const std::vector<double>& measured = fit->measured_features;
+  const std::vector<double>& variance = fit->measured_variance;
+  if (measured.empty()) return panels;
+  const std::size_t k = measured.size();
+  const auto sd_of = [&](const std::vector<double>& v, std::size_t f) { return f < v.size() ? v[f] : 0.0; };
   // The surrogate along the parameter: for one parameter only.
-  const auto* theta = surrogate && parameters.size() == 1 ? find_dataset(*surrogate, "theta") : nullptr;
-  const auto* mean = theta ? find_dataset(*surrogate, "mean") : nullptr;
-  const auto* sd = theta ? find_dataset(*surrogate, "sd") : nullptr;
-  const bool has_surrogate = theta && mean && sd && mean->values.size() == theta->values.size() * k &&
-                             sd->values.size() == mean->values.size();
-  std::vector<std::string> names;
-  for (const auto& [n, v] : fit->texts) {
-    if (n != "features") continue;
-    for (std::size_t at = 0; at <= v.size();) {
-      const std::size_t end = std::min(v.find("; ", at), v.size());
-      names.push_back(v.substr(at, end - at));
-      at = end + 2;
-    }
-  }
-  const std::string name = parameters.empty() ? std::string() : parameters.front();
+  const bool has_surrogate = fit->surrogate && fit->parameters.size() == 1;
+  const std::vector<std::string>& names = fit->feature_names;
+  const std::string name = fit->parameters.empty() ? std::string() : fit->parameters.front().name;
   for (std::size_t j = 0; has_surrogate && j < k && j < 4; ++j) {
+    const auto& sur = *fit->surrogate;
     plot::PlotPanel p{
         .title = prefix + "surrogate: " + (j < names.size() ? names[j] : "feature " + std::to_string(j + 1)),
         .x_label = name,
         .y_label = "feature (ratio)"};
-    plot::PlotSeries s{
-        .label = "surrogate mean +- sd", .key = "surrogate " + prefix, .x = theta->values, .color = "#00441b"};
-    for (std::size_t i = 0; i < theta->values.size(); ++i) {
-      const double m = mean->values[i * k + j], e = sd->values[i * k + j];
+    plot::PlotSeries s{.label = "surrogate mean +- sd", .key = "surrogate " + prefix, .x = sur.theta, .color = "#00441b"};
+    for (std::size_t i = 0; i < sur.theta.size(); ++i) {
+      const double m = sur.mean[i * k + j], e = sur.sd[i * k + j];
       s.y.push_back(m);
       s.band_lo.push_back(m - e);
       s.band_hi.push_back(m + e);
     }
     p.series.push_back(std::move(s));
-    const double target = measured->values[j];
-    const double target_sd = variance && j < variance->values.size() ? std::sqrt(variance->values[j]) : 0.0;
+    const double target = measured[j];
+    const double target_sd = std::sqrt(sd_of(variance, j));
     p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand,
                          .value = target,
                          .lo = target - target_sd,
@@ -224,12 +185,12 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
                          .label = "measured target +- sd",
                          .color = "#555555",
                          .css_class = "measured-band"});
-    if (simulated && simulated->columns == 1 + k) {
+    if (fit->simulated_columns == 1 + k) {
       plot::PlotSeries points{
           .label = "simulations", .key = "simulations " + prefix, .color = "#000000", .markers = true, .line = false};
-      for (std::size_t r = 0; r * simulated->columns < simulated->values.size(); ++r) {
-        points.x.push_back(simulated->values[r * simulated->columns]);
-        points.y.push_back(simulated->values[r * simulated->columns + 1 + j]);
+      for (std::size_t r = 0; r * fit->simulated_columns < fit->simulated.size(); ++r) {
+        points.x.push_back(fit->simulated[r * fit->simulated_columns]);
+        points.y.push_back(fit->simulated[r * fit->simulated_columns + 1 + j]);
       }
       p.series.push_back(std::move(points));
     }
@@ -238,18 +199,13 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
   // Measured against best fit as stresses: tau = ratio x sigma at each feature's normal
   // stress (the yield locus for --objective yield-locus), the measured sd and the best
   // fit's (surrogate and seed scatter), a hair apart so that both error bars show.
-  const auto* stress = find_dataset(*fit, "feature_normal_stress_pa");
-  const auto* along = find_dataset(*fit, "feature_displacement_m");
-  const auto* best = find_dataset(*fit, "best_fit_mean");
-  const auto* best_sd = find_dataset(*fit, "best_fit_sd");
-  const auto* scatter = find_dataset(*fit, "seed_scatter_sd");
-  std::string objective;
-  for (const auto& [n, v] : fit->texts) {
-    if (n == "objective") objective = v;
-  }
+  const std::vector<double>& best = fit->best_fit_mean;
+  const std::vector<double>& best_sd = fit->best_fit_sd;
+  const std::vector<double>& scatter = fit->seed_scatter_sd;
+  const std::string& objective = fit->objective;
+  const bool has_best = best.size() == k && best_sd.size() == k;
   // The curve objective: the measured and the best-fit tau/sigma along the displacement.
-  if (along && best && best_sd && along->values.size() == k && best->values.size() == k &&
-      best_sd->values.size() == k) {
+  if (has_best && fit->feature_displacement_m.size() == k) {
     plot::PlotPanel p{.title = prefix + "measured and best-fit preshear curve",
                       .x_label = "displacement (mm)",
                       .y_label = "tau/sigma (F_s/F_n simulated), bin means"};
@@ -260,20 +216,19 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
                          .color = "#d62728",
                          .markers = true};
     for (std::size_t f = 0; f < k; ++f) {
-      const double seed = scatter && f < scatter->values.size() ? scatter->values[f] : 0.0;
-      meas.x.push_back(1e3 * along->values[f]);
-      meas.y.push_back(measured->values[f]);
-      meas.y_error.push_back(variance && f < variance->values.size() ? std::sqrt(variance->values[f]) : 0.0);
-      sim.x.push_back(1e3 * along->values[f]);
-      sim.y.push_back(best->values[f]);
-      sim.y_error.push_back(std::hypot(best_sd->values[f], seed));
+      const double x = 1e3 * fit->feature_displacement_m[f];
+      meas.x.push_back(x);
+      meas.y.push_back(measured[f]);
+      meas.y_error.push_back(std::sqrt(sd_of(variance, f)));
+      sim.x.push_back(x);
+      sim.y.push_back(best[f]);
+      sim.y_error.push_back(std::hypot(best_sd[f], sd_of(scatter, f)));
     }
     p.series = {std::move(meas), std::move(sim)};
     panels.push_back(std::move(p));
     return panels;
   }
-  if (stress && best && best_sd && stress->values.size() == k && best->values.size() == k &&
-      best_sd->values.size() == k) {
+  if (has_best && fit->feature_normal_stress_pa.size() == k) {
     plot::PlotPanel p{.title = prefix + (objective == "yield-locus" ? "measured and best-fit yield points"
                                          : objective == "peak"      ? "measured and best-fit preshear, steady and peak"
                                                                     : "measured and best-fit preshear"),
@@ -290,14 +245,13 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
                          .markers = true,
                          .line = false};
     for (std::size_t f = 0; f < k; ++f) {
-      const double sigma = stress->values[f];
-      const double seed = scatter && f < scatter->values.size() ? scatter->values[f] : 0.0;
+      const double sigma = fit->feature_normal_stress_pa[f];
       meas.x.push_back(sigma);
-      meas.y.push_back(measured->values[f] * sigma);
-      meas.y_error.push_back((variance && f < variance->values.size() ? std::sqrt(variance->values[f]) : 0.0) * sigma);
+      meas.y.push_back(measured[f] * sigma);
+      meas.y_error.push_back(std::sqrt(sd_of(variance, f)) * sigma);
       sim.x.push_back(sigma * 1.01);
-      sim.y.push_back(best->values[f] * sigma);
-      sim.y_error.push_back(std::hypot(best_sd->values[f], seed) * sigma);
+      sim.y.push_back(best[f] * sigma);
+      sim.y_error.push_back(std::hypot(best_sd[f], sd_of(scatter, f)) * sigma);
     }
     p.series = {std::move(meas), std::move(sim)};
     panels.push_back(std::move(p));

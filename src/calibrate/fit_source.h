@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "calibrate/objective.h"
 #include "config/schema.h"
 #include "ensemble/case_source.h"
 #include "fit/calibration.h"
@@ -20,28 +21,7 @@ namespace cofsweep::store {
 class ArchiveReader;
 }
 
-namespace cofsweep::app {
-
-// What is compared (docs/fit.md, "Objectives"): the steady preshear ratio of each level
-// (default); that and the preshear's peak ratio; the whole preshear curve as bin means;
-// the steady ratio and the yield ratios of the shear-to-failure points (the yield locus).
-enum class FitObjective { Steady, Peak, Curve, YieldLocus };
-const char* objective_name(FitObjective o);
-// From its name; throws InputError("--objective") for another.
-FitObjective parse_objective(const std::string& name);
-
-// A calibrated parameter: its config key (a real number of the schema), the column of the
-// archive's case table that holds it, and its prior.
-struct FittedParameter {
-  const config::ParamSpec* spec = nullptr;
-  std::string column;  // the short name where the key has one
-  fit::Parameter prior;
-};
-
-// "mu", "mu=0.05:0.6", "contact.rolling_friction=0:0.3": the parameters and their prior
-// ranges (defaults for the usual ones: mu [0.02, 0.8], mu_r [0, 0.3], mu_wall [0.02, 0.8]).
-// Throws InputError naming the bad entry.
-std::vector<FittedParameter> parse_fitted_parameters(const std::vector<std::string>& entries);
+namespace cofsweep::calibrate {
 
 class FitSource : public ensemble::CaseSource {
  public:
@@ -102,4 +82,4 @@ class FitSource : public ensemble::CaseSource {
   std::vector<Told> told_;
 };
 
-}  // namespace cofsweep::app
+}  // namespace cofsweep::calibrate

@@ -1,0 +1,153 @@
+// The fit's domain logic without the DEM: the fitted parameters and their priors, the
+// measured levels of a real file, the fit as a case source driven by a synthetic model of
+// the features, and the /fit record written and read back.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "calibrate/fit_record.h"
+#include "calibrate/fit_source.h"
+#include "calibrate/measured_levels.h"
+#include "calibrate/objective.h"
+#include "common/input_error.h"
+#include "fit/random.h"
+
+namespace cofsweep::calibrate {
+namespace {
+
+TEST(FittedParameters, DefaultsRangesAndRefusals) {
+  const auto p = parse_fitted_parameters({"mu", "mu_r=0.01:0.2"});
+  ASSERT_EQ(p.size(), 2U);
+  EXPECT_EQ(p[0].column, "mu");
+  EXPECT_EQ(p[0].spec->key, "contact.sliding_friction");
+  EXPECT_DOUBLE_EQ(p[0].prior.lo, 0.02);
+  EXPECT_DOUBLE_EQ(p[0].prior.hi, 0.8);
+  EXPECT_DOUBLE_EQ(p[1].prior.lo, 0.01);
+  EXPECT_DOUBLE_EQ(p[1].prior.hi, 0.2);
+  ASSERT_TRUE(default_prior("wall.sliding_friction"));
+  EXPECT_FALSE(default_prior("particles.diameter_m"));
+  EXPECT_THROW(parse_fitted_parameters({"mu", "mu"}), InputError);
+  EXPECT_THROW(parse_fitted_parameters({"mu=0.5:0.2"}), InputError);
+  EXPECT_THROW(parse_fitted_parameters({"mu=0.1"}), InputError);
+  EXPECT_THROW(parse_fitted_parameters({"particles.diameter_m"}), InputError);  // no default range
+  EXPECT_THROW(parse_fitted_parameters({"no.such.key"}), InputError);
+  EXPECT_THROW(parse_fitted_parameters({}), InputError);
+  EXPECT_EQ(parse_objective("yield-locus"), FitObjective::YieldLocus);
+  EXPECT_THROW(parse_objective("locus"), InputError);
+}
+
+TEST(MeasuredLevels, ARealExportGivesItsLevelAndItsYieldPoints) {
+  const std::string file = std::string(COFSWEEP_TEST_DATA_DIR) + "/glass-beads-0.5mm-mineral-oil.csv";
+  shear::CaseParameters base;
+  base.particle_diameter_m = 0.5e-3;
+  std::vector<std::string> notes;
+  const auto levels = measured_levels({.files = {file}}, base, FitObjective::YieldLocus, notes);
+  ASSERT_FALSE(levels.empty());
+  for (const auto& l : levels) {
+    EXPECT_GT(l.sigma_pre_pa, 0);
+    EXPECT_GT(l.preshear_ratio_variance, 0);
+    EXPECT_FALSE(l.failure_ratio.empty());
+  }
+  ASSERT_FALSE(notes.empty());
+  EXPECT_NE(notes.back().find("fitted to"), std::string::npos);
+  // A test name that is not in the file is refused with the file's tests.
+  std::vector<std::string> more;
+  EXPECT_THROW(measured_levels({.files = {file}, .tests = {"no such test"}}, base, FitObjective::Steady, more),
+               InputError);
+  EXPECT_TRUE(level_chosen("Sample/level 2", {"Sample"}));
+  EXPECT_FALSE(level_chosen("Sample 2/level 1", {"Sample"}));
+}
+
+// Three levels with a known truth: the steady ratio of the synthetic "DEM" is
+// 0.15 + 0.7 mu - 2e-6 sigma, with a seed scatter of sd 0.004.
+observe::LevelTarget level(const std::string& name, double sigma, double truth) {
+  observe::LevelTarget t;
+  t.test = name;
+  t.sigma_pre_pa = sigma;
+  t.preshear_ratio = 0.15 + 0.7 * truth - 2e-6 * sigma;
+  t.preshear_ratio_variance = 0.003 * 0.003;
+  return t;
+}
+
+struct Driven {
+  FitSource source;
+  std::size_t cases = 0;
+};
+
+Driven drive(double truth) {
+  Driven d{FitSource(shear::CaseParameters{}, parse_fitted_parameters({"mu"}),
+                     {level("a", 1000, truth), level("b", 2000, truth), level("c", 4000, truth)}, FitObjective::Steady,
+                     fit::Options{}),
+           0};
+  for (int round = 0; round < 200 && !d.source.finished(); ++round) {
+    const auto cases = d.source.more_cases(d.cases, 2);
+    for (const auto& c : cases) {
+      const double mu = c.parameters.particle_particle.sliding_friction;
+      fit::Random noise(1000 + c.index);
+      shear::CaseResult r;
+      r.force_ratio_steady = 0.15 + 0.7 * mu - 2e-6 * c.parameters.sigma_pre_pa + 0.004 * std::sqrt(-2 * std::log(1 - noise.uniform())) * std::cos(6.283185307179586 * noise.uniform());
+      d.source.on_done(c, r);
+    }
+    d.cases += cases.size();
+  }
+  return d;
+}
+
+TEST(FitSource, FindsAKnownTruthFromASyntheticModelOfTheFeatures) {
+  const double truth = 0.31;
+  const Driven d = drive(truth);
+  ASSERT_TRUE(d.source.finished());
+  const fit::Result r = d.source.calibration().result();
+  ASSERT_EQ(r.parameters.size(), 1U);
+  // One case per point and level; the sigma of each case is its level's.
+  EXPECT_EQ(d.cases, 3 * r.n_simulations);
+  EXPECT_EQ(d.source.feature_names().size(), 3U);
+  EXPECT_EQ(d.source.feature_names()[1], "test b preshear");
+  // The interval holds the truth (widened 2x: the chance of a miss is then far below 1e-3).
+  const auto& p = r.parameters[0];
+  const double half = 0.5 * (p.ci_high - p.ci_low);
+  EXPECT_LT(std::abs(p.estimate - truth), 2 * half + 1e-3) << p.estimate << " [" << p.ci_low << ", " << p.ci_high << "]";
+  EXPECT_TRUE(p.identifiable);
+}
+
+TEST(FitRecord, WrittenAndReadBackFieldByField) {
+  const Driven d = drive(0.4);
+  const fit::Result r = d.source.calibration().result();
+  const FitRecord rec = make_fit_record(d.source, r, {"a note"});
+  EXPECT_NE(rec.text.find("note: a note"), std::string::npos);
+  ASSERT_EQ(rec.parameters.size(), 1U);
+  ASSERT_TRUE(rec.surrogate);
+  EXPECT_EQ(rec.feature_normal_stress_pa, (std::vector<double>{1000, 2000, 4000}));
+  EXPECT_EQ(rec.simulated.size(), rec.n_simulations * 4);
+  const FitRecord back = from_result_group(to_result_group(rec));
+  EXPECT_EQ(back.objective, "steady");
+  EXPECT_EQ(back.stop_reason, rec.stop_reason);
+  EXPECT_EQ(back.feature_names, rec.feature_names);
+  EXPECT_EQ(back.measured_features, rec.measured_features);
+  EXPECT_EQ(back.best_fit_mean, rec.best_fit_mean);
+  EXPECT_EQ(back.simulated, rec.simulated);
+  EXPECT_EQ(back.simulated_columns, 4U);
+  ASSERT_EQ(back.parameters.size(), 1U);
+  EXPECT_EQ(back.parameters[0].name, "mu");
+  EXPECT_EQ(back.parameters[0].estimate, rec.parameters[0].estimate);
+  EXPECT_EQ(back.parameters[0].ci_high, rec.parameters[0].ci_high);
+  EXPECT_EQ(back.parameters[0].posterior_probability, rec.parameters[0].posterior_probability);
+  ASSERT_TRUE(back.surrogate);
+  EXPECT_EQ(back.surrogate->mean, rec.surrogate->mean);
+  // The fit's parameter order survives the alphabetical order of the stored subgroups.
+  FitRecord two = rec;
+  two.parameters.insert(two.parameters.begin(), FitRecord::Parameter{.name = "zeta", .estimate = 1});
+  const FitRecord two_back = from_result_group(to_result_group(two));
+  ASSERT_EQ(two_back.parameters.size(), 2U);
+  EXPECT_EQ(two_back.parameters[0].name, "zeta");
+  EXPECT_EQ(two_back.parameters[1].name, "mu");
+  // A group without its confidence is refused, naming the group.
+  store::ResultGroup broken = to_result_group(rec, "diagnosis");
+  broken.numbers.erase(broken.numbers.begin());
+  EXPECT_THROW(from_result_group(broken), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace cofsweep::calibrate
