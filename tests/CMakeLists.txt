@@ -53,6 +53,7 @@ cofsweep_test(test_svg_plot SOURCES plot/test_svg_plot.cpp LIBS cofsweep_plot LA
 # check one definition of the pooled sd), neither the engine nor MPI nor HDF5.
 cofsweep_test(test_fit
   SOURCES fit/test_gaussian_process.cpp fit/test_numerics.cpp fit/test_posterior.cpp fit/test_calibration.cpp
+          fit/test_comparison.cpp
   LIBS cofsweep_fit cofsweep_observe LABELS unit)
 # The fit's domain logic (src/calibrate) with a synthetic model of the features: no DEM.
 cofsweep_test(test_calibrate SOURCES calibrate/test_calibrate.cpp LIBS cofsweep_calibrate LABELS unit)

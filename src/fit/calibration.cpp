@@ -51,6 +51,11 @@ struct Fit {
   std::vector<double> low, median, high;  // per parameter, unit coordinates; low, high: the reported interval
   std::vector<std::pair<double, double>> credible, likelihood_ratio;  // the two it is the hull of
   std::vector<double> surrogate_share;  // per feature: posterior mean of var_gp / (v + s^2)
+  // For the comparison of models: the surrogate's mean and variance of every feature at
+  // every grid cell, the log likelihood there, and the likelihood's degrees of freedom.
+  Eigen::MatrixXd grid_mean, grid_variance;
+  Eigen::VectorXd log_likelihood;
+  double likelihood_dof = 0;
 };
 
 std::string format(const char* fmt, double a) {
@@ -208,7 +213,8 @@ std::optional<Fit> Calibration::State::fit_model() const {
   const Eigen::VectorXd s_ref = scatter.at(mean.rowwise().mean()).diagonal();
   const double seed_share =
       (s_ref.array() / (variance + s_ref).array().max(1e-300)).sum() / static_cast<double>(features);
-  FeatureLikelihood likelihood(k_features, likelihood_dof(scatter.dof, seed_share));
+  const double dof = likelihood_dof(scatter.dof, seed_share);
+  FeatureLikelihood likelihood(k_features, dof);
   Eigen::VectorXd log_density(cells);
   Eigen::MatrixXd cov(k_features, k_features);
   Eigen::VectorXd residual(k_features);
@@ -230,7 +236,8 @@ std::optional<Fit> Calibration::State::fit_model() const {
     share[k] = posterior.probability().dot(
         (g.row(static_cast<Eigen::Index>(k)).transpose().array() / t_cell[k].array().max(1e-300)).matrix());
 
-  Fit fit{std::move(sites), std::move(surrogate), std::move(scatter), std::move(posterior), {}, {}, {}, {}, {}, share};
+  Fit fit{std::move(sites), std::move(surrogate), std::move(scatter), std::move(posterior), {}, {}, {}, {}, {}, share,
+          std::move(f), std::move(g), std::move(log_density), dof};
   for (std::size_t j = 0; j < dimension; ++j) {
     const GridPosterior::Interval interval = fit.posterior.interval(j, options.confidence);
     fit.low.push_back(interval.low);
@@ -515,6 +522,121 @@ Marginal Calibration::marginal(std::size_t parameter) const {
     out.probability.push_back(m(i));
   }
   return out;
+}
+
+double Evidence::bic() const {
+  return -2 * max_log_likelihood + static_cast<double>(parameters) * std::log(static_cast<double>(features));
+}
+
+Evidence Calibration::evidence() const {
+  const State& s = *s_;
+  if (!s.fit) throw std::logic_error("evidence: no fit yet");
+  const Eigen::VectorXd& l = s.fit->log_likelihood;
+  Eigen::Index best = 0;
+  const double top = l.maxCoeff(&best);
+  Evidence e{.log_evidence = top + std::log((l.array() - top).exp().mean()),
+             .max_log_likelihood = top,
+             .theta_max = s.value(s.centres.col(best)),
+             .features = s.features,
+             .parameters = s.dimension};
+  return e;
+}
+
+Prediction Calibration::predict_held_out(const std::vector<std::size_t>& held_out) const {
+  const State& s = *s_;
+  if (!s.fit) throw std::logic_error("predict_held_out: no fit yet");
+  const Fit& fit = *s.fit;
+  std::vector<bool> held(s.features, false);
+  for (const std::size_t k : held_out) {
+    if (k >= s.features || held[k]) throw std::invalid_argument("predict_held_out: each feature index once, in range");
+    held[k] = true;
+  }
+  std::vector<Eigen::Index> h, t;
+  for (std::size_t k = 0; k < s.features; ++k) (held[k] ? h : t).push_back(static_cast<Eigen::Index>(k));
+  if (h.empty() || t.empty()) throw std::invalid_argument("predict_held_out: hold out at least one feature, keep one");
+  const auto nh = static_cast<Eigen::Index>(h.size()), nt = static_cast<Eigen::Index>(t.size());
+  const auto cells = static_cast<Eigen::Index>(s.grid.size());
+  const bool normal = fit.likelihood_dof >= 1e7;
+  FeatureLikelihood kept(nt, fit.likelihood_dof);
+  // A multivariate t conditioned on nt of its components is a t with dof + nt degrees of
+  // freedom and its conditional scale widened by (dof + q) / (dof + nt) (Kotz & Nadarajah
+  // 2004, section 1.11), q the kept residual's squared Mahalanobis length.
+  FeatureLikelihood given(nh, normal ? fit.likelihood_dof : fit.likelihood_dof + static_cast<double>(nt));
+  Eigen::VectorXd log_kept(cells), log_given(cells);
+  Eigen::MatrixXd m_h(nh, cells), v_h(nh, cells);
+  Eigen::MatrixXd cov(s.features, s.features), c_tt(nt, nt), c_ht(nh, nt), c_hh(nh, nh);
+  Eigen::VectorXd r_t(nt), r_h(nh), sd;
+  for (Eigen::Index c = 0; c < cells; ++c) {
+    cov = fit.scatter.at(fit.grid_mean.col(c));
+    cov.diagonal() += s.variance;
+    sd = fit.grid_variance.col(c).cwiseSqrt();
+    cov.noalias() += sd * sd.transpose();
+    for (Eigen::Index i = 0; i < nt; ++i) {
+      r_t(i) = s.measured(t[i]) - fit.grid_mean(t[i], c);
+      for (Eigen::Index j = 0; j < nt; ++j) c_tt(i, j) = cov(t[i], t[j]);
+      for (Eigen::Index j = 0; j < nh; ++j) c_ht(j, i) = cov(h[j], t[i]);
+    }
+    for (Eigen::Index i = 0; i < nh; ++i) {
+      r_h(i) = s.measured(h[i]) - fit.grid_mean(h[i], c);
+      for (Eigen::Index j = 0; j < nh; ++j) c_hh(i, j) = cov(h[i], h[j]);
+    }
+    log_kept(c) = kept(r_t, c_tt);
+    const Eigen::LLT<Eigen::MatrixXd> llt(c_tt);
+    const Eigen::VectorXd shift = c_ht * llt.solve(r_t);  // conditional mean of the held-out residual
+    Eigen::MatrixXd scale = c_hh - c_ht * llt.solve(c_ht.transpose());
+    if (!normal) scale *= (fit.likelihood_dof + r_t.dot(llt.solve(r_t))) / (fit.likelihood_dof + static_cast<double>(nt));
+    log_given(c) = given(r_h - shift, scale);
+    for (Eigen::Index i = 0; i < nh; ++i) {
+      m_h(i, c) = fit.grid_mean(h[i], c) + shift(i);
+      // The variance of a t of dof nu and scale S is S nu / (nu - 2); a normal's is S.
+      const double nu = fit.likelihood_dof + static_cast<double>(nt);
+      v_h(i, c) = scale(i, i) * (normal || nu <= 2 ? 1.0 : nu / (nu - 2));
+    }
+  }
+  const double top = log_kept.maxCoeff();
+  Eigen::VectorXd w = (log_kept.array() - top).exp().matrix();
+  w /= w.sum();
+  Prediction p;
+  const Eigen::ArrayXd joint = log_given.array() + w.array().max(1e-300).log();
+  const double joint_top = joint.maxCoeff();
+  p.log_density = joint_top + std::log((joint - joint_top).exp().sum());
+  for (Eigen::Index i = 0; i < nh; ++i) {
+    const double mean = m_h.row(i).dot(w);
+    const double second = (v_h.row(i).array() + m_h.row(i).array().square()).matrix().dot(w);
+    p.measured.push_back(s.measured(h[i]));
+    p.mean.push_back(mean);
+    p.sd.push_back(std::sqrt(std::max(0.0, second - mean * mean)));
+  }
+  return p;
+}
+
+Misfit Calibration::misfit() const {
+  const State& s = *s_;
+  if (!s.fit) throw std::logic_error("misfit: no fit yet");
+  const Fit& fit = *s.fit;
+  Eigen::VectorXd x_hat(static_cast<Eigen::Index>(s.dimension));
+  for (std::size_t j = 0; j < s.dimension; ++j) x_hat(static_cast<Eigen::Index>(j)) = fit.median[j];
+  const auto k_features = static_cast<Eigen::Index>(s.features);
+  Eigen::VectorXd f_hat(k_features), gp_sd(k_features);
+  for (Eigen::Index k = 0; k < k_features; ++k) {
+    const auto p = fit.surrogate[static_cast<std::size_t>(k)].predict(x_hat);
+    f_hat(k) = p.mean(0);
+    gp_sd(k) = std::sqrt(p.variance(0));
+  }
+  Eigen::MatrixXd cov = fit.scatter.at(f_hat);
+  cov.diagonal() += s.variance;
+  cov.noalias() += gp_sd * gp_sd.transpose();
+  const Eigen::VectorXd r = s.measured - f_hat;
+  Misfit m;
+  for (Eigen::Index k = 0; k < k_features; ++k) {
+    m.residual.push_back(r(k));
+    m.sd.push_back(std::sqrt(cov(k, k)));
+    m.standardized.push_back(r(k) / m.sd.back());
+  }
+  m.statistic = r.dot(Eigen::LDLT<Eigen::MatrixXd>(cov).solve(r));
+  m.dof = std::max(1.0, static_cast<double>(s.features) - static_cast<double>(s.dimension));
+  m.p_value = chi_square_upper_tail(m.statistic, m.dof);
+  return m;
 }
 
 }  // namespace cofsweep::fit

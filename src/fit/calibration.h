@@ -109,6 +109,40 @@ struct Marginal {
   std::vector<double> probability;  // of each cell, summing to 1
 };
 
+// What a comparison of models needs (docs/fit.md section 8), from the current fit.
+// The likelihood is the calibration's own: the measured features against the surrogate,
+// with the measurement variance, the seed scatter (Student t for its estimated variance)
+// and the surrogate's own uncertainty; the prior flat on the parameters' ranges.
+struct Evidence {
+  double log_evidence = 0;        // log of the likelihood's mean over the prior: the marginal likelihood
+  double max_log_likelihood = 0;  // the likelihood's largest value on the posterior's grid
+  std::vector<double> theta_max;  // the grid cell where it is
+  std::size_t features = 0, parameters = 0;
+  // Schwarz's criterion, -2 max log L + d ln K (smaller is better).
+  [[nodiscard]] double bic() const;
+};
+
+// The predictive distribution of some features (held out) given the others: the posterior
+// from the kept features alone, and at each of its points the held-out features'
+// distribution conditional on the kept ones (the likelihood's correlations: the seed
+// scatter's and the surrogate's). A held-out feature is thus predicted, never fitted.
+struct Prediction {
+  double log_density = 0;        // log p(measured held-out | measured kept)
+  std::vector<double> measured;  // the held-out features' measured values
+  std::vector<double> mean, sd;  // their predictive mean and sd
+};
+
+// How far the measured features lie from the fit at its estimate (the posterior medians):
+// residual = measured - surrogate mean, sd = the likelihood's sd (measurement, seed scatter
+// and surrogate), statistic = r^T C^-1 r with the likelihood's covariance C, and its
+// p-value against chi^2 with features - parameters degrees of freedom (at least 1). The
+// chi^2 null is approximate (estimated parameters, an estimated seed variance); a
+// diagnosis calibrates its threshold on draws without an effect.
+struct Misfit {
+  std::vector<double> residual, sd, standardized;
+  double statistic = 0, dof = 0, p_value = 1;
+};
+
 class Calibration {
  public:
   Calibration(std::vector<Parameter> parameters, Measured measured, Options options = {});
@@ -133,6 +167,11 @@ class Calibration {
   // For plots, once result().parameters is not empty.
   SurrogateValue surrogate(const std::vector<double>& theta) const;
   Marginal marginal(std::size_t parameter) const;
+  // For a comparison of models, once result().parameters is not empty (else
+  // std::logic_error). held_out: indices of features, each once, at least one kept.
+  Evidence evidence() const;
+  Prediction predict_held_out(const std::vector<std::size_t>& held_out) const;
+  Misfit misfit() const;
 
  private:
   struct State;

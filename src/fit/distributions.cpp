@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <utility>
+#include <algorithm>
 
 namespace cofsweep::fit {
 
@@ -50,6 +52,40 @@ double regularized_incomplete_beta(double a, double b, double x) {
   return 1 - front * beta_continued_fraction(b, a, 1 - x) / b;
 }
 
+// The regularised lower incomplete gamma function P(a, x) (and Q = 1 - P): the series for
+// x < a + 1, the continued fraction (modified Lentz) otherwise (Press et al., Numerical
+// Recipes, 3rd ed. 2007, section 6.2). Returns {P, Q}, each without cancellation.
+std::pair<double, double> regularized_gamma(double a, double x) {
+  if (x <= 0) return {0.0, 1.0};
+  const double front = std::exp(-x + a * std::log(x) - std::lgamma(a));
+  if (x < a + 1) {
+    double term = 1 / a, sum = term;
+    for (int n = 1; n < 1000; ++n) {
+      term *= x / (a + n);
+      sum += term;
+      if (std::abs(term) < std::abs(sum) * 1e-16) break;
+    }
+    const double p = std::min(1.0, front * sum);
+    return {p, 1 - p};
+  }
+  constexpr double kTiny = 1e-300;
+  double b = x + 1 - a, c = 1 / kTiny, d = 1 / b, h = d;
+  for (int i = 1; i < 1000; ++i) {
+    const double an = -i * (i - a);
+    b += 2;
+    d = an * d + b;
+    if (std::abs(d) < kTiny) d = kTiny;
+    c = b + an / c;
+    if (std::abs(c) < kTiny) c = kTiny;
+    d = 1 / d;
+    const double del = d * c;
+    h *= del;
+    if (std::abs(del - 1) < 1e-16) break;
+  }
+  const double q = std::min(1.0, front * h);
+  return {1 - q, q};
+}
+
 // The x with cdf(x) = p for an increasing cdf, by bisection (called a few times per
 // proposal: speed does not matter, robustness does).
 template <class Cdf>
@@ -80,6 +116,16 @@ double student_t_cdf(double x, double nu) {
 double student_t_quantile(double p, double nu) {
   if (!(nu > 0)) throw std::invalid_argument("student_t_quantile: nu must be positive");
   return invert([nu](double x) { return student_t_cdf(x, nu); }, p);
+}
+
+double chi_square_cdf(double x, double k) {
+  if (!(k > 0)) throw std::invalid_argument("chi-square: k must be positive");
+  return regularized_gamma(0.5 * k, 0.5 * x).first;
+}
+
+double chi_square_upper_tail(double x, double k) {
+  if (!(k > 0)) throw std::invalid_argument("chi-square: k must be positive");
+  return regularized_gamma(0.5 * k, 0.5 * x).second;
 }
 
 }  // namespace cofsweep::fit

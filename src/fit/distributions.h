@@ -12,4 +12,9 @@ double normal_quantile(double p);  // 0 < p < 1
 double student_t_cdf(double x, double nu);
 double student_t_quantile(double p, double nu);  // 0 < p < 1
 
+// Chi-square with k > 0 degrees of freedom: P(X <= x), and the upper tail P(X > x)
+// computed directly (no cancellation for small tails).
+double chi_square_cdf(double x, double k);
+double chi_square_upper_tail(double x, double k);
+
 }  // namespace cofsweep::fit
