@@ -36,6 +36,16 @@ void World::configure_contact_model() {
 
 World::~World() = default;
 
+void World::set_pair_constants(const PairConstants& particle_particle, const PairConstants& particle_wall) {
+  const bool same_range = with_contact_model(cohesion_model_, rolling_model_, [&]<class Model>() {
+    return Model::range_m(particle_particle) == Model::range_m(settings_.particle_particle) &&
+           Model::range_m(particle_wall) == Model::range_m(settings_.particle_wall);
+  });
+  if (!same_range) throw std::invalid_argument("set_pair_constants: the contact model's range would change");
+  settings_.particle_particle = particle_particle;
+  settings_.particle_wall = particle_wall;
+}
+
 namespace {
 constexpr std::uint32_t kStateVersion = 1;
 }  // namespace

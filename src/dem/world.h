@@ -67,6 +67,11 @@ class World {
   [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
   [[nodiscard]] const WorldSettings& settings() const { return settings_; }
   void set_time_step(double dt_s) { settings_.time_step_s = dt_s; }
+  // Other coefficients for the same sub-models from the next force evaluation on (a
+  // protocol that fills without cohesion and switches it on to consolidate). The contact
+  // histories are kept; the interaction ranges must stay as they were (the neighbour lists
+  // were built for them), else std::invalid_argument and nothing changes.
+  void set_pair_constants(const PairConstants& particle_particle, const PairConstants& particle_wall);
 
   // One step of velocity Verlet (translation and rotation), meshes moved with their
   // velocities. The first call builds the neighbour lists.

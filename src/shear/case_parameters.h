@@ -36,6 +36,11 @@ struct CaseParameters {
   // The contact sub-models, by name (dem/contact/models.h).
   std::string rolling_model = "epsd2";
   std::string cohesion_model = "none";
+  // Cohesion while the packing is made (fill and settle): "on", the cohesion model's
+  // coefficients throughout; "off", its strength (k_c of sjkr, the surface tension of
+  // capillary) zero until consolidation begins: a lab sample is poured dry or mixed, not
+  // assembled sticky, and cohesion during the fill props the packing open.
+  std::string settle_cohesion = "on";
   // Walls: their own material and particle-wall pair properties; a value that is not set
   // is the particle one (the LIGGGHTS reference cell has walls of the particle material).
   struct WallValues {

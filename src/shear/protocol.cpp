@@ -267,6 +267,9 @@ void validate_contact_models(const CaseParameters& p) {
 
 void validate(const CaseParameters& p) {
   validate_contact_models(p);
+  if (p.settle_cohesion != "on" && p.settle_cohesion != "off")
+    throw InvalidCase("settle.cohesion = \"" + p.settle_cohesion + "\" is not one of \"on\", \"off\"");
+  if (p.settle_cohesion == "off") (void)without_cohesion(p.cohesion_model, dem::PairConstants{});
   const double dp = p.particle_diameter_m;
   const double r_min = 0.5 * dp * (1.0 - p.diameter_spread);
   const double t_rayleigh = case_rayleigh_time_s(p);
@@ -325,6 +328,22 @@ void validate(const CaseParameters& p) {
   if (generated && region.z_top_m > p.cell.lid_start_height_m) {
     throw InvalidCase("fill.region_top_m is above the lid (cell.lid_start_height_m)");
   }
+}
+
+dem::PairConstants without_cohesion(const std::string& cohesion_model, dem::PairConstants c) {
+  // The coefficient that sets each cohesion model's strength; zero gives no force and
+  // leaves the model's range as it was.
+  static const std::pair<const char*, const char*> kStrength[] = {{"sjkr", "cohesion_energy_density_j_m3"},
+                                                                  {"capillary", "surface_tension_n_m"}};
+  if (cohesion_model == "none") return c;
+  for (const auto& [model, strength] : kStrength) {
+    if (cohesion_model == model) {
+      dem::set_sub_model_parameter(c.sub_models, strength, 0.0);
+      return c;
+    }
+  }
+  throw InvalidCase("settle.cohesion = \"off\" does not know the strength of the cohesion model \"" + cohesion_model +
+                    "\"");
 }
 
 ShearCell build_shear_cell(const CaseParameters& p) {
@@ -661,8 +680,12 @@ class ShearTestRun {
   [[nodiscard]] bool from_scratch() const { return !checkpoint_.resume; }
   [[nodiscard]] Stage resumed_stage() const { return resumed_.at.stage; }
 
-  // Phase 1: settle with the lid parked above the fill.
+  // Phase 1: settle with the lid parked above the fill (without cohesion's strength
+  // when settle.cohesion is "off": the pair constants of a dry sample until it ends).
   void settle() {
+    const bool dry = p_.settle_cohesion == "off";
+    const dem::PairConstants wet_pp = world_.settings().particle_particle, wet_pw = world_.settings().particle_wall;
+    if (dry) world_.set_pair_constants(without_cohesion(p_.cohesion_model, wet_pp), without_cohesion(p_.cohesion_model, wet_pw));
     const auto settle_sample = static_cast<std::uint64_t>(std::max(1.0, std::round(5e-4 / dt_)));
     const double t_settle0 = world_.time_s();
     run_phase(result_.settle_timing, [&](std::uint64_t k, auto&&) {
@@ -683,6 +706,7 @@ class ShearTestRun {
       }
       return t < p_.settle_max_time_s;
     });
+    if (dry) world_.set_pair_constants(wet_pp, wet_pw);
     if (phase_end_) phase_end_(world_, "settle");
   }
 

@@ -42,6 +42,10 @@ struct ShearCell {
   double lid_z0 = 0;  // lid height = lid_z0 + its displacement along z
 };
 ShearCell build_shear_cell(const CaseParameters& p);
+// The pair constants with the cohesion model's strength zero (settle.cohesion = "off"):
+// k_c of sjkr, the surface tension of capillary; unchanged for "none". Throws InvalidCase
+// for a cohesion model whose strength it does not know.
+dem::PairConstants without_cohesion(const std::string& cohesion_model, dem::PairConstants c);
 
 // Called with the world at the end of each phase ("settle", "consolidation", "shear"):
 // lets tests and benchmarks look at, or save, the state a phase leaves behind.

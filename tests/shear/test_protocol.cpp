@@ -436,5 +436,40 @@ TEST(ShearTest, HooksDoNotChangeTheRunAndTheFinalPackingIsTheLastPhaseEnd) {
   }
 }
 
+// settle.cohesion = "off": the packing is made as if the cohesion model's strength were
+// zero (its settle bit for bit the settle of k_c = 0) and cohesion acts from the
+// consolidation on (which then differs from k_c = 0); "on" settles with cohesion.
+TEST(ShearTest, ADrySettleIsTheCohesionlessOneAndCohesionActsFromConsolidation) {
+  auto with_kc = [](double kc, const char* settle_cohesion) {
+    CaseParameters p = small_case();
+    p.cohesion_model = "sjkr";
+    dem::set_sub_model_parameter(p.particle_particle.sub_models, "cohesion_energy_density_j_m3", kc);
+    p.settle_cohesion = settle_cohesion;
+    return p;
+  };
+  const CaseResult dry = run_shear_test(with_kc(2e5, "off"));
+  const CaseResult none = run_shear_test(with_kc(0, "on"));
+  const CaseResult sticky = run_shear_test(with_kc(2e5, "on"));
+  ASSERT_GT(dry.settle.size(), 5u);
+  EXPECT_EQ(dry.settle.kinetic_energy_j, none.settle.kinetic_energy_j);
+  EXPECT_EQ(dry.settle.lid_position_m, none.settle.lid_position_m);
+  EXPECT_NE(dry.consolidation.normal_force_n, none.consolidation.normal_force_n);
+  EXPECT_NE(sticky.settle.kinetic_energy_j, dry.settle.kinetic_energy_j);
+  std::printf("steady F_s/F_n: dry fill %.4f, sticky fill %.4f, no cohesion %.4f\n", dry.force_ratio_steady,
+              sticky.force_ratio_steady, none.force_ratio_steady);
+  // The strength parameter of each model is what "off" zeroes; a model it does not know is refused.
+  dem::PairConstants c;
+  dem::set_sub_model_parameter(c.sub_models, "surface_tension_n_m", 0.07);
+  dem::set_sub_model_parameter(c.sub_models, "bridge_volume_m3", 2e-13);
+  const dem::PairConstants off = without_cohesion("capillary", c);
+  EXPECT_EQ(dem::get_sub_model_parameter(off.sub_models, "surface_tension_n_m"), 0.0);
+  EXPECT_EQ(dem::get_sub_model_parameter(off.sub_models, "bridge_volume_m3"), 2e-13);  // its range stays
+  EXPECT_EQ(dem::get_sub_model_parameter(without_cohesion("none", c).sub_models, "surface_tension_n_m"), 0.07);
+  EXPECT_THROW(without_cohesion("no such model", c), InvalidCase);
+  CaseParameters bad = small_case();
+  bad.settle_cohesion = "dry";
+  EXPECT_THROW(validate(bad), InvalidCase);
+}
+
 }  // namespace
 }  // namespace cofsweep::shear

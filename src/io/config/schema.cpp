@@ -94,6 +94,21 @@ ParamSpec inheriting(std::string key, std::string alias, std::string unit, Range
   return s;
 }
 
+// A choice among fixed names, held as text in the case.
+ParamSpec text_choice(std::string key, std::string alias, std::vector<std::string> choices, std::string help,
+                      std::string CaseParameters::*field) {
+  ParamSpec c;
+  c.key = std::move(key);
+  c.alias = std::move(alias);
+  c.unit = "";
+  c.type = ParamType::Choice;
+  c.choices = std::move(choices);
+  c.help = std::move(help);
+  c.get = [field](const CaseParameters& p) -> ParamValue { return p.*field; };
+  c.set = [field](CaseParameters& p, const ParamValue& v) { p.*field = std::get<std::string>(v); };
+  return c;
+}
+
 // A choice of contact sub-model: one of the names of its list (dem/contact/models.h).
 ParamSpec sub_model_choice(std::string key, std::string alias, dem::SubModelKind kind, const std::string& what,
                            std::string CaseParameters::*field) {
@@ -262,6 +277,12 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.settle_min_time_s; }));
   s.push_back(real("settle.max_time_s", "", "s", positive, "settle at most this long",
                    [](P& p) -> double& { return p.settle_max_time_s; }));
+  s.push_back(text_choice(
+      "settle.cohesion", "settle_cohesion", {"on", "off"},
+      "cohesion while the packing is made (fill and settle): on (the cohesion model throughout) or off (its "
+      "strength, k_c of sjkr or the surface tension of capillary, zero until consolidation begins: a sample "
+      "poured dry; docs/physics.md section 5)",
+      &P::settle_cohesion));
   // [servo] (consolidation and the lid during shear)
   s.push_back(real("servo.sigma_pre_pa", "sigma_pre_pa", "Pa", {.lo = 0, .hi = 1e9, .lo_open = true},
                    "normal stress the servo lid holds (consolidation and shear)",
