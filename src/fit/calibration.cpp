@@ -457,8 +457,6 @@ Result Calibration::result() const {
         std::min({information_at(fit.median[j]), information_at(fit.low[j]), information_at(fit.high[j])});
     ParameterResult p{.name = q.name,
                       .estimate = s.from_unit(j, fit.median[j]),
-                      .ci_low = s.from_unit(j, fit.low[j]),
-                      .ci_high = s.from_unit(j, fit.high[j]),
                       .credible_low = s.from_unit(j, fit.credible[j].first),
                       .credible_high = s.from_unit(j, fit.credible[j].second),
                       .likelihood_low = s.from_unit(j, fit.likelihood_ratio[j].first),
@@ -467,6 +465,11 @@ Result Calibration::result() const {
                       .high_end_is_prior = m(m.size() - 1) >= edge * m.maxCoeff(),
                       .width_fraction = fit.high[j] - fit.low[j],
                       .resolution_fraction = information > 0 ? z / std::sqrt(information) : HUGE_VAL};
+    // The hull of the two, taken after the conversion: the same value as converting the
+    // unit hull (the map is monotone), and equal bit for bit to one of its ends whatever
+    // the compiler contracts into an FMA at each call of from_unit.
+    p.ci_low = std::min(p.credible_low, p.likelihood_low);
+    p.ci_high = std::max(p.credible_high, p.likelihood_high);
     p.identifiable =
         p.width_fraction <= s.options.max_width_fraction && p.resolution_fraction <= s.options.max_resolution_fraction;
     const std::string interval = number(p.ci_low) + " .. " + number(p.ci_high);

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "measured/measured_csv.h"
+
 #include "store/archive.h"
 #include "test_files.h"
 
@@ -477,3 +479,42 @@ TEST_F(Cli, SnapshotsThatCannotBeWrittenStopTheCaseBeforeItRuns) {
 }
 
 }  // namespace
+
+// export-measured as the generator of blind measurements (issue 23): nothing of the truth
+// (archive path, case ids, seed, parameter values) in the file; the apparatus once for
+// the file, the bed (bulk density, sample height) per test and the lid height per sample,
+// read back by the importer's reader; cases of two ring speeds are not one apparatus.
+TEST_F(Cli, ExportMeasuredWritesABlindFileWithTheApparatusAndTheBed) {
+  std::string sweep = cofsweep::test::slurp(kTinySweep);
+  sweep = sweep.substr(0, sweep.find("[sweep.axes]")) + "[sweep.axes]\nv_ring_m_s = [0.1, 0.2]\n";
+  const std::string config = write("speeds.toml", sweep);
+  ASSERT_EQ(run("run '" + config + "' --set sweep.seeds=1 -q -o truth.h5").exit_code, 0);
+  CommandResult r = run("export-measured truth.h5 --case 000001 --noise 0.01 --noise-seed 4242 -o blind.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string header;  // the metadata lines (the data are numbers and the test column)
+  {
+    std::istringstream in(cofsweep::test::slurp(dir_ / "blind.csv"));
+    for (std::string line; std::getline(in, line) && line.starts_with("#");) header += line + "\n";
+  }
+  for (const char* leak : {"truth", "000001", "4242", "seed", "friction"}) {
+    EXPECT_EQ(header.find(leak), std::string::npos) << "'" << leak << "' in\n" << header;
+  }
+  const cofsweep::measured::MeasuredData data = cofsweep::measured::read_measured_csv((dir_ / "blind.csv").string());
+  EXPECT_EQ(data.metadata.at("cell_diameter_m"), "0.005");
+  EXPECT_EQ(data.metadata.at("shear_velocity_m_s"), "0.2");  // the apparatus is stated, the truth is not
+  EXPECT_DOUBLE_EQ(data.particle_diameter_m, 5e-4);
+  ASSERT_FALSE(data.tests.empty());
+  for (const auto& t : data.tests) EXPECT_EQ(t.id, "1");
+  for (const auto& s : data.tests.front().samples) EXPECT_GT(s.lid_height_m, 1e-3);
+  const std::string bed = data.metadata.at("instrument_level_1");
+  EXPECT_NE(bed.find("rho_b_kg_m3="), std::string::npos) << bed;
+  EXPECT_NE(bed.find("sample_height_m="), std::string::npos) << bed;
+  // The solids fraction of the bed lies where a random packing of spheres in a small cell does.
+  const double rho = std::stod(bed.substr(bed.find('=') + 1));
+  EXPECT_GT(rho / 2500, 0.45) << bed;
+  EXPECT_LT(rho / 2500, 0.66) << bed;
+  r = run("export-measured truth.h5 -o both.csv");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("another cell, ring speed or particle diameter"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "both.csv"));
+}

@@ -163,7 +163,7 @@ TEST_F(Fit, AReportAloneIsFittedWithItsStatedNoiseModel) {
   EXPECT_NE(text.find("the scatter of its 3 yield points about the level's linear locus"), std::string::npos) << text;
 
   // Two yield points give no scatter: refused without --measurement-sd, fitted with it.
-  std::string two = csv.substr(0, csv.rfind("000000,shear"));
+  std::string two = csv.substr(0, csv.rfind("\n1,shear") + 1);
   write("two.csv", two);
   const CommandResult refused = fit("--measured two.csv --objective yield-locus -o bad.h5");
   EXPECT_EQ(refused.exit_code, 2) << refused.err;

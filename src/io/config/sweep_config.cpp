@@ -442,4 +442,17 @@ std::vector<std::string> swept_columns(const SweepSpec& spec) {
   return columns;
 }
 
+shear::CaseParameters base_case_of_config_text(const std::string& config_text, const std::string& source) {
+  toml::table document;
+  try {
+    document = toml::parse(config_text, std::string_view(source));
+  } catch (const toml::parse_error& e) {
+    throw InputError(source, static_cast<long>(e.source().begin.line),
+                     "its stored config does not parse: " + std::string(e.description()));
+  }
+  shear::CaseParameters p;
+  apply_toml(document, source, p, {"sweep", "fit", "diagnose"});
+  return p;
+}
+
 }  // namespace cofsweep::config

@@ -73,6 +73,11 @@ std::optional<ConfigDifference> first_config_difference(const std::string& first
 // the case-config reader then reports why).
 bool has_sweep_table(const std::string& path);
 
+// The base case of a resolved config text (SweepSpec::config_text, as an archive stores
+// it): every key applied, the [sweep], [fit] and [diagnose] tables left out, meshes not
+// read (their paths kept). Throws InputError(source, ...).
+shear::CaseParameters base_case_of_config_text(const std::string& config_text, const std::string& source);
+
 // The id of case number `index` of a sweep: zero-padded, "000042".
 std::string case_id(std::size_t index);
 

@@ -19,6 +19,7 @@
 #include <utility>
 
 #include "common/input_error.h"
+#include "config/case_config.h"
 #include "config/schema.h"
 #include "config/sweep_config.h"
 #include "store/output_path.h"
@@ -1259,6 +1260,23 @@ void add_result_group(const std::string& archive_path, const ResultGroup& group)
     std::filesystem::remove(partial, ignored);
     throw;
   }
+}
+
+shear::CaseParameters case_parameters(const ArchiveReader& reader, const CaseRow& row) {
+  shear::CaseParameters p = config::base_case_of_config_text(reader.config_text(), reader.path());
+  const auto& columns = reader.layout().parameter_columns;
+  for (std::size_t c = 0; c < columns.size() && c < row.parameters.size(); ++c) {
+    const config::ParamSpec* spec = config::find_param(columns[c]);
+    if (!spec) continue;  // a column of another version's schema
+    const bool text = c < row.texts.size() && !row.texts[c].empty();
+    const double v = row.parameters[c];
+    const std::string value = text                                      ? row.texts[c]
+                              : spec->type == config::ParamType::Integer ? std::to_string(static_cast<long long>(v))
+                              : spec->type == config::ParamType::Boolean ? std::string(v != 0 ? "true" : "false")
+                                                                         : config::format_value(v);
+    spec->set(p, config::parse_value_text(*spec, value, reader.path() + ", case " + row.case_id));
+  }
+  return p;
 }
 
 }  // namespace cofsweep::store

@@ -191,6 +191,10 @@ class ArchiveReader {
   void read_old_text_parameters(std::int64_t file_id, const std::vector<bool>& stored_as_text);
 };
 
+// The parameters a case ran with: the archive's resolved config with the row's values of
+// its swept columns (meshes not read: their paths kept). Throws InputError.
+shear::CaseParameters case_parameters(const ArchiveReader& reader, const CaseRow& row);
+
 // Throws InputError unless the archive has the format version this cofsweep writes:
 // only such an archive is continued (--resume) or merged.
 void check_continuable(const ArchiveReader& reader);
