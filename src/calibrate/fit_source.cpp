@@ -12,11 +12,13 @@
 namespace cofsweep::calibrate {
 
 FitSource::FitSource(shear::CaseParameters base, std::vector<FittedParameter> parameters,
-                     std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options)
+                     std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options,
+                     std::string model)
     : base_(std::move(base)),
       parameters_(std::move(parameters)),
       levels_(std::move(levels)),
       objective_(objective),
+      model_(std::move(model)),
       measured_([&] {
         fit::Measured m;
         for (std::size_t l = 0; l < levels_.size(); ++l) {
@@ -68,6 +70,7 @@ shear::CaseParameters FitSource::case_parameters(const std::vector<double>& thet
   // The whole curve: sheared as far as the measured one, binned as it is.
   if (objective_ == FitObjective::Curve) p.shear_displacement_m = levels_[level].curve_edges_m.back() / (1 + 1e-9);
   p.seed = seed;
+  p.label = model_;
   return p;
 }
 
@@ -160,8 +163,14 @@ void FitSource::replay(const store::ArchiveReader& archive) {
   std::vector<std::size_t> theta_columns;
   for (const auto& p : parameters_) theta_columns.push_back(column_of(p.column));
   const std::size_t seed_column = column_of("seed"), sigma_column = column_of("sigma_pre_pa");
+  const auto label = std::find(columns.begin(), columns.end(), "label");
+  const std::size_t label_column = static_cast<std::size_t>(label - columns.begin());
+  if (!model_.empty() && label == columns.end())
+    throw InputError(archive.path(), 0, "the archive has no column 'label': not a diagnosis' archive");
   for (const auto& row : archive.rows()) {
     if (row.status != store::CaseStatus::Done) continue;
+    const std::string row_model = label_column < row.texts.size() ? row.texts[label_column] : "";
+    if (row_model != model_) continue;  // another candidate model's case
     const double seed = row.parameters[seed_column];
     std::size_t level = levels_.size();
     for (std::size_t l = 0; l < levels_.size(); ++l) {

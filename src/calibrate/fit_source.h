@@ -25,8 +25,11 @@ namespace cofsweep::calibrate {
 
 class FitSource : public ensemble::CaseSource {
  public:
+  // `model`: the name of the candidate model these cases belong to (their `case.label`),
+  // so that several models' fits share one archive; empty for a plain fit.
   FitSource(shear::CaseParameters base, std::vector<FittedParameter> parameters,
-            std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options);
+            std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options,
+            std::string model = "");
 
   std::vector<config::SweepCase> more_cases(std::size_t first_index, std::size_t idle_workers) override;
   void on_done(const config::SweepCase& c, const shear::CaseResult& result) override;
@@ -34,7 +37,8 @@ class FitSource : public ensemble::CaseSource {
   [[nodiscard]] bool finished() const override;
 
   // A resumed fit: the done cases of the archive told again (their parameter point from the
-  // row's columns, their level from sigma_pre, their point from the seed).
+  // row's columns, their level from sigma_pre, their point from the seed), those of this
+  // model only (the rows whose label is the model; with no model, the unlabelled rows).
   void replay(const store::ArchiveReader& archive);
 
   [[nodiscard]] const fit::Calibration& calibration() const { return calibration_; }
@@ -42,6 +46,7 @@ class FitSource : public ensemble::CaseSource {
   [[nodiscard]] const std::vector<FittedParameter>& parameters() const { return parameters_; }
   [[nodiscard]] const std::vector<observe::LevelTarget>& levels() const { return levels_; }
   [[nodiscard]] FitObjective objective() const { return objective_; }
+  [[nodiscard]] const std::string& model() const { return model_; }
   // The names of the features, in the calibration's order ("level 1 preshear", ...).
   [[nodiscard]] const std::vector<std::string>& feature_names() const { return feature_names_; }
   // The simulated features of each told point (for plots).
@@ -74,6 +79,7 @@ class FitSource : public ensemble::CaseSource {
   std::vector<FittedParameter> parameters_;
   std::vector<observe::LevelTarget> levels_;
   FitObjective objective_;
+  std::string model_;
   std::vector<std::string> feature_names_;  // before measured_, which the constructor builds with it
   fit::Measured measured_;
   fit::Calibration calibration_;

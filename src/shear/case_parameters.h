@@ -41,6 +41,9 @@ struct CaseParameters {
   // capillary) zero until consolidation begins: a lab sample is poured dry or mixed, not
   // assembled sticky, and cohesion during the fill props the packing open.
   std::string settle_cohesion = "on";
+  // A free label stored with the case, no effect on the simulation: a diagnosis names
+  // the candidate model a case belongs to by it (several models' cases in one archive).
+  std::string label;
   // Walls: their own material and particle-wall pair properties; a value that is not set
   // is the particle one (the LIGGGHTS reference cell has walls of the particle material).
   struct WallValues {

@@ -13,6 +13,9 @@
 #include "calibrate/objective.h"
 #include "common/input_error.h"
 #include "fit/random.h"
+#include "store/archive.h"
+#include "support/synthetic_result.h"
+#include "test_files.h"
 
 namespace cofsweep::calibrate {
 namespace {
@@ -147,6 +150,70 @@ TEST(FitRecord, WrittenAndReadBackFieldByField) {
   store::ResultGroup broken = to_result_group(rec, "diagnosis");
   broken.numbers.erase(broken.numbers.begin());
   EXPECT_THROW(from_result_group(broken), std::runtime_error);
+}
+
+// Two candidate models' fits in one archive, told apart by their model (the case label),
+// not by their seeds (both start at the base seed): each resumed source tells exactly its
+// own cases again and comes to the same result; the other model's rows are left alone.
+TEST(FitSource, TwoModelsShareOneArchiveAndEachResumesItsOwnCases) {
+  const std::vector<observe::LevelTarget> levels{level("a", 1000, 0.3), level("b", 4000, 0.3)};
+  auto model_ratio = [](const shear::CaseParameters& p, std::size_t index) {
+    fit::Random noise(500 + index);
+    const double e = std::sqrt(-2 * std::log(1 - noise.uniform())) * std::cos(6.283185307179586 * noise.uniform());
+    return 0.15 + 0.7 * p.particle_particle.sliding_friction - 2e-6 * p.sigma_pre_pa +
+           0.5 * dem::get_sub_model_parameter(p.particle_particle.sub_models, "rolling_friction") + 0.004 * e;
+  };
+  const std::vector<std::pair<std::string, std::vector<std::string>>> models{{"base", {"mu"}},
+                                                                           {"rolling_resistance", {"mu", "mu_r"}}};
+  const store::ArchiveLayout layout = store::columns_layout({"mu", "mu_r", "seed", "sigma_pre_pa", "label"});
+  std::vector<store::CaseRow> rows;
+  std::vector<shear::CaseParameters> params;
+  std::vector<shear::CaseResult> results;
+  std::vector<fit::Result> first;
+  shear::CaseParameters base;
+  dem::set_sub_model_parameter(base.particle_particle.sub_models, "rolling_friction", 0.0);
+  for (const auto& [model, names] : models) {
+    FitSource source(base, parse_fitted_parameters(names), levels, FitObjective::Steady,
+                     fit::Options{.max_simulations = names.size() == 1 ? 12u : 24u}, model);
+    for (int round = 0; round < 200 && !source.finished(); ++round) {
+      for (auto& c : source.more_cases(rows.size(), 2)) {
+        shear::CaseResult r = test::synthetic_result(c.parameters);
+        r.force_ratio_steady = model_ratio(c.parameters, rows.size());
+        source.on_done(c, r);
+        store::CaseRow row{.case_id = c.case_id, .status = store::CaseStatus::Done};
+        store::set_parameters(row, layout, c.parameters);
+        store::set_result_scalars(row, r);
+        row.force_ratio_steady = r.force_ratio_steady;
+        rows.push_back(row);
+        params.push_back(c.parameters);
+        results.push_back(r);
+      }
+    }
+    ASSERT_TRUE(source.finished()) << model;
+    first.push_back(source.calibration().result());
+  }
+  test::TempDir dir("two-models");
+  const std::string path = (dir / "diagnosis.h5").string();
+  {
+    store::ArchiveWriter writer = store::ArchiveWriter::create(path, "# two models\n", layout, rows, true);
+    for (std::size_t k = 0; k < rows.size(); ++k) writer.write_case(k, rows[k], params[k], results[k]);
+    writer.close();
+  }
+  const store::ArchiveReader archive(path);
+  for (std::size_t m = 0; m < models.size(); ++m) {
+    FitSource again(base, parse_fitted_parameters(models[m].second), levels, FitObjective::Steady,
+                    fit::Options{.max_simulations = models[m].second.size() == 1 ? 12u : 24u}, models[m].first);
+    again.replay(archive);
+    const fit::Result r = again.calibration().result();
+    EXPECT_EQ(r.n_simulations, first[m].n_simulations) << models[m].first;
+    ASSERT_EQ(r.parameters.size(), first[m].parameters.size());
+    for (std::size_t j = 0; j < r.parameters.size(); ++j)
+      EXPECT_EQ(r.parameters[j].estimate, first[m].parameters[j].estimate) << models[m].first;
+  }
+  // A plain fit (no model) finds none of them: every row carries a model.
+  FitSource plain(base, parse_fitted_parameters({"mu"}), levels, FitObjective::Steady, fit::Options{});
+  plain.replay(archive);
+  EXPECT_EQ(plain.calibration().result().n_simulations, 0U);
 }
 
 }  // namespace

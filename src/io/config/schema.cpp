@@ -277,6 +277,18 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.settle_min_time_s; }));
   s.push_back(real("settle.max_time_s", "", "s", positive, "settle at most this long",
                    [](P& p) -> double& { return p.settle_max_time_s; }));
+  {
+    ParamSpec c;
+    c.key = "case.label";
+    c.alias = "label";
+    c.unit = "";
+    c.type = ParamType::Text;
+    c.help = "a free label stored with the case (no effect on the simulation); cofsweep diagnose names each "
+             "candidate model's cases by it";
+    c.get = [](const CaseParameters& p) -> ParamValue { return p.label; };
+    c.set = [](CaseParameters& p, const ParamValue& v) { p.label = std::get<std::string>(v); };
+    s.push_back(std::move(c));
+  }
   s.push_back(text_choice(
       "settle.cohesion", "settle_cohesion", {"on", "off"},
       "cohesion while the packing is made (fill and settle): on (the cohesion model throughout) or off (its "
