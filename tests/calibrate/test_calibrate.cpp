@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "calibrate/candidates.h"
 #include "calibrate/fit_record.h"
 #include "calibrate/fit_source.h"
 #include "calibrate/measured_levels.h"
@@ -39,6 +40,50 @@ TEST(FittedParameters, DefaultsRangesAndRefusals) {
   EXPECT_THROW(parse_fitted_parameters({}), InputError);
   EXPECT_EQ(parse_objective("yield-locus"), FitObjective::YieldLocus);
   EXPECT_THROW(parse_objective("locus"), InputError);
+}
+
+// The catalogue: five material causes, each with its parameter, a prior that holds its
+// base value, the sub-model and protocol it needs; k_c and diameter_spread at 0 lie on
+// their prior's boundary, mu_r and mu_wall at their base values do not.
+TEST(Candidates, EachFreesItsParameterWithAPriorThatHoldsItsBaseValue) {
+  shear::CaseParameters base;
+  dem::set_sub_model_parameter(base.particle_particle.sub_models, "rolling_friction", 0.05);
+  const auto all = parse_candidates("all");
+  ASSERT_EQ(all.size(), 5U);
+  for (const Candidate* c : all) {
+    const CandidateModel m = candidate_model(*c, base);
+    EXPECT_LT(m.parameter.prior.lo, m.parameter.prior.hi) << c->name;
+    EXPECT_GE(m.base_value, m.parameter.prior.lo) << c->name;
+    EXPECT_LE(m.base_value, m.parameter.prior.hi) << c->name;
+    EXPECT_FALSE(c->meaning.empty());
+    EXPECT_FALSE(c->separating_measurement.empty());
+  }
+  const CandidateModel kc = candidate_model(*all[0], base);
+  EXPECT_EQ(kc.parameter.column, "k_c");
+  EXPECT_EQ(kc.base.cohesion_model, "sjkr");
+  EXPECT_EQ(kc.base.settle_cohesion, "off");
+  EXPECT_TRUE(kc.base_on_boundary);
+  // k_c's range scales with the reduced modulus: 0.05 Y*, Y* = Y / (2 (1 - nu^2)).
+  EXPECT_NEAR(kc.parameter.prior.hi, 0.05 * 5e6 / (2 * (1 - 0.45 * 0.45)), 1e-6);
+  const CandidateModel mu_r = candidate_model(*parse_candidates("rolling_resistance")[0], base);
+  EXPECT_EQ(mu_r.base_value, 0.05);
+  EXPECT_FALSE(mu_r.base_on_boundary);
+  const CandidateModel wall = candidate_model(*parse_candidates("wall_friction")[0], base);
+  EXPECT_EQ(wall.base_value, base.particle_particle.sliding_friction);  // the wall inherits mu
+  EXPECT_FALSE(wall.base_on_boundary);
+  EXPECT_TRUE(candidate_model(*parse_candidates("polydispersity")[0], base).base_on_boundary);
+  EXPECT_EQ(parse_candidates("cohesion,wall_friction").size(), 2U);
+  try {
+    parse_candidates("cohesoin");
+    ADD_FAILURE() << "a misspelt candidate must be refused";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean 'cohesion'"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_candidates("cohesion,cohesion"), InputError);
+  EXPECT_THROW(parse_candidates(""), InputError);
+  shear::CaseParameters sticky = base;
+  sticky.cohesion_model = "sjkr";
+  EXPECT_THROW(candidate_model(*parse_candidates("capillary_cohesion")[0], sticky), InputError);
 }
 
 TEST(MeasuredLevels, ARealExportGivesItsLevelAndItsYieldPoints) {
