@@ -89,7 +89,7 @@ target_link_libraries(cofsweep_ensemble PUBLIC cofsweep_store cofsweep_config co
 # objectives and priors, the measured levels, the fit as a case source of the ensemble, the
 # typed /fit record. Shared by `cofsweep fit` and `cofsweep diagnose`.
 add_library(cofsweep_calibrate calibrate/objective.cpp calibrate/candidates.cpp calibrate/measured_levels.cpp calibrate/fit_source.cpp
-                               calibrate/fit_record.cpp)
+                               calibrate/fit_record.cpp calibrate/diagnosis.cpp)
 target_include_directories(cofsweep_calibrate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cofsweep_calibrate PUBLIC cofsweep_ensemble cofsweep_store cofsweep_config cofsweep_observe
                                                 cofsweep_measured cofsweep_fit)

@@ -72,6 +72,10 @@ target_compile_definitions(test_cli PRIVATE COFSWEEP_SYSTEM_PYTHON="${COFSWEEP_S
 # ten-draw coverage panel (a few minutes).
 cofsweep_test(test_fit_cli SOURCES app/test_fit.cpp LIBS cofsweep_store LABELS integration TIMEOUT 1200)
 add_dependencies(test_fit_cli cofsweep)
+# cofsweep diagnose under mpirun on the small cell: a hidden cohesion named, none without
+# an effect, bad input (about 4 minutes).
+cofsweep_test(test_diagnose SOURCES app/test_diagnose.cpp LIBS cofsweep_store LABELS integration TIMEOUT 1200)
+add_dependencies(test_diagnose cofsweep)
 # cofsweep plot on synthetic archives written directly (no DEM) and measured files: seconds.
 cofsweep_test(test_plot SOURCES app/test_plot.cpp LIBS cofsweep_store LABELS integration)
 add_dependencies(test_plot cofsweep)

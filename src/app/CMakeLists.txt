@@ -1,7 +1,7 @@
 # The command line as a library (run_cli), linked by the cofsweep binary and by the
 # test build with hooks (tests/support/).
 add_library(cofsweep_cli cli.cpp cmd_run.cpp cmd_case.cpp cmd_params.cpp cmd_summary.cpp cmd_export_mesh.cpp
-  cmd_merge.cpp cmd_plot.cpp cmd_inspect.cpp cmd_import.cpp cmd_locus.cpp cmd_fit.cpp cmd_export_measured.cpp report.cpp
+  cmd_merge.cpp cmd_plot.cpp cmd_inspect.cpp cmd_import.cpp cmd_locus.cpp cmd_fit.cpp cmd_diagnose.cpp cmd_export_measured.cpp report.cpp
   summary_table.cpp)
 target_include_directories(cofsweep_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(cofsweep_cli PUBLIC cofsweep_calibrate cofsweep_ensemble cofsweep_store cofsweep_config cofsweep_observe cofsweep_fit

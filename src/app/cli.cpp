@@ -119,6 +119,7 @@ int run_cli(int argc, char** argv, const RunHooks& hooks) {
   auto add_command = [&](Runner r) { runners[app.get_subcommands({}).back()] = std::move(r); };
   add_command(add_run_command(app, hooks));
   add_command(add_fit_command(app, hooks));
+  add_command(add_diagnose_command(app, hooks));
   for (auto add : {add_case_command, add_summary_command, add_merge_command,
                    add_plot_command, add_params_command, add_export_mesh_command,
                    add_measured_command, add_mesh_command, add_import_command,

@@ -38,6 +38,7 @@ Runner add_summary_command(CLI::App& app);
 Runner add_export_mesh_command(CLI::App& app);
 Runner add_run_command(CLI::App& app, const RunHooks& hooks);
 Runner add_fit_command(CLI::App& app, const RunHooks& hooks);
+Runner add_diagnose_command(CLI::App& app, const RunHooks& hooks);
 Runner add_merge_command(CLI::App& app);
 Runner add_plot_command(CLI::App& app);
 Runner add_measured_command(CLI::App& app);

@@ -14,9 +14,9 @@ namespace {
 // The SJKR prior's upper end as a share of the particles' reduced Young's modulus Y*:
 // SJKR's force is k_c times the contact area, and the area at a given load shrinks as Y*
 // grows, so the k_c that gives one cohesive force-to-load ratio grows with Y* (k_c is this
-// model's value, not the material's). 0.05 Y* is 1.6e5 J/m^3 for the soft cells (Y 5 MPa),
+// model's value, not the material's). 0.1 Y* is 3.1e5 J/m^3 for the soft cells (Y 5 MPa),
 // where k_c = 2e5 already lifts the small cell's F_s/F_n at 2 kPa from 0.75 to 2.1.
-constexpr double kCohesionPriorShareOfY = 0.05;
+constexpr double kCohesionPriorShareOfY = 0.1;
 
 double reduced_modulus(const shear::CaseParameters& p) {
   const double y = p.particle_material.youngs_modulus_pa, nu = p.particle_material.poisson_ratio;

@@ -150,6 +150,11 @@ void FitSource::on_failed(const config::SweepCase& c, const std::string& /*messa
   calibration_.abandon(p.theta);
 }
 
+void FitSource::add_point(const std::vector<double>& theta, const std::vector<double>& features) {
+  calibration_.tell(theta, {features});
+  told_.push_back({theta, features});
+}
+
 bool FitSource::finished() const { return calibration_.done() && calibration_.in_flight() == 0; }
 
 void FitSource::replay(const store::ArchiveReader& archive) {

@@ -41,6 +41,11 @@ class FitSource : public ensemble::CaseSource {
   // model only (the rows whose label is the model; with no model, the unlabelled rows).
   void replay(const store::ArchiveReader& archive);
 
+  // A simulation run elsewhere whose parameter point lies in this model (a nested model's
+  // simulations: the base fit's at the extension's base value), told as extra data. Its
+  // features are in this source's order; it is not one of this source's cases.
+  void add_point(const std::vector<double>& theta, const std::vector<double>& features);
+
   [[nodiscard]] const fit::Calibration& calibration() const { return calibration_; }
   [[nodiscard]] const fit::Measured& measured() const { return measured_; }
   [[nodiscard]] const std::vector<FittedParameter>& parameters() const { return parameters_; }

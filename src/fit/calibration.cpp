@@ -176,8 +176,19 @@ std::optional<Fit> Calibration::State::fit_model() const {
   std::vector<std::vector<Eigen::VectorXd>> groups;
   for (const Site& s : sites) groups.push_back(s.runs);
   SeedScatter scatter = pool_seed_scatter(groups, options.scatter);
-  // The surrogate's linear mean has dimension + 1 coefficients; it needs more sites.
+  // The surrogate's linear mean has dimension + 1 coefficients; it needs more sites, and
+  // sites that span every dimension (a nested model's shared points all lie at one value
+  // of the extension's parameter until its own design has run).
   if (scatter.dof == 0 || sites.size() <= dimension + 1) return std::nullopt;
+  {
+    Eigen::MatrixXd design(static_cast<Eigen::Index>(sites.size()), static_cast<Eigen::Index>(dimension + 1));
+    for (std::size_t i = 0; i < sites.size(); ++i) {
+      design(static_cast<Eigen::Index>(i), 0) = 1;
+      design.row(static_cast<Eigen::Index>(i)).tail(static_cast<Eigen::Index>(dimension)) = sites[i].x.transpose();
+    }
+    if (Eigen::ColPivHouseholderQR<Eigen::MatrixXd>(design).rank() <= static_cast<Eigen::Index>(dimension))
+      return std::nullopt;
+  }
 
   const auto n_sites = static_cast<Eigen::Index>(sites.size());
   const auto k_features = static_cast<Eigen::Index>(features);
@@ -617,8 +628,11 @@ Misfit Calibration::misfit() const {
   const State& s = *s_;
   if (!s.fit) throw std::logic_error("misfit: no fit yet");
   const Fit& fit = *s.fit;
-  Eigen::VectorXd x_hat(static_cast<Eigen::Index>(s.dimension));
-  for (std::size_t j = 0; j < s.dimension; ++j) x_hat(static_cast<Eigen::Index>(j)) = fit.median[j];
+  // At the likelihood's largest grid cell, where the chi^2 null with K - d degrees of
+  // freedom applies (the marginal medians can lie off a ridge of two correlated parameters).
+  Eigen::Index best = 0;
+  fit.log_likelihood.maxCoeff(&best);
+  const Eigen::VectorXd x_hat = s.centres.col(best);
   const auto k_features = static_cast<Eigen::Index>(s.features);
   Eigen::VectorXd f_hat(k_features), gp_sd(k_features);
   for (Eigen::Index k = 0; k < k_features; ++k) {

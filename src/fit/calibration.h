@@ -132,7 +132,7 @@ struct Prediction {
   std::vector<double> mean, sd;  // their predictive mean and sd
 };
 
-// How far the measured features lie from the fit at its estimate (the posterior medians):
+// How far the measured features lie from the fit at the likelihood's largest grid cell:
 // residual = measured - surrogate mean, sd = the likelihood's sd (measurement, seed scatter
 // and surrogate), statistic = r^T C^-1 r with the likelihood's covariance C, and its
 // p-value against chi^2 with features - parameters degrees of freedom (at least 1). The

@@ -63,8 +63,8 @@ TEST(Candidates, EachFreesItsParameterWithAPriorThatHoldsItsBaseValue) {
   EXPECT_EQ(kc.base.cohesion_model, "sjkr");
   EXPECT_EQ(kc.base.settle_cohesion, "off");
   EXPECT_TRUE(kc.base_on_boundary);
-  // k_c's range scales with the reduced modulus: 0.05 Y*, Y* = Y / (2 (1 - nu^2)).
-  EXPECT_NEAR(kc.parameter.prior.hi, 0.05 * 5e6 / (2 * (1 - 0.45 * 0.45)), 1e-6);
+  // k_c's range scales with the reduced modulus: 0.1 Y*, Y* = Y / (2 (1 - nu^2)).
+  EXPECT_NEAR(kc.parameter.prior.hi, 0.1 * 5e6 / (2 * (1 - 0.45 * 0.45)), 1e-6);
   const CandidateModel mu_r = candidate_model(*parse_candidates("rolling_resistance")[0], base);
   EXPECT_EQ(mu_r.base_value, 0.05);
   EXPECT_FALSE(mu_r.base_on_boundary);

@@ -277,6 +277,13 @@ std::vector<ParamSpec> build_schema() {
                    [](P& p) -> double& { return p.settle_min_time_s; }));
   s.push_back(real("settle.max_time_s", "", "s", positive, "settle at most this long",
                    [](P& p) -> double& { return p.settle_max_time_s; }));
+  s.push_back(text_choice(
+      "settle.cohesion", "settle_cohesion", {"on", "off"},
+      "cohesion while the packing is made (fill and settle): on (the cohesion model throughout) or off (its "
+      "strength, k_c of sjkr or the surface tension of capillary, zero until consolidation begins: a sample "
+      "poured dry; docs/physics.md section 5)",
+      &P::settle_cohesion));
+  // [case]
   {
     ParamSpec c;
     c.key = "case.label";
@@ -289,12 +296,6 @@ std::vector<ParamSpec> build_schema() {
     c.set = [](CaseParameters& p, const ParamValue& v) { p.label = std::get<std::string>(v); };
     s.push_back(std::move(c));
   }
-  s.push_back(text_choice(
-      "settle.cohesion", "settle_cohesion", {"on", "off"},
-      "cohesion while the packing is made (fill and settle): on (the cohesion model throughout) or off (its "
-      "strength, k_c of sjkr or the surface tension of capillary, zero until consolidation begins: a sample "
-      "poured dry; docs/physics.md section 5)",
-      &P::settle_cohesion));
   // [servo] (consolidation and the lid during shear)
   s.push_back(real("servo.sigma_pre_pa", "sigma_pre_pa", "Pa", {.lo = 0, .hi = 1e9, .lo_open = true},
                    "normal stress the servo lid holds (consolidation and shear)",

@@ -1,0 +1,255 @@
+// `cofsweep diagnose`: where the fitted base model misses the measurement, which material
+// cause explains it, and the gain on held-out tests (docs/diagnosis.md).
+#include <CLI/CLI.hpp>
+#include <boost/mpi/communicator.hpp>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "app/commands.h"
+#include "calibrate/candidates.h"
+#include "calibrate/diagnosis.h"
+#include "calibrate/fit_record.h"
+#include "calibrate/measured_levels.h"
+#include "common/input_error.h"
+#include "common/text_file.h"
+#include "config/case_config.h"
+#include "config/sweep_config.h"
+#include "ensemble/runner.h"
+#include "store/archive.h"
+#include "store/output_path.h"
+
+namespace cofsweep::app {
+
+namespace {
+
+using namespace calibrate;
+
+struct DiagnoseOptions {
+  std::vector<std::string> measured;
+  std::string config;
+  std::vector<std::string> overrides;
+  std::string output = "diagnosis.h5";
+  std::string report;
+  std::string candidates = "all";
+  std::vector<std::string> tests;
+  double measurement_sd = 0;
+  double confidence = 0.9;
+  std::size_t max_simulations = 0;        // of the base fit (0: 20)
+  std::size_t candidate_simulations = 30;  // new ones per candidate
+  double threshold = -1;                  // < 0: 2 + ln(candidates)
+  std::uint64_t design_seed = 1;
+  bool resume = false, force = false, quiet = false;
+};
+
+// The measured levels with the yield points where every level has them, else the steady
+// ratios alone: the diagnosis uses every feature the data carry.
+std::vector<observe::LevelTarget> levels_of(const DiagnoseOptions& o, const shear::CaseParameters& base,
+                                            FitObjective& objective, std::vector<std::string>& notes) {
+  const LevelSelection selection{.files = o.measured, .tests = o.tests, .measurement_sd = o.measurement_sd};
+  std::vector<std::string> steady_notes;
+  std::vector<observe::LevelTarget> levels = measured_levels(selection, base, FitObjective::Steady, steady_notes);
+  const bool all_have_points = std::all_of(levels.begin(), levels.end(), [](const auto& l) { return !l.failure_ratio.empty(); });
+  objective = all_have_points ? FitObjective::YieldLocus : FitObjective::Steady;
+  if (!all_have_points) {
+    notes = steady_notes;
+    return levels;
+  }
+  return measured_levels(selection, base, objective, notes);
+}
+
+std::string config_text(const DiagnoseOptions& o, const shear::CaseParameters& base, const std::vector<CandidateModel>& models,
+                        const std::vector<observe::LevelTarget>& levels, FitObjective objective) {
+  std::ostringstream out;
+  out << "# cofsweep diagnose\n" << config::to_toml(base) << "\n[diagnose]\n";
+  out << "objective = \"" << objective_name(objective) << "\"\ncandidates = [";
+  for (std::size_t k = 0; k < models.size(); ++k) {
+    const auto& m = models[k];
+    out << (k ? ", " : "") << "\"" << m.candidate->name << ":" << m.parameter.spec->key << "="
+        << config::format_value(m.parameter.prior.lo) << ":" << config::format_value(m.parameter.prior.hi) << "\"";
+  }
+  out << "]\nconfidence = " << config::format_value(o.confidence) << "\nmax_simulations = " << o.max_simulations
+      << "\ncandidate_simulations = " << o.candidate_simulations << "\ndesign_seed = " << o.design_seed << "\n";
+  if (o.measurement_sd > 0) out << "measurement_sd = " << config::format_value(o.measurement_sd) << "\n";
+  out << "measured_sigma_pre_pa = [";
+  for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].sigma_pre_pa);
+  out << "]\nmeasured_preshear_ratio = [";
+  for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].preshear_ratio);
+  out << "]\n";
+  return out.str();
+}
+
+// The report for people: what was found, each model's errors, what was not corrected.
+std::string markdown(const Diagnosis& d, std::size_t n_simulations, const std::string& corrections) {
+  std::ostringstream out;
+  out << "# Diagnosis\n\n" << diagnosis_line(d, n_simulations) << "\n\n";
+  out << "| model | parameters | CV score (nats) | held-out error (Pa) | training error (Pa) | misfit p | simulations |\n";
+  out << "|---|---|---|---|---|---|---|\n";
+  auto row = [&](const ModelScore& s) {
+    out << "| " << s.model << " | ";
+    for (std::size_t k = 0; k < s.parameters.size(); ++k) {
+      const auto& p = s.parameters[k];
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%s%s = %.3g [%.3g, %.3g]", k ? ", " : "", p.name.c_str(), p.estimate, p.ci_low,
+                    p.ci_high);
+      out << buf;
+    }
+    char buf[200];
+    std::snprintf(buf, sizeof buf, " | %.2f | %.0f +- %.0f | %.0f | %.2g | %zu |\n", s.score, s.held_out_error_pa,
+                  s.held_out_error_se_pa, s.training_error_pa, s.misfit.p_value, s.n_simulations);
+    out << buf;
+  };
+  row(d.base);
+  for (const auto& c : d.ranked) row(c);
+  out << "\nA candidate explains the data when its cross-validation score beats the base model's by more than "
+      << d.threshold << " nats and its evidence is higher.\n";
+  if (!d.identifiable) out << "\nNot identifiable: " << d.separating_test << ".\n";
+  if (d.cause == "cohesion")
+    out << "\nk_c is SJKR's value for this case's Young's modulus (the contact area depends on it), not the "
+           "material's.\n";
+  out << "\nCorrections of the set-up: " << corrections << "\n";
+  return out.str();
+}
+
+int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::mpi::communicator& world) {
+  const bool root = world.rank() == 0;
+  if (o.resume && o.force) throw InputError("--resume", 0, "--resume and --force exclude each other");
+  if (root) store::check_output_path(o.output);
+  const config::CaseConfig base = config::load_case_config(o.config, o.overrides);
+  std::vector<CandidateModel> models;
+  for (const Candidate* c : parse_candidates(o.candidates)) models.push_back(candidate_model(*c, base.parameters));
+  FitObjective objective = FitObjective::Steady;
+  std::vector<std::string> notes;
+  const std::vector<observe::LevelTarget> levels = levels_of(o, base.parameters, objective, notes);
+  std::size_t features = 0;
+  for (const auto& l : levels) features += 1 + (objective == FitObjective::YieldLocus ? l.failure_ratio.size() : 0);
+  if (features < 4) {
+    throw InputError(o.measured.front(), 0,
+                     std::to_string(features) + " measured features for the candidates' 2 parameters: the diagnosis "
+                     "needs at least two features per fitted parameter (more levels, or shear-to-failure points)");
+  }
+  const auto folds = held_out_folds(levels, objective);
+  if (folds.empty()) {
+    throw InputError(o.measured.front(), 0, "one test without shear-to-failure points: no feature to hold out");
+  }
+  if (root && !o.quiet) {
+    for (const std::string& note : notes) std::cerr << "cofsweep: " << note << "\n";
+    std::cerr << "cofsweep: diagnosing with the " << objective_name(objective) << " features of " << levels.size()
+              << " tests, " << folds.size() << " held-out folds, candidates:";
+    for (const auto& m : models) std::cerr << " " << m.candidate->name;
+    std::cerr << "\n";
+  }
+  config::SweepSpec spec;
+  spec.path = o.config;
+  spec.name = "diagnosis";
+  spec.base = base.parameters;
+  spec.retries = 1;
+  spec.config_text = config_text(o, base.parameters, models, levels, objective);
+  std::vector<std::string> keys{"contact.sliding_friction"};
+  for (const auto& m : models) keys.push_back(m.parameter.spec->key);
+  for (const char* k : {"contact.cohesion_model", "settle.cohesion", "case.label"}) keys.emplace_back(k);
+  for (const std::string& key : keys) {
+    if (std::any_of(spec.axes.begin(), spec.axes.end(), [&](const auto& a) { return a.key == key; })) continue;
+    const config::ParamSpec* p = config::find_param(key);
+    spec.axes.push_back({.key = key, .column = p->alias.empty() ? p->key : p->alias});
+  }
+  fit::Options fit_options;
+  fit_options.confidence = o.confidence;
+  fit_options.max_simulations = o.max_simulations;
+  fit_options.seed = o.design_seed;
+  DiagnosisSource source(base.parameters, models, levels, objective, fit_options, o.candidate_simulations);
+  if (root && o.resume && std::filesystem::exists(o.output)) source.replay(store::ArchiveReader(o.output));
+
+  ensemble::RunOptions options;
+  options.output = o.output;
+  options.resume = o.resume;
+  options.force = o.force;
+  options.quiet = o.quiet;
+  options.execute = hooks.execute;
+  options.commit_written = hooks.commit_written;
+  options.source = root ? &source : nullptr;
+  const ensemble::RunSummary summary = ensemble::run_sweep(world, spec, options);
+  if (!root) return 0;
+  if (summary.interrupted) {
+    std::cerr << "cofsweep: interrupted; continue the diagnosis with --resume\n";
+    return 3;
+  }
+  std::vector<ModelScore> scores;
+  ModelScore base_score;
+  try {
+    base_score = score_model("base", source.base(), folds);
+    for (std::size_t k = 0; k < models.size(); ++k)
+      scores.push_back(score_model(models[k].candidate->name, *source.candidates()[k], folds));
+  } catch (const std::runtime_error& e) {
+    std::cerr << "cofsweep: the diagnosis has no result: " << e.what() << " (" << summary.failed << " failed)\n";
+    return 1;
+  }
+  const double threshold = o.threshold >= 0 ? o.threshold : 2 + std::log(static_cast<double>(models.size()));
+  const Diagnosis d = decide(base_score, scores, models, threshold, 0.01);
+  const std::size_t n = summary.done;
+  const std::string corrections =
+      "none applied: the simulated cell, particle stiffness and ring speed are the config's; the measured file does "
+      "not state the lab cell's diameter, so the cell-size correction (docs/sensitivity.md: F_s/F_n falls from 0.49 at "
+      "25 d_p to 0.27 at 100 d_p at 2 kPa) is not applied and the fitted values are this cell's";
+  const std::string json = diagnosis_json(d, n, corrections);
+  store::ResultGroup group{.name = "diagnosis"};
+  group.numbers = {{"gain", d.gain}, {"threshold", d.threshold}, {"n_simulations", static_cast<double>(n)},
+                   {"identifiable", d.identifiable ? 1.0 : 0.0}};
+  group.texts = {{"cause", d.cause}, {"separating_test", d.separating_test}, {"objective", objective_name(objective)},
+                 {"json", json}, {"line", diagnosis_line(d, n)}};
+  group.groups.push_back(to_result_group(make_fit_record(source.base(), source.base().calibration().result(), notes), "base"));
+  for (std::size_t k = 0; k < models.size(); ++k) {
+    const FitSource& f = *source.candidates()[k];
+    group.groups.push_back(to_result_group(make_fit_record(f, f.calibration().result(), notes), "candidate_" + models[k].candidate->name));
+  }
+  store::add_result_group(o.output, group);
+  if (!o.report.empty()) {
+    std::filesystem::create_directories(o.report);
+    write_text_atomically((std::filesystem::path(o.report) / "diagnosis.json").string(), json);
+    write_text_atomically((std::filesystem::path(o.report) / "diagnosis.md").string(), markdown(d, n, corrections));
+  }
+  std::cout << diagnosis_line(d, n) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_diagnose_command(CLI::App& app, const RunHooks& hooks) {
+  auto o = std::make_shared<DiagnoseOptions>();
+  CLI::App* c = app.add_subcommand(
+      "diagnose",
+      "Find what the calibrated simulation gets wrong and why (docs/diagnosis.md): the base model (mu, as fit\n"
+      "does) and each candidate cause (cohesion, capillary_cohesion, rolling_resistance, wall_friction,\n"
+      "polydispersity: one extra parameter each, run through the DEM) are fitted into one archive, the base\n"
+      "fit's simulations shared; each model is scored by how well it predicts measured tests it was not fitted\n"
+      "to (leave one level out, or one shear-to-failure point with a single level). The last line reads\n"
+      "  cause: cohesion (k_c = 6.1e+04 [5.2e+04, 7e+04]); held-out error 212 Pa -> 48 Pa; 64 simulations\n"
+      "  mpirun -n 3 --oversubscribe cofsweep diagnose --measured beads.csv --config base.toml -o diagnosis.h5\n"
+      "Exit code 0: a result; 1: no result (cases failed); 2: bad input; 3: interrupted (--resume continues).");
+  c->add_option("--measured", o->measured, "measured shear tests (cofsweep-measured CSV)")->required()->check(CLI::ExistingFile);
+  c->add_option("--config", o->config, "the base DEM case (case config TOML)")->required()->check(CLI::ExistingFile);
+  add_set_option(*c, o->overrides, "override a base-case parameter: key=value (full key or short name)");
+  c->add_option("-o,--output", o->output, "archive to write")->capture_default_str();
+  c->add_option("--report", o->report, "folder for diagnosis.json and diagnosis.md");
+  c->add_option("--candidates", o->candidates, "all, or a comma-separated list of candidate causes")->capture_default_str();
+  c->add_option("--test", o->tests, "diagnose only these measured tests (by name or level id); default: all")->expected(1, -1);
+  c->add_option("--measurement-sd", o->measurement_sd, "relative sd of one reading where the file gives no noise (as fit)")
+      ->check(CLI::Range(0.0, 0.5));
+  c->add_option("--confidence", o->confidence, "of the intervals")->capture_default_str();
+  c->add_option("--max-simulations", o->max_simulations, "budget of the base fit (0: 20)")->capture_default_str();
+  c->add_option("--candidate-simulations", o->candidate_simulations, "new simulations per candidate beyond the shared ones")
+      ->capture_default_str();
+  c->add_option("--threshold", o->threshold,
+                "nats by which a candidate's cross-validation score must beat the base model's (default 2 + ln of the "
+                "number of candidates)");
+  c->add_option("--design-seed", o->design_seed, "seed of the calibrations' own choices")->capture_default_str();
+  c->add_flag("--resume", o->resume, "continue a diagnosis' archive");
+  c->add_flag("--force", o->force, "replace an existing archive");
+  c->add_flag("-q,--quiet", o->quiet, "no progress on stderr");
+  return [o, hooks] {
+    return run_under_mpi([&](const boost::mpi::communicator& world) { return run_diagnose(*o, hooks, world); });
+  };
+}
+
+}  // namespace cofsweep::app
