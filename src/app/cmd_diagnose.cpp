@@ -60,7 +60,7 @@ std::vector<observe::LevelTarget> levels_of(const DiagnoseOptions& o, const shea
 }
 
 std::string config_text(const DiagnoseOptions& o, const shear::CaseParameters& base, const std::vector<CandidateModel>& models,
-                        const std::vector<observe::LevelTarget>& levels, FitObjective objective) {
+                        const std::vector<observe::LevelTarget>& levels, FitObjective objective, BedFeatures bed) {
   std::ostringstream out;
   out << "# cofsweep diagnose\n" << config::to_toml(base) << "\n[diagnose]\n";
   out << "objective = \"" << objective_name(objective) << "\"\ncandidates = [";
@@ -69,7 +69,8 @@ std::string config_text(const DiagnoseOptions& o, const shear::CaseParameters& b
     out << (k ? ", " : "") << "\"" << m.candidate->name << ":" << m.parameter.spec->key << "="
         << config::format_value(m.parameter.prior.lo) << ":" << config::format_value(m.parameter.prior.hi) << "\"";
   }
-  out << "]\nconfidence = " << config::format_value(o.confidence) << "\nmax_simulations = " << o.max_simulations
+  out << "]\nbed_features = [" << (bed.dilation ? "\"dilation\"" : "") << (bed.dilation && bed.bulk_density ? ", " : "")
+      << (bed.bulk_density ? "\"bulk_density\"" : "") << "]\nconfidence = " << config::format_value(o.confidence) << "\nmax_simulations = " << o.max_simulations
       << "\ncandidate_simulations = " << o.candidate_simulations << "\ndesign_seed = " << o.design_seed << "\n";
   if (o.measurement_sd > 0) out << "measurement_sd = " << config::format_value(o.measurement_sd) << "\n";
   out << "measured_sigma_pre_pa = [";
@@ -122,21 +123,31 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   FitObjective objective = FitObjective::Steady;
   std::vector<std::string> notes;
   const std::vector<observe::LevelTarget> levels = levels_of(o, base.parameters, objective, notes);
+  // The bed's features where every level has them: they tell apart the causes that move
+  // the ratios alike (rolling resistance, polydispersity and mu).
+  const BedFeatures bed{
+      .dilation = std::all_of(levels.begin(), levels.end(), [](const auto& l) { return std::isfinite(l.dilation_m); }),
+      .bulk_density =
+          std::all_of(levels.begin(), levels.end(), [](const auto& l) { return std::isfinite(l.bulk_density_kg_m3); })};
   std::size_t features = 0;
-  for (const auto& l : levels) features += 1 + (objective == FitObjective::YieldLocus ? l.failure_ratio.size() : 0);
+  for (const auto& l : levels)
+    features += 1 + (objective == FitObjective::YieldLocus ? l.failure_ratio.size() : 0) + (bed.dilation ? 1 : 0) +
+                (bed.bulk_density ? 1 : 0);
   if (features < 4) {
     throw InputError(o.measured.front(), 0,
                      std::to_string(features) + " measured features for the candidates' 2 parameters: the diagnosis "
                      "needs at least two features per fitted parameter (more levels, or shear-to-failure points)");
   }
-  const auto folds = held_out_folds(levels, objective);
+  const auto folds = held_out_folds(levels, objective, bed);
   if (folds.empty()) {
     throw InputError(o.measured.front(), 0, "one test without shear-to-failure points: no feature to hold out");
   }
   if (root && !o.quiet) {
     for (const std::string& note : notes) std::cerr << "cofsweep: " << note << "\n";
-    std::cerr << "cofsweep: diagnosing with the " << objective_name(objective) << " features of " << levels.size()
-              << " tests, " << folds.size() << " held-out folds, candidates:";
+    std::cerr << "cofsweep: diagnosing with the " << objective_name(objective) << " features"
+              << (bed.dilation ? ", the dilation" : "") << (bed.bulk_density ? ", the bulk density" : "") << " of "
+              << levels.size() << " tests (" << features << " features), " << folds.size()
+              << " held-out folds, candidates:";
     for (const auto& m : models) std::cerr << " " << m.candidate->name;
     std::cerr << "\n";
   }
@@ -145,7 +156,7 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   spec.name = "diagnosis";
   spec.base = base.parameters;
   spec.retries = 1;
-  spec.config_text = config_text(o, base.parameters, models, levels, objective);
+  spec.config_text = config_text(o, base.parameters, models, levels, objective, bed);
   std::vector<std::string> keys{"contact.sliding_friction"};
   for (const auto& m : models) keys.push_back(m.parameter.spec->key);
   for (const char* k : {"contact.cohesion_model", "settle.cohesion", "case.label"}) keys.emplace_back(k);
@@ -158,7 +169,7 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   fit_options.confidence = o.confidence;
   fit_options.max_simulations = o.max_simulations;
   fit_options.seed = o.design_seed;
-  DiagnosisSource source(base.parameters, models, levels, objective, fit_options, o.candidate_simulations);
+  DiagnosisSource source(base.parameters, models, levels, objective, fit_options, o.candidate_simulations, bed);
   if (root && o.resume && std::filesystem::exists(o.output)) source.replay(store::ArchiveReader(o.output));
 
   ensemble::RunOptions options;

@@ -246,6 +246,7 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
                          .line = false};
     for (std::size_t f = 0; f < k; ++f) {
       const double sigma = fit->feature_normal_stress_pa[f];
+      if (!std::isfinite(sigma)) continue;  // a feature of the bed (dilation, density), not a stress ratio
       meas.x.push_back(sigma);
       meas.y.push_back(measured[f] * sigma);
       meas.y_error.push_back(std::sqrt(sd_of(variance, f)) * sigma);

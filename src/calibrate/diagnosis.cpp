@@ -46,16 +46,16 @@ std::string json_number(double v) {
 
 DiagnosisSource::DiagnosisSource(const shear::CaseParameters& base, std::vector<CandidateModel> candidates,
                                  const std::vector<observe::LevelTarget>& levels, FitObjective objective,
-                                 const fit::Options& options, std::size_t candidate_budget)
+                                 const fit::Options& options, std::size_t candidate_budget, BedFeatures bed)
     : models_(std::move(candidates)) {
   base_ = std::make_unique<FitSource>(base, parse_fitted_parameters({"mu"}), levels, objective,
-                                      with_budget(options, base_budget(options)), "base");
+                                      with_budget(options, base_budget(options)), "base", bed);
   const std::size_t budget = base_budget(options) + candidate_budget;
   for (const CandidateModel& m : models_) {
     std::vector<FittedParameter> parameters = parse_fitted_parameters({"mu"});
     parameters.push_back(m.parameter);
     fits_.push_back(std::make_unique<FitSource>(m.base, std::move(parameters), levels, objective,
-                                                with_budget(options, budget), m.candidate->name));
+                                                with_budget(options, budget), m.candidate->name, bed));
   }
 }
 
@@ -120,7 +120,7 @@ void DiagnosisSource::replay(const store::ArchiveReader& archive) {
 }
 
 std::vector<std::vector<std::size_t>> held_out_folds(const std::vector<observe::LevelTarget>& levels,
-                                                     FitObjective objective) {
+                                                     FitObjective objective, BedFeatures bed) {
   std::vector<std::vector<std::size_t>> folds;
   std::size_t at = 0;
   std::vector<std::vector<std::size_t>> per_level;
@@ -129,6 +129,7 @@ std::vector<std::vector<std::size_t>> held_out_folds(const std::vector<observe::
     if (objective == FitObjective::Peak) n = 2;
     if (objective == FitObjective::YieldLocus) n = 1 + l.failure_ratio.size();
     if (objective == FitObjective::Curve) n = l.curve_ratio.size();
+    if (objective != FitObjective::Curve) n += (bed.dilation ? 1 : 0) + (bed.bulk_density ? 1 : 0);
     std::vector<std::size_t> f(n);
     std::iota(f.begin(), f.end(), at);
     at += n;
@@ -136,7 +137,7 @@ std::vector<std::vector<std::size_t>> held_out_folds(const std::vector<observe::
   }
   if (per_level.size() >= 2) return per_level;
   if (per_level.size() == 1 && objective == FitObjective::YieldLocus) {
-    for (std::size_t k = 1; k < per_level[0].size(); ++k) folds.push_back({per_level[0][k]});
+    for (std::size_t k = 1; k <= levels[0].failure_ratio.size(); ++k) folds.push_back({per_level[0][k]});
   }
   return folds;
 }
@@ -154,12 +155,17 @@ ModelScore score_model(const std::string& model, const FitSource& source,
   s.misfit = cal.misfit();
   const std::size_t k = rec.features();
   auto sigma = [&](std::size_t f) { return f < rec.feature_normal_stress_pa.size() ? rec.feature_normal_stress_pa[f] : 1.0; };
+  // The errors in Pa are over the stress features (tau = ratio x sigma); the bed's
+  // features (dilation, density) have no normal stress and count in the scores only.
   double train = 0;  // at the likelihood's largest cell, as the misfit
+  std::size_t stresses = 0;
   for (std::size_t f = 0; f < k; ++f) {
+    if (!std::isfinite(sigma(f))) continue;
     const double d = s.misfit.residual[f] * sigma(f);
     train += d * d;
+    ++stresses;
   }
-  s.training_error_pa = std::sqrt(train / static_cast<double>(k));
+  s.training_error_pa = std::sqrt(train / static_cast<double>(std::max<std::size_t>(1, stresses)));
   double squared = 0, predictive = 0;
   std::size_t held = 0;
   for (const auto& fold : folds) {
@@ -167,6 +173,7 @@ ModelScore score_model(const std::string& model, const FitSource& source,
     s.fold_log_density.push_back(p.log_density);
     s.score += p.log_density;
     for (std::size_t i = 0; i < fold.size(); ++i) {
+      if (!std::isfinite(sigma(fold[i]))) continue;
       const double d = (p.measured[i] - p.mean[i]) * sigma(fold[i]);
       squared += d * d;
       predictive += p.sd[i] * sigma(fold[i]) * p.sd[i] * sigma(fold[i]);

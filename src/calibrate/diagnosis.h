@@ -24,7 +24,7 @@ class DiagnosisSource : public ensemble::CaseSource {
   // `budget`: new simulations per candidate beyond the base fit's shared ones.
   DiagnosisSource(const shear::CaseParameters& base, std::vector<CandidateModel> candidates,
                   const std::vector<observe::LevelTarget>& levels, FitObjective objective, const fit::Options& options,
-                  std::size_t candidate_budget);
+                  std::size_t candidate_budget, BedFeatures bed = {});
 
   std::vector<config::SweepCase> more_cases(std::size_t first_index, std::size_t idle_workers) override;
   void on_done(const config::SweepCase& c, const shear::CaseResult& result) override;
@@ -49,10 +49,10 @@ class DiagnosisSource : public ensemble::CaseSource {
 };
 
 // The held-out folds of a fit's features: with two levels or more, every level in turn
-// (all its features out); with one level, every shear-to-failure point in turn (the
-// preshear point always kept). Empty when the features allow no fold.
+// (all its features out, the bed's too); with one level, every shear-to-failure point in
+// turn (the preshear point and the bed always kept). Empty when the features allow no fold.
 std::vector<std::vector<std::size_t>> held_out_folds(const std::vector<observe::LevelTarget>& levels,
-                                                     FitObjective objective);
+                                                     FitObjective objective, BedFeatures bed = {});
 
 // How well a fitted model explains and predicts the measurement.
 struct ModelScore {

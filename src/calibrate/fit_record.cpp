@@ -82,6 +82,11 @@ FitRecord make_fit_record(const FitSource& source, const fit::Result& r, const s
                                             level.failure_sigma_pa.end());
         break;
     }
+    // The bed's features (dilation, bulk density) are not stress ratios: no normal stress.
+    if (source.objective() != FitObjective::Curve) {
+      const std::size_t bed = (source.bed_features().dilation ? 1 : 0) + (source.bed_features().bulk_density ? 1 : 0);
+      rec.feature_normal_stress_pa.insert(rec.feature_normal_stress_pa.end(), bed, std::nan(""));
+    }
   }
   if (rec.feature_normal_stress_pa.size() != k) rec.feature_normal_stress_pa.clear();
   if (rec.feature_displacement_m.size() != k) rec.feature_displacement_m.clear();

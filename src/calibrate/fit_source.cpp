@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <stdexcept>
 
 #include "common/input_error.h"
@@ -13,12 +14,13 @@ namespace cofsweep::calibrate {
 
 FitSource::FitSource(shear::CaseParameters base, std::vector<FittedParameter> parameters,
                      std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options,
-                     std::string model)
+                     std::string model, BedFeatures bed)
     : base_(std::move(base)),
       parameters_(std::move(parameters)),
       levels_(std::move(levels)),
       objective_(objective),
       model_(std::move(model)),
+      bed_(bed),
       measured_([&] {
         fit::Measured m;
         for (std::size_t l = 0; l < levels_.size(); ++l) {
@@ -42,12 +44,25 @@ FitSource::FitSource(shear::CaseParameters base, std::vector<FittedParameter> pa
             m.variance.push_back(t.preshear_peak_variance);
             feature_names_.push_back("test " + t.test + " preshear peak");
           }
-          if (objective_ != FitObjective::YieldLocus) continue;
-          for (std::size_t k = 0; k < t.failure_ratio.size(); ++k) {
-            m.value.push_back(t.failure_ratio[k]);
-            m.variance.push_back(t.failure_ratio_variance[k]);
-            feature_names_.push_back("test " + t.test + " failure at " + config::format_value(t.failure_sigma_pa[k]) +
-                                     " Pa");
+          if (objective_ == FitObjective::YieldLocus) {
+            for (std::size_t k = 0; k < t.failure_ratio.size(); ++k) {
+              m.value.push_back(t.failure_ratio[k]);
+              m.variance.push_back(t.failure_ratio_variance[k]);
+              feature_names_.push_back("test " + t.test + " failure at " +
+                                       config::format_value(t.failure_sigma_pa[k]) + " Pa");
+            }
+          }
+          if (bed_.dilation) {
+            if (!std::isfinite(t.dilation_m)) throw InputError(t.test, 0, "test " + t.test + " has no lid heights");
+            m.value.push_back(t.dilation_m);
+            m.variance.push_back(t.dilation_variance);
+            feature_names_.push_back("test " + t.test + " dilation");
+          }
+          if (bed_.bulk_density) {
+            if (!std::isfinite(t.bulk_density_kg_m3)) throw InputError(t.test, 0, "test " + t.test + " has no bulk density");
+            m.value.push_back(t.bulk_density_kg_m3);
+            m.variance.push_back(t.bulk_density_variance);
+            feature_names_.push_back("test " + t.test + " bulk density");
           }
         }
         return m;
@@ -115,7 +130,20 @@ std::vector<double> FitSource::level_features(std::size_t level, const CaseOutco
     }
     f.insert(f.end(), failure_ratios.begin(), failure_ratios.end());
   }
+  if (bed_.dilation) f.push_back(outcome.dilation_m);
+  if (bed_.bulk_density) f.push_back(outcome.bulk_density_kg_m3);
   return f;
+}
+
+double FitSource::bulk_density(std::span<const double> consolidation_lid_m, std::span<const double> radii,
+                               std::uint64_t n_particles) const {
+  if (consolidation_lid_m.empty()) throw std::runtime_error("a fit case has no consolidation series");
+  double volume = 0;
+  for (const double r : radii) volume += r * r * r;
+  if (radii.empty()) volume = static_cast<double>(n_particles) * std::pow(0.5 * base_.particle_diameter_m, 3);
+  volume *= 4.0 / 3.0 * std::numbers::pi;
+  const double r_cell = base_.cell.radius_m();
+  return base_.particle_density_kg_m3 * volume / (std::numbers::pi * r_cell * r_cell * consolidation_lid_m.back());
 }
 
 void FitSource::level_done(std::size_t point, std::size_t level, std::vector<double> features) {
@@ -138,6 +166,14 @@ void FitSource::on_done(const config::SweepCase& c, const shear::CaseResult& res
                       .shear_force_n = result.shear.shear_force_n,
                       .normal_force_n = result.shear.normal_force_n};
   for (const auto& y : result.yield_points) outcome.failure_ratios.push_back(y.force_ratio);
+  if (bed_.dilation) {
+    const auto& lid = result.shear.lid_position_m;
+    if (lid.empty()) throw std::runtime_error("a fit case has no lid positions");
+    outcome.dilation_m = lid.back() - lid.front();
+  }
+  if (bed_.bulk_density)
+    outcome.bulk_density_kg_m3 =
+        bulk_density(result.consolidation.lid_position_m, result.final_packing.radius_m, result.n_particles);
   level_done(point, level, level_features(level, outcome));
 }
 
@@ -203,6 +239,21 @@ void FitSource::replay(const store::ArchiveReader& archive) {
       outcome.displacement_m = *x, outcome.shear_force_n = *fs, outcome.normal_force_n = *fn;
     }
     for (const auto& y : archive.read_yield_points(row.case_id)) outcome.failure_ratios.push_back(y.force_ratio);
+    if (bed_.dilation) {
+      const store::SeriesData s = archive.read_series(row.case_id, "shear");
+      const auto* lid = s.find("lid_position_m");
+      if (!lid || lid->empty()) throw InputError(archive.path(), 0, "case " + row.case_id + " has no lid positions");
+      outcome.dilation_m = lid->back() - lid->front();
+    }
+    if (bed_.bulk_density) {
+      const store::SeriesData s = archive.read_series(row.case_id, "consolidation");
+      const auto* lid = s.find("lid_position_m");
+      if (!lid) throw InputError(archive.path(), 0, "case " + row.case_id + " has no consolidation series");
+      const auto packing = archive.read_final_packing(row.case_id);
+      outcome.bulk_density_kg_m3 = bulk_density(*lid, packing ? std::span<const double>(packing->radius_m)
+                                                              : std::span<const double>(),
+                                                static_cast<std::uint64_t>(row.n_particles));
+    }
     level_done(point, level, level_features(level, outcome));
   }
 }

@@ -29,7 +29,7 @@ class FitSource : public ensemble::CaseSource {
   // so that several models' fits share one archive; empty for a plain fit.
   FitSource(shear::CaseParameters base, std::vector<FittedParameter> parameters,
             std::vector<observe::LevelTarget> levels, FitObjective objective, const fit::Options& options,
-            std::string model = "");
+            std::string model = "", BedFeatures bed = {});
 
   std::vector<config::SweepCase> more_cases(std::size_t first_index, std::size_t idle_workers) override;
   void on_done(const config::SweepCase& c, const shear::CaseResult& result) override;
@@ -52,6 +52,7 @@ class FitSource : public ensemble::CaseSource {
   [[nodiscard]] const std::vector<observe::LevelTarget>& levels() const { return levels_; }
   [[nodiscard]] FitObjective objective() const { return objective_; }
   [[nodiscard]] const std::string& model() const { return model_; }
+  [[nodiscard]] const BedFeatures& bed_features() const { return bed_; }
   // The names of the features, in the calibration's order ("level 1 preshear", ...).
   [[nodiscard]] const std::vector<std::string>& feature_names() const { return feature_names_; }
   // The simulated features of each told point (for plots).
@@ -74,7 +75,12 @@ class FitSource : public ensemble::CaseSource {
     double steady_ratio = 0;
     std::span<const double> displacement_m, shear_force_n, normal_force_n;
     std::vector<double> failure_ratios;
+    double dilation_m = 0, bulk_density_kg_m3 = 0;
   };
+  // The bulk density of a case's bed after consolidation: its particles' mass over the
+  // cell's cross-section times the lid's last height in the consolidation.
+  [[nodiscard]] double bulk_density(std::span<const double> consolidation_lid_m, std::span<const double> radii,
+                                    std::uint64_t n_particles) const;
   [[nodiscard]] std::vector<double> level_features(std::size_t level, const CaseOutcome& outcome) const;
   void level_done(std::size_t point, std::size_t level, std::vector<double> features);
   [[nodiscard]] shear::CaseParameters case_parameters(const std::vector<double>& theta, std::size_t level,
@@ -85,6 +91,7 @@ class FitSource : public ensemble::CaseSource {
   std::vector<observe::LevelTarget> levels_;
   FitObjective objective_;
   std::string model_;
+  BedFeatures bed_;
   std::vector<std::string> feature_names_;  // before measured_, which the constructor builds with it
   fit::Measured measured_;
   fit::Calibration calibration_;

@@ -20,6 +20,13 @@ const char* objective_name(FitObjective o);
 // From its name; throws InputError("--objective") for another.
 FitObjective parse_objective(const std::string& name);
 
+// The bed's features a fit may compare beside the objective's (the diagnosis does where
+// every level has them): per level the lid's rise over the preshear and the bulk density
+// after consolidation (observe::LevelTarget::dilation_m, bulk_density_kg_m3).
+struct BedFeatures {
+  bool dilation = false, bulk_density = false;
+};
+
 // A calibrated parameter: its config key (a real number of the schema), the column of the
 // archive's case table that holds it, and its prior.
 struct FittedParameter {

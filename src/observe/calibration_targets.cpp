@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
@@ -69,6 +70,14 @@ void first_preshear_features(const std::vector<MeasuredSample>& samples, LevelTa
     has_displacement = has_displacement && std::isfinite(m.displacement_m);
   }
   const double noise = white_noise_variance(ratio);
+  std::vector<double> lid;
+  for (const auto& m : samples) {
+    if (std::isfinite(m.lid_height_m)) lid.push_back(m.lid_height_m);
+  }
+  if (lid.size() == samples.size() && lid.size() >= 3) {
+    t.dilation_m = lid.back() - lid.front();
+    t.dilation_variance = 2 * std::max(white_noise_variance(lid), kLidHeightResolutionM * kLidHeightResolutionM);
+  }
   t.preshear_peak_ratio = peak_ratio(tau, sigma);
   t.preshear_peak_variance = noise / static_cast<double>(peak_window(samples.size()));
   if (!has_displacement || !(x.back() > 0)) return;
@@ -171,6 +180,18 @@ std::vector<LevelTarget> calibration_targets(const MeasuredData& data) {
   }
   for (std::size_t l = 0; l < levels.size(); ++l) {
     LevelTarget& t = levels[l];
+    if (const auto it = data.metadata.find("instrument_level_" + t.test); it != data.metadata.end()) {
+      const std::string key = "rho_b_kg_m3=";
+      const auto at = it->second.find(key);
+      if (at != std::string::npos && (at == 0 || it->second[at - 1] == ' ')) {
+        char* end = nullptr;
+        const double rho = std::strtod(it->second.c_str() + at + key.size(), &end);
+        if (end != it->second.c_str() + at + key.size() && std::isfinite(rho) && rho > 0) {
+          t.bulk_density_kg_m3 = rho;
+          t.bulk_density_variance = std::pow(kBulkDensityRelativeSd * rho, 2);
+        }
+      }
+    }
     if (preshear[l].empty()) {
       throw std::invalid_argument("test " + t.test + " has no preshear interval: nothing to set sigma_pre from");
     }

@@ -41,7 +41,19 @@ struct LevelTarget {
   // (binned_ratios over curve_edges_m, from 0 to its last displacement); empty without.
   double preshear_peak_ratio = std::numeric_limits<double>::quiet_NaN(), preshear_peak_variance = 0;
   std::vector<double> curve_edges_m, curve_ratio, curve_ratio_variance;
+  // The bed (the diagnosis' features beside the stresses; NaN where the file has none):
+  // the lid's rise over the first preshear interval (its last lid height minus its
+  // first; variance 2 x the white noise of the lid heights, at least (0.1 um)^2 per
+  // reading), and the bulk density the instrument reports for the level
+  // (instrument_level_<test> rho_b_kg_m3; variance (0.2 %)^2: mass and height to 0.1 %).
+  double dilation_m = std::numeric_limits<double>::quiet_NaN(), dilation_variance = 0;
+  double bulk_density_kg_m3 = std::numeric_limits<double>::quiet_NaN(), bulk_density_variance = 0;
 };
+
+// The relative sd of a reported bulk density (LevelTarget::bulk_density_variance).
+inline constexpr double kBulkDensityRelativeSd = 0.002;
+// The resolution of one lid-height reading (the floor of LevelTarget::dilation_variance).
+inline constexpr double kLidHeightResolutionM = 1e-7;
 
 // The peak of a curve as the objectives compare it: the largest ratio
 // sum(numerator) / sum(denominator) over a running window of kPeakWindowFraction of its
