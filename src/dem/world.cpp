@@ -448,27 +448,34 @@ void World::compute_pair_forces() {
     }
     evaluate_batch<Model, false>(b, count, pp, dt);
     // Scatter. Contacts come grouped by i (the search runs i by i): i's sums stay in
-    // registers until i changes, only j's are read-modify-written per contact.
-    Vec3 force_i, torque_i;
+    // registers until i changes, only j's are read-modify-written per contact. Plain
+    // local scalars, as is the running maximum of the overlaps: as a Vec3 updated by a
+    // lambda and a variable captured by reference, GCC kept them on the stack, and
+    // each contact waited on the store of the one before (a chain through memory).
+    // The same additions in the same order as before, so the same sums bit for bit.
+    double fix = 0.0, fiy = 0.0, fiz = 0.0, tix = 0.0, tiy = 0.0, tiz = 0.0;
+    double overlap_max = max_overlap;
+    double* const pool_data = histories;
     std::uint32_t owner = count ? b.i[0] : 0;
-    auto flush_i = [&] {
-      fx[owner] += force_i.x;
-      fy[owner] += force_i.y;
-      fz[owner] += force_i.z;
-      tx[owner] += torque_i.x;
-      ty[owner] += torque_i.y;
-      tz[owner] += torque_i.z;
-      force_i = torque_i = Vec3{};
-    };
     std::uint32_t n_fresh = 0;
     for (std::uint32_t a = 0; a < count; ++a) {
       const std::uint32_t i = b.i[a], j = b.j[a], s = b.slot[a];
       if (i != owner) {
-        flush_i();
+        fx[owner] += fix;
+        fy[owner] += fiy;
+        fz[owner] += fiz;
+        tx[owner] += tix;
+        ty[owner] += tiy;
+        tz[owner] += tiz;
+        fix = fiy = fiz = tix = tiy = tiz = 0.0;
         owner = i;
       }
-      force_i += Vec3{b.fx[a], b.fy[a], b.fz[a]};
-      torque_i += Vec3{b.tix[a], b.tiy[a], b.tiz[a]};
+      fix += b.fx[a];
+      fiy += b.fy[a];
+      fiz += b.fz[a];
+      tix += b.tix[a];
+      tiy += b.tiy[a];
+      tiz += b.tiz[a];
       fx[j] -= b.fx[a];
       fy[j] -= b.fy[a];
       fz[j] -= b.fz[a];
@@ -477,12 +484,22 @@ void World::compute_pair_forces() {
       tz[j] += b.tjz[a];
       // Without a slot (s = 0) this writes the never-touching slot, restored below, and
       // the pair is queued for a slot: no branch, no call in this loop.
-      store_history(s, a);
+      double* h = pool_data + std::size_t{s} * kStride;
+      for_each_slot<kHistory>([&](auto k) { h[k] = b.history[k][a]; });
+      h[kHistory] = current;
       b.fresh[n_fresh] = a;
       n_fresh += s == 0;
-      max_overlap = std::max(max_overlap, b.overlap[a]);
+      overlap_max = std::max(overlap_max, b.overlap[a]);
     }
-    if (count) flush_i();
+    if (count) {
+      fx[owner] += fix;
+      fy[owner] += fiy;
+      fz[owner] += fiz;
+      tx[owner] += tix;
+      ty[owner] += tiy;
+      tz[owner] += tiz;
+    }
+    max_overlap = overlap_max;
     for_each_slot<kHistory>([&](auto s) { histories[s] = 0.0; });
     histories[kHistory] = NeighbourList::kNever;
     for (std::uint32_t f = 0; f < n_fresh; ++f) {  // pairs that started to touch since the build
@@ -554,11 +571,38 @@ void World::compute_wall_forces() {
   const std::vector<WallContact>& old_contacts = nl.wall_contacts();
   std::vector<WallContact>& new_contacts = nl.begin_wall_contacts();
   std::uint32_t count = 0;
+  // The load of the mesh being summed, kept in local variables while consecutive
+  // contacts are on the same mesh (most are): summed into the mesh's own members, the
+  // sums went through memory at every contact, and the compiler's mixed-width loads and
+  // stores of them stalled on store forwarding. Each sum starts from the mesh's value
+  // and takes the same terms in the same order, so the results are the same bit for bit.
+  struct MeshLoad {
+    Vec3 force, torque, torque_reference;
+    SymmetricTensor stiffness, damping;
+  };
+  auto load_of = [](const TriangleMesh& m) {
+    return MeshLoad{m.force_n, m.torque_nm, m.torque_reference, m.contact_stiffness_n_m, m.contact_damping_n_s_m};
+  };
+  auto store_load = [](TriangleMesh& m, const MeshLoad& l) {
+    m.force_n = l.force;
+    m.torque_nm = l.torque;
+    m.contact_stiffness_n_m = l.stiffness;
+    m.contact_damping_n_s_m = l.damping;
+  };
   auto flush = [&] {
     evaluate_batch<Model, true>(b, count, pw, dt);
+    const std::size_t first = new_contacts.size();
+    new_contacts.resize(first + count);  // written field by field below, not built and copied
+    std::uint32_t mesh_index = count ? b.j[0] : 0;
+    MeshLoad load = count ? load_of(meshes_[mesh_index]) : MeshLoad{};
+    double overlap_max = max_overlap;
     for (std::uint32_t a = 0; a < count; ++a) {
       const std::uint32_t i = b.i[a];
-      TriangleMesh& mesh = meshes_[b.j[a]];
+      if (b.j[a] != mesh_index) {
+        store_load(meshes_[mesh_index], load);
+        mesh_index = b.j[a];
+        load = load_of(meshes_[mesh_index]);
+      }
       const Vec3 force{b.fx[a], b.fy[a], b.fz[a]};
       p.fx[i] += force.x;
       p.fy[i] += force.y;
@@ -566,18 +610,24 @@ void World::compute_wall_forces() {
       p.tx[i] += b.tix[a];
       p.ty[i] += b.tiy[a];
       p.tz[i] += b.tiz[a];
-      mesh.force_n -= force;
+      load.force -= force;
       const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};
       const Vec3 normal = d * (1.0 / std::sqrt(norm2(d)));
       const double sqrt_rd = std::sqrt(b.r_eff[a] * b.overlap[a]);  // as in HertzNormal
-      mesh.contact_stiffness_n_m.add_outer(normal, 2.0 * pw.youngs_modulus_eff_pa * sqrt_rd);
-      mesh.contact_damping_n_s_m.add_outer(normal, pw.damping_normal * std::sqrt(sqrt_rd * b.m_eff[a]));
+      load.stiffness.add_outer(normal, 2.0 * pw.youngs_modulus_eff_pa * sqrt_rd);
+      load.damping.add_outer(normal, pw.damping_normal * std::sqrt(sqrt_rd * b.m_eff[a]));
       const Vec3 point{b.px[a], b.py[a], b.pz[a]};
-      mesh.torque_nm += cross(point - mesh.torque_reference, -force);
-      max_overlap = std::max(max_overlap, b.overlap[a]);
-      WallContact& contact = new_contacts.emplace_back(WallContact{i, b.k[a], b.j[a], point, {}});
+      load.torque += cross(point - load.torque_reference, -force);
+      overlap_max = std::max(overlap_max, b.overlap[a]);
+      WallContact& contact = new_contacts[first + a];
+      contact.particle = i;
+      contact.key = b.k[a];
+      contact.mesh = b.j[a];
+      contact.point = point;
       for_each_slot<kHistory>([&](auto s) { contact.history[s] = b.history[s][a]; });
     }
+    if (count) store_load(meshes_[mesh_index], load);
+    max_overlap = overlap_max;
     count = 0;
   };
 
