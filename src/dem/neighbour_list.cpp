@@ -12,15 +12,30 @@ namespace {
 
 constexpr std::uint32_t kNoIndex = std::numeric_limits<std::uint32_t>::max();
 
+// A touching pair of the old list, filed under the smaller of its two tags.
 struct PairRecord {
-  std::uint64_t key;        // (min tag << 32) | max tag
+  std::uint32_t other_tag;  // the larger tag
   std::uint32_t first_tag;  // tag of the particle the history is oriented from
   std::uint32_t slot;       // its place in the old pool
 };
 
-std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
-  return a < b ? (std::uint64_t{a} << 32 | b) : (std::uint64_t{b} << 32 | a);
-}
+// The touching pairs of the old list by their smaller tag (CSR): a new list entry finds
+// its pair among the two or three records of one tag, not by a binary search over all
+// of them (that search was two thirds of a rebuild). A pair is in the list once, so
+// the record found is the one the search found.
+struct PairRecords {
+  std::vector<std::uint32_t> start;  // records of tag t: [start[t], start[t + 1])
+  std::vector<PairRecord> records;
+
+  [[nodiscard]] const PairRecord* find(std::uint32_t a, std::uint32_t b) const {
+    const std::uint32_t lo = std::min(a, b), hi = std::max(a, b);
+    if (std::size_t{lo} + 1 >= start.size()) return nullptr;
+    for (std::uint32_t r = start[lo]; r < start[lo + 1]; ++r) {
+      if (records[r].other_tag == hi) return &records[r];
+    }
+    return nullptr;
+  }
+};
 
 }  // namespace
 
@@ -81,15 +96,36 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
                                  const Vec3& lo, const Vec3& hi) {
   skin_m_ = skin_m;
   // 1. Remember the histories by particle tag, so they survive removal and reordering.
-  std::vector<PairRecord> records;
-  for (std::uint32_t i = 0; i + 1 < pair_start_.size(); ++i) {
-    for (std::uint32_t k = pair_start_[i]; k < pair_start_[i + 1]; ++k) {
-      if (!touching(k)) continue;
-      const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner_[k]];
-      records.push_back({pair_key(ti, tj), ti, pair_slot_[k]});
+  PairRecords records;
+  {
+    std::uint32_t max_tag = 0;
+    for (std::uint32_t t : particles.tag) max_tag = std::max(max_tag, t);
+    std::vector<std::uint32_t>& start = records.start;
+    start.assign(pair_start_.size() > 1 ? std::size_t{max_tag} + 2 : 0, 0);
+    std::size_t n_records = 0;
+    for (int pass = 0; pass < 2; ++pass) {  // count per smaller tag, then file
+      if (pass == 1) {
+        for (std::size_t t = 1; t < start.size(); ++t) start[t] += start[t - 1];
+        records.records.resize(n_records);
+      }
+      for (std::uint32_t i = 0; i + 1 < pair_start_.size(); ++i) {
+        for (std::uint32_t k = pair_start_[i]; k < pair_start_[i + 1]; ++k) {
+          if (!touching(k)) continue;
+          const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner_[k]];
+          const std::uint32_t lo = std::min(ti, tj);
+          if (pass == 0) {
+            ++start[lo + 1];
+            ++n_records;
+          } else {
+            records.records[start[lo]++] = {std::max(ti, tj), ti, pair_slot_[k]};
+          }
+        }
+      }
     }
+    // start[t] now ends tag t's records: shift back to where they begin.
+    for (std::size_t t = start.size(); t-- > 1;) start[t] = start[t - 1];
+    if (!start.empty()) start[0] = 0;
   }
-  std::sort(records.begin(), records.end(), [](const PairRecord& a, const PairRecord& b) { return a.key < b.key; });
   for (auto& c : wall_contacts_) c.particle = particles.tag[c.particle];  // index -> tag for now
 
   // 2. Remove particles that left the domain (or whose state is no longer finite).
@@ -147,14 +183,12 @@ std::size_t NeighbourList::build(Particles& particles, const std::vector<Triangl
   build_pairs(particles);
   std::vector<double> old_histories(pool_.data(), pool_.data() + static_cast<std::size_t>(pool_.slots()) * pool_.stride());
   const std::uint32_t stride = pool_.stride(), history_size = pool_.history_size();
-  pool_.reset(records.size() + records.size() / 8 + 64);
+  const std::size_t n_records = records.records.size();
+  pool_.reset(n_records + n_records / 8 + 64);
   for (std::uint32_t i = 0; i + 1 < pair_start_.size(); ++i) {
     for (std::uint32_t k = pair_start_[i]; k < pair_start_[i + 1]; ++k) {
       const std::uint32_t ti = particles.tag[i], tj = particles.tag[pair_partner_[k]];
-      const std::uint64_t key = pair_key(ti, tj);
-      auto it = std::lower_bound(records.begin(), records.end(), key,
-                                 [](const PairRecord& r, std::uint64_t v) { return r.key < v; });
-      if (it != records.end() && it->key == key) {
+      if (const PairRecord* it = records.find(ti, tj)) {
         const double* old = old_histories.data() + static_cast<std::size_t>(it->slot) * stride;
         const bool flip = it->first_tag != ti;  // stored from the partner's side
         const std::uint32_t slot = pool_.add();
