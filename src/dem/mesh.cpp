@@ -246,6 +246,20 @@ std::uint32_t TriangleMesh::feature_key(std::uint32_t t, const TrianglePoint& tp
   return vertex_key_[triangles_[t][tp.local_index]];
 }
 
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("fp-contract=off")))  // the products of x and y rounded, as before
+#endif
+void TriangleMesh::drift(double dt) {
+  const double dx = velocity.x * dt, dy = velocity.y * dt;
+  displacement_.x = displacement_.x + dx;
+  displacement_.y = displacement_.y + dy;
+#if defined(__FMA__)
+  displacement_.z = std::fma(velocity.z, dt, displacement_.z);
+#else
+  displacement_.z = displacement_.z + velocity.z * dt;
+#endif
+}
+
 void TriangleMesh::save_motion(StateWriter& out) const {
   out.put_tag("MESH");
   out.put(static_cast<std::uint64_t>(vertices_.size()));

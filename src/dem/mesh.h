@@ -64,6 +64,11 @@ class TriangleMesh {
   // Rigid translation (the only motion the shear tester needs).
   [[nodiscard]] const Vec3& displacement() const { return displacement_; }
   void translate(const Vec3& d) { displacement_ += d; }
+  // One time step's motion, displacement += velocity * dt, rounded as World::step has
+  // always rounded it (its `translate(velocity * dt)`, inlined, compiled by GCC with x
+  // and y as a rounded product then a sum, and z as one fused multiply-add): written out
+  // so, so that the code around it can change without changing the results.
+  void drift(double dt);
   Vec3 velocity;  // m/s, prescribed or servo-controlled
 
   // Loads from particles on this mesh, summed over the last force evaluation.

@@ -410,6 +410,33 @@ NeighbourList::Staleness NeighbourList::check(const Particles& p, const std::vec
                       y0_.data(), z0_.data(), nx0_.data(), ny0_.data(), nz0_.data());
 }
 
+NeighbourList::MoveLimits NeighbourList::move_limits(std::size_t n_particles) const {
+  MoveLimits l;
+  if (x0_.size() != n_particles || nx0_.size() != n_particles) return l;
+  const double near_half = 0.5 * kNearSkinFraction * skin_m_;
+  l.valid = true;
+  l.limit2 = 0.25 * skin_m_ * skin_m_;
+  l.near_limit2 = near_half * near_half;
+  l.x0 = x0_.data();
+  l.y0 = y0_.data();
+  l.z0 = z0_.data();
+  l.nx0 = nx0_.data();
+  l.ny0 = ny0_.data();
+  l.nz0 = nz0_.data();
+  return l;
+}
+
+NeighbourList::Staleness NeighbourList::check_counted(std::size_t n_particles, const std::vector<TriangleMesh>& meshes,
+                                                      std::size_t beyond, std::size_t near_beyond) const {
+  if (x0_.size() != n_particles || mesh_displacement0_.size() != meshes.size()) return Staleness::Full;
+  const double limit2 = 0.25 * skin_m_ * skin_m_;
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    if (norm2(meshes[m].displacement() - mesh_displacement0_[m]) > limit2) return Staleness::Full;
+  }
+  if (beyond) return Staleness::Full;
+  return near_beyond ? Staleness::Near : Staleness::Fresh;
+}
+
 void NeighbourList::refresh_near_walls(const Particles& p, const std::vector<TriangleMesh>& meshes) {
   // Both the particle (from its place at the near refresh, nx0_: the near list's check)
   // and the mesh (from now: refresh_near_walls_if_meshes_moved) move at most skin/8

@@ -91,6 +91,19 @@ class NeighbourList {
   [[nodiscard]] bool stale(const Particles& particles, const std::vector<TriangleMesh>& meshes) const {
     return check(particles, meshes) == Staleness::Full;
   }
+  // The same check split in two, for a pass that moves the particles and checks them
+  // as it goes (World::step): the reference positions (at the build and at the near
+  // refresh) and the squared limits, which that pass compares as check() does, counting
+  // the particles beyond each (valid is false where the list is not of these particles:
+  // check() says Full); then the answer from the counts, the meshes checked here.
+  struct MoveLimits {
+    bool valid = false;
+    double limit2 = 0, near_limit2 = 0;
+    const double *x0 = nullptr, *y0 = nullptr, *z0 = nullptr, *nx0 = nullptr, *ny0 = nullptr, *nz0 = nullptr;
+  };
+  [[nodiscard]] MoveLimits move_limits(std::size_t n_particles) const;
+  [[nodiscard]] Staleness check_counted(std::size_t n_particles, const std::vector<TriangleMesh>& meshes,
+                                        std::size_t beyond, std::size_t near_beyond) const;
   // Rebuilds the near list from the half list, and the near wall candidates (build()
   // does it too).
   void refresh_near(const Particles& particles, const std::vector<TriangleMesh>& meshes);

@@ -93,7 +93,11 @@ void World::update_neighbours() {
     rebuild_neighbours();
     return;
   }
-  switch (neighbours_->check(particles_, meshes_)) {
+  apply_staleness(neighbours_->check(particles_, meshes_));
+}
+
+void World::apply_staleness(NeighbourList::Staleness staleness) {
+  switch (staleness) {
     case NeighbourList::Staleness::Full:
       rebuild_neighbours();
       break;
@@ -152,6 +156,53 @@ namespace {
   }
 }
 
+// The first half kick, the drift and the staleness check in one pass: per particle the
+// same operations as the half kick, the drift loop (x += dt v with the new v) and
+// NeighbourList::check's count of the particles beyond its limits, in one sweep over the
+// arrays instead of three (restrict parameters: vectorised).
+template <bool Check>
+[[gnu::noinline]] void kick_drift_arrays(std::size_t n, double half_dt, double dt, double* __restrict x,
+                                         double* __restrict y, double* __restrict z, double* __restrict vx,
+                                         double* __restrict vy, double* __restrict vz, double* __restrict wx,
+                                         double* __restrict wy, double* __restrict wz, const double* __restrict fx,
+                                         const double* __restrict fy, const double* __restrict fz,
+                                         const double* __restrict tx, const double* __restrict ty,
+                                         const double* __restrict tz, const double* __restrict inv_mass,
+                                         const double* __restrict inv_inertia, double limit2, double near_limit2,
+                                         const double* __restrict x0, const double* __restrict y0,
+                                         const double* __restrict z0, const double* __restrict nx0,
+                                         const double* __restrict ny0, const double* __restrict nz0,
+                                         std::size_t* beyond_out, std::size_t* near_beyond_out) {
+  std::size_t beyond = 0, near_beyond = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = half_dt * inv_mass[i];
+    const double ux = vx[i] + a * fx[i];
+    const double uy = vy[i] + a * fy[i];
+    const double uz = vz[i] + a * fz[i];
+    vx[i] = ux;
+    vy[i] = uy;
+    vz[i] = uz;
+    const double b = half_dt * inv_inertia[i];
+    wx[i] += b * tx[i];
+    wy[i] += b * ty[i];
+    wz[i] += b * tz[i];
+    const double xi = x[i] + dt * ux;
+    const double yi = y[i] + dt * uy;
+    const double zi = z[i] + dt * uz;
+    x[i] = xi;
+    y[i] = yi;
+    z[i] = zi;
+    if constexpr (Check) {
+      const double dx = xi - x0[i], dy = yi - y0[i], dz = zi - z0[i];
+      beyond += dx * dx + dy * dy + dz * dz > limit2;
+      const double ex = xi - nx0[i], ey = yi - ny0[i], ez = zi - nz0[i];
+      near_beyond += ex * ex + ey * ey + ez * ez > near_limit2;
+    }
+  }
+  *beyond_out = beyond;
+  *near_beyond_out = near_beyond;
+}
+
 void kick(Particles& p, double half_dt) {
   kick_arrays(p.size(), half_dt, p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(), p.wy.data(), p.wz.data(),
               p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(), p.inv_mass.data(),
@@ -169,22 +220,25 @@ void World::step() {
   Particles& p = particles_;
   const double dt = settings_.time_step_s;
   const double half_dt = 0.5 * dt;
-  const std::size_t n = p.size();
   if (!neighbours_valid_) compute_forces();  // first step: forces of the initial state
 
-  // Half kick and drift (velocity Verlet; w integrated with I = 0.4 m R^2).
-  half_kick(half_dt);
-  // The drift stays a loop here (scalar): moved into a function of its own it
-  // vectorises, but the mesh translation below is then compiled with other fused
-  // multiply-adds, and the meshes' positions round differently.
-  for (std::size_t i = 0; i < n; ++i) {
-    p.x[i] += dt * p.vx[i];
-    p.y[i] += dt * p.vy[i];
-    p.z[i] += dt * p.vz[i];
-  }
-  for (auto& m : meshes_) m.translate(m.velocity * dt);
+  // Half kick and drift (velocity Verlet; w integrated with I = 0.4 m R^2), with the
+  // neighbour lists' staleness check of the new positions in the same pass.
+  const NeighbourList::MoveLimits limits = neighbours_->move_limits(p.size());
+  std::size_t beyond = 0, near_beyond = 0;
+  auto pass = limits.valid ? &kick_drift_arrays<true> : &kick_drift_arrays<false>;
+  pass(p.size(), half_dt, dt, p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(),
+       p.wx.data(), p.wy.data(), p.wz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(),
+       p.tz.data(), p.inv_mass.data(), p.inv_inertia.data(), limits.limit2, limits.near_limit2, limits.x0, limits.y0,
+       limits.z0, limits.nx0, limits.ny0, limits.nz0, &beyond, &near_beyond);
+  for (auto& m : meshes_) m.drift(dt);
 
-  compute_forces();
+  if (neighbours_valid_) {
+    apply_staleness(neighbours_->check_counted(p.size(), meshes_, beyond, near_beyond));
+  } else {
+    rebuild_neighbours();
+  }
+  compute_contact_forces_now();
   half_kick(half_dt);  // of the particles still there: a rebuild may have removed escaped ones
   time_s_ += dt;
   ++steps_;
@@ -194,6 +248,10 @@ void World::half_kick(double half_dt) { kick(particles_, half_dt); }
 
 void World::compute_forces() {
   update_neighbours();
+  compute_contact_forces_now();
+}
+
+void World::compute_contact_forces_now() {
   // The runtime choice picks one of the compile-time compositions.
   with_contact_model(cohesion_model_, rolling_model_, [&]<class Model>() { compute_contact_forces<Model>(); });
 }

@@ -105,6 +105,8 @@ class World {
   void compute_wall_forces();
   void rebuild_neighbours();
   void update_neighbours();  // rebuild, refresh the near list, or nothing
+  void apply_staleness(NeighbourList::Staleness staleness);  // what update_neighbours does for an answer
+  void compute_contact_forces_now();                          // compute_forces without the neighbour update
   void half_kick(double half_dt);
   void remove_escaped();
 
