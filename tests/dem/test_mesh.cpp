@@ -158,5 +158,31 @@ TEST(MeshContact, MovingMeshDragsARestingSphere) {
   EXPECT_NEAR(w.mesh(0).force_n.z, -test::sphere_mass() * 9.81, 1e-3 * test::sphere_mass() * 9.81);
 }
 
+// A mesh's step, displacement += velocity * dt, rounds as World::step always has: x and
+// y as the rounded product added, z as one fused multiply-add (where the build has FMA).
+TEST(MeshMotion, DriftRoundsAsTheStepAlwaysHas) {
+  TriangleMesh m = test::square_mesh({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0.001);
+  // Displacements of the order of the steps, where the two roundings part (in 2, 1 and 4
+  // of these 1000 steps for x, y and z).
+  m.translate({-1e-6 / 11.0, -2e-7 / 3.0, -1e-5 / 3.0});
+  m.velocity = {1.0 / 3.0, -2.0 / 7.0, 0.2 / 3.0};
+  const double dt = 2e-6 / 3.0;
+  for (int s = 0; s < 1000; ++s) {
+    const Vec3 d = m.displacement();
+    volatile double px = m.velocity.x * dt, py = m.velocity.y * dt;  // rounded products
+    const double x = d.x + px, y = d.y + py;
+#if defined(__FMA__)
+    const double z = std::fma(m.velocity.z, dt, d.z);
+#else
+    volatile double pz = m.velocity.z * dt;
+    const double z = d.z + pz;
+#endif
+    m.drift(dt);
+    ASSERT_EQ(m.displacement().x, x) << s;
+    ASSERT_EQ(m.displacement().y, y) << s;
+    ASSERT_EQ(m.displacement().z, z) << s;
+  }
+}
+
 }  // namespace
 }  // namespace cofsweep::dem

@@ -108,6 +108,50 @@ TEST(NeighbourList, StaleAfterHalfASkinOfMotion) {
   EXPECT_TRUE(nl.stale(p, meshes)) << "a mesh that moved skin/2 makes the list stale";
 }
 
+// World::step checks the lists in its kick-and-drift pass: the limits of move_limits,
+// compared as check() compares them, and check_counted give check()'s answer, through
+// motions below, between and beyond the near and the full limits, and a moving mesh.
+TEST(NeighbourList, CountedCheckGivesTheAnswerOfCheck) {
+  Particles p = random_cloud(200, 5, 0.003);
+  std::vector<TriangleMesh> meshes;
+  meshes.push_back(test::square_mesh({0.0015, 0.0015, 0}, {1, 0, 0}, {0, 1, 0}, 0.002));
+  NeighbourList nl;
+  const double skin = 1e-4;
+  nl.build(p, meshes, skin, {-0.001, -0.001, -0.001}, {0.004, 0.004, 0.004});
+  auto counted = [&] {
+    const NeighbourList::MoveLimits l = nl.move_limits(p.size());
+    if (!l.valid) return nl.check_counted(p.size(), meshes, 0, 0);
+    std::size_t beyond = 0, near_beyond = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double dx = p.x[i] - l.x0[i], dy = p.y[i] - l.y0[i], dz = p.z[i] - l.z0[i];
+      beyond += dx * dx + dy * dy + dz * dz > l.limit2;
+      const double ex = p.x[i] - l.nx0[i], ey = p.y[i] - l.ny0[i], ez = p.z[i] - l.nz0[i];
+      near_beyond += ex * ex + ey * ey + ez * ez > l.near_limit2;
+    }
+    return nl.check_counted(p.size(), meshes, beyond, near_beyond);
+  };
+  Random rng(17);
+  std::map<NeighbourList::Staleness, int> seen;
+  for (int trial = 0; trial < 60; ++trial) {
+    const std::size_t i = static_cast<std::size_t>(rng.uniform(0, 4.99));  // a few particles, moved again and again
+    const double step = skin * (trial % 3 == 0 ? 0.02 : 0.07);
+    p.y[i] += step;
+    const NeighbourList::Staleness expected = nl.check(p, meshes);
+    ASSERT_EQ(counted(), expected) << "trial " << trial;
+    ++seen[expected];
+    if (expected == NeighbourList::Staleness::Near) nl.refresh_near(p, meshes);
+    if (expected == NeighbourList::Staleness::Full) nl.build(p, meshes, skin, {-0.001, -0.001, -0.001}, {0.004, 0.004, 0.004});
+  }
+  EXPECT_GT(seen[NeighbourList::Staleness::Fresh], 0);
+  EXPECT_GT(seen[NeighbourList::Staleness::Near], 0);
+  EXPECT_GT(seen[NeighbourList::Staleness::Full], 0);
+  meshes[0].translate({0, 0, 0.51 * skin});
+  EXPECT_EQ(counted(), NeighbourList::Staleness::Full) << "a mesh that moved skin/2";
+  p.add({0.001, 0.001, 0.001}, test::kRadius, test::kDensity);
+  EXPECT_FALSE(nl.move_limits(p.size()).valid) << "the list is not of these particles";
+  EXPECT_EQ(counted(), NeighbourList::Staleness::Full);
+}
+
 // A rebuild reorders the particles (cell order) and must carry every contact history
 // over by particle tag, flipping its sign when the pair is stored from the other side.
 TEST(NeighbourList, RebuildKeepsHistoriesAcrossTheReorder) {
