@@ -262,7 +262,7 @@ namespace {
 struct WallHit {
   std::uint32_t triangle;  // global index
   TrianglePoint point;
-  double distance;
+  double distance2;  // squared: only whether it is zero is asked, and sqrt(d2) > 0 exactly when d2 > 0
 };
 
 // Two hits of one particle on one mesh whose closest points coincide are one contact
@@ -734,7 +734,7 @@ void World::compute_wall_forces() {
                     norm2(hits[h].point.point - tp.point) < (kSamePointTolerance * ri) * (kSamePointTolerance * ri);
       }
       if (duplicate || n_hits == hits.size()) continue;
-      hits[n_hits++] = {t, tp, std::sqrt(d2)};
+      hits[n_hits++] = {t, tp, d2};
       if (tp.feature == SurfaceFeature::Face) face_plane = tri.plane;
     }
     if (n_hits == 0) continue;
@@ -774,7 +774,7 @@ void World::compute_wall_forces() {
 
       // A centre exactly on the surface has no direction to the wall: use the facet normal.
       const Vec3 local = pos - mesh.displacement();
-      const Vec3 d = hit.distance > 0.0 ? local - hit.point.point : tri.normal * (1e-12 * ri);
+      const Vec3 d = hit.distance2 > 0.0 ? local - hit.point.point : tri.normal * (1e-12 * ri);
       const std::uint32_t a = count++;
       b.i[a] = i;
       b.j[a] = tri.mesh;
