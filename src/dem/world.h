@@ -104,9 +104,9 @@ class World {
   template <class Model>
   void compute_wall_forces();
   void rebuild_neighbours();
-  void update_neighbours();  // rebuild, refresh the near list, or nothing
+  void update_neighbours();                                  // rebuild, refresh the near list, or nothing
   void apply_staleness(NeighbourList::Staleness staleness);  // what update_neighbours does for an answer
-  void compute_contact_forces_now();                          // compute_forces without the neighbour update
+  void compute_contact_forces_now();                         // compute_forces without the neighbour update
   void half_kick(double half_dt);
   void remove_escaped();
 

@@ -140,7 +140,8 @@ TEST(NeighbourList, CountedCheckGivesTheAnswerOfCheck) {
     ASSERT_EQ(counted(), expected) << "trial " << trial;
     ++seen[expected];
     if (expected == NeighbourList::Staleness::Near) nl.refresh_near(p, meshes);
-    if (expected == NeighbourList::Staleness::Full) nl.build(p, meshes, skin, {-0.001, -0.001, -0.001}, {0.004, 0.004, 0.004});
+    if (expected == NeighbourList::Staleness::Full)
+      nl.build(p, meshes, skin, {-0.001, -0.001, -0.001}, {0.004, 0.004, 0.004});
   }
   EXPECT_GT(seen[NeighbourList::Staleness::Fresh], 0);
   EXPECT_GT(seen[NeighbourList::Staleness::Near], 0);
