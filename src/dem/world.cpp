@@ -103,7 +103,11 @@ void World::update_neighbours() {
     rebuild_neighbours();
     return;
   }
-  switch (neighbours_->check(particles_, meshes_)) {
+  apply_staleness(neighbours_->check(particles_, meshes_));
+}
+
+void World::apply_staleness(NeighbourList::Staleness staleness) {
+  switch (staleness) {
     case NeighbourList::Staleness::Full:
       rebuild_neighbours();
       break;
@@ -162,6 +166,53 @@ namespace {
   }
 }
 
+// The first half kick, the drift and the staleness check in one pass: per particle the
+// same operations as the half kick, the drift loop (x += dt v with the new v) and
+// NeighbourList::check's count of the particles beyond its limits, in one sweep over the
+// arrays instead of three (restrict parameters: vectorised).
+template <bool Check>
+[[gnu::noinline]] void kick_drift_arrays(std::size_t n, double half_dt, double dt, double* __restrict x,
+                                         double* __restrict y, double* __restrict z, double* __restrict vx,
+                                         double* __restrict vy, double* __restrict vz, double* __restrict wx,
+                                         double* __restrict wy, double* __restrict wz, const double* __restrict fx,
+                                         const double* __restrict fy, const double* __restrict fz,
+                                         const double* __restrict tx, const double* __restrict ty,
+                                         const double* __restrict tz, const double* __restrict inv_mass,
+                                         const double* __restrict inv_inertia, double limit2, double near_limit2,
+                                         const double* __restrict x0, const double* __restrict y0,
+                                         const double* __restrict z0, const double* __restrict nx0,
+                                         const double* __restrict ny0, const double* __restrict nz0,
+                                         std::size_t* beyond_out, std::size_t* near_beyond_out) {
+  std::size_t beyond = 0, near_beyond = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = half_dt * inv_mass[i];
+    const double ux = vx[i] + a * fx[i];
+    const double uy = vy[i] + a * fy[i];
+    const double uz = vz[i] + a * fz[i];
+    vx[i] = ux;
+    vy[i] = uy;
+    vz[i] = uz;
+    const double b = half_dt * inv_inertia[i];
+    wx[i] += b * tx[i];
+    wy[i] += b * ty[i];
+    wz[i] += b * tz[i];
+    const double xi = x[i] + dt * ux;
+    const double yi = y[i] + dt * uy;
+    const double zi = z[i] + dt * uz;
+    x[i] = xi;
+    y[i] = yi;
+    z[i] = zi;
+    if constexpr (Check) {
+      const double dx = xi - x0[i], dy = yi - y0[i], dz = zi - z0[i];
+      beyond += dx * dx + dy * dy + dz * dz > limit2;
+      const double ex = xi - nx0[i], ey = yi - ny0[i], ez = zi - nz0[i];
+      near_beyond += ex * ex + ey * ey + ez * ez > near_limit2;
+    }
+  }
+  *beyond_out = beyond;
+  *near_beyond_out = near_beyond;
+}
+
 void kick(Particles& p, double half_dt) {
   kick_arrays(p.size(), half_dt, p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(), p.wy.data(), p.wz.data(),
               p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(), p.inv_mass.data(),
@@ -179,22 +230,25 @@ void World::step() {
   Particles& p = particles_;
   const double dt = settings_.time_step_s;
   const double half_dt = 0.5 * dt;
-  const std::size_t n = p.size();
   if (!neighbours_valid_) compute_forces();  // first step: forces of the initial state
 
-  // Half kick and drift (velocity Verlet; w integrated with I = 0.4 m R^2).
-  half_kick(half_dt);
-  // The drift stays a loop here (scalar): moved into a function of its own it
-  // vectorises, but the mesh translation below is then compiled with other fused
-  // multiply-adds, and the meshes' positions round differently.
-  for (std::size_t i = 0; i < n; ++i) {
-    p.x[i] += dt * p.vx[i];
-    p.y[i] += dt * p.vy[i];
-    p.z[i] += dt * p.vz[i];
-  }
-  for (auto& m : meshes_) m.translate(m.velocity * dt);
+  // Half kick and drift (velocity Verlet; w integrated with I = 0.4 m R^2), with the
+  // neighbour lists' staleness check of the new positions in the same pass.
+  const NeighbourList::MoveLimits limits = neighbours_->move_limits(p.size());
+  std::size_t beyond = 0, near_beyond = 0;
+  auto pass = limits.valid ? &kick_drift_arrays<true> : &kick_drift_arrays<false>;
+  pass(p.size(), half_dt, dt, p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(),
+       p.wx.data(), p.wy.data(), p.wz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(),
+       p.tz.data(), p.inv_mass.data(), p.inv_inertia.data(), limits.limit2, limits.near_limit2, limits.x0, limits.y0,
+       limits.z0, limits.nx0, limits.ny0, limits.nz0, &beyond, &near_beyond);
+  for (auto& m : meshes_) m.drift(dt);
 
-  compute_forces();
+  if (neighbours_valid_) {
+    apply_staleness(neighbours_->check_counted(p.size(), meshes_, beyond, near_beyond));
+  } else {
+    rebuild_neighbours();
+  }
+  compute_contact_forces_now();
   half_kick(half_dt);  // of the particles still there: a rebuild may have removed escaped ones
   time_s_ += dt;
   ++steps_;
@@ -204,6 +258,10 @@ void World::half_kick(double half_dt) { kick(particles_, half_dt); }
 
 void World::compute_forces() {
   update_neighbours();
+  compute_contact_forces_now();
+}
+
+void World::compute_contact_forces_now() {
   // The runtime choice picks one of the compile-time compositions.
   with_contact_model(cohesion_model_, rolling_model_, [&]<class Model>() { compute_contact_forces<Model>(); });
 }
@@ -214,7 +272,7 @@ namespace {
 struct WallHit {
   std::uint32_t triangle;  // global index
   TrianglePoint point;
-  double distance;
+  double distance2;  // squared: only whether it is zero is asked, and sqrt(d2) > 0 exactly when d2 > 0
 };
 
 // Two hits of one particle on one mesh whose closest points coincide are one contact
@@ -458,27 +516,34 @@ void World::compute_pair_forces() {
     }
     evaluate_batch<Model, false>(b, count, pp, dt);
     // Scatter. Contacts come grouped by i (the search runs i by i): i's sums stay in
-    // registers until i changes, only j's are read-modify-written per contact.
-    Vec3 force_i, torque_i;
+    // registers until i changes, only j's are read-modify-written per contact. Plain
+    // local scalars, as is the running maximum of the overlaps: as a Vec3 updated by a
+    // lambda and a variable captured by reference, GCC kept them on the stack, and
+    // each contact waited on the store of the one before (a chain through memory).
+    // The same additions in the same order as before, so the same sums bit for bit.
+    double fix = 0.0, fiy = 0.0, fiz = 0.0, tix = 0.0, tiy = 0.0, tiz = 0.0;
+    double overlap_max = max_overlap;
+    double* const pool_data = histories;
     std::uint32_t owner = count ? b.i[0] : 0;
-    auto flush_i = [&] {
-      fx[owner] += force_i.x;
-      fy[owner] += force_i.y;
-      fz[owner] += force_i.z;
-      tx[owner] += torque_i.x;
-      ty[owner] += torque_i.y;
-      tz[owner] += torque_i.z;
-      force_i = torque_i = Vec3{};
-    };
     std::uint32_t n_fresh = 0;
     for (std::uint32_t a = 0; a < count; ++a) {
       const std::uint32_t i = b.i[a], j = b.j[a], s = b.slot[a];
       if (i != owner) {
-        flush_i();
+        fx[owner] += fix;
+        fy[owner] += fiy;
+        fz[owner] += fiz;
+        tx[owner] += tix;
+        ty[owner] += tiy;
+        tz[owner] += tiz;
+        fix = fiy = fiz = tix = tiy = tiz = 0.0;
         owner = i;
       }
-      force_i += Vec3{b.fx[a], b.fy[a], b.fz[a]};
-      torque_i += Vec3{b.tix[a], b.tiy[a], b.tiz[a]};
+      fix += b.fx[a];
+      fiy += b.fy[a];
+      fiz += b.fz[a];
+      tix += b.tix[a];
+      tiy += b.tiy[a];
+      tiz += b.tiz[a];
       fx[j] -= b.fx[a];
       fy[j] -= b.fy[a];
       fz[j] -= b.fz[a];
@@ -487,12 +552,22 @@ void World::compute_pair_forces() {
       tz[j] += b.tjz[a];
       // Without a slot (s = 0) this writes the never-touching slot, restored below, and
       // the pair is queued for a slot: no branch, no call in this loop.
-      store_history(s, a);
+      double* h = pool_data + std::size_t{s} * kStride;
+      for_each_slot<kHistory>([&](auto k) { h[k] = b.history[k][a]; });
+      h[kHistory] = current;
       b.fresh[n_fresh] = a;
       n_fresh += s == 0;
-      max_overlap = std::max(max_overlap, b.overlap[a]);
+      overlap_max = std::max(overlap_max, b.overlap[a]);
     }
-    if (count) flush_i();
+    if (count) {
+      fx[owner] += fix;
+      fy[owner] += fiy;
+      fz[owner] += fiz;
+      tx[owner] += tix;
+      ty[owner] += tiy;
+      tz[owner] += tiz;
+    }
+    max_overlap = overlap_max;
     for_each_slot<kHistory>([&](auto s) { histories[s] = 0.0; });
     histories[kHistory] = NeighbourList::kNever;
     for (std::uint32_t f = 0; f < n_fresh; ++f) {  // pairs that started to touch since the build
@@ -564,11 +639,38 @@ void World::compute_wall_forces() {
   const std::vector<WallContact>& old_contacts = nl.wall_contacts();
   std::vector<WallContact>& new_contacts = nl.begin_wall_contacts();
   std::uint32_t count = 0;
+  // The load of the mesh being summed, kept in local variables while consecutive
+  // contacts are on the same mesh (most are): summed into the mesh's own members, the
+  // sums went through memory at every contact, and the compiler's mixed-width loads and
+  // stores of them stalled on store forwarding. Each sum starts from the mesh's value
+  // and takes the same terms in the same order, so the results are the same bit for bit.
+  struct MeshLoad {
+    Vec3 force, torque, torque_reference;
+    SymmetricTensor stiffness, damping;
+  };
+  auto load_of = [](const TriangleMesh& m) {
+    return MeshLoad{m.force_n, m.torque_nm, m.torque_reference, m.contact_stiffness_n_m, m.contact_damping_n_s_m};
+  };
+  auto store_load = [](TriangleMesh& m, const MeshLoad& l) {
+    m.force_n = l.force;
+    m.torque_nm = l.torque;
+    m.contact_stiffness_n_m = l.stiffness;
+    m.contact_damping_n_s_m = l.damping;
+  };
   auto flush = [&] {
     evaluate_batch<Model, true>(b, count, pw, dt);
+    const std::size_t first = new_contacts.size();
+    new_contacts.resize(first + count);  // written field by field below, not built and copied
+    std::uint32_t mesh_index = count ? b.j[0] : 0;
+    MeshLoad load = count ? load_of(meshes_[mesh_index]) : MeshLoad{};
+    double overlap_max = max_overlap;
     for (std::uint32_t a = 0; a < count; ++a) {
       const std::uint32_t i = b.i[a];
-      TriangleMesh& mesh = meshes_[b.j[a]];
+      if (b.j[a] != mesh_index) {
+        store_load(meshes_[mesh_index], load);
+        mesh_index = b.j[a];
+        load = load_of(meshes_[mesh_index]);
+      }
       const Vec3 force{b.fx[a], b.fy[a], b.fz[a]};
       p.fx[i] += force.x;
       p.fy[i] += force.y;
@@ -576,18 +678,24 @@ void World::compute_wall_forces() {
       p.tx[i] += b.tix[a];
       p.ty[i] += b.tiy[a];
       p.tz[i] += b.tiz[a];
-      mesh.force_n -= force;
+      load.force -= force;
       const Vec3 d{b.dx[a], b.dy[a], b.dz[a]};
       const Vec3 normal = d * (1.0 / std::sqrt(norm2(d)));
       const double sqrt_rd = std::sqrt(b.r_eff[a] * b.overlap[a]);  // as in HertzNormal
-      mesh.contact_stiffness_n_m.add_outer(normal, 2.0 * pw.youngs_modulus_eff_pa * sqrt_rd);
-      mesh.contact_damping_n_s_m.add_outer(normal, pw.damping_normal * std::sqrt(sqrt_rd * b.m_eff[a]));
+      load.stiffness.add_outer(normal, 2.0 * pw.youngs_modulus_eff_pa * sqrt_rd);
+      load.damping.add_outer(normal, pw.damping_normal * std::sqrt(sqrt_rd * b.m_eff[a]));
       const Vec3 point{b.px[a], b.py[a], b.pz[a]};
-      mesh.torque_nm += cross(point - mesh.torque_reference, -force);
-      max_overlap = std::max(max_overlap, b.overlap[a]);
-      WallContact& contact = new_contacts.emplace_back(WallContact{i, b.k[a], b.j[a], point, {}});
+      load.torque += cross(point - load.torque_reference, -force);
+      overlap_max = std::max(overlap_max, b.overlap[a]);
+      WallContact& contact = new_contacts[first + a];
+      contact.particle = i;
+      contact.key = b.k[a];
+      contact.mesh = b.j[a];
+      contact.point = point;
       for_each_slot<kHistory>([&](auto s) { contact.history[s] = b.history[s][a]; });
     }
+    if (count) store_load(meshes_[mesh_index], load);
+    max_overlap = overlap_max;
     count = 0;
   };
 
@@ -636,7 +744,7 @@ void World::compute_wall_forces() {
                     norm2(hits[h].point.point - tp.point) < (kSamePointTolerance * ri) * (kSamePointTolerance * ri);
       }
       if (duplicate || n_hits == hits.size()) continue;
-      hits[n_hits++] = {t, tp, std::sqrt(d2)};
+      hits[n_hits++] = {t, tp, d2};
       if (tp.feature == SurfaceFeature::Face) face_plane = tri.plane;
     }
     if (n_hits == 0) continue;
@@ -676,7 +784,7 @@ void World::compute_wall_forces() {
 
       // A centre exactly on the surface has no direction to the wall: use the facet normal.
       const Vec3 local = pos - mesh.displacement();
-      const Vec3 d = hit.distance > 0.0 ? local - hit.point.point : tri.normal * (1e-12 * ri);
+      const Vec3 d = hit.distance2 > 0.0 ? local - hit.point.point : tri.normal * (1e-12 * ri);
       const std::uint32_t a = count++;
       b.i[a] = i;
       b.j[a] = tri.mesh;
