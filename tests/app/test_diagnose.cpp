@@ -31,10 +31,12 @@ class Diagnose : public cofsweep::test::CommandTest {
         run("export-measured truth.h5 --noise 0.01 --noise-seed " + std::to_string(seed) + " --force -o " + csv);
     ASSERT_EQ(e.exit_code, 0) << e.err;
   }
-  CommandResult diagnose(const std::string& args) {
+  // `interrupt_after_s` > 0: SIGINT to mpirun after that many seconds (timeout(1)).
+  CommandResult diagnose(const std::string& args, int interrupt_after_s = 0) {
     return cofsweep::test::run_in(
-        dir_.path(), "env",
-        "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -n 3 --oversubscribe '" +
+        dir_.path(), interrupt_after_s > 0 ? "timeout" : "env",
+        (interrupt_after_s > 0 ? "-s INT " + std::to_string(interrupt_after_s) + " env " : std::string()) +
+            "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -n 3 --oversubscribe '" +
             std::string(COFSWEEP_BINARY) + "' diagnose --config '" + kSmallCase + "' --set seed=50000 -q " + args);
   }
   static double number_after(const std::string& text, const std::string& key) {
@@ -76,6 +78,20 @@ TEST_F(Diagnose, AHiddenCohesionIsNamedWithItsStrength) {
   std::size_t done = 0;
   for (const auto& row : archive.rows()) done += row.status == cofsweep::store::CaseStatus::Done;
   EXPECT_EQ(std::to_string(done), m[6].str());
+  // Interrupted while the candidates run (the base fit takes about a third of the time)
+  // and resumed: the done cases count, the rest is chosen anew (as a fit's resume: the
+  // simulations in flight at the interrupt are proposed again from the state the done
+  // ones give, so the figures can differ a little), and the answer holds.
+  const CommandResult killed = diagnose("--measured m.csv --candidates cohesion,rolling_resistance -o k.h5", 25);
+  EXPECT_NE(killed.exit_code, 0) << "finished within 25 s: the resume below starts from a done archive";
+  const CommandResult resumed = diagnose("--measured m.csv --candidates cohesion,rolling_resistance -o k.h5 --resume");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  std::printf("resumed: %s", resumed.out.c_str());
+  std::smatch again;
+  ASSERT_TRUE(std::regex_search(resumed.out, again, line)) << resumed.out;
+  EXPECT_LE(std::stod(again[2]), 1.5e5);
+  EXPECT_GE(std::stod(again[3]), 1.5e5);
+  EXPECT_LE(std::stod(again[5]), 0.7 * std::stod(again[4]));
 }
 
 // Without an effect the answer is none, and the base model's misfit is within its noise.
