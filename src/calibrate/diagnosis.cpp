@@ -89,13 +89,16 @@ std::vector<config::SweepCase> DiagnosisSource::more_cases(std::size_t first_ind
     return out;
   }
   share_base_points();
-  for (std::size_t k = 0; k < fits_.size() && out.size() < std::max<std::size_t>(1, idle_workers); ++k) {
+  // One candidate at a time, in the catalogue's order: each is then asked as a fit is,
+  // and what it proposes depends on the arrival of its own results only, not on the other
+  // candidates'. (As in a fit, a proposal made while some results are still in flight
+  // depends on which came back first: the design, not the posterior for a given set of
+  // results, follows the timing; docs/diagnosis.md.)
+  for (std::size_t k = 0; k < fits_.size(); ++k) {
     if (fits_[k]->finished()) continue;
-    auto cases = fits_[k]->more_cases(first_index + out.size(), std::max<std::size_t>(1, idle_workers - out.size()));
-    for (auto& c : cases) {
-      owner_[c.index] = k + 1;
-      out.push_back(std::move(c));
-    }
+    out = fits_[k]->more_cases(first_index, idle_workers);
+    for (const auto& c : out) owner_[c.index] = k + 1;
+    return out;
   }
   return out;
 }

@@ -16,9 +16,9 @@
 
 namespace cofsweep::calibrate {
 
-// The base model's fit first; then every candidate's, concurrently, each told the base
-// fit's simulations as points of its own model (at the extension's base value) before it
-// proposes any. Cases carry their model's name as their label ("base", a candidate's name).
+// The base model's fit first; then every candidate's, one after the other (each then
+// proposes from its own results only), each told the base fit's simulations
+// as points of its own model (at the extension's base value) before it proposes any. Cases carry their model's name as their label ("base", a candidate's name).
 class DiagnosisSource : public ensemble::CaseSource {
  public:
   // `budget`: new simulations per candidate beyond the base fit's shared ones.
