@@ -25,6 +25,6 @@ fi
 echo "== sanitizers: unit and shear tests under ASan + UBSan"
 cmake -S "$root" -B "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCOFSWEEP_SANITIZE=ON \
       -DCOFSWEEP_BUILD_BENCHMARKS=OFF >/dev/null
-cmake --build "$root/build-asan" -j "$(nproc)" --target test_dem test_servo test_measured test_observe test_config test_store test_svg_plot test_shear
+cmake --build "$root/build-asan" -j "$(nproc)" --target test_dem test_servo test_measured test_observe test_config test_store test_svg_plot test_shear test_calibrate test_fit
 cd "$root/build-asan"
-ctest --output-on-failure -j "$(nproc)" -R "^(Hertz|Restitution|Conservation|ClosestPoint|Mesh|Incline|RollingFriction|NeighbourList|PairHistory|Sjkr|Capillary|SubModels|AntiWindupModes|Pid|StepChangeMonitor|ServoStability|CalibrationRange|LiggghtsServoOnContacts|StlTest|MeasuredCsvTest|RheoCompass|YieldLocus|CalibrationTargets|SteadyWindow|SteadyState|SteadyCheck|StressRatio|SampleStatistics|Grouping|SvgPlot|InertialNumber|ConfigTest|Schema|Archive|SweepArchive|Snapshots|SweepConfigTest|ShippedConfigs|ShearTest|Checkpoint)[./]"
+ctest --output-on-failure -j "$(nproc)" -R "^(Hertz|Restitution|Conservation|ClosestPoint|Mesh|Incline|RollingFriction|NeighbourList|PairHistory|Sjkr|Capillary|SubModels|AntiWindupModes|Pid|StepChangeMonitor|ServoStability|CalibrationRange|LiggghtsServoOnContacts|StlTest|MeasuredCsvTest|RheoCompass|YieldLocus|CalibrationTargets|SteadyWindow|SteadyState|SteadyCheck|StressRatio|SampleStatistics|Grouping|SvgPlot|InertialNumber|ConfigTest|Schema|Archive|SweepArchive|Snapshots|SweepConfigTest|ShippedConfigs|ShearTest|Checkpoint|FittedParameters|Candidates|MeasuredLevels|FitSource|FitRecord|ChiSquare|Comparison)[./]"
