@@ -206,7 +206,7 @@ TEST_F(Cli, AMistypedCommandGetsTheNearestOne) {
   EXPECT_NE(r.err.find("did you mean 'export-mesh'?"), std::string::npos) << r.err;
   r = run("frobnicate");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("unknown command 'frobnicate' (commands: run, fit, case, summary"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("unknown command 'frobnicate' (commands: run, fit, diagnose, case, summary"), std::string::npos) << r.err;
 }
 
 TEST_F(Cli, VersionWithDashVAndExitCodesInTheHelp) {
