@@ -152,8 +152,10 @@ std::map<std::string, double> continued_in_shear(const std::string& err) {
 // seconds; stopped with SIGTERM it continues from the step it was at (the checkpoint
 // written on the signal). The checkpoints are gone once all is done.
 TEST_F(MpiSweep, ACaseKilledInItsShearContinuesFromItsLastCheckpointOnResume) {
-  // Two cases with a slow ring: seconds of shear after a consolidation of about one.
-  const std::string sweep = "'" + kTinySweep + "' -q --set sweep.seeds=1 --set shear.v_ring_m_s=0.005";
+  // Two cases with a slow ring: seconds of shear after a consolidation of about one. (At
+  // 5 mm/s the engine of 2026-12-22 finished both cases' shear before the SIGTERM below
+  // arrived; at 2.5 mm/s 0.4 mm of shear left takes about 2 s.)
+  const std::string sweep = "'" + kTinySweep + "' -q --set sweep.seeds=1 --set shear.v_ring_m_s=0.0025";
   ASSERT_EQ(run(3, sweep + " -o whole.h5"), 0) << err();
   EXPECT_FALSE(fs::exists(path("whole.h5.checkpoints"))) << "a sweep that ended leaves no checkpoint";
 
