@@ -67,6 +67,19 @@ int checked_stdout(int code) {
 
 }  // namespace
 
+ensemble::RunOptions adaptive_run_options(const std::string& output, bool resume, bool force, bool quiet,
+                                          const RunHooks& hooks, ensemble::CaseSource* source) {
+  ensemble::RunOptions options;
+  options.output = output;
+  options.resume = resume;
+  options.force = force;
+  options.quiet = quiet;
+  options.execute = hooks.execute;
+  options.commit_written = hooks.commit_written;
+  options.source = source;
+  return options;
+}
+
 void add_snapshot_options(CLI::App& command, bool& snapshots, double& every_mm) {
   CLI::Option* flag = command.add_flag(
       "--snapshots", snapshots,

@@ -48,15 +48,11 @@ struct DiagnoseOptions {
 std::vector<observe::LevelTarget> levels_of(const DiagnoseOptions& o, const shear::CaseParameters& base,
                                             FitObjective& objective, std::vector<std::string>& notes) {
   const LevelSelection selection{.files = o.measured, .tests = o.tests, .measurement_sd = o.measurement_sd};
-  std::vector<std::string> steady_notes;
-  std::vector<observe::LevelTarget> levels = measured_levels(selection, base, FitObjective::Steady, steady_notes);
+  std::vector<observe::LevelTarget> levels = measured_levels(selection, base, FitObjective::Steady, notes);
+  // The yield-locus objective's only further check is that every level has its points.
   const bool all_have_points = std::all_of(levels.begin(), levels.end(), [](const auto& l) { return !l.failure_ratio.empty(); });
   objective = all_have_points ? FitObjective::YieldLocus : FitObjective::Steady;
-  if (!all_have_points) {
-    notes = steady_notes;
-    return levels;
-  }
-  return measured_levels(selection, base, objective, notes);
+  return levels;
 }
 
 std::string config_text(const DiagnoseOptions& o, const shear::CaseParameters& base, const std::vector<CandidateModel>& models,
@@ -172,15 +168,8 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   DiagnosisSource source(base.parameters, models, levels, objective, fit_options, o.candidate_simulations, bed);
   if (root && o.resume && std::filesystem::exists(o.output)) source.replay(store::ArchiveReader(o.output));
 
-  ensemble::RunOptions options;
-  options.output = o.output;
-  options.resume = o.resume;
-  options.force = o.force;
-  options.quiet = o.quiet;
-  options.execute = hooks.execute;
-  options.commit_written = hooks.commit_written;
-  options.source = root ? &source : nullptr;
-  const ensemble::RunSummary summary = ensemble::run_sweep(world, spec, options);
+  const ensemble::RunSummary summary = ensemble::run_sweep(
+      world, spec, adaptive_run_options(o.output, o.resume, o.force, o.quiet, hooks, root ? &source : nullptr));
   if (!root) return 0;
   if (summary.interrupted) {
     std::cerr << "cofsweep: interrupted; continue the diagnosis with --resume\n";

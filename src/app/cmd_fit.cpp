@@ -130,15 +130,8 @@ int run_fit(const FitOptions& o, const RunHooks& hooks, const boost::mpi::commun
   }
   ensemble::set_case_snapshots({.enabled = o.snapshots, .every_m = 1e-3 * o.snapshot_every_mm}, snapshots);
 
-  ensemble::RunOptions options;
-  options.output = o.output;
-  options.resume = o.resume;
-  options.force = o.force;
-  options.quiet = o.quiet;
-  options.execute = hooks.execute;
-  options.commit_written = hooks.commit_written;
-  options.source = root ? &source : nullptr;
-  const ensemble::RunSummary summary = ensemble::run_sweep(world, spec, options);
+  const ensemble::RunSummary summary = ensemble::run_sweep(
+      world, spec, adaptive_run_options(o.output, o.resume, o.force, o.quiet, hooks, root ? &source : nullptr));
   if (!root) return 0;
   if (summary.interrupted) {
     std::cerr << "cofsweep: interrupted; continue the fit with --resume\n";

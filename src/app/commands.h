@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app/cli.h"
+#include "ensemble/runner.h"
 
 namespace CLI {
 class App;
@@ -28,6 +29,11 @@ CLI::Option* add_set_option(CLI::App& command, std::vector<std::string>& overrid
 // whose mpirun dies ends too): bad input is exit code 2, reported by rank 0; any other
 // error ends the whole job (exit code 1), since the other ranks wait for this one.
 int run_under_mpi(const std::function<int(const boost::mpi::communicator&)>& body);
+
+// The options of an adaptive run (fit, diagnose): its archive and flags, the test hooks,
+// and the case source (given on rank 0 only; null on the workers).
+ensemble::RunOptions adaptive_run_options(const std::string& output, bool resume, bool force, bool quiet,
+                                          const RunHooks& hooks, ensemble::CaseSource* source);
 
 // `--snapshots` and `--snapshot-every-mm MM` (case and run; docs/formats.md, "Snapshots").
 void add_snapshot_options(CLI::App& command, bool& snapshots, double& every_mm);

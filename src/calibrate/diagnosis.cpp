@@ -231,6 +231,7 @@ Diagnosis decide(ModelScore base, std::vector<ModelScore> candidates, const std:
       const double se = n > 1 ? std::sqrt(var / static_cast<double>(n - 1) * static_cast<double>(n)) : 0.0;
       if (best.score - other.score <= std::max(1.0, se)) {
         d.identifiable = false;
+        d.confused_with = other.model;
         const Candidate* a = model_of(best.model);
         const Candidate* b = model_of(other.model);
         d.separating_test = (a ? a->separating_measurement : best.model) + " (for " + best.model + ") against " +
@@ -313,7 +314,7 @@ std::string diagnosis_line(const Diagnosis& d, std::size_t n_simulations) {
               number(p.ci_low, "%.3g") + ", " + number(p.ci_high, "%.3g") + "]";
     }
     line += " (" + what + ")";
-    if (!d.identifiable) line += ", not identifiable from " + d.ranked[static_cast<std::size_t>(d.chosen_index) + 1].model;
+    if (!d.identifiable) line += ", not identifiable from " + d.confused_with;
   }
   line += "; held-out error " + number(d.base.held_out_error_pa, "%.0f") + " Pa";
   if (d.chosen_index >= 0) line += " -> " + number(d.chosen().held_out_error_pa, "%.0f") + " Pa";

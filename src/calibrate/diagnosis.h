@@ -79,6 +79,7 @@ struct Diagnosis {
   std::string cause;  // "none", "unexplained" or a candidate's name
   bool identifiable = true;
   std::string separating_test;  // when not identifiable: the measurement that would separate the two best
+  std::string confused_with;    // when not identifiable: the candidate that explains the data as well
   double threshold = 0;
   std::vector<ModelScore> ranked;  // the candidates, best score first
   ModelScore base;

@@ -28,6 +28,25 @@ TEST(ChiSquare, MatchesClosedFormsAndTables) {
   EXPECT_THROW(chi_square_cdf(1, 0), std::invalid_argument);
 }
 
+// A calibration of `m` against `measured` run to its end, two simulations at a time, each
+// the model's features plus seed noise drawn from `noise_seed`; the Calibration itself is
+// returned (synthetic::calibrate returns its Result only).
+Calibration run_calibration(const synthetic::Model& m, const Measured& measured, std::uint64_t noise_seed) {
+  synthetic::Random noise(noise_seed);
+  Calibration cal(m.parameters, measured, {});
+  while (!cal.done()) {
+    const auto batch = cal.propose(2);
+    if (batch.empty()) break;
+    for (const auto& theta : batch) {
+      std::vector<double> y = m.f(theta);
+      const std::vector<double> e = synthetic::seed_noise(m, y, noise);
+      for (std::size_t k = 0; k < y.size(); ++k) y[k] += e[k];
+      cal.tell(theta, {y});
+    }
+  }
+  return cal;
+}
+
 // The truth has a rolling friction (mu_r = 0.2) that the base model lacks (mu_r fixed at
 // 0): its features lie 0.16, 0.16 and 0.12 above the base model's at the same mu, against
 // a seed sd of 0.01 and a measurement sd of 0.005, far more than mu can absorb (the
@@ -45,22 +64,7 @@ Pair fit_both(std::uint64_t seed) {
   base.measurement_sd = extended.measurement_sd;
   synthetic::Random random(seed);
   const Measured measured = synthetic::measure(extended, {0.3, 0.2}, random);
-  auto run = [&](const synthetic::Model& m) {
-    synthetic::Random noise(seed * 7919 + 17);
-    Calibration cal(m.parameters, measured, {});
-    while (!cal.done()) {
-      const auto batch = cal.propose(2);
-      if (batch.empty()) break;
-      for (const auto& theta : batch) {
-        std::vector<double> y = m.f(theta);
-        const std::vector<double> e = synthetic::seed_noise(m, y, noise);
-        for (std::size_t k = 0; k < y.size(); ++k) y[k] += e[k];
-        cal.tell(theta, {y});
-      }
-    }
-    return cal;
-  };
-  return {run(base), run(extended)};
+  return {run_calibration(base, measured, seed * 7919 + 17), run_calibration(extended, measured, seed * 7919 + 17)};
 }
 
 TEST(Comparison, TheModelWithTheEffectFitsPredictsAndWins) {
@@ -98,21 +102,7 @@ TEST(Comparison, AHeldOutFeatureIsPredictedNotFitted) {
   const synthetic::Model m = synthetic::one_parameter(0.01, 0.005);
   synthetic::Random random(5);
   Measured measured = synthetic::measure(m, {0.3}, random);
-  auto calibrate = [&](const Measured& data) {
-    synthetic::Random noise(77);
-    Calibration cal(m.parameters, data, {});
-    while (!cal.done()) {
-      const auto batch = cal.propose(2);
-      if (batch.empty()) break;
-      for (const auto& theta : batch) {
-        std::vector<double> y = m.f(theta);
-        const std::vector<double> e = synthetic::seed_noise(m, y, noise);
-        for (std::size_t k = 0; k < y.size(); ++k) y[k] += e[k];
-        cal.tell(theta, {y});
-      }
-    }
-    return cal;
-  };
+  auto calibrate = [&](const Measured& data) { return run_calibration(m, data, 77); };
   const Calibration right = calibrate(measured);
   const Prediction p = right.predict_held_out({2});
   EXPECT_LT(std::abs(p.measured[0] - p.mean[0]), 4.5 * p.sd[0]);

@@ -112,19 +112,12 @@ ParamSpec text_choice(std::string key, std::string alias, std::vector<std::strin
 // A choice of contact sub-model: one of the names of its list (dem/contact/models.h).
 ParamSpec sub_model_choice(std::string key, std::string alias, dem::SubModelKind kind, const std::string& what,
                            std::string CaseParameters::*field) {
-  ParamSpec c;
-  c.key = std::move(key);
-  c.alias = std::move(alias);
-  c.unit = "";
-  c.type = ParamType::Choice;
-  c.choices = dem::model_names(kind);
-  c.help = what + " model:";
-  for (std::size_t k = 0; k < c.choices.size(); ++k) {
-    c.help += (k ? "; " : " ") + c.choices[k] + " (" + dem::model_description(kind, c.choices[k]) + ")";
+  std::vector<std::string> names = dem::model_names(kind);
+  std::string help = what + " model:";
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    help += (k ? "; " : " ") + names[k] + " (" + dem::model_description(kind, names[k]) + ")";
   }
-  c.get = [field](const CaseParameters& p) -> ParamValue { return p.*field; };
-  c.set = [field](CaseParameters& p, const ParamValue& v) { p.*field = std::get<std::string>(v); };
-  return c;
+  return text_choice(std::move(key), std::move(alias), std::move(names), std::move(help), field);
 }
 
 std::string used_by(const dem::SubModelParameterInfo& info) {
