@@ -1,11 +1,13 @@
 #include "calibrate/candidates.h"
 
 #include <cmath>
+#include <exception>
 
 #include "common/edit_distance.h"
 #include "common/input_error.h"
 #include "config/case_config.h"
 #include "config/schema.h"
+#include "shear/protocol.h"
 
 namespace cofsweep::calibrate {
 
@@ -144,6 +146,34 @@ CandidateModel candidate_model(const Candidate& candidate, const shear::CasePara
                          config::format_value(m.parameter.prior.hi));
   }
   m.base_on_boundary = m.base_value == m.parameter.prior.lo || m.base_value == m.parameter.prior.hi;
+  // The prior stops where the base case stops being a valid case (a diameter spread whose
+  // smallest particles pass the lid's clearance): the largest valid value by bisection.
+  auto valid = [&](double value) {
+    shear::CaseParameters p = m.base;
+    spec->set(p, value);
+    try {
+      shear::validate(p);
+      return true;
+    } catch (const std::exception&) {
+      return false;
+    }
+  };
+  for (double* end : {&m.parameter.prior.hi, &m.parameter.prior.lo}) {
+    if (valid(*end)) continue;
+    double good = m.base_value, bad = *end;
+    if (!valid(good)) break;  // the base itself is refused where it runs
+    for (int k = 0; k < 60; ++k) {
+      const double mid = 0.5 * (good + bad);
+      (valid(mid) ? good : bad) = mid;
+    }
+    *end = good;
+    m.prior_note += where + ": the prior's " + (end == &m.parameter.prior.hi ? "upper" : "lower") +
+                    " end is cut to " + config::format_value(good) + ", the last value the base case allows (" +
+                    candidate.key + ")";
+  }
+  if (!(m.parameter.prior.hi > m.parameter.prior.lo)) {
+    throw InputError("--candidates", 0, where + ": an empty prior range for this base case (" + candidate.key + ")");
+  }
   return m;
 }
 

@@ -42,6 +42,7 @@ struct CandidateModel {
   FittedParameter parameter;
   double base_value = 0;
   bool base_on_boundary = false;
+  std::string prior_note;  // where the prior was cut to what the base case allows; else empty
 };
 
 // Throws InputError naming the candidate when it cannot extend this base (e.g. capillary
