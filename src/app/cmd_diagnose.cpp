@@ -39,6 +39,8 @@ struct DiagnoseOptions {
   std::size_t max_simulations = 0;        // of the base fit (0: 20)
   std::size_t candidate_simulations = 30;  // new ones per candidate
   double threshold = -1;                  // < 0: 2 + ln(candidates)
+  ScreenOptions screen;
+  std::size_t max_causes = 2;  // 1: no forward step
   std::uint64_t design_seed = 1;
   bool resume = false, force = false, quiet = false;
 };
@@ -67,7 +69,8 @@ std::string config_text(const DiagnoseOptions& o, const shear::CaseParameters& b
   }
   out << "]\nbed_features = [" << (bed.dilation ? "\"dilation\"" : "") << (bed.dilation && bed.bulk_density ? ", " : "")
       << (bed.bulk_density ? "\"bulk_density\"" : "") << "]\nconfidence = " << config::format_value(o.confidence) << "\nmax_simulations = " << o.max_simulations
-      << "\ncandidate_simulations = " << o.candidate_simulations << "\ndesign_seed = " << o.design_seed << "\n";
+      << "\ncandidate_simulations = " << o.candidate_simulations << "\nscreen_replicas = " << o.screen.replicas
+      << "\nscreen_threshold = " << config::format_value(o.screen.threshold) << "\nmax_causes = " << o.max_causes << "\ndesign_seed = " << o.design_seed << "\n";
   if (o.measurement_sd > 0) out << "measurement_sd = " << config::format_value(o.measurement_sd) << "\n";
   out << "measured_sigma_pre_pa = [";
   for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].sigma_pre_pa);
@@ -99,6 +102,35 @@ std::string markdown(const Diagnosis& d, std::size_t n_simulations, const std::s
   };
   row(d.base);
   for (const auto& c : d.ranked) row(c);
+  for (const auto& c : d.pairs) row(c);
+  if (!d.screening.empty()) {
+    out << "\n## Screening\n\nEach extension parameter moved half way from its base value to the far end of its prior, "
+           "at the base fit's mu; the features' shift there (in noise units, mu's own direction removed), the chance that "
+           "it is the runs' own noise, and the chi^2 drop of the base model's misfit its direction allows. A candidate "
+           "is fitted when its shift is more than noise (p < 0.01) and the drop reaches the screening threshold.\n\n";
+    out << "| candidate | step | runs | shift (noise units) | p (shift is noise) | chi^2 drop | fitted |\n"
+           "|---|---|---|---|---|---|---|\n";
+    for (const auto& [name, sc] : d.screening) {
+      char buf[240];
+      std::snprintf(buf, sizeof buf, "| %s | %.3g | %zu | %.2f | %.2g | %.2f | %s |\n", name.c_str(), sc.step_value,
+                    sc.replicas, sc.shift, sc.shift_p_value, sc.improvement, sc.fitted ? "yes" : "no");
+      out << buf;
+    }
+  }
+  out << "\n## Residuals\n\nMeasured against the base model and the chosen one at each likelihood's peak; z = "
+         "residual / sd (measurement, seed scatter and surrogate). |z| > 2 marks a miss beyond the noise.\n\n";
+  out << "| feature | measured | base | z base | chosen | z chosen |\n|---|---|---|---|---|---|\n";
+  const ModelScore& c = d.chosen();
+  for (std::size_t f = 0; f < d.base.feature_names.size() && f < d.base.misfit.residual.size(); ++f) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf, "| %s | %.4g | %.4g | %+.2f%s | %.4g | %+.2f |\n", d.base.feature_names[f].c_str(),
+                  d.base.measured[f], d.base.measured[f] - d.base.misfit.residual[f], d.base.misfit.standardized[f],
+                  std::abs(d.base.misfit.standardized[f]) > 2 ? " **" : "", c.measured[f] - c.misfit.residual[f],
+                  c.misfit.standardized[f]);
+    out << buf;
+  }
+  if (d.causes.size() > 1)
+    out << "\nTwo causes: the model with both beats the first cause alone by more than the threshold.\n";
   out << "\nA candidate explains the data when its cross-validation score beats the base model's by more than "
       << d.threshold << " nats and its evidence is higher.\n";
   if (!d.identifiable) out << "\nNot identifiable: " << d.separating_test << ".\n";
@@ -118,6 +150,9 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   for (const Candidate* c : parse_candidates(o.candidates)) models.push_back(candidate_model(*c, base.parameters));
   FitObjective objective = FitObjective::Steady;
   std::vector<std::string> notes;
+  for (const auto& m : models) {
+    if (!m.prior_note.empty()) notes.push_back(m.prior_note);
+  }
   const std::vector<observe::LevelTarget> levels = levels_of(o, base.parameters, objective, notes);
   // The bed's features where every level has them: they tell apart the causes that move
   // the ratios alike (rolling resistance, polydispersity and mu).
@@ -165,7 +200,14 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   fit_options.confidence = o.confidence;
   fit_options.max_simulations = o.max_simulations;
   fit_options.seed = o.design_seed;
-  DiagnosisSource source(base.parameters, models, levels, objective, fit_options, o.candidate_simulations, bed);
+  const double threshold = o.threshold >= 0 ? o.threshold : 2 + std::log(static_cast<double>(models.size()));
+  const SelectionOptions selection{.forward = o.max_causes > 1,
+                                   .folds = folds,
+                                   .threshold = threshold,
+                                   .misfit_alpha = 0.01,
+                                   .pair_budget = o.candidate_simulations};
+  DiagnosisSource source(base.parameters, models, levels, objective, fit_options, o.candidate_simulations, bed,
+                         o.screen, selection);
   if (root && o.resume && std::filesystem::exists(o.output)) source.replay(store::ArchiveReader(o.output));
 
   const ensemble::RunSummary summary = ensemble::run_sweep(
@@ -179,14 +221,25 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   ModelScore base_score;
   try {
     base_score = score_model("base", source.base(), folds);
-    for (std::size_t k = 0; k < models.size(); ++k)
-      scores.push_back(score_model(models[k].candidate->name, *source.candidates()[k], folds));
+    for (std::size_t k = 0; k < models.size(); ++k) {
+      if (source.screening()[k].fitted)
+        scores.push_back(score_model(models[k].candidate->name, *source.candidates()[k], folds));
+    }
   } catch (const std::runtime_error& e) {
     std::cerr << "cofsweep: the diagnosis has no result: " << e.what() << " (" << summary.failed << " failed)\n";
     return 1;
   }
-  const double threshold = o.threshold >= 0 ? o.threshold : 2 + std::log(static_cast<double>(models.size()));
-  const Diagnosis d = decide(base_score, scores, models, threshold, 0.01);
+  Diagnosis d = decide(base_score, scores, models, threshold, 0.01);
+  std::vector<ModelScore> pair_scores;
+  for (const auto& p : source.pairs()) {
+    try {
+      pair_scores.push_back(score_model(p.fit->model(), *p.fit, folds));
+    } catch (const std::runtime_error& e) {
+      std::cerr << "cofsweep: the model " << p.fit->model() << " has no result: " << e.what() << "\n";
+    }
+  }
+  add_second_cause(d, pair_scores);
+  for (std::size_t k = 0; k < models.size(); ++k) d.screening.emplace_back(models[k].candidate->name, source.screening()[k]);
   const std::size_t n = summary.done;
   const std::string corrections =
       "none applied: the simulated cell, particle stiffness and ring speed are the config's; the measured file does "
@@ -200,8 +253,13 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
                  {"json", json}, {"line", diagnosis_line(d, n)}};
   group.groups.push_back(to_result_group(make_fit_record(source.base(), source.base().calibration().result(), notes), "base"));
   for (std::size_t k = 0; k < models.size(); ++k) {
+    if (!source.screening()[k].fitted) continue;
     const FitSource& f = *source.candidates()[k];
     group.groups.push_back(to_result_group(make_fit_record(f, f.calibration().result(), notes), "candidate_" + models[k].candidate->name));
+  }
+  for (const auto& p : source.pairs()) {
+    if (p.fit->calibration().result().parameters.empty()) continue;
+    group.groups.push_back(to_result_group(make_fit_record(*p.fit, p.fit->calibration().result(), notes), "pair_" + p.fit->model()));
   }
   store::add_result_group(o.output, group);
   if (!o.report.empty()) {
@@ -243,6 +301,19 @@ Runner add_diagnose_command(CLI::App& app, const RunHooks& hooks) {
   c->add_option("--threshold", o->threshold,
                 "nats by which a candidate's cross-validation score must beat the base model's (default 2 + ln of the "
                 "number of candidates)");
+  c->add_option("--screen-replicas", o->screen.replicas,
+                "runs at each candidate's screening step (half way to its prior's far end); 0: no screening, every "
+                "candidate fitted")
+      ->capture_default_str();
+  c->add_option("--screen-threshold", o->screen.threshold,
+                "chi^2 drop of the base model's misfit the step's direction must allow for a candidate to be fitted")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--max-causes", o->max_causes,
+                "causes to report: 2 adds a second cause by forward selection where the model with both beats the "
+                "first by the threshold; 1 stops at one")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 2));
   c->add_option("--design-seed", o->design_seed, "seed of the calibrations' own choices")->capture_default_str();
   c->add_flag("--resume", o->resume, "continue a diagnosis' archive");
   c->add_flag("--force", o->force, "replace an existing archive");

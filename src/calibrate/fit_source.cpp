@@ -48,8 +48,9 @@ FitSource::FitSource(shear::CaseParameters base, std::vector<FittedParameter> pa
             for (std::size_t k = 0; k < t.failure_ratio.size(); ++k) {
               m.value.push_back(t.failure_ratio[k]);
               m.variance.push_back(t.failure_ratio_variance[k]);
-              feature_names_.push_back("test " + t.test + " failure at " +
-                                       config::format_value(t.failure_sigma_pa[k]) + " Pa");
+              char at[64];
+              std::snprintf(at, sizeof at, " failure at %.1f Pa", t.failure_sigma_pa[k]);
+              feature_names_.push_back("test " + t.test + at);
             }
           }
           if (bed_.dilation) {
@@ -97,17 +98,51 @@ std::vector<config::SweepCase> FitSource::more_cases(std::size_t first_index, st
     const std::size_t point = points_.size();
     points_.push_back(
         {.theta = theta, .level_features = std::vector<std::vector<double>>(per_point), .missing = per_point});
-    for (std::size_t level = 0; level < per_point; ++level) {
-      config::SweepCase c;
-      c.index = first_index + cases.size();
-      c.case_id = config::case_id(c.index);
-      c.parameters = case_parameters(theta, level, base_.seed + point);
-      shear::validate(c.parameters);
-      case_point_[c.index] = {point, level};
-      cases.push_back(std::move(c));
-    }
+    for (auto& c : point_cases(point, first_index + cases.size())) cases.push_back(std::move(c));
   }
   return cases;
+}
+
+std::vector<config::SweepCase> FitSource::point_cases(std::size_t point, std::size_t first_index) {
+  std::vector<config::SweepCase> cases;
+  const Point& p = points_[point];
+  for (std::size_t level = 0; level < levels_.size(); ++level) {
+    if (!p.level_features[level].empty()) continue;
+    config::SweepCase c;
+    c.index = first_index + cases.size();
+    c.case_id = config::case_id(c.index);
+    c.parameters = case_parameters(p.theta, level, base_.seed + point);
+    shear::validate(c.parameters);
+    case_point_[c.index] = {point, level};
+    cases.push_back(std::move(c));
+  }
+  return cases;
+}
+
+std::vector<config::SweepCase> FitSource::cases_at(std::size_t point, const std::vector<double>& theta,
+                                                   std::size_t first_index) {
+  if (theta.size() != parameters_.size()) throw std::invalid_argument("cases_at: one value per fitted parameter");
+  while (points_.size() <= point) points_.push_back({.abandoned = true, .extra = true});
+  Point& p = points_[point];
+  if (p.missing == 0 && !p.abandoned) return {};  // done
+  if (p.abandoned) {
+    p = {.theta = theta,
+         .level_features = std::vector<std::vector<double>>(levels_.size()),
+         .missing = levels_.size(),
+         .extra = true};
+  }
+  return point_cases(point, first_index);
+}
+
+std::vector<double> FitSource::point_features(std::size_t point) const {
+  if (point >= points_.size() || points_[point].abandoned || points_[point].missing > 0) return {};
+  std::vector<double> all;
+  for (const auto& f : points_[point].level_features) all.insert(all.end(), f.begin(), f.end());
+  return all;
+}
+
+std::vector<double> FitSource::point_theta(std::size_t point) const {
+  return point < points_.size() ? points_[point].theta : std::vector<double>{};
 }
 
 std::vector<double> FitSource::level_features(std::size_t level, const CaseOutcome& outcome) const {
@@ -183,7 +218,7 @@ void FitSource::on_failed(const config::SweepCase& c, const std::string& /*messa
   Point& p = points_[it->second.first];
   if (p.abandoned || p.missing == 0) return;
   p.abandoned = true;
-  calibration_.abandon(p.theta);
+  if (!p.extra) calibration_.abandon(p.theta);
 }
 
 void FitSource::add_point(const std::vector<double>& theta, const std::vector<double>& features) {
@@ -220,13 +255,15 @@ void FitSource::replay(const store::ArchiveReader& archive) {
     if (level == levels_.size() || seed < static_cast<double>(base_.seed)) continue;  // not a case of this fit
     // Point k ran with seed base + k (more_cases); earlier points not seen stay abandoned.
     const auto point = static_cast<std::size_t>(seed - static_cast<double>(base_.seed));
-    while (points_.size() <= point) points_.push_back({.abandoned = true});
+    while (points_.size() <= point) points_.push_back({.abandoned = true, .extra = true});
     if (points_[point].abandoned && points_[point].level_features.empty()) {
       std::vector<double> theta;
       for (const std::size_t c : theta_columns) theta.push_back(row.parameters[c]);
+      // Told as extra data: the calibration of this run never proposed it.
       points_[point] = {.theta = theta,
                         .level_features = std::vector<std::vector<double>>(levels_.size()),
-                        .missing = levels_.size()};
+                        .missing = levels_.size(),
+                        .extra = true};
     }
     CaseOutcome outcome{.steady_ratio = row.force_ratio_steady};
     store::SeriesData shear;

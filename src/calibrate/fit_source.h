@@ -46,6 +46,16 @@ class FitSource : public ensemble::CaseSource {
   // features are in this source's order; it is not one of this source's cases.
   void add_point(const std::vector<double>& theta, const std::vector<double>& features);
 
+  // The cases of point number `point` (seed: the base's + point) at theta, a point chosen
+  // outside the calibration (a diagnosis' screening step), told to the calibration as extra
+  // data once all its levels are done. Only its levels not yet done are made (a point half
+  // done before a resume keeps its theta); points before it never made stay abandoned.
+  std::vector<config::SweepCase> cases_at(std::size_t point, const std::vector<double>& theta,
+                                          std::size_t first_index);
+  // The features of a point once all its levels are done; empty before, or if it failed.
+  [[nodiscard]] std::vector<double> point_features(std::size_t point) const;
+  [[nodiscard]] std::vector<double> point_theta(std::size_t point) const;
+
   [[nodiscard]] const fit::Calibration& calibration() const { return calibration_; }
   [[nodiscard]] const fit::Measured& measured() const { return measured_; }
   [[nodiscard]] const std::vector<FittedParameter>& parameters() const { return parameters_; }
@@ -68,6 +78,7 @@ class FitSource : public ensemble::CaseSource {
     std::vector<std::vector<double>> level_features;  // per level, empty until its case is done
     std::size_t missing = 0;
     bool abandoned = false;
+    bool extra = false;  // not proposed by the calibration (cases_at, or rebuilt by replay)
   };
   // The simulated features of a level's case: its steady ratio, its shear series (the
   // displacement and the forces: peak and curve) and its yield points' ratios.
@@ -83,6 +94,7 @@ class FitSource : public ensemble::CaseSource {
                                     std::uint64_t n_particles) const;
   [[nodiscard]] std::vector<double> level_features(std::size_t level, const CaseOutcome& outcome) const;
   void level_done(std::size_t point, std::size_t level, std::vector<double> features);
+  std::vector<config::SweepCase> point_cases(std::size_t point, std::size_t first_index);
   [[nodiscard]] shear::CaseParameters case_parameters(const std::vector<double>& theta, std::size_t level,
                                                       std::uint64_t seed) const;
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "calibrate/candidates.h"
+#include "calibrate/diagnosis.h"
 #include "calibrate/fit_record.h"
 #include "calibrate/fit_source.h"
 #include "calibrate/measured_levels.h"
@@ -259,6 +260,168 @@ TEST(FitSource, TwoModelsShareOneArchiveAndEachResumesItsOwnCases) {
   FitSource plain(base, parse_fitted_parameters({"mu"}), levels, FitObjective::Steady, fit::Options{});
   plain.replay(archive);
   EXPECT_EQ(plain.calibration().result().n_simulations, 0U);
+}
+
+
+// The screening step of a diagnosis, driven by a synthetic model of three levels' steady
+// ratios: 0.15 + 0.7 mu + 0.7 (mu_r - 0.05) - 2e-6 sigma + 600 Pa / sigma x k_c / k_c_max,
+// seed scatter sd 0.004, measurement sd 0.003. Rolling resistance moves every level
+// alike, as mu does; cohesion lifts the low stresses most. With a hidden cohesion the
+// base model misfits, cohesion is fitted and rolling resistance is not (mu absorbs its
+// shift, which is then noise); without an effect neither is fitted. Fixed noise draws
+// (seeds 1..6), so the outcome is fixed. Their figures: cohesion's chi^2 drop 270..500;
+// rolling resistance's shift has p 0.016..0.36 of being noise (the gate is p < 0.01):
+// its direction is noise, and against this large misfit its chance alignment alone gives
+// drops of up to 318, which is why the shift must first exceed its own noise. Without an
+// effect every drop is below 0.3.
+double synthetic_ratio(const shear::CaseParameters& p, const CandidateModel& kc, const CandidateModel& mu_r,
+                       std::uint64_t draw) {
+  const double k = std::get<double>(kc.parameter.spec->get(p));
+  const double r = std::get<double>(mu_r.parameter.spec->get(p));
+  fit::Random noise(draw);
+  const double e = std::sqrt(-2 * std::log(1 - noise.uniform())) * std::cos(6.283185307179586 * noise.uniform());
+  return 0.15 + 0.7 * p.particle_particle.sliding_friction + 0.7 * (r - 0.05) - 2e-6 * p.sigma_pre_pa +
+         600 / p.sigma_pre_pa * k / kc.parameter.prior.hi + 0.004 * e;
+}
+
+struct Screened {
+  std::vector<Screening> screening;
+  std::size_t cases = 0;
+  bool finished = false;
+};
+
+Screened screen(double k_c_fraction, std::uint64_t noise_seed) {
+  shear::CaseParameters base;
+  dem::set_sub_model_parameter(base.particle_particle.sub_models, "rolling_friction", 0.05);
+  std::vector<CandidateModel> models;
+  for (const Candidate* c : parse_candidates("cohesion,rolling_resistance")) models.push_back(candidate_model(*c, base));
+  const CandidateModel kc = models[0], mu_r = models[1];
+  std::vector<observe::LevelTarget> levels{level("a", 1000, 0.3), level("b", 2000, 0.3), level("c", 4000, 0.3)};
+  for (auto& l : levels) l.preshear_ratio += 600 / l.sigma_pre_pa * k_c_fraction;
+  DiagnosisSource source(base, models, levels, FitObjective::Steady, fit::Options{.max_simulations = 12}, 6);
+  Screened out;
+  for (int round = 0; round < 400 && !source.finished(); ++round) {
+    const auto cases = source.more_cases(out.cases, 2);
+    for (const auto& c : cases) {
+      shear::CaseResult r;
+      r.force_ratio_steady = synthetic_ratio(c.parameters, kc, mu_r, 7000 + 1000 * noise_seed + c.index);
+      source.on_done(c, r);
+    }
+    out.cases += cases.size();
+  }
+  out.finished = source.finished();
+  out.screening = source.screening();
+  return out;
+}
+
+TEST(DiagnosisSource, ScreeningFitsTheCandidateThatExplainsTheMisfitOnly) {
+  EXPECT_NEAR(screen_improvement({3, 0}, {1, 0}, {0, 1}, true), 9, 1e-12);
+  EXPECT_NEAR(screen_improvement({3, 4}, {1, 0}, {0, 1}, true), 9, 1e-12);  // g's component removed
+  EXPECT_EQ(screen_improvement({-3, 0}, {1, 0}, {0, 1}, true), 0);          // one-sided: the wrong way
+  EXPECT_NEAR(screen_improvement({-3, 0}, {1, 0}, {0, 1}, false), 9, 1e-12);
+  EXPECT_NEAR(screen_improvement({3, 0}, {0, 2}, {0, 1}, false), 0, 1e-12);  // the step moves only what mu moves
+  // ... unless mu is at its prior's bound: there a shift along mu's direction helps.
+  EXPECT_NEAR(screen_improvement({0, 3}, {0, 2}, {0, 1}, true), 0, 1e-12);
+  EXPECT_NEAR(screen_improvement({0, 3}, {0, 2}, {0, 1}, true, -1, 1), 4, 1e-12);  // 3^2 - (3 - 1)^2
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const Screened with = screen(0.3, seed);
+    ASSERT_TRUE(with.finished);
+    ASSERT_EQ(with.screening.size(), 2U);
+    const Screening& kc = with.screening[0];
+    const Screening& mu_r = with.screening[1];
+    EXPECT_EQ(kc.replicas, 2U);
+    EXPECT_TRUE(kc.fitted) << seed << ": chi^2 drop " << kc.improvement << ", shift p " << kc.shift_p_value;
+    EXPECT_GT(kc.improvement, 20);
+    EXPECT_NEAR(kc.step_value, 0.5 * candidate_model(*parse_candidates("cohesion")[0], shear::CaseParameters{}).parameter.prior.hi, 1e-6);
+    EXPECT_FALSE(mu_r.fitted) << seed << ": chi^2 drop " << mu_r.improvement << ", shift p " << mu_r.shift_p_value;
+    const Screened without = screen(0, seed);
+    ASSERT_TRUE(without.finished);
+    EXPECT_FALSE(without.screening[0].fitted) << seed << ": " << without.screening[0].improvement;
+    EXPECT_FALSE(without.screening[1].fitted) << seed << ": " << without.screening[1].improvement;
+    // Without a fitted candidate the diagnosis costs the base fit and the steps only.
+    EXPECT_LT(without.cases, with.cases);
+  }
+}
+
+
+// The forward selection of a second cause, on a synthetic model of three levels' steady
+// ratio and bulk density: cohesion lifts the ratio at low stress as above, the diameter
+// spread packs the bed denser (density 1500 (1 + 0.3 spread) kg/m^3, seed scatter 2,
+// measurement sd 3). With both hidden (k_c at 0.3 of its range, spread 0.05: the density
+// 22 kg/m^3 up, 7 measurement sd), cohesion explains the ratios (CV score -25 against the
+// base's -42) and not the density; the model with both is fitted after it, told every
+// nested model's simulations, and wins (3.5, misfit p 0.8): causes cohesion +
+// polydispersity. With cohesion alone polydispersity is screened out and cohesion is the
+// one cause. Fixed noise draws, so the outcome is fixed. (With spread 0.15 neither single
+// cause beat the base model, the cohesion model as confident as it is wrong about the
+// density, so no forward step starts: docs/diagnosis.md, "Two causes".)
+struct TwoCauses {
+  Diagnosis d;
+  std::size_t pair_points = 0, nested_points = 0;
+};
+
+TwoCauses two_causes(double spread) {
+  shear::CaseParameters base;
+  std::vector<CandidateModel> models;
+  for (const Candidate* c : parse_candidates("cohesion,polydispersity")) models.push_back(candidate_model(*c, base));
+  const CandidateModel kc = models[0], poly = models[1];
+  const double r_cell = base.cell.radius_m();
+  const double solid = 1000 * 4.0 / 3.0 * 3.141592653589793 * std::pow(0.5 * base.particle_diameter_m, 3);
+  std::vector<observe::LevelTarget> levels{level("a", 1000, 0.3), level("b", 2000, 0.3), level("c", 4000, 0.3)};
+  for (auto& l : levels) {
+    l.preshear_ratio += 600 / l.sigma_pre_pa * 0.3;
+    l.bulk_density_kg_m3 = 1500 * (1 + 0.3 * spread);
+    l.bulk_density_variance = 9;
+  }
+  const auto folds = held_out_folds(levels, FitObjective::Steady, {.bulk_density = true});
+  const SelectionOptions selection{.folds = folds, .threshold = 2 + std::log(2.0), .pair_budget = 20};
+  DiagnosisSource source(base, models, levels, FitObjective::Steady, fit::Options{.max_simulations = 12}, 40,
+                         {.bulk_density = true}, {}, selection);
+  std::size_t cases = 0;
+  for (int round = 0; round < 2000 && !source.finished(); ++round) {
+    const auto batch = source.more_cases(cases, 2);
+    for (const auto& c : batch) {
+      shear::CaseResult r;
+      fit::Random noise(90000 + c.index);
+      const double e1 = std::sqrt(-2 * std::log(1 - noise.uniform())) * std::cos(6.283185307179586 * noise.uniform());
+      const double e2 = std::sqrt(-2 * std::log(1 - noise.uniform())) * std::cos(6.283185307179586 * noise.uniform());
+      const double k = std::get<double>(kc.parameter.spec->get(c.parameters));
+      const double s = std::get<double>(poly.parameter.spec->get(c.parameters));
+      r.force_ratio_steady = 0.15 + 0.7 * c.parameters.particle_particle.sliding_friction -
+                             2e-6 * c.parameters.sigma_pre_pa + 600 / c.parameters.sigma_pre_pa * k / kc.parameter.prior.hi +
+                             0.004 * e1;
+      const double density = 1500 * (1 + 0.3 * s) + 2 * e2;
+      r.n_particles = 1000;
+      r.consolidation.lid_position_m = {base.particle_density_kg_m3 * solid / (3.141592653589793 * r_cell * r_cell * density)};
+      source.on_done(c, r);
+    }
+    cases += batch.size();
+  }
+  EXPECT_TRUE(source.finished());
+  std::vector<ModelScore> scores, pairs;
+  for (std::size_t k = 0; k < models.size(); ++k) {
+    if (source.screening()[k].fitted) scores.push_back(score_model(models[k].candidate->name, *source.candidates()[k], folds));
+  }
+  TwoCauses out{decide(score_model("base", source.base(), folds), scores, models, selection.threshold, 0.01)};
+  for (const auto& p : source.pairs()) {
+    pairs.push_back(score_model(p.fit->model(), *p.fit, folds));
+    out.pair_points = p.fit->told().size();
+    out.nested_points = source.base().told().size();
+    for (const auto& f : source.candidates()) out.nested_points += f->told().size() - source.base().told().size();
+  }
+  add_second_cause(out.d, pairs);
+  return out;
+}
+
+TEST(DiagnosisSource, ASecondCauseIsAddedWhereTheModelWithBothBeatsTheFirst) {
+  const TwoCauses both = two_causes(0.05);
+  ASSERT_EQ(both.d.causes.size(), 2U) << both.d.cause;
+  EXPECT_EQ(both.d.causes[0] + "+" + both.d.causes[1], both.d.chosen().model);
+  EXPECT_GT(both.pair_points, both.nested_points);  // told every nested point, then its own
+  EXPECT_GT(both.d.gain, 1);
+  const TwoCauses one = two_causes(0);
+  EXPECT_EQ(one.d.cause, "cohesion");
+  EXPECT_EQ(one.d.causes, std::vector<std::string>{"cohesion"});
 }
 
 }  // namespace
