@@ -16,6 +16,8 @@
 #include "common/text_file.h"
 #include "config/case_config.h"
 #include "config/sweep_config.h"
+#include "measured/measured_csv.h"
+#include "plot/svg_plot.h"
 #include "ensemble/runner.h"
 #include "store/archive.h"
 #include "store/output_path.h"
@@ -41,6 +43,7 @@ struct DiagnoseOptions {
   double threshold = -1;                  // < 0: 2 + ln(candidates)
   ScreenOptions screen;
   std::size_t max_causes = 2;  // 1: no forward step
+  double lab_cell_diameter_m = 0;  // 0: from the measured file's metadata, if it states one
   std::uint64_t design_seed = 1;
   bool resume = false, force = false, quiet = false;
 };
@@ -81,9 +84,10 @@ std::string config_text(const DiagnoseOptions& o, const shear::CaseParameters& b
 }
 
 // The report for people: what was found, each model's errors, what was not corrected.
-std::string markdown(const Diagnosis& d, std::size_t n_simulations, const std::string& corrections) {
+std::string markdown(const Diagnosis& d, std::size_t n_simulations, const std::vector<SetUpCorrection>& corrections) {
   std::ostringstream out;
   out << "# Diagnosis\n\n" << diagnosis_line(d, n_simulations) << "\n\n";
+  out << "![residuals, stresses and the candidates' signatures](diagnosis.svg)\n\n";
   out << "| model | parameters | CV score (nats) | held-out error (Pa) | training error (Pa) | misfit p | simulations |\n";
   out << "|---|---|---|---|---|---|---|\n";
   auto row = [&](const ModelScore& s) {
@@ -104,7 +108,7 @@ std::string markdown(const Diagnosis& d, std::size_t n_simulations, const std::s
   for (const auto& c : d.ranked) row(c);
   for (const auto& c : d.pairs) row(c);
   if (!d.screening.empty()) {
-    out << "\n## Screening\n\nEach extension parameter moved half way from its base value to the far end of its prior, "
+    out << "\n## Screening\n\nEach extension parameter moved from its base value to the far end of its prior, "
            "at the base fit's mu; the features' shift there (in noise units, mu's own direction removed), the chance that "
            "it is the runs' own noise, and the chi^2 drop of the base model's misfit its direction allows. A candidate "
            "is fitted when its shift is more than noise (p < 0.01) and the drop reaches the screening threshold.\n\n";
@@ -137,7 +141,9 @@ std::string markdown(const Diagnosis& d, std::size_t n_simulations, const std::s
   if (d.cause == "cohesion")
     out << "\nk_c is SJKR's value for this case's Young's modulus (the contact area depends on it), not the "
            "material's.\n";
-  out << "\nCorrections of the set-up: " << corrections << "\n";
+  out << "\n## Corrections of the set-up\n\nThe simulated cell, particles and ring speed are not the lab's; none of "
+         "these is named as a material cause.\n\n";
+  for (const auto& c : corrections) out << "- **" << c.name << "**: " << c.note << "\n";
   return out.str();
 }
 
@@ -168,6 +174,19 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
     throw InputError(o.measured.front(), 0,
                      std::to_string(features) + " measured features for the candidates' 2 parameters: the diagnosis "
                      "needs at least two features per fitted parameter (more levels, or shear-to-failure points)");
+  }
+  // The lab cell's diameter: --lab-cell-diameter, else the first measured file's metadata.
+  double lab_cell_diameter_m = o.lab_cell_diameter_m;
+  if (!(lab_cell_diameter_m > 0)) {
+    lab_cell_diameter_m = std::nan("");
+    const auto meta = measured::read_measured_csv(o.measured.front()).metadata;
+    if (const auto it = meta.find("cell_diameter_m"); it != meta.end()) {
+      try {
+        lab_cell_diameter_m = std::stod(it->second);
+      } catch (const std::exception&) {
+        throw InputError(o.measured.front(), 0, "cell_diameter_m '" + it->second + "' is not a number");
+      }
+    }
   }
   const auto folds = held_out_folds(levels, objective, bed);
   if (folds.empty()) {
@@ -241,10 +260,7 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   add_second_cause(d, pair_scores);
   for (std::size_t k = 0; k < models.size(); ++k) d.screening.emplace_back(models[k].candidate->name, source.screening()[k]);
   const std::size_t n = summary.done;
-  const std::string corrections =
-      "none applied: the simulated cell, particle stiffness and ring speed are the config's; the measured file does "
-      "not state the lab cell's diameter, so the cell-size correction (docs/sensitivity.md: F_s/F_n falls from 0.49 at "
-      "25 d_p to 0.27 at 100 d_p at 2 kPa) is not applied and the fitted values are this cell's";
+  const std::vector<SetUpCorrection> corrections = set_up_corrections(base.parameters, levels, lab_cell_diameter_m);
   const std::string json = diagnosis_json(d, n, corrections);
   store::ResultGroup group{.name = "diagnosis"};
   group.numbers = {{"gain", d.gain}, {"threshold", d.threshold}, {"n_simulations", static_cast<double>(n)},
@@ -261,10 +277,27 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
     if (p.fit->calibration().result().parameters.empty()) continue;
     group.groups.push_back(to_result_group(make_fit_record(*p.fit, p.fit->calibration().result(), notes), "pair_" + p.fit->model()));
   }
+  // For the figures (cofsweep plot): the chosen model's group, the features' names, the
+  // base model's standardized residuals and each candidate's step shift in those units.
+  std::string chosen_group = "base";
+  if (d.combined_index >= 0) chosen_group = "pair_" + d.chosen().model;
+  else if (d.chosen_index >= 0) chosen_group = "candidate_" + d.chosen().model;
+  std::string names;
+  for (const auto& n : d.base.feature_names) names += (names.empty() ? "" : "\n") + n;
+  group.texts.emplace_back("chosen_model", chosen_group);
+  group.texts.emplace_back("feature_names", names);
+  group.datasets.push_back({.name = "base_z", .unit = "1", .values = d.base.misfit.standardized});
+  for (std::size_t k = 0; k < models.size(); ++k) {
+    const Screening& sc = source.screening()[k];
+    if (!sc.shift_z.empty())
+      group.datasets.push_back({.name = "screen_shift_" + models[k].candidate->name, .unit = "1", .values = sc.shift_z});
+  }
   store::add_result_group(o.output, group);
   if (!o.report.empty()) {
     std::filesystem::create_directories(o.report);
     write_text_atomically((std::filesystem::path(o.report) / "diagnosis.json").string(), json);
+    write_text_atomically((std::filesystem::path(o.report) / "diagnosis.svg").string(),
+                          plot::render_svg(diagnosis_panels(o.output, ""), 2));
     write_text_atomically((std::filesystem::path(o.report) / "diagnosis.md").string(), markdown(d, n, corrections));
   }
   std::cout << diagnosis_line(d, n) << "\n";
@@ -302,13 +335,17 @@ Runner add_diagnose_command(CLI::App& app, const RunHooks& hooks) {
                 "nats by which a candidate's cross-validation score must beat the base model's (default 2 + ln of the "
                 "number of candidates)");
   c->add_option("--screen-replicas", o->screen.replicas,
-                "runs at each candidate's screening step (half way to its prior's far end); 0: no screening, every "
+                "runs at each candidate's screening step (its prior's far end); 0: no screening, every "
                 "candidate fitted")
       ->capture_default_str();
   c->add_option("--screen-threshold", o->screen.threshold,
                 "chi^2 drop of the base model's misfit the step's direction must allow for a candidate to be fitted")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--lab-cell-diameter", o->lab_cell_diameter_m,
+                "the lab cell's diameter in m, for the report's cell-size statement (default: the measured file's "
+                "cell_diameter_m, where it has one)")
+      ->check(CLI::PositiveNumber);
   c->add_option("--max-causes", o->max_causes,
                 "causes to report: 2 adds a second cause by forward selection where the model with both beats the "
                 "first by the threshold; 1 stops at one")

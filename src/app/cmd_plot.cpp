@@ -7,6 +7,7 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 
 #include "app/commands.h"
@@ -259,6 +260,130 @@ std::vector<plot::PlotPanel> fit_panels(const std::string& path, const std::stri
   }
   return panels;
 }
+
+}  // namespace
+
+std::vector<plot::PlotPanel> diagnosis_panels(const std::string& archive, const std::string& prefix) {
+  std::vector<plot::PlotPanel> panels;
+  const std::optional<store::ResultGroup> g = store::read_result_group(archive, "diagnosis");
+  if (!g) return panels;
+  auto text = [&](const std::string& key) {
+    for (const auto& [k, v] : g->texts) {
+      if (k == key) return v;
+    }
+    return std::string();
+  };
+  auto dataset = [&](const std::string& name) -> const std::vector<double>* {
+    for (const auto& d : g->datasets) {
+      if (d.name == name) return &d.values;
+    }
+    return nullptr;
+  };
+  std::optional<calibrate::FitRecord> base, chosen;
+  const std::string chosen_name = text("chosen_model");
+  for (const auto& sub : g->groups) {
+    if (sub.name == "base") base = calibrate::from_result_group(sub);
+    if (sub.name == chosen_name) chosen = calibrate::from_result_group(sub);
+  }
+  if (!base) return panels;
+  const std::string cause = text("cause");
+  std::vector<std::string> names;
+  {
+    std::istringstream in(text("feature_names"));
+    for (std::string line; std::getline(in, line);) names.push_back(line);
+  }
+  std::string legend;
+  for (std::size_t f = 0; f < names.size(); ++f) legend += (f ? "; " : "") + std::to_string(f + 1) + " " + names[f];
+  // z per feature of a fitted model: (measured - best fit) / sd, the sd the likelihood's
+  // at the best fit (measurement, seed scatter, surrogate).
+  auto z_of = [](const calibrate::FitRecord& r) {
+    std::vector<double> z;
+    const std::size_t k = r.measured_features.size();
+    if (r.best_fit_mean.size() != k || r.best_fit_sd.size() != k) return z;
+    for (std::size_t f = 0; f < k; ++f) {
+      const double var = (f < r.measured_variance.size() ? r.measured_variance[f] : 0.0) + r.best_fit_sd[f] * r.best_fit_sd[f] +
+                         (f < r.seed_scatter_sd.size() ? r.seed_scatter_sd[f] * r.seed_scatter_sd[f] : 0.0);
+      z.push_back(var > 0 ? (r.measured_features[f] - r.best_fit_mean[f]) / std::sqrt(var) : 0.0);
+    }
+    return z;
+  };
+  auto index_series = [](const std::string& label, const std::string& key, const std::vector<double>& y,
+                          const std::string& color, double offset) {
+    plot::PlotSeries s{.label = label, .key = key, .color = color, .markers = true, .line = false};
+    for (std::size_t f = 0; f < y.size(); ++f) {
+      s.x.push_back(static_cast<double>(f + 1) + offset);
+      s.y.push_back(y[f]);
+    }
+    return s;
+  };
+  {
+    plot::PlotPanel p{.title = prefix + "diagnosis (" + cause + "): standardized residuals per feature",
+                      .note = legend,
+                      .x_label = "feature",
+                      .y_label = "z = (measured - fit) / sd"};
+    p.series.push_back(index_series("base model (mu)", "z base " + prefix, z_of(*base), "#000000", -0.05));
+    if (chosen && chosen_name != "base")
+      p.series.push_back(index_series("chosen: " + chosen_name, "z chosen " + prefix, z_of(*chosen), "#d62728", 0.05));
+    p.markers.push_back({.kind = plot::PlotMarker::Kind::HorizontalBand, .value = 0, .lo = -2, .hi = 2,
+                         .label = "|z| < 2", .color = "#999999", .css_class = "z-band"});
+    panels.push_back(std::move(p));
+  }
+  {
+    plot::PlotPanel p{.title = prefix + "diagnosis: measured, base and chosen stresses",
+                      .x_label = "sigma (Pa)",
+                      .y_label = "tau (Pa)"};
+    auto stresses = [](const calibrate::FitRecord& r, bool best, const std::string& label, const std::string& key,
+                       const std::string& color, double shift) {
+      plot::PlotSeries s{.label = label, .key = key, .color = color, .markers = true, .line = false};
+      const std::size_t k = r.measured_features.size();
+      for (std::size_t f = 0; f < k && f < r.feature_normal_stress_pa.size(); ++f) {
+        const double sigma = r.feature_normal_stress_pa[f];
+        if (!std::isfinite(sigma)) continue;
+        if (best && r.best_fit_mean.size() != k) continue;
+        s.x.push_back(sigma * shift);
+        s.y.push_back((best ? r.best_fit_mean[f] : r.measured_features[f]) * sigma);
+        const double sd = best ? std::hypot(r.best_fit_sd[f], f < r.seed_scatter_sd.size() ? r.seed_scatter_sd[f] : 0.0)
+                               : std::sqrt(f < r.measured_variance.size() ? r.measured_variance[f] : 0.0);
+        s.y_error.push_back(sd * sigma);
+      }
+      return s;
+    };
+    p.series.push_back(stresses(*base, false, "measured +- sd", "measured " + prefix, "#000000", 1.0));
+    p.series.push_back(stresses(*base, true, "base model (mu)", "base " + prefix, "#1f77b4", 0.99));
+    if (chosen && chosen_name != "base")
+      p.series.push_back(stresses(*chosen, true, "chosen: " + chosen_name, "chosen " + prefix, "#d62728", 1.01));
+    if (!p.series.front().x.empty()) panels.push_back(std::move(p));
+  }
+  const std::vector<double>* z = dataset("base_z");
+  if (z && !z->empty()) {
+    plot::PlotPanel p{.title = prefix + "diagnosis: each candidate's step against the base model's misfit",
+                      .note = "the step's shift of the features, scaled to fit the residuals best (a >= 0)",
+                      .x_label = "feature",
+                      .y_label = "noise units"};
+    p.series.push_back(index_series("base residual z", "screen z " + prefix, *z, "#000000", 0));
+    static const char* colors[] = {"#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf"};
+    std::size_t c = 0;
+    for (const auto& d : g->datasets) {
+      if (d.name.rfind("screen_shift_", 0) != 0 || d.values.size() != z->size()) continue;
+      double zd = 0, dd = 0;
+      for (std::size_t f = 0; f < z->size(); ++f) zd += (*z)[f] * d.values[f], dd += d.values[f] * d.values[f];
+      const double a = dd > 0 ? std::max(0.0, zd / dd) : 0.0;
+      plot::PlotSeries s{.label = d.name.substr(13) + " (x " + format("%.2g", a) + ")",
+                         .key = "shift " + d.name + " " + prefix,
+                         .color = colors[c++ % 5],
+                         .markers = true};
+      for (std::size_t f = 0; f < z->size(); ++f) {
+        s.x.push_back(static_cast<double>(f + 1));
+        s.y.push_back(a * d.values[f]);
+      }
+      p.series.push_back(std::move(s));
+    }
+    panels.push_back(std::move(p));
+  }
+  return panels;
+}
+
+namespace {
 
 // What the archives give the plot: every curve drawn (in the order of their styles), the
 // servo set points, and the steady series with their axis and notes.
@@ -671,6 +796,7 @@ int run_plot(const PlotOptions& o) {
   if (!in.steady.empty()) panels.push_back(steady_panel(in, measured_files.levels, o));
   for (const auto& path : o.archives) {
     for (auto& p : fit_panels(path, o.archives.size() > 1 ? path + ": " : "")) panels.push_back(std::move(p));
+    for (auto& p : diagnosis_panels(path, o.archives.size() > 1 ? path + ": " : "")) panels.push_back(std::move(p));
   }
   write_text_atomically(o.output, plot::render_svg(panels, 2));
   std::cout << "written " << o.output << " (" << panels.size() << " panels)\n";
@@ -693,7 +819,9 @@ Runner add_plot_command(CLI::App& app) {
       "A fit archive (cofsweep fit) also gets the posterior of each fitted parameter and, for one parameter,\n"
       "the surrogate's mean +- sd of each feature with the measured target band and the simulated points, and\n"
       "the measured against the best-fit stresses (the yield locus with --objective yield-locus; the\n"
-      "curve along the displacement with --objective curve).\n"
+      "curve along the displacement with --objective curve). A diagnosis archive (cofsweep diagnose) also gets\n"
+      "the standardized residuals of the base and the chosen model per feature, their stresses against the\n"
+      "measured ones, and each candidate's screening step against the base model's misfit.\n"
       "The legend is outside the plot areas (beside the last panel or below the panels).\n"
       "Example: cofsweep plot sweep.h5 --mean --measured lab.csv -o sweep.svg");
   c->add_option("archives", o->archives, "archives (HDF5)")->check(CLI::ExistingFile);

@@ -17,6 +17,9 @@ class Option;
 namespace boost::mpi {
 class communicator;
 }  // namespace boost::mpi
+namespace cofsweep::plot {
+struct PlotPanel;
+}  // namespace cofsweep::plot
 
 namespace cofsweep::app {
 
@@ -37,6 +40,12 @@ ensemble::RunOptions adaptive_run_options(const std::string& output, bool resume
 
 // `--snapshots` and `--snapshot-every-mm MM` (case and run; docs/formats.md, "Snapshots").
 void add_snapshot_options(CLI::App& command, bool& snapshots, double& every_mm);
+
+// The figures of a diagnosis (an archive's /diagnosis group; none without one): the
+// standardized residuals of the base and the chosen model per feature, the measured and
+// fitted stresses of both, and each screened candidate's step shift, scaled to its best
+// against the base model's residuals (its signature against the misfit).
+std::vector<plot::PlotPanel> diagnosis_panels(const std::string& archive, const std::string& prefix);
 
 Runner add_case_command(CLI::App& app);
 Runner add_params_command(CLI::App& app);

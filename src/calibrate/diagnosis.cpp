@@ -10,6 +10,8 @@
 #include "common/input_error.h"
 #include "config/schema.h"
 #include "fit/distributions.h"
+#include "observe/shear_curve.h"
+#include "shear/case_result.h"
 
 namespace cofsweep::calibrate {
 
@@ -156,10 +158,13 @@ void DiagnosisSource::start_screening() {
     const CandidateModel& m = models_[k];
     const double base_value = follows_mu(m) ? mu : m.base_value;
     const double lo = m.parameter.prior.lo, hi = m.parameter.prior.hi;
-    // Half way from the base value to the farther end of the prior.
+    // To the farther end of the prior: the strongest effect the prior allows. Its
+    // direction is what the screening compares, and effects with a threshold (a liquid
+    // bridge's strength against the contact forces) can do nothing half way: in the panel
+    // a capillary step to gamma = 0.05 N/m moved no feature beyond its noise where the
+    // truth's 0.089 moved the ratios by 3 noise sd.
     Screening& sc = screening_[k];
-    sc.step_value = hi - base_value >= base_value - lo ? base_value + 0.5 * (hi - base_value)
-                                                       : base_value - 0.5 * (base_value - lo);
+    sc.step_value = hi - base_value >= base_value - lo ? hi : lo;
     sc.theta = {mu, sc.step_value};
   }
 }
@@ -180,7 +185,7 @@ void DiagnosisSource::decide_screening() {
     std::fill(g.begin(), g.end(), 0.0);
     std::fill(noise.begin(), noise.end(), 0.0);
     sc.replicas = 0;
-    for (std::size_t j = 0; j < screen_.replicas; ++j) {
+    for (std::size_t j = sc.first_point; j < sc.first_point + screen_.replicas; ++j) {
       const std::vector<double> f = fits_[k]->point_features(j);
       if (f.size() != n) continue;
       const std::vector<double> theta = fits_[k]->point_theta(j);
@@ -208,6 +213,7 @@ void DiagnosisSource::decide_screening() {
     // mu may move only within its prior: a base fit at the prior's bound cannot absorb a
     // shift along its own direction beyond it.
     const double b_lo = prior.lo - sc.theta[0], b_hi = prior.hi - sc.theta[0];
+    sc.shift_z = d;
     sc.improvement = screen_improvement(z, d, g, models_[k].base_on_boundary, b_lo, b_hi);
     sc.shift = std::sqrt(screen_improvement(d, d, g, false, b_lo, b_hi));
     // Is the shift more than its noise? Whitened by that noise, |d|^2 with mu's direction
@@ -315,9 +321,27 @@ std::vector<config::SweepCase> DiagnosisSource::more_cases(std::size_t first_ind
   if (screen_.replicas > 0 && !screen_started_) start_screening();
   if (screen_.replicas > 0 && !screened_) {
     // Every candidate's step at once (on resume, only the runs not yet done).
-    if (screen_in_flight_ == 0) {
+    // A step whose runs all failed (the DEM diverged: cohesion at the prior's end can pull
+    // soft particles into overlaps beyond the limit) is halved toward the base value, twice
+    // at most, with new runs (their points follow the failed ones).
+    if (screen_in_flight_ == 0 && screen_started_round_) {
       for (std::size_t k = 0; k < fits_.size(); ++k) {
-        for (std::size_t j = 0; j < screen_.replicas; ++j) {
+        Screening& sc = screening_[k];
+        bool any = false;
+        for (std::size_t j = sc.first_point; j < sc.first_point + screen_.replicas; ++j)
+          any = any || !fits_[k]->point_features(j).empty();
+        if (any || sc.halvings >= 2) continue;
+        const double base_value = follows_mu(models_[k]) ? sc.theta[0] : models_[k].base_value;
+        sc.step_value = base_value + 0.5 * (sc.step_value - base_value);
+        sc.theta[1] = sc.step_value;
+        sc.first_point += screen_.replicas;
+        ++sc.halvings;
+      }
+    }
+    if (screen_in_flight_ == 0) {
+      screen_started_round_ = true;
+      for (std::size_t k = 0; k < fits_.size(); ++k) {
+        for (std::size_t j = screening_[k].first_point; j < screening_[k].first_point + screen_.replicas; ++j) {
           if (!fits_[k]->point_features(j).empty() || screen_issued_.count({k, j})) continue;
           screen_issued_.insert({k, j});
           for (auto& c : fits_[k]->cases_at(j, screening_[k].theta, first_index + out.size())) {
@@ -572,7 +596,67 @@ std::string model_json(const ModelScore& s, const std::string& indent) {
 
 }  // namespace
 
-std::string diagnosis_json(const Diagnosis& d, std::size_t n_simulations, const std::string& corrections_note) {
+std::vector<SetUpCorrection> set_up_corrections(const shear::CaseParameters& base,
+                                                const std::vector<observe::LevelTarget>& levels,
+                                                double lab_cell_diameter_m) {
+  std::vector<SetUpCorrection> out;
+  const double dp = base.particle_diameter_m, d_sim = base.cell.cell_diameter_m;
+  {
+    SetUpCorrection c{.name = "cell_size"};
+    c.figures = {{"simulated_cell_dp", d_sim / dp}, {"lab_cell_dp", lab_cell_diameter_m / dp}};
+    constexpr double b = 7.8;  // docs/sensitivity.md: F_s/F_n = 0.197 + 7.8 d_p/D
+    if (std::isfinite(lab_cell_diameter_m)) {
+      const double shift = b * dp * (1 / lab_cell_diameter_m - 1 / d_sim);
+      c.figures.emplace_back("possible_ratio_shift", shift);
+      c.note = std::abs(shift) < 1e-3
+                   ? "the lab cell is the simulated one: nothing to correct"
+                   : "not applied: the lab cell is " + number(lab_cell_diameter_m / dp, "%.0f") + " d_p, the simulated " +
+                         number(d_sim / dp, "%.0f") + " d_p; the cell-size law of docs/sensitivity.md (b = 7.8) puts the "
+                         "lab's F_s/F_n " + number(shift, "%+.3f") + " from the simulated cell's (measured for another "
+                         "cell at 2 kPa: an order of magnitude, not a correction); the fitted values are this cell's";
+    } else {
+      c.figures.emplace_back("possible_ratio_shift_200dp", b * dp * (1 / (200 * dp) - 1 / d_sim));
+      c.note = "not applied: the measured file does not state the lab cell's diameter (--lab-cell-diameter); for a "
+               "lab cell of 200 d_p the cell-size law of docs/sensitivity.md would put the lab's F_s/F_n " +
+               number(b * dp * (1 / (200 * dp) - 1 / d_sim), "%+.3f") + " from this " + number(d_sim / dp, "%.0f") +
+               " d_p cell's; the fitted values are this cell's";
+    }
+    out.push_back(std::move(c));
+  }
+  {
+    SetUpCorrection c{.name = "stiffness"};
+    const double y = base.particle_material.youngs_modulus_pa, nu = base.particle_material.poisson_ratio;
+    const double y_star = y / (2 * (1 - nu * nu));
+    double sigma = 0;
+    for (const auto& l : levels) sigma = std::max(sigma, l.sigma_pre_pa);
+    c.figures = {{"youngs_modulus_pa", y}, {"largest_sigma_over_y_star", sigma / y_star}};
+    c.note = "not applied: the particles' Y = " + number(y, "%.3g") + " Pa, sigma / Y* up to " +
+             number(sigma / y_star, "%.2g") + "; docs/sensitivity.md found Y lowered tenfold (5 to 0.5 MPa) to move "
+             "F_s/F_n by -0.05 at 2 kPa: a trend of the ratio with sigma at these sigma / Y* can be the softness's, "
+             "not the material's";
+    out.push_back(std::move(c));
+  }
+  {
+    SetUpCorrection c{.name = "rate"};
+    double lo = std::numeric_limits<double>::infinity(), hi = 0;
+    for (const auto& l : levels) {
+      const double i = observe::inertial_number(base.v_ring_m_s / (shear::kShearBandWidthDp * dp), dp, l.sigma_pre_pa,
+                                                base.particle_density_kg_m3);
+      lo = std::min(lo, i), hi = std::max(hi, i);
+    }
+    c.figures = {{"ring_velocity_m_s", base.v_ring_m_s}, {"inertial_number_min", lo}, {"inertial_number_max", hi}};
+    c.note = "not applied: the ring moves at " + number(base.v_ring_m_s, "%.3g") + " m/s, inertial number " +
+             number(lo, "%.2g") + (hi > lo * 1.01 ? " .. " + number(hi, "%.2g") : std::string()) +
+             (hi < 1e-3 ? std::string(" (quasi-static, below 1e-3)")
+                        : " (above the quasi-static 1e-3: by mu(I) with GDR MiDi's glass-bead constants, (mu_2 - "
+                          "mu_s) I / I_0 = 0.9 I, the lab's slow shear would read up to " +
+                              number(0.9 * hi, "%.2g") + " lower in tau/sigma)");
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::string diagnosis_json(const Diagnosis& d, std::size_t n_simulations, const std::vector<SetUpCorrection>& corrections) {
   std::string out = "{\n";
   out += "  \"cause\": " + json_string(d.cause) + ",\n";
   out += "  \"causes\": [";
@@ -624,7 +708,7 @@ std::string diagnosis_json(const Diagnosis& d, std::size_t n_simulations, const 
            json_number(sc.step_value) + ", \"replicas\": " + std::to_string(sc.replicas) +
            ", \"shift\": " + json_number(sc.shift) + ", \"shift_p_value\": " + json_number(sc.shift_p_value) +
            ", \"improvement_chi2\": " + json_number(sc.improvement) +
-           ", \"fitted\": " + (sc.fitted ? "true" : "false") + "}";
+           ", \"halvings\": " + std::to_string(sc.halvings) + ", \"fitted\": " + (sc.fitted ? "true" : "false") + "}";
   }
   out += std::string(d.screening.empty() ? "" : "\n  ") + "],\n";
   out += "  \"residuals\": [";
@@ -640,7 +724,14 @@ std::string diagnosis_json(const Diagnosis& d, std::size_t n_simulations, const 
   out += std::string(d.base.feature_names.empty() ? "" : "\n  ") + "],\n";
   out += "  \"base\": " + model_json(d.base, "  ") + ",\n";
   out += "  \"chosen\": " + model_json(d.chosen(), "  ") + ",\n";
-  out += "  \"corrections\": " + json_string(corrections_note) + ",\n";
+  out += "  \"corrections\": {";
+  for (std::size_t k = 0; k < corrections.size(); ++k) {
+    const SetUpCorrection& c = corrections[k];
+    out += std::string(k ? "," : "") + "\n    " + json_string(c.name) + ": {\"applied\": " + (c.applied ? "true" : "false");
+    for (const auto& [name, v] : c.figures) out += ", " + json_string(name) + ": " + json_number(v);
+    out += ", \"note\": " + json_string(c.note) + "}";
+  }
+  out += std::string(corrections.empty() ? "" : "\n  ") + "},\n";
   out += "  \"gain\": " + json_number(d.gain) + ",\n";
   out += "  \"n_simulations\": " + std::to_string(n_simulations) + "\n}\n";
   return out;

@@ -20,8 +20,8 @@
 namespace cofsweep::calibrate {
 
 // The screening of the candidates before their joint fits (docs/diagnosis.md, "Screening"):
-// each extension parameter moved by a finite step from its base value at the base fit's
-// mu, a few replicas run there, and the features' shift compared with the base model's
+// each extension parameter moved by a finite step from its base value to the far end of
+// its prior, at the base fit's mu, a few replicas run there, and the features' shift compared with the base model's
 // residuals. A slope at the base value would miss an effect with a threshold (cohesion
 // does nothing until it holds contacts open); a step scaled to the prior does not.
 struct ScreenOptions {
@@ -43,7 +43,10 @@ struct Screening {
   double improvement = std::nan("");  // the chi^2 drop the step's direction allows (screen_improvement)
   double shift = std::nan("");        // the size of the step's shift, in noise units, mu's direction removed
   double shift_p_value = std::nan("");  // of that shift under "the step moves nothing" (its own noise)
+  std::vector<double> shift_z;           // the step's shift of each feature, in the base misfit's noise units
   bool fitted = true;           // passed (or could not be screened): fitted jointly
+  std::size_t first_point = 0;  // the candidate's point number of the first replica
+  int halvings = 0;             // the step halved toward the base value after all its runs failed
 };
 
 // The linearised chi^2 drop that moving along a step's shift allows once mu has refitted:
@@ -126,6 +129,7 @@ class DiagnosisSource : public ensemble::CaseSource {
   std::vector<Screening> screening_;
   bool screen_started_ = false, screened_ = false;
   std::size_t screen_in_flight_ = 0;  // screening cases not yet back
+  bool screen_started_round_ = false;  // the first round of steps is out
   std::set<std::size_t> screen_cases_;
   std::set<std::pair<std::size_t, std::size_t>> screen_issued_;  // (candidate, point) made in this run
   SelectionOptions selection_;
@@ -193,8 +197,25 @@ Diagnosis decide(ModelScore base, std::vector<ModelScore> candidates, const std:
 // more than the threshold and its evidence is higher too. Recomputes the gain.
 void add_second_cause(Diagnosis& d, std::vector<ModelScore> pairs);
 
+// The set-up's differences from the lab (docs/diagnosis.md, "Corrections of the set-up"):
+// the simulated cell against the lab's, the particles' softness at the measured stresses,
+// the shear's inertial number. None is applied yet; each is stated with how much it could
+// matter, so that a miss it explains is not read as a material cause.
+struct SetUpCorrection {
+  std::string name;  // "cell_size", "stiffness", "rate"
+  bool applied = false;
+  std::vector<std::pair<std::string, double>> figures;  // NaN: not known
+  std::string note;
+};
+// `lab_cell_diameter_m`: from the measured file's metadata or --lab-cell-diameter (NaN:
+// not stated). The cell-size law is docs/sensitivity.md's, F_s/F_n = a + b d_p/D with
+// b = 7.8 (the quick-default cell at 2 kPa, mu 0.2).
+std::vector<SetUpCorrection> set_up_corrections(const shear::CaseParameters& base,
+                                                const std::vector<observe::LevelTarget>& levels,
+                                                double lab_cell_diameter_m);
+
 // diagnosis.json (docs/diagnosis.md, "Report").
-std::string diagnosis_json(const Diagnosis& d, std::size_t n_simulations, const std::string& corrections_note);
+std::string diagnosis_json(const Diagnosis& d, std::size_t n_simulations, const std::vector<SetUpCorrection>& corrections);
 // The closing line: "cause: cohesion (k_c = 6.1e4 [5.2e4, 7.0e4]); held-out error 212 Pa -> 48 Pa; 64 simulations".
 std::string diagnosis_line(const Diagnosis& d, std::size_t n_simulations);
 

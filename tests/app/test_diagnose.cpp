@@ -66,6 +66,17 @@ TEST_F(Diagnose, AHiddenCohesionIsNamedWithItsStrength) {
   EXPECT_NE(json.find("\"cause\": \"cohesion\""), std::string::npos) << json;
   EXPECT_GE(number_after(json, "gain"), 1 / 0.7);
   EXPECT_TRUE(fs::exists(dir_ / "rep" / "diagnosis.md"));
+  // The figures: in the report, and from the archive by plot (residuals, stresses, the
+  // candidates' steps against the misfit).
+  const std::string svg = cofsweep::test::slurp(dir_ / "rep" / "diagnosis.svg");
+  EXPECT_NE(svg.find("standardized residuals per feature"), std::string::npos);
+  EXPECT_NE(svg.find("step against the base model"), std::string::npos);
+  const CommandResult plotted = run("plot d.h5 -o d.svg");
+  ASSERT_EQ(plotted.exit_code, 0) << plotted.err;
+  EXPECT_NE(cofsweep::test::slurp(dir_ / "d.svg").find("diagnosis (cohesion): standardized residuals"), std::string::npos);
+  // The set-up's corrections are stated, with the simulated cell in particle diameters.
+  EXPECT_NE(json.find("\"cell_size\": {\"applied\": false, \"simulated_cell_dp\": "), std::string::npos) << json;
+  EXPECT_NE(json.find("\"rate\": {\"applied\": false"), std::string::npos) << json;
   const auto group = cofsweep::store::read_result_group((dir_ / "d.h5").string(), "diagnosis");
   ASSERT_TRUE(group.has_value());
   std::string cause;

@@ -290,7 +290,8 @@ struct Screened {
   bool finished = false;
 };
 
-Screened screen(double k_c_fraction, std::uint64_t noise_seed) {
+// `fail_above`: cases with k_c above this fraction of its range fail (as the DEM diverges).
+Screened screen(double k_c_fraction, std::uint64_t noise_seed, double fail_above = 2) {
   shear::CaseParameters base;
   dem::set_sub_model_parameter(base.particle_particle.sub_models, "rolling_friction", 0.05);
   std::vector<CandidateModel> models;
@@ -303,6 +304,10 @@ Screened screen(double k_c_fraction, std::uint64_t noise_seed) {
   for (int round = 0; round < 400 && !source.finished(); ++round) {
     const auto cases = source.more_cases(out.cases, 2);
     for (const auto& c : cases) {
+      if (std::get<double>(kc.parameter.spec->get(c.parameters)) > fail_above * kc.parameter.prior.hi) {
+        source.on_failed(c, "diverged");
+        continue;
+      }
       shear::CaseResult r;
       r.force_ratio_steady = synthetic_ratio(c.parameters, kc, mu_r, 7000 + 1000 * noise_seed + c.index);
       source.on_done(c, r);
@@ -332,7 +337,7 @@ TEST(DiagnosisSource, ScreeningFitsTheCandidateThatExplainsTheMisfitOnly) {
     EXPECT_EQ(kc.replicas, 2U);
     EXPECT_TRUE(kc.fitted) << seed << ": chi^2 drop " << kc.improvement << ", shift p " << kc.shift_p_value;
     EXPECT_GT(kc.improvement, 20);
-    EXPECT_NEAR(kc.step_value, 0.5 * candidate_model(*parse_candidates("cohesion")[0], shear::CaseParameters{}).parameter.prior.hi, 1e-6);
+    EXPECT_NEAR(kc.step_value, candidate_model(*parse_candidates("cohesion")[0], shear::CaseParameters{}).parameter.prior.hi, 1e-6);
     EXPECT_FALSE(mu_r.fitted) << seed << ": chi^2 drop " << mu_r.improvement << ", shift p " << mu_r.shift_p_value;
     const Screened without = screen(0, seed);
     ASSERT_TRUE(without.finished);
@@ -341,6 +346,17 @@ TEST(DiagnosisSource, ScreeningFitsTheCandidateThatExplainsTheMisfitOnly) {
     // Without a fitted candidate the diagnosis costs the base fit and the steps only.
     EXPECT_LT(without.cases, with.cases);
   }
+  // A step whose runs fail (the DEM diverges above 0.75 of k_c's range) is halved toward
+  // the base value, and the halved step still finds the cause.
+  const Screened failing = screen(0.3, 1, 0.75);
+  ASSERT_TRUE(failing.finished);
+  EXPECT_EQ(failing.screening[0].halvings, 1);
+  EXPECT_EQ(failing.screening[0].first_point, 2U);
+  const double kc_hi = candidate_model(*parse_candidates("cohesion")[0], shear::CaseParameters{}).parameter.prior.hi;
+  EXPECT_NEAR(failing.screening[0].step_value, 0.5 * kc_hi, 1e-6);
+  EXPECT_EQ(failing.screening[0].replicas, 2U);
+  EXPECT_TRUE(failing.screening[0].fitted);
+  EXPECT_EQ(failing.screening[1].halvings, 0);
 }
 
 
