@@ -103,9 +103,13 @@ TEST_F(Diagnose, AHiddenCohesionIsNamedWithItsStrength) {
   // and resumed: the done cases count, the rest is chosen anew (as a fit's resume: the
   // simulations in flight at the interrupt are proposed again from the state the done
   // ones give, so the figures can differ a little), and the answer holds.
-  const CommandResult killed = diagnose("--measured m.csv --candidates cohesion,rolling_resistance -o k.h5", 25);
+  // One cause at most here (--max-causes 1): the forward step's pair would double this
+  // run's cost; it is tested on the synthetic model (test_calibrate) and by the first run.
+  const CommandResult killed =
+      diagnose("--measured m.csv --candidates cohesion,rolling_resistance --max-causes 1 -o k.h5", 25);
   EXPECT_NE(killed.exit_code, 0) << "finished within 25 s: the resume below starts from a done archive";
-  const CommandResult resumed = diagnose("--measured m.csv --candidates cohesion,rolling_resistance -o k.h5 --resume");
+  const CommandResult resumed =
+      diagnose("--measured m.csv --candidates cohesion,rolling_resistance --max-causes 1 -o k.h5 --resume");
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   std::printf("resumed: %s", resumed.out.c_str());
   std::smatch again;
