@@ -103,41 +103,4 @@ PY
 done
 fi
 
-"$python" - "$table" "$work" <<'PY'
-import csv, json, math, os, sys
-rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
-work = sys.argv[2]
-causes = ["none", "cohesion", "capillary_cohesion", "rolling_resistance", "wall_friction", "polydispersity"]
-answers = causes + ["unexplained"]
-print("\n%d draws, %s" % (len(rows), work))
-print("\nconfusion (rows: truth; columns: the answer)")
-print("%-20s" % "" + "".join("%6s" % a[:5] for a in answers))
-for t in causes:
-    line = "%-20s" % t
-    for a in answers:
-        line += "%6d" % sum(1 for r in rows if r["truth"] == t and r["answer"] == a)
-    print(line)
-def right(r):
-    if r["truth"] == "none":
-        return r["answer"] == "none"
-    named = r["answer"] == r["truth"] or (r["identifiable"] == "false" and r["first"] == r["truth"])
-    return named and r["in_interval"] == "true" and float(r["gain"]) >= 1 / 0.7
-for lo in (0, 3, 5):
-    sel = [r for r in rows if r["truth"] != "none" and float(r["effect_size"]) >= lo]
-    if sel:
-        print("effect size >= %d: %d of %d right (%.0f %%)" % (lo, sum(map(right, sel)), len(sel),
-                                                         100.0 * sum(map(right, sel)) / len(sel)))
-nulls = [r for r in rows if r["truth"] == "none"]
-print("without an effect: %d of %d extended wrongly" % (sum(1 for r in nulls if r["answer"] != "none"), len(nulls)))
-# The threshold the null draws calibrate: the best candidate's cross-validation gain over
-# the base model in each draw without an effect (nan: no candidate passed the screening).
-gains = sorted((float(r["best_gain"]) for r in nulls if r["best_gain"] != "nan"), reverse=True)
-print("null draws' best gains (nats, screened-in only, %d of %d):" % (len(gains), len(nulls)),
-      " ".join("%.2f" % g for g in gains))
-if nulls:
-    allowed = len(nulls) // 12  # at most 1 in 12 extended
-    t = gains[allowed] if len(gains) > allowed else 0.0
-    print("smallest threshold extending at most %d of %d null draws: %.2f nats" % (allowed, len(nulls), max(t, 0.0)))
-print("simulations per draw: median %s; wall per draw: median %s s" % (
-    sorted(int(r["n_sim"]) for r in rows)[len(rows) // 2], sorted(int(r["wall_s"]) for r in rows)[len(rows) // 2]))
-PY
+"$python" "$root/bench/diagnosis_panel_summary.py" "$work"

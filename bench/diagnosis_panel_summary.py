@@ -29,6 +29,14 @@ def load(r):
     return json.load(open(path)) if os.path.exists(path) else None
 
 
+def gain_of(d, cause):
+    """Held-out error base / the named candidate's (1 for none)."""
+    for c in d["candidates"]:
+        if c["cause"] == cause and c["held_out_error_pa"]:
+            return d["base"]["held_out_error_pa"] / c["held_out_error_pa"]
+    return 1.0
+
+
 def decide(d, threshold):
     """The choice of docs/diagnosis.md at another threshold: the best-scoring candidate
     whose score beats the base model's by more than the threshold and whose evidence is
@@ -43,11 +51,12 @@ def decide(d, threshold):
     return ("none" if base["misfit"]["p_value"] >= 0.01 else "unexplained"), (fitted[0]["cause"] if fitted else "-")
 
 
-def right(r, answer, first):
+def right(r, answer, first, d=None):
     if r["truth"] == "none":
         return answer == "none"
     named = answer == r["truth"] or (r["identifiable"] == "false" and first == r["truth"])
-    return named and r["in_interval"] == "true" and float(r["gain"]) >= 1 / 0.7
+    gain = gain_of(d, answer) if d is not None else float(r["gain"])
+    return named and r["in_interval"] == "true" and gain >= 1 / 0.7
 
 
 def report(label, decided):
@@ -61,7 +70,7 @@ def report(label, decided):
     for lo in (0, 3, 5):
         sel = [(r, x) for r, x in decided if r["truth"] != "none" and float(r["effect_size"]) >= lo]
         if sel:
-            k = sum(right(r, a, f) for r, (a, f) in sel)
+            k = sum(right(r, a, f, dd.get(r["draw"])) for r, (a, f) in sel)
             print("with an effect of size >= %d: %d of %d right (%.0f %%)" % (lo, k, len(sel), 100.0 * k / len(sel)))
     nulls = [(r, x) for r, x in decided if r["truth"] == "none"]
     print("without an effect: %d of %d extended wrongly" % (sum(1 for r, (a, _) in nulls if a != "none"), len(nulls)))
@@ -70,8 +79,11 @@ def report(label, decided):
 print("%d draws in %s" % (len(rows), work))
 data = [(r, load(r)) for r in rows]
 data = [(r, d) for r, d in data if d is not None]
+dd = {r["draw"]: d for r, d in data}
 report("as run (threshold %.2f nats)" % (data[0][1]["threshold"] if data else float("nan")),
        [(r, (r["answer"], r["first"])) for r, d in data])
+# Who is right, draw by draw, as run.
+print("right as run:", " ".join(r["draw"] for r, d in data if right(r, r["answer"], r["first"], d)))
 # The threshold the draws without an effect calibrate: each one's decisive gain, the best
 # score gain over the base model of a candidate whose evidence is also higher.
 gains = []
@@ -90,6 +102,9 @@ if gains:
     t = max(0.0, gains[allowed]) if len(gains) > allowed else 0.0
     print("smallest threshold extending at most %d of %d null draws: %.2f nats" % (allowed, len(gains), t))
     report("decided again at the calibrated threshold %.2f nats" % t, [(r, decide(d, t)) for r, d in data])
+    k = len(causes) - 1
+    report("decided again at ln K = %.2f nats (K = %d candidates)" % (math.log(k), k),
+           [(r, decide(d, math.log(k))) for r, d in data])
 n = sorted(int(r["n_sim"]) for r in rows)
 w = sorted(int(r["wall_s"]) for r in rows)
 if rows:

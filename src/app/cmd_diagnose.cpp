@@ -40,7 +40,10 @@ struct DiagnoseOptions {
   double confidence = 0.9;
   std::size_t max_simulations = 0;        // of the base fit (0: 20)
   std::size_t candidate_simulations = 30;  // new ones per candidate
-  double threshold = -1;                  // < 0: 2 + ln(candidates)
+  // The null panel's calibration (docs/validation.md, "The diagnosis against hidden
+  // effects"): with the evidence cross-check no draw without an effect was extended at
+  // any threshold >= 0; one nat of margin beyond that.
+  double threshold = 1.0;
   ScreenOptions screen;
   std::size_t max_causes = 2;  // 1: no forward step
   double lab_cell_diameter_m = 0;  // 0: from the measured file's metadata, if it states one
@@ -73,7 +76,7 @@ std::string config_text(const DiagnoseOptions& o, const shear::CaseParameters& b
   out << "]\nbed_features = [" << (bed.dilation ? "\"dilation\"" : "") << (bed.dilation && bed.bulk_density ? ", " : "")
       << (bed.bulk_density ? "\"bulk_density\"" : "") << "]\nconfidence = " << config::format_value(o.confidence) << "\nmax_simulations = " << o.max_simulations
       << "\ncandidate_simulations = " << o.candidate_simulations << "\nscreen_replicas = " << o.screen.replicas
-      << "\nscreen_threshold = " << config::format_value(o.screen.threshold) << "\nmax_causes = " << o.max_causes << "\ndesign_seed = " << o.design_seed << "\n";
+      << "\nscreen_threshold = " << config::format_value(o.screen.threshold) << "\nmax_causes = " << o.max_causes << "\nthreshold = " << config::format_value(o.threshold) << "\ndesign_seed = " << o.design_seed << "\n";
   if (o.measurement_sd > 0) out << "measurement_sd = " << config::format_value(o.measurement_sd) << "\n";
   out << "measured_sigma_pre_pa = [";
   for (std::size_t k = 0; k < levels.size(); ++k) out << (k ? ", " : "") << config::format_value(levels[k].sigma_pre_pa);
@@ -219,7 +222,7 @@ int run_diagnose(const DiagnoseOptions& o, const RunHooks& hooks, const boost::m
   fit_options.confidence = o.confidence;
   fit_options.max_simulations = o.max_simulations;
   fit_options.seed = o.design_seed;
-  const double threshold = o.threshold >= 0 ? o.threshold : 2 + std::log(static_cast<double>(models.size()));
+  const double threshold = o.threshold;
   const SelectionOptions selection{.forward = o.max_causes > 1,
                                    .folds = folds,
                                    .threshold = threshold,
@@ -332,8 +335,10 @@ Runner add_diagnose_command(CLI::App& app, const RunHooks& hooks) {
   c->add_option("--candidate-simulations", o->candidate_simulations, "new simulations per candidate beyond the shared ones")
       ->capture_default_str();
   c->add_option("--threshold", o->threshold,
-                "nats by which a candidate's cross-validation score must beat the base model's (default 2 + ln of the "
-                "number of candidates)");
+                "nats by which a candidate's cross-validation score must beat the base model's (its evidence must be "
+                "higher too); the default is the null panel's calibration (docs/validation.md)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--screen-replicas", o->screen.replicas,
                 "runs at each candidate's screening step (its prior's far end); 0: no screening, every "
                 "candidate fitted")
