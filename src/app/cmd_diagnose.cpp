@@ -314,10 +314,14 @@ Runner add_diagnose_command(CLI::App& app, const RunHooks& hooks) {
   CLI::App* c = app.add_subcommand(
       "diagnose",
       "Find what the calibrated simulation gets wrong and why (docs/diagnosis.md): the base model (mu, as fit\n"
-      "does) and each candidate cause (cohesion, capillary_cohesion, rolling_resistance, wall_friction,\n"
-      "polydispersity: one extra parameter each, run through the DEM) are fitted into one archive, the base\n"
-      "fit's simulations shared; each model is scored by how well it predicts measured tests it was not fitted\n"
-      "to (leave one level out, or one shear-to-failure point with a single level). The last line reads\n"
+      "does) is fitted first; each candidate cause (cohesion, capillary_cohesion, rolling_resistance,\n"
+      "wall_friction, polydispersity: one extra parameter each, run through the DEM) is screened by a step of\n"
+      "its parameter to its prior's far end, and those whose step can explain the base model's misfit are\n"
+      "fitted into the same archive, the base fit's simulations shared; each model is scored by how well it\n"
+      "predicts measured tests it was not fitted to (leave one level out, or one shear-to-failure point with a\n"
+      "single level), and a second cause is added where the model with both beats the first. The report\n"
+      "(--report DIR: diagnosis.json, diagnosis.md, diagnosis.svg) has the residuals per feature and states\n"
+      "the set-up's differences from the lab (cell size, stiffness, ring speed). The last line reads\n"
       "  cause: cohesion (k_c = 6.1e+04 [5.2e+04, 7e+04]); held-out error 212 Pa -> 48 Pa; 64 simulations\n"
       "  mpirun -n 3 --oversubscribe cofsweep diagnose --measured beads.csv --config base.toml -o diagnosis.h5\n"
       "Exit code 0: a result; 1: no result (cases failed); 2: bad input; 3: interrupted (--resume continues).");
