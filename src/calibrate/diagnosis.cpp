@@ -63,25 +63,20 @@ double screen_improvement(const std::vector<double>& z, const std::vector<double
   const double a_lo = one_sided ? 0.0 : -std::numeric_limits<double>::infinity();
   auto clamp_b = [&](double b) { return std::clamp(b, mu_lo, mu_hi); };
   auto clamp_a = [&](double a) { return std::max(a, a_lo); };
-  double best = zz;  // a = 0, b = 0 lies in the box
+  // What mu alone achieves (a = 0) is the base fit's: the drop is counted from there, and
+  // it is the first candidate of the least.
+  const double mu_alone = gg > 0 ? rest(0, clamp_b(zg / gg)) : zz;
+  double best = mu_alone;
   auto consider = [&](double a, double b) {
     if (std::isfinite(a) && std::isfinite(b) && a >= a_lo && b >= mu_lo && b <= mu_hi) best = std::min(best, rest(a, b));
   };
   const double det = dd * gg - dg * dg;
   if (det > 1e-12 * dd * gg) consider((zd * gg - zg * dg) / det, (zg * dd - zd * dg) / det);
-  // Edges: b at a bound (or free with a at its bound) and the other variable's optimum.
+  // Edges: b at a bound, or b = 0, with a's optimum there.
   for (const double b : {mu_lo, mu_hi}) {
     if (std::isfinite(b) && dd > 0) consider(clamp_a((zd - b * dg) / dd), b);
   }
-  if (gg > 0) consider(a_lo > -1e300 ? a_lo : 0.0, clamp_b(zg / gg));
-  if (gg > 0 && dd > 0 && !(det > 1e-12 * dd * gg)) consider(0.0, clamp_b(zg / gg));  // d parallel to g
   if (dd > 0) consider(clamp_a(zd / dd), 0.0);
-  // What mu alone achieves is the base fit's: the drop is counted from there.
-  double mu_alone = zz;
-  if (gg > 0) {
-    const double b = clamp_b(zg / gg);
-    mu_alone = rest(0, b);
-  }
   return std::max(0.0, mu_alone - best);
 }
 
